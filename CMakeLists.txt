@@ -1,0 +1,28 @@
+cmake_minimum_required(VERSION 3.22)
+project(evb VERSION 0.1.0 LANGUAGES CXX)
+
+# build options, all prefixed
+option(EVB_WERROR "Treat compiler warnings as errors" OFF)
+option(EVB_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(EVB_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(Threads REQUIRED)
+
+include(cmake/EvbWarnings.cmake)
+
+add_subdirectory(io)
+add_subdirectory(nn)
+add_subdirectory(core)
+# add_subdirectory(tools)
+
+if(EVB_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

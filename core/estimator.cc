@@ -1,0 +1,117 @@
+#include "core/estimator.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "core/check.h"
+
+namespace evb {
+
+std::string EstimatorOptions::GetString(const std::string& key, const std::string& fallback) const {
+  auto it = values_.find(key);
+  if (it == values_.end()) return fallback;
+  used_.insert(key);
+  return it->second;
+}
+
+std::string EstimatorOptions::GetChoice(const std::string& key, const std::string& fallback,
+                                        const std::vector<std::string>& allowed) const {
+  const std::string v = GetString(key, fallback);
+  for (const auto& a : allowed)
+    if (a == v) return v;
+  std::ostringstream msg;
+  msg << "--" << key << " " << v << " is not one of:";
+  for (const auto& a : allowed) msg << " " << a;
+  throw InputError(msg.str());
+}
+
+double EstimatorOptions::GetDouble(const std::string& key, double fallback, double min_value,
+                                   double max_value) const {
+  auto it = values_.find(key);
+  if (it == values_.end()) return fallback;
+  used_.insert(key);
+  const char* s = it->second.c_str();
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(s, &end);
+  EVB_THROW_UNLESS(end != s && *end == '\0' && errno == 0 && std::isfinite(v),
+                   "--" << key << " expects a number, got '" << it->second << "'");
+  EVB_THROW_UNLESS(v >= min_value && v <= max_value, "--" << key << " " << v << " is out of range ["
+                                                           << min_value << ", " << max_value << "]");
+  return v;
+}
+
+int64_t EstimatorOptions::GetInt(const std::string& key, int64_t fallback, int64_t min_value,
+                                 int64_t max_value) const {
+  auto it = values_.find(key);
+  if (it == values_.end()) return fallback;
+  used_.insert(key);
+  const char* s = it->second.c_str();
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(s, &end, 10);
+  EVB_THROW_UNLESS(end != s && *end == '\0' && errno == 0,
+                   "--" << key << " expects an integer, got '" << it->second << "'");
+  EVB_THROW_UNLESS(v >= min_value && v <= max_value, "--" << key << " " << v << " is out of range ["
+                                                           << min_value << ", " << max_value << "]");
+  return v;
+}
+
+bool EstimatorOptions::GetFlag(const std::string& key) const {
+  auto it = values_.find(key);
+  if (it == values_.end()) return false;
+  used_.insert(key);
+  EVB_THROW_UNLESS(it->second.empty() || it->second == "1" || it->second == "true",
+                   "--" << key << " is a flag and takes no value, got '" << it->second << "'");
+  return true;
+}
+
+void EstimatorOptions::RejectUnused(const std::string& estimator) const {
+  std::ostringstream unknown;
+  int count = 0;
+  for (const auto& [k, v] : values_) {
+    if (used_.count(k) == 0) {
+      unknown << (count++ ? ", " : "") << "--" << k;
+    }
+  }
+  EVB_THROW_UNLESS(count == 0, "unknown option" << (count > 1 ? "s " : " ") << unknown.str()
+                                                << " for estimator " << estimator
+                                                << " (see docs/estimators.md)");
+}
+
+void SupportEstimator::Score(RowsRef rows, Eigen::Ref<Vector> omega) const {
+  EVB_THROW_UNLESS(dim() > 0, "estimator " << kind() << " is not fitted");
+  EVB_THROW_UNLESS(rows.cols() == dim(), "rows have " << rows.cols() << " columns but the "
+                                                      << kind() << " model expects " << dim());
+  EVB_THROW_UNLESS(omega.size() == rows.rows(), "omega has " << omega.size() << " entries for "
+                                                             << rows.rows() << " rows");
+  const Eigen::Index n = rows.rows();
+  const Eigen::Index block = block_rows();
+  if (n <= block) {
+    ScoreBlock(rows, omega);
+    return;
+  }
+  // blocks in parallel: each block is its own GEMM, writing a disjoint slice of omega
+  const Eigen::Index blocks = (n + block - 1) / block;
+  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, blocks, 1),
+                    [&](const tbb::blocked_range<Eigen::Index>& r) {
+                      for (Eigen::Index b = r.begin(); b != r.end(); ++b) {
+                        const Eigen::Index begin = b * block;
+                        const Eigen::Index len = std::min(block, n - begin);
+                        ScoreBlock(rows.middleRows(begin, len), omega.segment(begin, len));
+                      }
+                    });
+}
+
+Vector SupportEstimator::Score(RowsRef rows) const {
+  Vector omega(rows.rows());
+  Score(rows, omega);
+  return omega;
+}
+
+}  // namespace evb

@@ -1,0 +1,97 @@
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "core/serialize.h"
+#include "core/types.h"
+
+namespace evb {
+
+/// One described property of a fitted estimator: an integer, a real or a string.
+using DescValue = std::variant<int64_t, double, std::string>;
+/// Ordered key/value description (printed by reward_fit, sent in the server's status).
+using Description = std::vector<std::pair<std::string, DescValue>>;
+
+/// Estimator options given as strings (from the command line or a config), parsed and checked by
+/// the estimator that consumes them. Keys are option names without the leading dashes.
+class EstimatorOptions {
+ public:
+  EstimatorOptions() = default;
+  EstimatorOptions(std::initializer_list<std::pair<const std::string, std::string>> init)
+      : values_(init) {}
+
+  void Set(const std::string& key, const std::string& value) { values_[key] = value; }
+  bool Has(const std::string& key) const { return values_.count(key) > 0; }
+
+  /// Each getter marks the key as consumed and throws InputError naming the option when the
+  /// value does not parse or is out of range.
+  std::string GetString(const std::string& key, const std::string& fallback) const;
+  std::string GetChoice(const std::string& key, const std::string& fallback,
+                        const std::vector<std::string>& allowed) const;
+  double GetDouble(const std::string& key, double fallback, double min_value, double max_value) const;
+  int64_t GetInt(const std::string& key, int64_t fallback, int64_t min_value, int64_t max_value) const;
+  bool GetFlag(const std::string& key) const;
+
+  /// Throws InputError listing every option that no getter consumed (unknown for this estimator).
+  void RejectUnused(const std::string& estimator) const;
+
+  const std::map<std::string, std::string>& values() const { return values_; }
+
+ private:
+  std::map<std::string, std::string> values_;
+  mutable std::set<std::string> used_;
+};
+
+/// The one interface behind which every support estimator of the paper sits.
+///
+/// An estimator is fitted once on expert rows and maps any row x to a support score
+/// Omega(x) >= 0 (large = far from the expert's support). Rows reach it already standardised by
+/// the owning RewardModel unless standardize_input() is false.
+///
+/// Threading: Fit, Load are not thread-safe. Score and everything const are safe for any number
+/// of concurrent callers on a fitted estimator (the server scores on TBB workers).
+class SupportEstimator {
+ public:
+  virtual ~SupportEstimator() = default;
+
+  /// Name used on the command line and in model files ("evb", "ij", "ntk", "kde", "red").
+  virtual std::string kind() const = 0;
+  /// Fits on rows (N x d). All randomness comes from seed.
+  virtual void Fit(const RowMatrix& rows, uint64_t seed) = 0;
+  /// Input dimension d once fitted or loaded (0 before).
+  virtual int dim() const = 0;
+  /// Writes / reads the fitted parameters and every cached scoring structure.
+  virtual void Save(ByteWriter& out) const = 0;
+  virtual void Load(ByteReader& in) = 0;
+  /// Human-readable properties: options, sizes, cache sizes, diagnostics from the fit.
+  virtual Description Describe() const = 0;
+  /// A new, unfitted estimator with the same options (for cross-fitted calibration).
+  virtual std::unique_ptr<SupportEstimator> CloneUnfitted() const = 0;
+  /// False for estimators that work on raw rows (the paper-linear sieve variant).
+  virtual bool standardize_input() const { return true; }
+  /// The reward is exp(-tau * Omega^power); 1 unless the estimator's convention differs.
+  virtual double reward_power() const { return 1.0; }
+  /// Default tau when neither --tau nor --calibrate is given (0: calibrate).
+  virtual double default_tau() const { return 0.0; }
+
+  /// Scores a batch into omega (rows.rows() entries). Large batches are split into blocks
+  /// scored in parallel on TBB; each block goes through ScoreBlock.
+  void Score(RowsRef rows, Eigen::Ref<Vector> omega) const;
+  Vector Score(RowsRef rows) const;
+
+  /// Rows per parallel block (a block is one GEMM-sized unit of work).
+  virtual Eigen::Index block_rows() const { return 256; }
+
+ protected:
+  /// Scores one block; must be thread-safe (const, no shared scratch).
+  virtual void ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const = 0;
+};
+
+}  // namespace evb
