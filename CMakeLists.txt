@@ -19,7 +19,7 @@ include(cmake/EvbWarnings.cmake)
 add_subdirectory(io)
 add_subdirectory(nn)
 add_subdirectory(core)
-# add_subdirectory(tools)
+add_subdirectory(tools)
 
 if(EVB_BUILD_TESTS)
   find_package(GTest REQUIRED)

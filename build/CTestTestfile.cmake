@@ -7,4 +7,5 @@
 subdirs("io")
 subdirs("nn")
 subdirs("core")
+subdirs("tools")
 subdirs("tests")

@@ -166,6 +166,58 @@ evb_core/fast:
 .PHONY : evb_core/fast
 
 #=============================================================================
+# Target rules for targets named evb_tools
+
+# Build rule for target.
+evb_tools: cmake_check_build_system
+	$(MAKE) $(MAKESILENT) -f CMakeFiles/Makefile2 evb_tools
+.PHONY : evb_tools
+
+# fast build rule for target.
+evb_tools/fast:
+	$(MAKE) $(MAKESILENT) -f tools/CMakeFiles/evb_tools.dir/build.make tools/CMakeFiles/evb_tools.dir/build
+.PHONY : evb_tools/fast
+
+#=============================================================================
+# Target rules for targets named reward_fit
+
+# Build rule for target.
+reward_fit: cmake_check_build_system
+	$(MAKE) $(MAKESILENT) -f CMakeFiles/Makefile2 reward_fit
+.PHONY : reward_fit
+
+# fast build rule for target.
+reward_fit/fast:
+	$(MAKE) $(MAKESILENT) -f tools/CMakeFiles/reward_fit.dir/build.make tools/CMakeFiles/reward_fit.dir/build
+.PHONY : reward_fit/fast
+
+#=============================================================================
+# Target rules for targets named reward_score
+
+# Build rule for target.
+reward_score: cmake_check_build_system
+	$(MAKE) $(MAKESILENT) -f CMakeFiles/Makefile2 reward_score
+.PHONY : reward_score
+
+# fast build rule for target.
+reward_score/fast:
+	$(MAKE) $(MAKESILENT) -f tools/CMakeFiles/reward_score.dir/build.make tools/CMakeFiles/reward_score.dir/build
+.PHONY : reward_score/fast
+
+#=============================================================================
+# Target rules for targets named support_eval
+
+# Build rule for target.
+support_eval: cmake_check_build_system
+	$(MAKE) $(MAKESILENT) -f CMakeFiles/Makefile2 support_eval
+.PHONY : support_eval
+
+# fast build rule for target.
+support_eval/fast:
+	$(MAKE) $(MAKESILENT) -f tools/CMakeFiles/support_eval.dir/build.make tools/CMakeFiles/support_eval.dir/build
+.PHONY : support_eval/fast
+
+#=============================================================================
 # Target rules for targets named serialize_test
 
 # Build rule for target.
@@ -346,6 +398,7 @@ help:
 	@echo "... evb_core"
 	@echo "... evb_io"
 	@echo "... evb_nn"
+	@echo "... evb_tools"
 	@echo "... fit_test"
 	@echo "... ij_forest_test"
 	@echo "... kde_test"
@@ -355,10 +408,13 @@ help:
 	@echo "... npy_test"
 	@echo "... ntk_test"
 	@echo "... red_test"
+	@echo "... reward_fit"
+	@echo "... reward_score"
 	@echo "... separation_test"
 	@echo "... serialize_test"
 	@echo "... sieve_test"
 	@echo "... student_t_test"
+	@echo "... support_eval"
 .PHONY : help
 
 

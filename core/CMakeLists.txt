@@ -7,6 +7,7 @@ add_library(evb_core
   model.cc
   registry.cc
   reward_transform.cc
+  separation.cc
   serialize.cc
   standardizer.cc
   student_t.cc

@@ -1,1 +1,31 @@
-// placeholder: implementation in progress
+#include "core/reward_transform.h"
+
+#include <cmath>
+
+#include "core/check.h"
+#include "core/metrics.h"
+
+namespace evb {
+
+double RewardTransform::Apply(double omega) const {
+  return std::exp(-tau * (power == 1.0 ? omega : std::pow(omega, power)));
+}
+
+Vector RewardTransform::Apply(const Vector& omega) const {
+  if (power == 1.0) return (-tau * omega.array()).exp().matrix();
+  return (-tau * omega.array().pow(power)).exp().matrix();
+}
+
+double CalibrateTau(const Vector& held_out_omega, double q, double r_star, double power) {
+  EVB_THROW_UNLESS(q > 0 && q < 1, "calibration quantile must be in (0, 1), got " << q);
+  EVB_THROW_UNLESS(r_star > 0 && r_star < 1, "calibration reward must be in (0, 1), got " << r_star);
+  // exp(-tau * Omega_q^power) = r_star
+  const double omega_q = Quantile(held_out_omega, q);
+  const double denom = std::pow(omega_q, power);
+  EVB_THROW_UNLESS(denom > 0 && std::isfinite(denom),
+                   "cannot calibrate tau: the " << q << "-quantile of held-out Omega is " << omega_q
+                                                << "; give --tau instead");
+  return -std::log(r_star) / denom;
+}
+
+}  // namespace evb

@@ -19,8 +19,9 @@ class ByteWriter {
   void Put(T value) {
     static_assert(std::is_arithmetic_v<T>);
     static_assert(std::endian::native == std::endian::little, "EVB model files assume little-endian hosts");
-    const auto* p = reinterpret_cast<const uint8_t*>(&value);
-    bytes_.insert(bytes_.end(), p, p + sizeof(T));
+    const size_t at = bytes_.size();
+    bytes_.resize(at + sizeof(T));
+    std::memcpy(bytes_.data() + at, &value, sizeof(T));
   }
   void PutString(const std::string& s);
   void PutBytes(const std::vector<uint8_t>& b);

@@ -476,6 +476,30 @@ reward_transform.cc.s:
 	cd /work/main/build && $(MAKE) $(MAKESILENT) -f core/CMakeFiles/evb_core.dir/build.make core/CMakeFiles/evb_core.dir/reward_transform.cc.s
 .PHONY : reward_transform.cc.s
 
+separation.o: separation.cc.o
+.PHONY : separation.o
+
+# target to build an object file
+separation.cc.o:
+	cd /work/main/build && $(MAKE) $(MAKESILENT) -f core/CMakeFiles/evb_core.dir/build.make core/CMakeFiles/evb_core.dir/separation.cc.o
+.PHONY : separation.cc.o
+
+separation.i: separation.cc.i
+.PHONY : separation.i
+
+# target to preprocess a source file
+separation.cc.i:
+	cd /work/main/build && $(MAKE) $(MAKESILENT) -f core/CMakeFiles/evb_core.dir/build.make core/CMakeFiles/evb_core.dir/separation.cc.i
+.PHONY : separation.cc.i
+
+separation.s: separation.cc.s
+.PHONY : separation.s
+
+# target to generate assembly for a file
+separation.cc.s:
+	cd /work/main/build && $(MAKE) $(MAKESILENT) -f core/CMakeFiles/evb_core.dir/build.make core/CMakeFiles/evb_core.dir/separation.cc.s
+.PHONY : separation.cc.s
+
 serialize.o: serialize.cc.o
 .PHONY : serialize.o
 
@@ -600,6 +624,9 @@ help:
 	@echo "... reward_transform.o"
 	@echo "... reward_transform.i"
 	@echo "... reward_transform.s"
+	@echo "... separation.o"
+	@echo "... separation.i"
+	@echo "... separation.s"
 	@echo "... serialize.o"
 	@echo "... serialize.i"
 	@echo "... serialize.s"

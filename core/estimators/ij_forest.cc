@@ -1,1 +1,358 @@
-// placeholder: implementation in progress
+#include "core/estimators/ij_forest.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <string>
+#include <utility>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include "core/check.h"
+#include "core/metrics.h"
+#include "core/registry.h"
+
+namespace evb {
+
+namespace {
+
+constexpr uint32_t kFormatVersion = 1;
+constexpr int kMaxTrees = 100000;
+constexpr int kMaxMinLeaf = 1000000;
+constexpr int kMaxDepth = 1000;
+constexpr double kMaxSignal = 1000.0;
+constexpr int64_t kMaxRows = std::numeric_limits<int32_t>::max() / 2;
+
+// uniform in (0, 1] from the top 53 bits
+double UniformOpen(std::mt19937_64& rng) {
+  return (static_cast<double>(rng() >> 11) + 1.0) * 0x1.0p-53;
+}
+
+// one standard normal by Box-Muller (portable across standard libraries, unlike
+// std::normal_distribution)
+double StandardNormal(std::mt19937_64& rng) {
+  const double u1 = UniformOpen(rng);
+  const double u2 = UniformOpen(rng);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
+}
+
+// eq. 7 spirit: R = sum_k a_k cos(w_k . x + c_k) + eps, drawn from the master stream
+Vector SyntheticResponses(const RowMatrix& rows, double signal, std::mt19937_64& rng) {
+  const Eigen::Index n = rows.rows(), d = rows.cols();
+  const int k_terms = IjForest::kCosineTerms;
+  Matrix w(d, k_terms);
+  Vector c(k_terms), a(k_terms);
+  const double w_scale = 1.0 / std::sqrt(static_cast<double>(d));
+  const double a_scale = signal * std::sqrt(2.0 / k_terms);
+  for (int k = 0; k < k_terms; ++k) {
+    for (Eigen::Index j = 0; j < d; ++j) w(j, k) = w_scale * StandardNormal(rng);
+    c[k] = 2.0 * std::numbers::pi * UniformOpen(rng);
+    a[k] = a_scale * StandardNormal(rng);
+  }
+  // smooth part: cosines of random projections (var signal^2 for unit-variance projections)
+  const Matrix phase = (rows * w).rowwise() + c.transpose();
+  Vector y = phase.array().cos().matrix() * a;
+  // unit noise
+  for (Eigen::Index i = 0; i < n; ++i) y[i] += StandardNormal(rng);
+  return y;
+}
+
+// blocks of Score: the same partition for ComputeVariances, so both give the same bits
+template <typename Body>
+void ForEachBlock(Eigen::Index n, Eigen::Index block, const Body& body) {
+  if (n <= block) {
+    body(Eigen::Index{0}, n);
+    return;
+  }
+  const Eigen::Index blocks = (n + block - 1) / block;
+  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, blocks, 1),
+                    [&](const tbb::blocked_range<Eigen::Index>& r) {
+                      for (Eigen::Index b = r.begin(); b != r.end(); ++b) {
+                        const Eigen::Index begin = b * block;
+                        body(begin, std::min(block, n - begin));
+                      }
+                    });
+}
+
+// option ranges, shared by the constructor and Load
+void CheckOptions(const IjForestOptions& o) {
+  EVB_THROW_UNLESS(o.trees >= 2 && o.trees <= kMaxTrees,
+                   "--trees " << o.trees << " is out of range [2, " << kMaxTrees
+                              << "]: the jackknife needs at least two trees");
+  EVB_THROW_UNLESS(o.min_leaf >= 1 && o.min_leaf <= kMaxMinLeaf,
+                   "--min-leaf " << o.min_leaf << " is out of range [1, " << kMaxMinLeaf << "]");
+  EVB_THROW_UNLESS(o.max_features > 0.0 && o.max_features <= 1.0,
+                   "--max-features " << o.max_features
+                                     << " must be a fraction of the features in (0, 1]");
+  EVB_THROW_UNLESS(o.max_depth >= 0 && o.max_depth <= kMaxDepth,
+                   "--max-depth " << o.max_depth << " is out of range [0, " << kMaxDepth
+                                  << "] (0 = unlimited)");
+  EVB_THROW_UNLESS(o.signal >= 0.0 && o.signal <= kMaxSignal,
+                   "--signal " << o.signal << " is out of range [0, " << kMaxSignal << "]");
+}
+
+}  // namespace
+
+IjForest::IjForest(const IjForestOptions& options) : options_(options) { CheckOptions(options_); }
+
+TreeParams IjForest::MakeTreeParams(int d) const {
+  TreeParams p;
+  p.min_leaf = options_.min_leaf;
+  p.max_depth = options_.max_depth;
+  p.features_per_split =
+      std::clamp(static_cast<int>(std::lround(options_.max_features * d)), 1, d);
+  return p;
+}
+
+void IjForest::Fit(const RowMatrix& rows, uint64_t seed) {
+  const Eigen::Index n = rows.rows();
+  const Eigen::Index d = rows.cols();
+  EVB_THROW_UNLESS(d >= 1, "the ij forest needs rows with at least one column");
+  EVB_THROW_UNLESS(n >= 2 * static_cast<Eigen::Index>(options_.min_leaf),
+                   "the ij forest needs at least 2 * --min-leaf = " << 2 * options_.min_leaf
+                       << " rows for a tree to split, got " << n
+                       << "; give more rows or lower --min-leaf");
+  EVB_THROW_UNLESS(n <= kMaxRows, "the ij forest takes at most " << kMaxRows << " rows, got " << n);
+  EVB_THROW_UNLESS(rows.allFinite(), "the ij forest needs finite rows (NaN or inf in the input)");
+
+  const int b_trees = options_.trees;
+  const TreeParams params = MakeTreeParams(static_cast<int>(d));
+
+  // master stream: synthetic responses first, then one seed per tree (scheduling-independent)
+  std::mt19937_64 master(seed);
+  Vector y = SyntheticResponses(rows, options_.signal, master);
+  std::vector<uint64_t> tree_seeds(b_trees);
+  for (auto& s : tree_seeds) s = master();
+
+  // per tree: bootstrap counts N_bi (N draws with replacement), then the tree on those weights
+  std::vector<RegressionTree> trees(b_trees);
+  Matrix centred(n, b_trees);
+  tbb::parallel_for(tbb::blocked_range<int>(0, b_trees, 1), [&](const tbb::blocked_range<int>& r) {
+    std::vector<int32_t> counts(n);
+    for (int b = r.begin(); b != r.end(); ++b) {
+      std::mt19937_64 rng(tree_seeds[b]);
+      std::fill(counts.begin(), counts.end(), 0);
+      for (Eigen::Index draw = 0; draw < n; ++draw) ++counts[UniformBelow(rng, n)];
+      trees[b].Fit(rows, y, counts, params, rng);
+      for (Eigen::Index i = 0; i < n; ++i) centred(i, b) = counts[i] - 1.0;
+    }
+  });
+
+  seed_ = seed;
+  dim_ = static_cast<int>(d);
+  trees_ = std::move(trees);
+  centred_counts_ = std::move(centred);
+  responses_ = std::move(y);
+
+  // fit diagnostics: V_IJ-U on the training rows, fraction floored, median Omega
+  const Variances v = ComputeVariances(rows);
+  const Vector v_iju = v.v_ij - v.correction;
+  floor_fraction_ = static_cast<double>((v_iju.array() < kVarianceFloor).count()) / n;
+  train_omega_median_ = Quantile(v_iju.cwiseMax(kVarianceFloor).cwiseSqrt(), 0.5);
+}
+
+Eigen::Index IjForest::block_rows() const {
+  // keep the m x N GEMM output near kBlockScratchDoubles
+  const int64_t n = std::max<int64_t>(rows(), 1);
+  return static_cast<Eigen::Index>(std::clamp<int64_t>(kBlockScratchDoubles / n, 16, 1024));
+}
+
+void IjForest::BlockVariances(RowsRef rows, Eigen::Ref<Vector> v_ij,
+                              Eigen::Ref<Vector> correction) const {
+  const Eigen::Index m = rows.rows();
+  const int b_trees = trees();
+  const double n = static_cast<double>(centred_counts_.rows());
+  const double inv_b2 = 1.0 / (static_cast<double>(b_trees) * b_trees);
+
+  // tree walks: T_b(x), one column per tree (walks of one tree stay in cache)
+  Matrix p(m, b_trees);
+  for (int b = 0; b < b_trees; ++b) {
+    const RegressionTree& t = trees_[b];
+    for (Eigen::Index i = 0; i < m; ++i) p(i, b) = t.Predict(rows.row(i).data());
+  }
+  // centre over trees: T_b(x) - tbar(x)
+  const Vector tbar = p.rowwise().mean();
+  p.colwise() -= tbar;
+  // bias term: (N / B^2) sum_b (T_b - tbar)^2
+  correction = (n * inv_b2) * p.rowwise().squaredNorm();
+  // eq. 11: V_IJ = sum_i ((1/B) sum_b (N_bi - 1)(T_b - tbar))^2, one GEMM with the counts
+  Matrix z(m, centred_counts_.rows());
+  z.noalias() = p * centred_counts_.transpose();
+  v_ij = inv_b2 * z.rowwise().squaredNorm();
+}
+
+void IjForest::ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const {
+  const Eigen::Index m = rows.rows();
+  Vector v_ij(m), correction(m);
+  BlockVariances(rows, v_ij, correction);
+  // V_IJ-U, floored, then Omega = sqrt
+  omega = (v_ij - correction).cwiseMax(kVarianceFloor).cwiseSqrt();
+}
+
+IjForest::Variances IjForest::ComputeVariances(RowsRef rows) const {
+  EVB_THROW_UNLESS(dim_ > 0, "estimator ij is not fitted");
+  EVB_THROW_UNLESS(rows.cols() == dim_, "rows have " << rows.cols()
+                                                     << " columns but the ij model expects " << dim_);
+  Variances v{Vector(rows.rows()), Vector(rows.rows())};
+  ForEachBlock(rows.rows(), block_rows(), [&](Eigen::Index begin, Eigen::Index len) {
+    BlockVariances(rows.middleRows(begin, len), v.v_ij.segment(begin, len),
+                   v.correction.segment(begin, len));
+  });
+  return v;
+}
+
+Matrix IjForest::TreePredictions(RowsRef rows) const {
+  EVB_THROW_UNLESS(dim_ > 0, "estimator ij is not fitted");
+  EVB_THROW_UNLESS(rows.cols() == dim_, "rows have " << rows.cols()
+                                                     << " columns but the ij model expects " << dim_);
+  Matrix p(rows.rows(), trees());
+  for (int b = 0; b < trees(); ++b)
+    for (Eigen::Index i = 0; i < rows.rows(); ++i) p(i, b) = trees_[b].Predict(rows.row(i).data());
+  return p;
+}
+
+Eigen::MatrixXi IjForest::InBagCounts() const {
+  return (centred_counts_.array() + 1.0).round().cast<int>().matrix();
+}
+
+int64_t IjForest::cache_bytes() const {
+  int64_t bytes = static_cast<int64_t>(centred_counts_.size()) * static_cast<int64_t>(sizeof(double));
+  for (const auto& t : trees_) bytes += t.bytes();
+  return bytes;
+}
+
+void IjForest::Save(ByteWriter& out) const {
+  EVB_THROW_UNLESS(dim_ > 0, "estimator ij is not fitted; nothing to save");
+  out.Put<uint32_t>(kFormatVersion);
+  out.Put<int32_t>(options_.trees);
+  out.Put<int32_t>(options_.min_leaf);
+  out.Put<double>(options_.max_features);
+  out.Put<int32_t>(options_.max_depth);
+  out.Put<double>(options_.signal);
+  out.Put<uint64_t>(seed_);
+  out.Put<int32_t>(dim_);
+  out.PutVector(responses_);
+  // counts as integers N_bi (exact, half the size of the centred doubles), tree by tree
+  const Eigen::MatrixXi counts = InBagCounts();
+  out.PutInts(std::vector<int32_t>(counts.data(), counts.data() + counts.size()));
+  for (const auto& t : trees_) t.Save(out);
+  out.Put<double>(floor_fraction_);
+  out.Put<double>(train_omega_median_);
+}
+
+void IjForest::Load(ByteReader& in) {
+  const auto version = in.Get<uint32_t>();
+  if (version != kFormatVersion) {
+    throw FormatError("ij model payload version " + std::to_string(version) + ", expected " +
+                      std::to_string(kFormatVersion));
+  }
+  IjForestOptions o;
+  o.trees = in.Get<int32_t>();
+  o.min_leaf = in.Get<int32_t>();
+  o.max_features = in.Get<double>();
+  o.max_depth = in.Get<int32_t>();
+  o.signal = in.Get<double>();
+  try {
+    CheckOptions(o);
+  } catch (const InputError& e) {
+    throw FormatError(std::string("corrupt ij model: ") + e.what());
+  }
+  const auto seed = in.Get<uint64_t>();
+  const auto d = in.Get<int32_t>();
+  if (d < 1) throw FormatError("corrupt ij model: dimension " + std::to_string(d));
+  Vector y = in.GetVector();
+  const auto n = static_cast<int64_t>(y.size());
+  if (n < 2 * static_cast<int64_t>(o.min_leaf) || n > kMaxRows || !y.allFinite()) {
+    throw FormatError("corrupt ij model: " + std::to_string(n) + " training responses for min leaf " +
+                      std::to_string(o.min_leaf) + " (or non-finite)");
+  }
+  // counts: N x B, non-negative, each tree's column summing to N (a bootstrap of N draws)
+  const std::vector<int32_t> counts = in.GetInts();
+  if (static_cast<int64_t>(counts.size()) != n * o.trees) {
+    throw FormatError("corrupt ij model: " + std::to_string(counts.size()) + " in-bag counts for " +
+                      std::to_string(n) + " rows x " + std::to_string(o.trees) + " trees");
+  }
+  Matrix centred(n, o.trees);
+  for (int b = 0; b < o.trees; ++b) {
+    int64_t sum = 0;
+    for (int64_t i = 0; i < n; ++i) {
+      const int32_t c = counts[b * n + i];
+      if (c < 0 || c > n) throw FormatError("corrupt ij model: in-bag count " + std::to_string(c));
+      sum += c;
+      centred(i, b) = c - 1.0;
+    }
+    if (sum != n) {
+      throw FormatError("corrupt ij model: tree " + std::to_string(b) + " in-bag counts sum to " +
+                        std::to_string(sum) + ", not N = " + std::to_string(n));
+    }
+  }
+  std::vector<RegressionTree> trees(o.trees);
+  for (auto& t : trees) t.Load(in, d);
+  const auto floor_fraction = in.Get<double>();
+  const auto omega_median = in.Get<double>();
+  if (!(floor_fraction >= 0.0 && floor_fraction <= 1.0) || !std::isfinite(omega_median)) {
+    throw FormatError("corrupt ij model: floor fraction " + std::to_string(floor_fraction));
+  }
+  // commit only once everything is valid
+  options_ = o;
+  seed_ = seed;
+  dim_ = d;
+  trees_ = std::move(trees);
+  centred_counts_ = std::move(centred);
+  responses_ = std::move(y);
+  floor_fraction_ = floor_fraction;
+  train_omega_median_ = omega_median;
+}
+
+Description IjForest::Describe() const {
+  Description desc;
+  desc.emplace_back("estimator", std::string(kKind));
+  desc.emplace_back("trees", int64_t{options_.trees});
+  desc.emplace_back("min_leaf", int64_t{options_.min_leaf});
+  desc.emplace_back("max_features", options_.max_features);
+  desc.emplace_back("max_depth", int64_t{options_.max_depth});
+  desc.emplace_back("signal", options_.signal);
+  if (dim_ == 0) {
+    desc.emplace_back("fitted", std::string("no"));
+    return desc;
+  }
+  int64_t nodes = 0, leaves = 0;
+  int deepest = 0;
+  for (const auto& t : trees_) {
+    nodes += t.nodes();
+    leaves += t.leaves();
+    deepest = std::max(deepest, t.depth());
+  }
+  desc.emplace_back("features_per_split", int64_t{MakeTreeParams(dim_).features_per_split});
+  desc.emplace_back("seed", static_cast<int64_t>(seed_));
+  desc.emplace_back("rows", rows());
+  desc.emplace_back("dim", int64_t{dim_});
+  desc.emplace_back("nodes", nodes);
+  desc.emplace_back("mean_leaves_per_tree", static_cast<double>(leaves) / trees());
+  desc.emplace_back("deepest_tree", int64_t{deepest});
+  desc.emplace_back("floor_fraction", floor_fraction_);
+  desc.emplace_back("train_omega_median", train_omega_median_);
+  desc.emplace_back("cache_bytes", cache_bytes());
+  desc.emplace_back("block_rows", static_cast<int64_t>(block_rows()));
+  return desc;
+}
+
+std::unique_ptr<SupportEstimator> IjForest::CloneUnfitted() const {
+  return std::make_unique<IjForest>(options_);
+}
+
+std::unique_ptr<SupportEstimator> MakeIjForest(const EstimatorOptions& options) {
+  const IjForestOptions defaults;
+  IjForestOptions o;
+  o.trees = static_cast<int>(options.GetInt("trees", defaults.trees, 2, kMaxTrees));
+  o.min_leaf = static_cast<int>(options.GetInt("min-leaf", defaults.min_leaf, 1, kMaxMinLeaf));
+  o.max_features = options.GetDouble("max-features", defaults.max_features, 0.0, 1.0);
+  o.max_depth = static_cast<int>(options.GetInt("max-depth", defaults.max_depth, 0, kMaxDepth));
+  o.signal = options.GetDouble("signal", defaults.signal, 0.0, kMaxSignal);
+  return std::make_unique<IjForest>(o);
+}
+
+}  // namespace evb

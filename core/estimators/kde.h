@@ -1,0 +1,196 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/estimator.h"
+#include "core/serialize.h"
+#include "core/types.h"
+
+namespace evb {
+
+/// Bandwidth rule of the kde estimator (--bandwidth).
+enum class KdeBandwidth : int32_t {
+  kFixed = 0,      ///< a number: the same h in every projected dimension
+  kScott = 1,      ///< h_j = sigma_j N^(-1/(k+4))
+  kSilverman = 2,  ///< h_j = sigma_j (4 / ((k+2) N))^(1/(k+4))
+  kCv = 3,         ///< leave-one-out log-likelihood over Kde::kCvGrid multipliers of Scott's h
+};
+
+/// Kernel-sum path of the kde estimator (--kde-method).
+enum class KdeMethod : int32_t {
+  kAuto = 0,    ///< kKdTree for k <= Kde::kKdTreeMaxDim, else kBrute (measured crossover)
+  kKdTree = 1,  ///< nanoflann radius search, kernel sum truncated at radius r (error <= tol)
+  kBrute = 2,   ///< blocked GEMM for the squared distances, then exp and row sums (no truncation)
+  kExact = 3,   ///< direct double loop without truncation (reference for tests)
+};
+
+/// Options of the kde estimator, parsed from --pca, --pca-variance, --whiten, --bandwidth,
+/// --kde-method, --tol. Defaults are the measured best on the bundled expert data
+/// (docs/estimators.md).
+struct KdeOptions {
+  /// Kept principal components; 0 = no projection (all d dimensions as they are).
+  int pca = 0;
+  /// If > 0: keep the smallest k whose components explain this variance fraction (in (0, 1]).
+  double pca_variance = 0.0;
+  /// Divide each projected component by its standard deviation.
+  bool whiten = false;
+  /// Bandwidth rule, and h for KdeBandwidth::kFixed (in projected, possibly whitened units).
+  KdeBandwidth bandwidth = KdeBandwidth::kCv;
+  double fixed_bandwidth = 0.0;
+  /// Kernel-sum path used for scoring (and for the fit-time sums).
+  KdeMethod method = KdeMethod::kAuto;
+  /// Truncation tolerance: absolute error bound of the (1/N) kernel sum, and the floor density.
+  double tol = 1e-8;
+
+  /// Reads the options above from command-line options; throws InputError naming the option.
+  static KdeOptions Parse(const EstimatorOptions& options);
+  /// The bandwidth as written on the command line ("scott", "silverman", "cv" or the number).
+  std::string BandwidthName() const;
+};
+
+/// Name of a kernel-sum path ("auto", "kdtree", "brute", "exact").
+std::string KdeMethodName(KdeMethod method);
+
+/// PCA + Gaussian kernel density support estimator (method.md section 4, paper 3.3).
+///
+/// z(x) = ((x - mean) V) / s: the k leading principal components V of the (standardised) expert
+/// rows, s their standard deviations when whitening (else 1). With u = z / h (h_j the bandwidth
+/// of component j) and the unnormalised kernel sum S(u) = (1/N) sum_i exp(-|u - u_i|^2 / 2),
+///   f(z) = (2 pi)^(-k/2) (prod_j h_j)^(-1) S(u),
+///   Omega(x) = max(0, log S_ref - log max(S(u(x)), tol)),
+/// S_ref the largest S over the expert rows and tol the floor (so 0 <= Omega <= log(S_ref/tol)).
+/// The KD-tree path neglects points with |u - u_i|^2 >= r^2 = 2 log(1/tol); each contributes at
+/// most exp(-r^2/2) = tol to the (1/N) sum, so |S_kdtree - S| <= tol.
+///
+/// Threading: Fit and Load are not thread-safe; every const method (Score, Density, Project, ...)
+/// is safe for concurrent callers (nanoflann queries are const and use per-call result sets).
+class Kde : public SupportEstimator {
+ public:
+  /// Smallest number of expert rows Fit accepts.
+  static constexpr int kMinRows = 3;
+  /// Auto path: KD-tree for k <= kKdTreeMaxDim, brute force above (measured crossover).
+  static constexpr int kKdTreeMaxDim = 4;
+  /// Components whose variance is below kMinVarianceRatio * (largest variance) are degenerate.
+  static constexpr double kMinVarianceRatio = 1e-12;
+  /// CV multipliers of Scott's h: 2^(t/4), t = -16..4 (1/16 to 2, 21 values, log-spaced).
+  static constexpr int kCvGridMin = -16;
+  static constexpr int kCvGridMax = 4;
+  /// Model payload version written by Save.
+  static constexpr uint32_t kPayloadVersion = 1;
+
+  explicit Kde(KdeOptions options = {});
+  ~Kde() override;
+  Kde(const Kde&) = delete;
+  Kde& operator=(const Kde&) = delete;
+
+  std::string kind() const override { return "kde"; }
+  void Fit(const RowMatrix& rows, uint64_t seed) override;
+  int dim() const override { return dim_; }
+  void Save(ByteWriter& out) const override;
+  void Load(ByteReader& in) override;
+  Description Describe() const override;
+  std::unique_ptr<SupportEstimator> CloneUnfitted() const override;
+
+  /// The CV grid of multipliers of Scott's h, in order.
+  static std::vector<double> CvGrid();
+
+  /// Projection z(x) (rows x k), in the units the bandwidth h is given in.
+  RowMatrix Project(RowsRef rows) const;
+  /// Density f(z(x)) of the projected rows (no floor; the resolved path, so within the error
+  /// bound of the exact value).
+  Vector Density(RowsRef rows) const;
+  /// Density f(z) at already projected points (rows x k), e.g. a plotting grid.
+  Vector DensityAtProjected(RowsRef z) const;
+  /// Exact 1-D marginal density of component j at the values t (Fig. 10: the first PC).
+  Vector MarginalDensity(int component, const Vector& t) const;
+  /// Unnormalised kernel sums S(u(x)) of input rows by the given path (kAuto = the resolved one).
+  Vector KernelSums(RowsRef rows, KdeMethod method) const;
+
+  const KdeOptions& options() const { return options_; }
+  /// Number of expert rows N and kept components k.
+  int rows() const { return static_cast<int>(scaled_.rows()); }
+  int components() const { return static_cast<int>(scaled_.cols()); }
+  /// Centre (d), components (d x k; identity columns without projection), whitening scales (k).
+  const Vector& center() const { return center_; }
+  const Matrix& basis() const { return basis_; }
+  const Vector& whiten_scale() const { return whiten_scale_; }
+  /// Sample variances of all d principal components (or of the d columns without projection),
+  /// sorted descending for PCA.
+  const Vector& component_variance() const { return component_variance_; }
+  /// Fraction of the total variance explained by the k kept components.
+  double explained_variance() const;
+  /// Bandwidth h_j per projected dimension (k).
+  const Vector& bandwidths() const { return bandwidth_; }
+  /// Sample std of each projected dimension (k), the sigma of Scott's and Silverman's rules.
+  const Vector& projected_std() const { return projected_std_; }
+  /// CV: the chosen multiplier of Scott's h (1 otherwise) and the mean LOO log-likelihood per
+  /// grid multiplier (empty unless --bandwidth cv).
+  double cv_multiplier() const { return cv_multiplier_; }
+  const std::vector<double>& cv_scores() const { return cv_scores_; }
+  /// Reference kernel sum S_ref (largest over the expert rows) and the expert row attaining it.
+  double ref_sum() const { return ref_sum_; }
+  int ref_row() const { return ref_row_; }
+  /// log f_ref = log S_ref + log of the normalising constant.
+  double log_f_ref() const;
+  /// log of the normalising constant (2 pi)^(-k/2) / prod_j h_j.
+  double log_norm() const { return log_norm_; }
+  /// Truncation radius r in units of h (r^2 = 2 log(1/tol)).
+  double radius() const;
+  /// Bound on |S_path - S_exact| for the resolved path (tol for the KD-tree, 0 otherwise: only
+  /// rounding); the floor is tol for every path.
+  double error_bound() const;
+  /// Largest possible Omega, log(S_ref / tol).
+  double omega_max() const;
+  /// The resolved kernel-sum path (never kAuto once fitted).
+  KdeMethod method_used() const { return method_used_; }
+  /// Bytes held for scoring: scaled rows, their norms, the projection and the KD-tree.
+  int64_t cache_bytes() const;
+
+  Eigen::Index block_rows() const override { return 256; }
+
+ protected:
+  void ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const override;
+
+ private:
+  struct Tree;
+
+  // kernel sums of scaled queries against scaled_ref with the kernel exp(-0.5 * inv_m2 * d2)
+  static void SumsFor(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tree* tree,
+                      RowsRef queries, double inv_m2, double radius2, KdeMethod method,
+                      Eigen::Ref<Vector> sums);
+  // kernel sums of every expert row (parallel over fixed blocks, deterministic)
+  static Vector SumsAtRows(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tree* tree,
+                           double inv_m2, double radius2, KdeMethod method);
+  static std::unique_ptr<Tree> BuildTree(const RowMatrix& scaled);
+  RowMatrix ScaledProject(RowsRef rows) const;
+  static KdeMethod Resolve(KdeMethod method, Eigen::Index k);
+  // rebuilds projection, norms and tree from the stored parameters (Fit and Load)
+  void BuildCaches();
+  void Reset();
+
+  KdeOptions options_;
+  int dim_ = 0;
+  Vector center_;
+  Matrix basis_;
+  Vector whiten_scale_;
+  Vector component_variance_;
+  Vector projected_std_;
+  Vector bandwidth_;
+  double cv_multiplier_ = 1.0;
+  std::vector<double> cv_scores_;
+  RowMatrix scaled_;
+  double ref_sum_ = 0.0;
+  int ref_row_ = -1;
+  KdeMethod method_used_ = KdeMethod::kAuto;
+  // caches rebuilt from the above
+  Matrix projection_;  // d x k: basis / (whiten scale * h)
+  Vector shift_;       // k: center projected and scaled
+  Vector norms_;       // N: |u_i|^2
+  double log_norm_ = 0.0;
+  std::unique_ptr<Tree> tree_;
+};
+
+}  // namespace evb

@@ -1,0 +1,13 @@
+#pragma once
+
+#include <ostream>
+
+namespace evb::tools {
+
+/// The command-line tools, callable in-process (the tests run them this way). Each returns the
+/// process exit code: 0 success, 2 bad input or options (message on err), 1 internal error.
+int RunRewardFit(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
+int RunRewardScore(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
+int RunSupportEval(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
+
+}  // namespace evb::tools

@@ -1,0 +1,5 @@
+#include <iostream>
+
+#include "tools/commands.h"
+
+int main(int argc, char** argv) { return evb::tools::RunRewardFit(argc, argv, std::cout, std::cerr); }
