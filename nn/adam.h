@@ -35,12 +35,15 @@ class Adam {
   /// Clears the moments and the step count (options are kept).
   void Reset();
 
+  /// The hyper-parameters in use.
   const AdamOptions& options() const { return options_; }
   /// Changes the step size for the following steps (schedules); must be > 0 and finite.
   void set_learning_rate(double learning_rate);
   /// Number of Step calls since construction or Reset.
   int64_t steps() const { return steps_; }
+  /// Length of the parameter vector this optimiser updates.
   Eigen::Index num_params() const { return m_.size(); }
+  /// The moment estimates m and v (uncorrected).
   const Vector& first_moment() const { return m_; }
   const Vector& second_moment() const { return v_; }
 

@@ -68,11 +68,17 @@ class Mlp {
   /// 0.01 policy output, 1.0 value output).
   void InitializeNormc(uint64_t seed, double scale, double output_scale);
 
+  /// Number of dense layers (0 for an empty network).
   int num_layers() const { return static_cast<int>(activations_.size()); }
+  /// Input width sizes().front() (0 when empty).
   int input_dim() const { return sizes_.empty() ? 0 : sizes_.front(); }
+  /// Output width sizes().back() (0 when empty).
   int output_dim() const { return sizes_.empty() ? 0 : sizes_.back(); }
+  /// {input, hidden..., output}.
   const std::vector<int>& sizes() const { return sizes_; }
+  /// One activation per layer.
   const std::vector<Activation>& activations() const { return activations_; }
+  /// Slope of every kLeakyRelu layer.
   double leaky_slope() const { return leaky_slope_; }
   /// Total parameter count (length of params()).
   Eigen::Index num_params() const { return params_.size(); }

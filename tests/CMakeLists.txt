@@ -24,3 +24,6 @@ evb_add_test(red_test core/estimators/red_test.cc)
 evb_add_test(mlp_test nn/mlp_test.cc)
 evb_add_test(separation_test core/separation_test.cc)
 evb_add_test(fit_test core/fit_test.cc)
+
+evb_add_test(reward_tools_test tools/reward_tools_test.cc)
+target_link_libraries(reward_tools_test PRIVATE evb::tools)

@@ -20,6 +20,7 @@ namespace evb {
 namespace {
 
 constexpr uint32_t kFormatVersion = 1;
+constexpr const char* kVarianceNames[] = {"iju", "ij"};
 constexpr int kMaxTrees = 100000;
 constexpr int kMaxMinLeaf = 1000000;
 constexpr int kMaxDepth = 1000;
@@ -92,6 +93,8 @@ void CheckOptions(const IjForestOptions& o) {
                                   << "] (0 = unlimited)");
   EVB_THROW_UNLESS(o.signal >= 0.0 && o.signal <= kMaxSignal,
                    "--signal " << o.signal << " is out of range [0, " << kMaxSignal << "]");
+  EVB_THROW_UNLESS(o.variance == IjVariance::kCorrected || o.variance == IjVariance::kRaw,
+                   "--variance must be iju or ij");
 }
 
 }  // namespace
@@ -145,20 +148,24 @@ void IjForest::Fit(const RowMatrix& rows, uint64_t seed) {
   dim_ = static_cast<int>(d);
   trees_ = std::move(trees);
   centred_counts_ = std::move(centred);
+  count_gram_ = CountGram(centred_counts_);
   responses_ = std::move(y);
 
-  // fit diagnostics: V_IJ-U on the training rows, fraction floored, median Omega
-  const Variances v = ComputeVariances(rows);
-  const Vector v_iju = v.v_ij - v.correction;
-  floor_fraction_ = static_cast<double>((v_iju.array() < kVarianceFloor).count()) / n;
-  train_omega_median_ = Quantile(v_iju.cwiseMax(kVarianceFloor).cwiseSqrt(), 0.5);
+  // fit diagnostics: the scored variance on the training rows, fraction floored, median Omega
+  const Vector omega2 = ScoredVariance(ComputeVariances(rows));
+  floor_fraction_ = static_cast<double>((omega2.array() < kVarianceFloor).count()) / n;
+  train_omega_median_ = Quantile(omega2.cwiseMax(kVarianceFloor).cwiseSqrt(), 0.5);
 }
 
-Eigen::Index IjForest::block_rows() const {
-  // keep the m x N GEMM output near kBlockScratchDoubles
-  const int64_t n = std::max<int64_t>(rows(), 1);
-  return static_cast<Eigen::Index>(std::clamp<int64_t>(kBlockScratchDoubles / n, 16, 1024));
+Matrix IjForest::CountGram(const Matrix& centred_counts) {
+  // Q = C^T C (B x B), C the centred N x B in-bag counts
+  Matrix q = Matrix::Zero(centred_counts.cols(), centred_counts.cols());
+  q.selfadjointView<Eigen::Lower>().rankUpdate(centred_counts.transpose());
+  q.triangularView<Eigen::StrictlyUpper>() = q.transpose();
+  return q;
 }
+
+Eigen::Index IjForest::block_rows() const { return kBlockRows; }
 
 void IjForest::BlockVariances(RowsRef rows, Eigen::Ref<Vector> v_ij,
                               Eigen::Ref<Vector> correction) const {
@@ -178,18 +185,28 @@ void IjForest::BlockVariances(RowsRef rows, Eigen::Ref<Vector> v_ij,
   p.colwise() -= tbar;
   // bias term: (N / B^2) sum_b (T_b - tbar)^2
   correction = (n * inv_b2) * p.rowwise().squaredNorm();
-  // eq. 11: V_IJ = sum_i ((1/B) sum_b (N_bi - 1)(T_b - tbar))^2, one GEMM with the counts
-  Matrix z(m, centred_counts_.rows());
-  z.noalias() = p * centred_counts_.transpose();
-  v_ij = inv_b2 * z.rowwise().squaredNorm();
+  // eq. 11: V_IJ = sum_i ((1/B) sum_b (N_bi - 1)(T_b - tbar))^2 = p^T (C^T C) p / B^2: the
+  // N x B GEMM contracted once at fit into the B x B count Gram, so a block costs m B^2
+  Matrix pq(m, b_trees);
+  pq.noalias() = p * count_gram_;
+  v_ij = inv_b2 * pq.cwiseProduct(p).rowwise().sum();
 }
 
 void IjForest::ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const {
   const Eigen::Index m = rows.rows();
   Vector v_ij(m), correction(m);
   BlockVariances(rows, v_ij, correction);
-  // V_IJ-U, floored, then Omega = sqrt
-  omega = (v_ij - correction).cwiseMax(kVarianceFloor).cwiseSqrt();
+  // V_IJ-U (or V_IJ), floored, then Omega = sqrt
+  if (options_.variance == IjVariance::kCorrected) {
+    omega = (v_ij - correction).cwiseMax(kVarianceFloor).cwiseSqrt();
+  } else {
+    omega = v_ij.cwiseMax(kVarianceFloor).cwiseSqrt();
+  }
+}
+
+Vector IjForest::ScoredVariance(const Variances& v) const {
+  if (options_.variance == IjVariance::kCorrected) return v.v_ij - v.correction;
+  return v.v_ij;
 }
 
 IjForest::Variances IjForest::ComputeVariances(RowsRef rows) const {
@@ -219,7 +236,8 @@ Eigen::MatrixXi IjForest::InBagCounts() const {
 }
 
 int64_t IjForest::cache_bytes() const {
-  int64_t bytes = static_cast<int64_t>(centred_counts_.size()) * static_cast<int64_t>(sizeof(double));
+  int64_t bytes = static_cast<int64_t>(centred_counts_.size() + count_gram_.size()) *
+                  static_cast<int64_t>(sizeof(double));
   for (const auto& t : trees_) bytes += t.bytes();
   return bytes;
 }
@@ -232,6 +250,7 @@ void IjForest::Save(ByteWriter& out) const {
   out.Put<double>(options_.max_features);
   out.Put<int32_t>(options_.max_depth);
   out.Put<double>(options_.signal);
+  out.Put<int32_t>(static_cast<int32_t>(options_.variance));
   out.Put<uint64_t>(seed_);
   out.Put<int32_t>(dim_);
   out.PutVector(responses_);
@@ -255,6 +274,7 @@ void IjForest::Load(ByteReader& in) {
   o.max_features = in.Get<double>();
   o.max_depth = in.Get<int32_t>();
   o.signal = in.Get<double>();
+  o.variance = static_cast<IjVariance>(in.Get<int32_t>());
   try {
     CheckOptions(o);
   } catch (const InputError& e) {
@@ -302,6 +322,7 @@ void IjForest::Load(ByteReader& in) {
   dim_ = d;
   trees_ = std::move(trees);
   centred_counts_ = std::move(centred);
+  count_gram_ = CountGram(centred_counts_);
   responses_ = std::move(y);
   floor_fraction_ = floor_fraction;
   train_omega_median_ = omega_median;
@@ -315,6 +336,7 @@ Description IjForest::Describe() const {
   desc.emplace_back("max_features", options_.max_features);
   desc.emplace_back("max_depth", int64_t{options_.max_depth});
   desc.emplace_back("signal", options_.signal);
+  desc.emplace_back("variance", std::string(kVarianceNames[static_cast<int>(options_.variance)]));
   if (dim_ == 0) {
     desc.emplace_back("fitted", std::string("no"));
     return desc;
@@ -352,6 +374,10 @@ std::unique_ptr<SupportEstimator> MakeIjForest(const EstimatorOptions& options) 
   o.max_features = options.GetDouble("max-features", defaults.max_features, 0.0, 1.0);
   o.max_depth = static_cast<int>(options.GetInt("max-depth", defaults.max_depth, 0, kMaxDepth));
   o.signal = options.GetDouble("signal", defaults.signal, 0.0, kMaxSignal);
+  o.variance = options.GetChoice("variance", kVarianceNames[static_cast<int>(defaults.variance)],
+                                 {kVarianceNames[0], kVarianceNames[1]}) == kVarianceNames[0]
+                   ? IjVariance::kCorrected
+                   : IjVariance::kRaw;
   return std::make_unique<IjForest>(o);
 }
 

@@ -10,19 +10,34 @@
 
 namespace evb {
 
+/// Which variance Omega is the square root of.
+enum class IjVariance : int32_t {
+  /// V_IJ-U, the Monte Carlo bias-corrected estimate (method.md; the default).
+  kCorrected = 0,
+  /// V_IJ of eq. 11 as the paper writes it, without the correction.
+  kRaw = 1,
+};
+
 /// Options of the infinitesimal-jackknife forest (command line: --trees, --min-leaf,
-/// --max-features, --max-depth, --signal).
+/// --max-features, --max-depth, --signal, --variance iju|ij).
 struct IjForestOptions {
   /// B, the number of bootstrap trees (>= 2).
   int trees = 200;
   /// Smallest leaf, in bootstrap draws (duplicates counted).
   int min_leaf = 5;
   /// Fraction of the d features tried per split, in (0, 1]; round(fraction * d), at least 1.
-  double max_features = 1.0 / 3.0;
+  /// 0.15 (2 of Hopper's 14): few features per split decorrelate the trees, and their
+  /// disagreement is what sees joint support (Hopper AUC 0.95 for V_IJ at 0.15, 0.93 at 1/3,
+  /// 0.78 at 1).
+  double max_features = 0.15;
   /// Deepest tree level (root = 0); 0 = unlimited.
   int max_depth = 0;
-  /// Standard deviation of the random smooth part of the synthetic response (noise sd is 1).
-  double signal = 1.0;
+  /// Standard deviation of the random smooth part of the synthetic response (noise sd is 1);
+  /// 3 because trees that disagree on a smooth function extrapolate differently off support
+  /// (Hopper AUC for V_IJ: 0.82 at 0, 0.89 at 1, 0.95 at 3).
+  double signal = 3.0;
+  /// --variance iju (V_IJ-U, default) or ij (raw V_IJ).
+  IjVariance variance = IjVariance::kCorrected;
 };
 
 /// Support score from the infinitesimal-jackknife variance of a random forest (paper 3.2.2,
@@ -36,13 +51,18 @@ struct IjForestOptions {
 /// predictions and tbar(x) their mean,
 ///   V_IJ(x)   = sum_i ( (1/B) sum_b (N_bi - 1) (T_b(x) - tbar(x)) )^2           (eq. 11)
 ///   V_IJ-U(x) = V_IJ(x) - (N / B^2) sum_b (T_b(x) - tbar(x))^2                   (bias-corrected)
-///   Omega(x)  = sqrt(max(V_IJ-U(x), kVarianceFloor)).
+///   Omega(x)  = sqrt(max(V_IJ-U(x), kVarianceFloor))    (--variance iju, the default)
+///   Omega(x)  = sqrt(max(V_IJ(x), kVarianceFloor))      (--variance ij).
 /// Negative V_IJ-U (Monte Carlo noise of a finite B) is floored and the fraction of training
-/// rows floored at fit time is reported by Describe.
+/// rows floored at fit time is reported by Describe. With B << N the raw V_IJ is dominated by
+/// its Monte Carlo term (N/B) var_b T_b(x), the trees' disagreement, which is what separates
+/// joint state-action support on the bundled Hopper data; V_IJ-U removes exactly that term
+/// (see docs/estimators.md).
 ///
-/// Cached for scoring: the flat tree arrays and the centred N x B count matrix (N_bi - 1). A
-/// block of m rows costs m B tree walks, one (m x B) x (B x N) GEMM and row norms: O(m B N)
-/// flops and m N doubles of scratch per block (block_rows keeps that near 8 MB).
+/// Cached for scoring: the flat tree arrays, the centred N x B count matrix C = (N_bi - 1) and
+/// its B x B Gram C^T C. Since V_IJ = p^T C^T C p / B^2 (p the centred tree predictions), a
+/// block of m rows costs m B tree walks and one (m x B) x (B x B) GEMM: O(m B^2) flops instead
+/// of the O(m B N) of the N x B product, and m B doubles of scratch.
 ///
 /// Threading: Fit and Load are not thread-safe; Score, ScoreBlock and every const method are.
 class IjForest : public SupportEstimator {
@@ -53,8 +73,8 @@ class IjForest : public SupportEstimator {
   static constexpr double kVarianceFloor = 1e-12;
   /// Number of random cosines in the synthetic response.
   static constexpr int kCosineTerms = 8;
-  /// Target scratch per scoring block, in doubles (block_rows * N).
-  static constexpr int64_t kBlockScratchDoubles = int64_t{1} << 20;
+  /// Rows per scoring block.
+  static constexpr Eigen::Index kBlockRows = 256;
 
   /// Throws InputError naming the option when an option is out of range.
   explicit IjForest(const IjForestOptions& options = {});
@@ -80,6 +100,9 @@ class IjForest : public SupportEstimator {
 
   /// V_IJ and its correction for a batch (same kernel as ScoreBlock, serial).
   Variances ComputeVariances(RowsRef rows) const;
+  /// The variance Omega^2 is taken from before the floor: V_IJ - correction (--variance iju) or
+  /// V_IJ (--variance ij).
+  Vector ScoredVariance(const Variances& v) const;
   /// Tree predictions T_b(x), rows x B.
   Matrix TreePredictions(RowsRef rows) const;
   /// In-bag counts N_bi, N x B (recovered exactly from the cached centred matrix).
@@ -97,7 +120,7 @@ class IjForest : public SupportEstimator {
   const Matrix& centred_counts() const { return centred_counts_; }
   /// The synthetic training responses R_i the trees were grown on.
   const Vector& responses() const { return responses_; }
-  /// Fraction of training rows whose V_IJ-U was floored at fit time.
+  /// Fraction of training rows whose scored variance (V_IJ-U or V_IJ) was floored at fit time.
   double floor_fraction() const { return floor_fraction_; }
   /// Bytes of the scoring cache (tree arrays and the count matrix).
   int64_t cache_bytes() const;
@@ -109,12 +132,14 @@ class IjForest : public SupportEstimator {
   TreeParams MakeTreeParams(int d) const;
   // eq. 11 on one block: fills v_ij and correction (rows.rows() entries each)
   void BlockVariances(RowsRef rows, Eigen::Ref<Vector> v_ij, Eigen::Ref<Vector> correction) const;
+  static Matrix CountGram(const Matrix& centred_counts);
 
   IjForestOptions options_;
   uint64_t seed_ = 0;
   int dim_ = 0;
   std::vector<RegressionTree> trees_;
   Matrix centred_counts_;
+  Matrix count_gram_;  // C^T C, derived from centred_counts_ at fit and load (not stored)
   Vector responses_;
   double floor_fraction_ = 0.0;
   double train_omega_median_ = 0.0;

@@ -24,6 +24,8 @@ constexpr const char* kKind = "kde";
 constexpr Eigen::Index kFitBlockRows = 256;
 // reference rows per GEMM chunk of the brute path (keeps the distance block in cache)
 constexpr Eigen::Index kBruteChunk = 512;
+// exponents below this are clamped (exp(-700) ~ 1e-304 is normal; exp(-709.4) is subnormal)
+constexpr double kMinExponent = -700.0;
 // nanoflann leaf size (measured: 16 to 32 are equally fast for k <= 8)
 constexpr size_t kLeafSize = 16;
 
@@ -111,7 +113,8 @@ KdeOptions KdeOptions::Parse(const EstimatorOptions& options) {
                : method == "brute" ? KdeMethod::kBrute
                : method == "exact" ? KdeMethod::kExact
                                    : KdeMethod::kAuto;
-  out.tol = options.GetDouble("tol", out.tol, 1e-100, 0.1);
+  out.tol = options.GetDouble("tol", out.tol, 1e-300, 0.1);
+  out.cv_block = static_cast<int>(options.GetInt("cv-block", out.cv_block, 1, 1 << 30));
   return out;
 }
 
@@ -139,12 +142,27 @@ struct Kde::Tree {
   struct KernelSum {
     double radius2;
     double inv_m2;
+    uint32_t skip_lo;  // rows [skip_lo, skip_hi) are left out (the query's CV fold)
+    uint32_t skip_hi;
     double sum = 0.0;
     size_t count = 0;
     bool full() const { return true; }
     double worstDist() const { return radius2; }
-    bool addPoint(double d2, uint32_t /*index*/) {
+    bool addPoint(double d2, uint32_t index) {
+      if (index >= skip_lo && index < skip_hi) return true;
       sum += std::exp(-0.5 * inv_m2 * d2);
+      ++count;
+      return true;
+    }
+    size_t size() const { return count; }
+  };
+  // counts the rows within the radius
+  struct Counter {
+    double radius2;
+    size_t count = 0;
+    bool full() const { return true; }
+    double worstDist() const { return radius2; }
+    bool addPoint(double /*d2*/, uint32_t /*index*/) {
       ++count;
       return true;
     }
@@ -166,23 +184,35 @@ std::unique_ptr<Kde::Tree> Kde::BuildTree(const RowMatrix& scaled) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// kernel sums S(u) = (1/N) sum_i exp(-0.5 * inv_m2 * |u - u_i|^2)
+// kernel sums S(u) = (1/N) sum_i exp(-0.5 * inv_m2 * |u - u_i|^2), over the rows outside the
+// query's CV fold when pass.fold > 0
+
+namespace {
+// [lo, hi): the rows of the fold holding expert row `row` (empty without folds)
+std::pair<Eigen::Index, Eigen::Index> FoldOf(const Kde::Pass& pass, Eigen::Index row,
+                                             Eigen::Index n) {
+  if (pass.fold <= 0) return {0, 0};
+  const Eigen::Index lo = (row / pass.fold) * pass.fold;
+  return {lo, std::min(lo + pass.fold, n)};
+}
+}  // namespace
 
 void Kde::SumsFor(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tree* tree,
-                  RowsRef queries, double inv_m2, double radius2, KdeMethod method,
-                  Eigen::Ref<Vector> sums) {
+                  RowsRef queries, const Pass& pass, Eigen::Ref<Vector> sums) {
   const Eigen::Index n = scaled_ref.rows();
   const Eigen::Index k = scaled_ref.cols();
   const Eigen::Index b = queries.rows();
   EVB_DEMAND(queries.cols() == k && sums.size() == b && n > 0);
   const double inv_n = 1.0 / static_cast<double>(n);
-  switch (method) {
+  switch (pass.method) {
     case KdeMethod::kKdTree: {
       // radius search, kernel terms accumulated in the callback (neglected terms < tol each)
       EVB_DEMAND(tree != nullptr);
       const nanoflann::SearchParams params(32, 0.0f, false);
       for (Eigen::Index q = 0; q < b; ++q) {
-        Tree::KernelSum acc{radius2, inv_m2};
+        const auto [lo, hi] = FoldOf(pass, pass.offset + q, n);
+        Tree::KernelSum acc{pass.radius2, pass.inv_m2, static_cast<uint32_t>(lo),
+                            static_cast<uint32_t>(hi)};
         tree->index->findNeighbors(acc, queries.row(q).data(), params);
         sums[q] = acc.sum * inv_n;
       }
@@ -190,14 +220,22 @@ void Kde::SumsFor(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tr
     }
     case KdeMethod::kBrute: {
       // squared distances |q|^2 + |u_i|^2 - 2 q.u_i by one GEMM per reference chunk, then exp
+      // (exponent floored at kMinExponent: no subnormal terms, which are slow and below any tol)
       const Vector qn = queries.rowwise().squaredNorm();
       sums.setZero();
       Matrix d2;
+      Eigen::ArrayXXd terms;
       for (Eigen::Index c = 0; c < n; c += kBruteChunk) {
         const Eigen::Index len = std::min(kBruteChunk, n - c);
         d2.noalias() = queries * scaled_ref.middleRows(c, len).transpose();
         d2 = ((-2.0 * d2).colwise() + qn).rowwise() + ref_norms.segment(c, len).transpose();
-        sums += (-0.5 * inv_m2 * d2.array().cwiseMax(0.0)).exp().rowwise().sum().matrix();
+        terms = (-0.5 * pass.inv_m2 * d2.array().cwiseMax(0.0)).cwiseMax(kMinExponent).exp();
+        for (Eigen::Index q = 0; pass.fold > 0 && q < b; ++q) {
+          const auto [lo, hi] = FoldOf(pass, pass.offset + q, n);
+          const Eigen::Index from = std::max(lo, c), to = std::min(hi, c + len);
+          if (from < to) terms.row(q).segment(from - c, to - from).setZero();
+        }
+        sums += terms.rowwise().sum().matrix();
       }
       sums *= inv_n;
       return;
@@ -205,14 +243,16 @@ void Kde::SumsFor(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tr
     case KdeMethod::kExact: {
       // direct differences, every term, in row order
       for (Eigen::Index q = 0; q < b; ++q) {
+        const auto [lo, hi] = FoldOf(pass, pass.offset + q, n);
         double acc = 0.0;
         for (Eigen::Index i = 0; i < n; ++i) {
+          if (i >= lo && i < hi) continue;
           double d2 = 0.0;
           for (Eigen::Index j = 0; j < k; ++j) {
             const double diff = queries(q, j) - scaled_ref(i, j);
             d2 += diff * diff;
           }
-          acc += std::exp(-0.5 * inv_m2 * d2);
+          acc += std::exp(-0.5 * pass.inv_m2 * d2);
         }
         sums[q] = acc * inv_n;
       }
@@ -224,7 +264,7 @@ void Kde::SumsFor(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tr
 }
 
 Vector Kde::SumsAtRows(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tree* tree,
-                       double inv_m2, double radius2, KdeMethod method) {
+                       const Pass& pass) {
   const Eigen::Index n = scaled_ref.rows();
   Vector sums(n);
   const Eigen::Index blocks = (n + kFitBlockRows - 1) / kFitBlockRows;
@@ -233,11 +273,27 @@ Vector Kde::SumsAtRows(const RowMatrix& scaled_ref, const Vector& ref_norms, con
                       for (Eigen::Index blk = r.begin(); blk != r.end(); ++blk) {
                         const Eigen::Index begin = blk * kFitBlockRows;
                         const Eigen::Index len = std::min(kFitBlockRows, n - begin);
-                        SumsFor(scaled_ref, ref_norms, tree, scaled_ref.middleRows(begin, len),
-                                inv_m2, radius2, method, sums.segment(begin, len));
+                        Pass p = pass;
+                        p.offset = begin;
+                        SumsFor(scaled_ref, ref_norms, tree, scaled_ref.middleRows(begin, len), p,
+                                sums.segment(begin, len));
                       }
                     });
   return sums;
+}
+
+double Kde::NeighbourFraction(const RowMatrix& scaled_ref, const Tree& tree, double radius2) {
+  // mean share of the rows within the truncation radius, at kFractionSamples evenly spaced rows
+  const Eigen::Index n = scaled_ref.rows();
+  const Eigen::Index samples = std::min<Eigen::Index>(kFractionSamples, n);
+  const nanoflann::SearchParams params(32, 0.0f, false);
+  double count = 0.0;
+  for (Eigen::Index s = 0; s < samples; ++s) {
+    Tree::Counter acc{radius2};
+    tree.index->findNeighbors(acc, scaled_ref.row((s * n) / samples).data(), params);
+    count += static_cast<double>(acc.count);
+  }
+  return count / (static_cast<double>(samples) * static_cast<double>(n));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -252,9 +308,10 @@ std::vector<double> Kde::CvGrid() {
   return grid;
 }
 
-KdeMethod Kde::Resolve(KdeMethod method, Eigen::Index k) {
+KdeMethod Kde::Resolve(KdeMethod method, double neighbour_fraction, Eigen::Index k) {
   if (method != KdeMethod::kAuto) return method;
-  return k <= kKdTreeMaxDim ? KdeMethod::kKdTree : KdeMethod::kBrute;
+  return neighbour_fraction * static_cast<double>(k) <= kKdTreeMaxWork ? KdeMethod::kKdTree
+                                                                       : KdeMethod::kBrute;
 }
 
 void Kde::Reset() {
@@ -271,6 +328,7 @@ void Kde::Reset() {
   ref_sum_ = 0.0;
   ref_row_ = -1;
   method_used_ = KdeMethod::kAuto;
+  neighbour_fraction_ = 0.0;
   projection_.resize(0, 0);
   shift_.resize(0);
   norms_.resize(0);
@@ -384,23 +442,38 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
   dim_ = static_cast<int>(d);
   const double radius2 = RadiusSquared(options_.tol);
 
+  const bool wants_tree = options_.method == KdeMethod::kAuto || options_.method == KdeMethod::kKdTree;
   if (options_.bandwidth == KdeBandwidth::kCv) {
-    // LOO log-likelihood per multiplier m of Scott's h, from the same kernel sums on u0 = z / h0:
-    // S_loo_i = (N S_i - 1) / (N - 1) (drop the self term), floored at tol like Omega
+    // held-out log-likelihood per multiplier m of Scott's h h0, from the same kernel sums on
+    // u0 = z / h0 with the query's fold left out: S_out_i = (N / (N - n_fold)) S_i. Each held-out
+    // density is floored at f_floor = tol * C(h0), the same for every m (a floor fixed in kernel
+    // sum units would reward small h), i.e. S_out >= tol m^k, and the pass truncates at the
+    // radius whose neglected tail is below that floor: exp(-r_m^2 / 2) = min(tol m^k, tol).
+    // mean log f = mean log max(S_out, tol m^k) + log C(h0) - k log m
+    const Eigen::Index fold = options_.cv_block;
+    EVB_THROW_UNLESS(fold < n, "--cv-block " << fold << " leaves no rows outside the fold for "
+                                             << n << " expert rows; give at most " << n - 1
+                                             << " (a trajectory length; 1 = leave-one-out)");
     BuildCaches();
     const RowMatrix u0 = ScaledProject(rows);
     const Vector norms0 = u0.rowwise().squaredNorm();
-    const KdeMethod method = Resolve(options_.method, k);
-    const std::unique_ptr<Tree> tree0 = method == KdeMethod::kKdTree ? BuildTree(u0) : nullptr;
-    const std::vector<double> grid = CvGrid();
+    const std::unique_ptr<Tree> tree0 = wants_tree ? BuildTree(u0) : nullptr;
     double best = -std::numeric_limits<double>::infinity();
-    for (double m : grid) {
-      const Vector s = SumsAtRows(u0, norms0, tree0.get(), 1.0 / (m * m), radius2 * m * m, method);
+    for (double m : CvGrid()) {
+      const double log_floor = std::log(options_.tol) + kd * std::log(m);
+      Pass pass;
+      pass.inv_m2 = 1.0 / (m * m);
+      pass.radius2 = -2.0 * std::min(log_floor, std::log(options_.tol)) * m * m;
+      pass.method = Resolve(options_.method,
+                            wants_tree ? NeighbourFraction(u0, *tree0, pass.radius2) : 1.0, k);
+      pass.fold = fold;
+      const Vector s = SumsAtRows(u0, norms0, tree0.get(), pass);
       double loglik = 0.0;
       for (Eigen::Index i = 0; i < n; ++i) {
-        loglik += std::log(std::max((nd * s[i] - 1.0) / (nd - 1.0), options_.tol));
+        const auto [lo, hi] = FoldOf(pass, i, n);
+        const double s_out = s[i] * nd / (nd - static_cast<double>(hi - lo));
+        loglik += std::max(std::log(s_out), log_floor);
       }
-      // mean LOO log f = mean log S_loo + log normaliser at h = m h0
       const double score = loglik / nd + log_norm_ - kd * std::log(m);
       cv_scores_.push_back(score);
       if (score > best) {
@@ -411,25 +484,39 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
     bandwidth_ = scott * cv_multiplier_;
   }
 
-  // scaled rows u = z / h, their norms and the tree
+  // scaled rows u = z / h, their norms, the tree and the path
   BuildCaches();
   scaled_ = ScaledProject(rows);
-  method_used_ = Resolve(options_.method, k);
   norms_ = scaled_.rowwise().squaredNorm();
-  if (method_used_ == KdeMethod::kKdTree) tree_ = BuildTree(scaled_);
+  if (wants_tree) {
+    tree_ = BuildTree(scaled_);
+    neighbour_fraction_ = NeighbourFraction(scaled_, *tree_, radius2);
+  }
+  method_used_ = Resolve(options_.method, neighbour_fraction_, k);
+  if (method_used_ != KdeMethod::kKdTree) tree_.reset();
 
   // reference S_ref: the largest kernel sum over the expert rows, by the scoring path
-  const Vector s = SumsAtRows(scaled_, norms_, tree_.get(), 1.0, radius2, method_used_);
+  Pass pass;
+  pass.radius2 = radius2;
+  pass.method = method_used_;
+  const Vector s = SumsAtRows(scaled_, norms_, tree_.get(), pass);
   Eigen::Index arg = 0;
   ref_sum_ = s.maxCoeff(&arg);
   ref_row_ = static_cast<int>(arg);
   EVB_DEMAND(ref_sum_ > 0.0 && std::isfinite(ref_sum_));
 }
 
+Kde::Pass Kde::ScoringPass(KdeMethod method) const {
+  Pass pass;
+  pass.radius2 = RadiusSquared(options_.tol);
+  pass.method = method == KdeMethod::kAuto ? method_used_ : method;
+  return pass;
+}
+
 void Kde::ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const {
   // omega = max(0, log S_ref - log max(S, tol))
   const RowMatrix u = ScaledProject(rows);
-  SumsFor(scaled_, norms_, tree_.get(), u, 1.0, RadiusSquared(options_.tol), method_used_, omega);
+  SumsFor(scaled_, norms_, tree_.get(), u, ScoringPass(KdeMethod::kAuto), omega);
   const double log_ref = std::log(ref_sum_);
   for (Eigen::Index i = 0; i < omega.size(); ++i) {
     omega[i] = std::max(0.0, log_ref - std::log(std::max(omega[i], options_.tol)));
@@ -441,16 +528,15 @@ Vector Kde::KernelSums(RowsRef rows, KdeMethod method) const {
   EVB_THROW_UNLESS(rows.cols() == dim_, "kde: rows have " << rows.cols()
                                                           << " columns but the model expects "
                                                           << dim_);
-  const KdeMethod m = method == KdeMethod::kAuto ? method_used_ : method;
-  EVB_THROW_UNLESS(m != KdeMethod::kKdTree || tree_ != nullptr,
-                   "kde: the KD-tree path needs a model fitted with --kde-method kdtree or a "
-                   "resolved auto");
+  const Pass pass = ScoringPass(method);
+  EVB_THROW_UNLESS(pass.method != KdeMethod::kKdTree || tree_ != nullptr,
+                   "kde: the KD-tree path needs a model whose scoring path is the KD-tree "
+                   "(--kde-method kdtree, or auto resolved to it)");
   const RowMatrix u = ScaledProject(rows);
   Vector sums(rows.rows());
-  const double radius2 = RadiusSquared(options_.tol);
   for (Eigen::Index begin = 0; begin < u.rows(); begin += kFitBlockRows) {
     const Eigen::Index len = std::min(kFitBlockRows, u.rows() - begin);
-    SumsFor(scaled_, norms_, tree_.get(), u.middleRows(begin, len), 1.0, radius2, m,
+    SumsFor(scaled_, norms_, tree_.get(), u.middleRows(begin, len), pass,
             sums.segment(begin, len));
   }
   return sums;
@@ -477,10 +563,10 @@ Vector Kde::DensityAtProjected(RowsRef z) const {
                                                  << components() << " components");
   const RowMatrix u = z * bandwidth_.cwiseInverse().asDiagonal();
   Vector sums(u.rows());
-  const double radius2 = RadiusSquared(options_.tol);
+  const Pass pass = ScoringPass(KdeMethod::kAuto);
   for (Eigen::Index begin = 0; begin < u.rows(); begin += kFitBlockRows) {
     const Eigen::Index len = std::min(kFitBlockRows, u.rows() - begin);
-    SumsFor(scaled_, norms_, tree_.get(), u.middleRows(begin, len), 1.0, radius2, method_used_,
+    SumsFor(scaled_, norms_, tree_.get(), u.middleRows(begin, len), pass,
             sums.segment(begin, len));
   }
   return sums * std::exp(log_norm_);
@@ -534,6 +620,7 @@ Description Kde::Describe() const {
   d.emplace_back("bandwidth", options_.BandwidthName());
   d.emplace_back("kde_method", KdeMethodName(options_.method));
   d.emplace_back("tol", options_.tol);
+  d.emplace_back("cv_block", int64_t{options_.cv_block});
   if (dim_ == 0) {
     d.emplace_back("fitted", int64_t{0});
     return d;
@@ -557,6 +644,7 @@ Description Kde::Describe() const {
   d.emplace_back("density_error_bound", error_bound() * std::exp(log_norm_));
   d.emplace_back("omega_max", omega_max());
   d.emplace_back("method", KdeMethodName(method_used_));
+  d.emplace_back("neighbour_fraction", neighbour_fraction_);
   d.emplace_back("cache_bytes", cache_bytes());
   return d;
 }
@@ -578,6 +666,7 @@ void Kde::Save(ByteWriter& out) const {
   out.Put<double>(options_.fixed_bandwidth);
   out.Put<int32_t>(static_cast<int32_t>(options_.method));
   out.Put<double>(options_.tol);
+  out.Put<int32_t>(options_.cv_block);
   out.Put<int32_t>(dim_);
   out.PutVector(center_);
   out.PutMatrix(basis_);
@@ -591,6 +680,7 @@ void Kde::Save(ByteWriter& out) const {
   out.Put<double>(ref_sum_);
   out.Put<int32_t>(ref_row_);
   out.Put<int32_t>(static_cast<int32_t>(method_used_));
+  out.Put<double>(neighbour_fraction_);
 }
 
 namespace {
@@ -612,6 +702,7 @@ void Kde::Load(ByteReader& in) {
   o.fixed_bandwidth = in.Get<double>();
   const auto method = in.Get<int32_t>();
   o.tol = in.Get<double>();
+  o.cv_block = in.Get<int32_t>();
   Expect(o.pca >= 0, "negative component count");
   Expect(o.pca_variance >= 0.0 && o.pca_variance <= 1.0, "variance fraction outside [0, 1]");
   Expect(whiten <= 1, "whiten flag is not 0 or 1");
@@ -623,7 +714,8 @@ void Kde::Load(ByteReader& in) {
          "bad fixed bandwidth");
   Expect(method >= 0 && method <= 3, "unknown kernel-sum method");
   o.method = static_cast<KdeMethod>(method);
-  Expect(std::isfinite(o.tol) && o.tol >= 1e-100 && o.tol <= 0.1, "tolerance outside [1e-100, 0.1]");
+  Expect(std::isfinite(o.tol) && o.tol >= 1e-300 && o.tol <= 0.1, "tolerance outside [1e-300, 0.1]");
+  Expect(o.cv_block >= 1, "CV block below 1");
 
   const auto d = in.Get<int32_t>();
   Expect(d >= 1, "dimension " + std::to_string(d));
@@ -639,6 +731,7 @@ void Kde::Load(ByteReader& in) {
   const double ref_sum = in.Get<double>();
   const auto ref_row = in.Get<int32_t>();
   const auto method_used = in.Get<int32_t>();
+  const double neighbour_fraction = in.Get<double>();
 
   const Eigen::Index k = basis.cols();
   Expect(center.size() == d && center.allFinite(), "centre size does not match the dimension");
@@ -656,6 +749,7 @@ void Kde::Load(ByteReader& in) {
          "reference kernel sum outside (0, 1]");
   Expect(ref_row >= 0 && ref_row < scaled.rows(), "reference row out of range");
   Expect(method_used >= 1 && method_used <= 3, "unknown resolved method");
+  Expect(neighbour_fraction >= 0.0 && neighbour_fraction <= 1.0, "neighbour fraction outside [0, 1]");
 
   Reset();
   options_ = o;
@@ -672,6 +766,7 @@ void Kde::Load(ByteReader& in) {
   ref_sum_ = ref_sum;
   ref_row_ = ref_row;
   method_used_ = static_cast<KdeMethod>(method_used);
+  neighbour_fraction_ = neighbour_fraction;
 
   // rebuild the projection, norms and KD-tree (nanoflann internals are never serialised)
   BuildCaches();
@@ -680,8 +775,8 @@ void Kde::Load(ByteReader& in) {
 
   // the stored reference sum must be what the stored rows give at the reference row
   Vector check(1);
-  SumsFor(scaled_, norms_, tree_.get(), scaled_.middleRows(ref_row_, 1), 1.0,
-          RadiusSquared(options_.tol), method_used_, check);
+  SumsFor(scaled_, norms_, tree_.get(), scaled_.middleRows(ref_row_, 1),
+          ScoringPass(KdeMethod::kAuto), check);
   if (!(std::abs(check[0] - ref_sum_) <= 1e-9 * ref_sum_)) {
     Reset();
     throw FormatError("corrupt kde payload: the stored reference kernel sum does not match the "

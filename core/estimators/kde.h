@@ -16,34 +16,43 @@ enum class KdeBandwidth : int32_t {
   kFixed = 0,      ///< a number: the same h in every projected dimension
   kScott = 1,      ///< h_j = sigma_j N^(-1/(k+4))
   kSilverman = 2,  ///< h_j = sigma_j (4 / ((k+2) N))^(1/(k+4))
-  kCv = 3,         ///< leave-one-out log-likelihood over Kde::kCvGrid multipliers of Scott's h
+  kCv = 3,         ///< held-out log-likelihood (leave-one-out, or --cv-block folds) over the
+                   ///< Kde::CvGrid() multipliers of Scott's h
 };
 
 /// Kernel-sum path of the kde estimator (--kde-method).
 enum class KdeMethod : int32_t {
-  kAuto = 0,    ///< kKdTree for k <= Kde::kKdTreeMaxDim, else kBrute (measured crossover)
+  kAuto = 0,    ///< kKdTree if few rows are in range (Kde::kKdTreeMaxWork), else kBrute
   kKdTree = 1,  ///< nanoflann radius search, kernel sum truncated at radius r (error <= tol)
   kBrute = 2,   ///< blocked GEMM for the squared distances, then exp and row sums (no truncation)
   kExact = 3,   ///< direct double loop without truncation (reference for tests)
 };
 
 /// Options of the kde estimator, parsed from --pca, --pca-variance, --whiten, --bandwidth,
-/// --kde-method, --tol. Defaults are the measured best on the bundled expert data
-/// (docs/estimators.md).
+/// --cv-block, --kde-method, --tol. The defaults (no projection, leave-one-out CV bandwidth,
+/// tol 1e-100) are the measured best on the bundled expert data: AUC 0.99 / 0.97 / 0.97 on
+/// Hopper / Walker2d / HalfCheetah for held-out expert pairs against action-shuffled pairs, where
+/// the paper's route (PCA to 0.95 of the variance, whitened) reached 0.77 to 0.97 (docs/estimators.md).
 struct KdeOptions {
   /// Kept principal components; 0 = no projection (all d dimensions as they are).
   int pca = 0;
   /// If > 0: keep the smallest k whose components explain this variance fraction (in (0, 1]).
   double pca_variance = 0.0;
-  /// Divide each projected component by its standard deviation.
+  /// Divide each projected component by its standard deviation (Scott, Silverman and CV
+  /// bandwidths scale with sigma_j, so whitening changes only a fixed bandwidth).
   bool whiten = false;
   /// Bandwidth rule, and h for KdeBandwidth::kFixed (in projected, possibly whitened units).
   KdeBandwidth bandwidth = KdeBandwidth::kCv;
   double fixed_bandwidth = 0.0;
+  /// CV folds: consecutive blocks of this many rows (e.g. a trajectory length when rows arrive in
+  /// time order); the likelihood of a row uses only the rows outside its block. 1 = leave-one-out.
+  int cv_block = 1;
   /// Kernel-sum path used for scoring (and for the fit-time sums).
   KdeMethod method = KdeMethod::kAuto;
-  /// Truncation tolerance: absolute error bound of the (1/N) kernel sum, and the floor density.
-  double tol = 1e-8;
+  /// Truncation tolerance and floor, in [1e-300, 0.1]: the KD-tree's absolute error bound on the
+  /// (1/N) kernel sum, and the floor of that sum in Omega. Small, because a floor hit ties a row
+  /// with every other floor hit (at 1e-8 the 23-d data saturated and the AUC fell to 0.5-0.8).
+  double tol = 1e-100;
 
   /// Reads the options above from command-line options; throws InputError naming the option.
   static KdeOptions Parse(const EstimatorOptions& options);
@@ -63,7 +72,12 @@ std::string KdeMethodName(KdeMethod method);
 ///   Omega(x) = max(0, log S_ref - log max(S(u(x)), tol)),
 /// S_ref the largest S over the expert rows and tol the floor (so 0 <= Omega <= log(S_ref/tol)).
 /// The KD-tree path neglects points with |u - u_i|^2 >= r^2 = 2 log(1/tol); each contributes at
-/// most exp(-r^2/2) = tol to the (1/N) sum, so |S_kdtree - S| <= tol.
+/// most exp(-r^2/2) = tol to the (1/N) sum, so |S_kdtree - S| <= tol. The brute path has no
+/// truncation (exponents are clamped at -700, a bias below 1e-304 << tol).
+///
+/// CV: for each multiplier m of Scott's h0 the mean held-out log density, each held-out density
+/// floored at tol * (2 pi)^(-k/2) / prod h0_j (one floor for every m), from the same kernel sums
+/// truncated so that their error stays below that floor.
 ///
 /// Threading: Fit and Load are not thread-safe; every const method (Score, Density, Project, ...)
 /// is safe for concurrent callers (nanoflann queries are const and use per-call result sets).
@@ -71,8 +85,12 @@ class Kde : public SupportEstimator {
  public:
   /// Smallest number of expert rows Fit accepts.
   static constexpr int kMinRows = 3;
-  /// Auto path: KD-tree for k <= kKdTreeMaxDim, brute force above (measured crossover).
-  static constexpr int kKdTreeMaxDim = 4;
+  /// Auto path: the KD-tree when (share of the expert rows within the truncation radius of an
+  /// expert row) * k <= kKdTreeMaxWork, brute force otherwise (measured crossover: the share
+  /// where both cost the same was about 0.3, 0.2, 0.15, 0.1, 0.05 at k = 3, 5, 8, 14, 23).
+  static constexpr double kKdTreeMaxWork = 1.0;
+  /// Expert rows sampled (evenly spaced) to measure that share.
+  static constexpr int kFractionSamples = 64;
   /// Components whose variance is below kMinVarianceRatio * (largest variance) are degenerate.
   static constexpr double kMinVarianceRatio = 1e-12;
   /// CV multipliers of Scott's h: 2^(t/4), t = -16..4 (1/16 to 2, 21 values, log-spaced).
@@ -146,10 +164,23 @@ class Kde : public SupportEstimator {
   double omega_max() const;
   /// The resolved kernel-sum path (never kAuto once fitted).
   KdeMethod method_used() const { return method_used_; }
+  /// Measured share of the expert rows within the truncation radius of an expert row.
+  double neighbour_fraction() const { return neighbour_fraction_; }
   /// Bytes held for scoring: scaled rows, their norms, the projection and the KD-tree.
   int64_t cache_bytes() const;
 
   Eigen::Index block_rows() const override { return 256; }
+
+  /// One kernel-sum pass: kernel exp(-0.5 * inv_m2 * |u - u_i|^2), truncation radius2 (KD-tree
+  /// path), the path, and for cross-validation the folds: with fold > 0, query q is expert row
+  /// offset + q and skips the rows of its own fold of `fold` consecutive rows.
+  struct Pass {
+    double inv_m2 = 1.0;
+    double radius2 = 0.0;
+    KdeMethod method = KdeMethod::kExact;
+    Eigen::Index fold = 0;
+    Eigen::Index offset = 0;
+  };
 
  protected:
   void ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const override;
@@ -157,16 +188,19 @@ class Kde : public SupportEstimator {
  private:
   struct Tree;
 
-  // kernel sums of scaled queries against scaled_ref with the kernel exp(-0.5 * inv_m2 * d2)
+  // kernel sums of scaled queries against scaled_ref (parallel over fixed blocks at the rows:
+  // deterministic)
   static void SumsFor(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tree* tree,
-                      RowsRef queries, double inv_m2, double radius2, KdeMethod method,
-                      Eigen::Ref<Vector> sums);
-  // kernel sums of every expert row (parallel over fixed blocks, deterministic)
+                      RowsRef queries, const Pass& pass, Eigen::Ref<Vector> sums);
   static Vector SumsAtRows(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tree* tree,
-                           double inv_m2, double radius2, KdeMethod method);
+                           const Pass& pass);
+  static double NeighbourFraction(const RowMatrix& scaled_ref, const Tree& tree, double radius2);
   static std::unique_ptr<Tree> BuildTree(const RowMatrix& scaled);
+  // auto: the KD-tree when the in-radius share times k is small enough, else brute force
+  static KdeMethod Resolve(KdeMethod method, double neighbour_fraction, Eigen::Index k);
   RowMatrix ScaledProject(RowsRef rows) const;
-  static KdeMethod Resolve(KdeMethod method, Eigen::Index k);
+  // a pass over the fitted rows with the given path (kAuto = the resolved one)
+  Pass ScoringPass(KdeMethod method) const;
   // rebuilds projection, norms and tree from the stored parameters (Fit and Load)
   void BuildCaches();
   void Reset();
@@ -185,6 +219,7 @@ class Kde : public SupportEstimator {
   double ref_sum_ = 0.0;
   int ref_row_ = -1;
   KdeMethod method_used_ = KdeMethod::kAuto;
+  double neighbour_fraction_ = 0.0;
   // caches rebuilt from the above
   Matrix projection_;  // d x k: basis / (whiten scale * h)
   Vector shift_;       // k: center projected and scaled

@@ -52,23 +52,32 @@ class Red : public SupportEstimator {
   /// Leaky ReLU slope of the hidden layers (tf.nn.leaky_relu's default alpha).
   static constexpr double kLeakySlope = 0.2;
 
+  /// An unfitted estimator; throws InputError naming the first out-of-range option.
   explicit Red(const RedOptions& options = {});
 
+  /// "red".
   std::string kind() const override { return "red"; }
   /// Initialises the K networks from seed, precomputes the target outputs on the rows and trains
   /// the predictors. Throws InputError for an empty or non-finite input.
   void Fit(const RowMatrix& rows, uint64_t seed) override;
+  /// Input dimension once fitted or loaded (0 before).
   int dim() const override { return dim_; }
+  /// Writes options, seed, fit diagnostics and all 2K networks (throws if unfitted).
   void Save(ByteWriter& out) const override;
   /// Throws FormatError for truncated, corrupted or inconsistent bytes; *this is unchanged then.
   void Load(ByteReader& in) override;
+  /// Options, architecture, and the fit's in-sample mean Omega before and after training,
+  /// last-epoch loss and fit seconds.
   Description Describe() const override;
+  /// A new unfitted Red with the same options.
   std::unique_ptr<SupportEstimator> CloneUnfitted() const override;
+  /// True unless --raw (RED's release fed raw rows).
   bool standardize_input() const override { return !options_.raw; }
   /// 0: calibrate; RED's own fixed sigma1 (250000 Hopper/Walker2d/Ant, 25000 HalfCheetah with
   /// width 20, 2500 Humanoid) is given with --tau.
   double default_tau() const override { return 0.0; }
 
+  /// The options in use (restored by Load).
   const RedOptions& options() const { return options_; }
   /// The frozen targets and trained predictors, one of each per ensemble member.
   const std::vector<nn::Mlp>& targets() const { return targets_; }

@@ -111,6 +111,30 @@ TEST_F(IjForestTest, VariancesMatchBruteForceEq11) {
   EXPECT_GT(omega.maxCoeff(), omega.minCoeff());
 }
 
+TEST_F(IjForestTest, RawVarianceOptionScoresUncorrectedEq11) {
+  IjForestOptions o = SmallOptions();
+  o.variance = IjVariance::kRaw;
+  IjForest raw(o);
+  raw.Fit(x_, 42);
+  const RowMatrix q = ProbeRows(4, 7);
+  const Vector omega = raw.Score(q);
+  for (Eigen::Index r = 0; r < q.rows(); ++r) {
+    const Brute brute = BruteForce(raw, q.row(r).data());
+    EXPECT_NEAR(omega[r] * omega[r], std::max(brute.v_ij, IjForest::kVarianceFloor), 1e-10 * brute.v_ij)
+        << "row " << r;
+  }
+  // same seed, same trees: only the correction differs from the default forest
+  const IjForest::Variances v = dut_.ComputeVariances(q);
+  EXPECT_EQ(raw.ComputeVariances(q).v_ij, v.v_ij);
+  ByteWriter out;
+  raw.Save(out);
+  ByteReader in(out.bytes());
+  IjForest loaded;
+  loaded.Load(in);
+  EXPECT_EQ(loaded.options().variance, IjVariance::kRaw);
+  EXPECT_EQ(loaded.Score(q), omega);
+}
+
 TEST_F(IjForestTest, InBagCountsAreBootstrapsOfN) {
   const Eigen::MatrixXi counts = dut_.InBagCounts();
   ASSERT_EQ(counts.rows(), 300);
@@ -254,8 +278,8 @@ TEST_F(IjForestTest, CorruptedPayloadIsFormatErrorAndLeavesModelIntact) {
   const size_t feature_at = tree_at + 8;
   const size_t left_at = feature_at + 4 * n_nodes + 8 + 8 * n_nodes + 8;
   const size_t right_at = left_at + 4 * n_nodes + 8;
-  // header (44 bytes), responses (8 + 8N), then the counts array (8 + 4NB)
-  const size_t counts_at = 44 + 8 + 8 * 300 + 8;
+  // header (48 bytes), responses (8 + 8N), then the counts array (8 + 4NB)
+  const size_t counts_at = 48 + 8 + 8 * 300 + 8;
 
   auto corrupt_int = [&](size_t at, int32_t value) {
     std::vector<uint8_t> bad = good;
@@ -267,6 +291,7 @@ TEST_F(IjForestTest, CorruptedPayloadIsFormatErrorAndLeavesModelIntact) {
   const std::vector<std::pair<std::string, std::vector<uint8_t>>> cases = {
       {"version", corrupt_int(0, 99)},
       {"trees = 0", corrupt_int(4, 0)},
+      {"variance = 7", corrupt_int(32, 7)},
       {"root left child = root (a cycle)", corrupt_int(left_at, 0)},
       {"root left child out of bounds", corrupt_int(left_at, 1 << 30)},
       {"root right child negative", corrupt_int(right_at, -7)},
@@ -303,6 +328,7 @@ TEST(IjForestOptionsTest, BadOptionsNameTheOption) {
   ExpectOptionError({{"min-leaf", "0"}}, "--min-leaf");
   ExpectOptionError({{"max-depth", "-1"}}, "--max-depth");
   ExpectOptionError({{"signal", "-1"}}, "--signal");
+  ExpectOptionError({{"variance", "iju-x"}}, "--variance");
   IjForestOptions o;
   o.trees = 1;
   EXPECT_THROW(IjForest{o}, InputError);
@@ -310,7 +336,7 @@ TEST(IjForestOptionsTest, BadOptionsNameTheOption) {
 
 TEST(IjForestOptionsTest, ParsesEveryOptionAndConsumesIt) {
   const EstimatorOptions options{{"trees", "17"},      {"min-leaf", "2"}, {"max-features", "0.25"},
-                                 {"max-depth", "6"},   {"signal", "0.5"}};
+                                 {"max-depth", "6"},   {"signal", "0.5"}, {"variance", "ij"}};
   const auto est = MakeIjForest(options);
   EXPECT_NO_THROW(options.RejectUnused("ij"));
   const auto& f = dynamic_cast<const IjForest&>(*est);
@@ -320,6 +346,9 @@ TEST(IjForestOptionsTest, ParsesEveryOptionAndConsumesIt) {
   EXPECT_EQ(f.options().max_features, 0.25);
   EXPECT_EQ(f.options().max_depth, 6);
   EXPECT_EQ(f.options().signal, 0.5);
+  EXPECT_EQ(f.options().variance, IjVariance::kRaw);
+  EXPECT_EQ(dynamic_cast<const IjForest&>(*MakeIjForest({})).options().variance,
+            IjVariance::kCorrected);
   const auto clone = est->CloneUnfitted();
   EXPECT_EQ(clone->dim(), 0);
   EXPECT_EQ(dynamic_cast<const IjForest&>(*clone).options().trees, 17);
@@ -373,25 +402,29 @@ TEST_F(IjForestTest, CloneFitsToTheSameModelAndDescribeReports) {
 
 TEST(IjForestSupportTest, ReportsOmegaOnAndOffTheData) {
   // a report, not a claim: the IJ variance of a forest need not grow off the data (trees
-  // extrapolate constants), so only print on/off medians and the AUC
+  // extrapolate constants), so only print on/off medians and the AUC for both variances
   const RowMatrix x = GaussianRows(600, 2, 21);
-  IjForestOptions o;
-  o.trees = 200;
-  o.min_leaf = 5;
-  o.max_features = 1.0;
-  IjForest dut(o);
-  dut.Fit(x, 3);
   const RowMatrix on = GaussianRows(400, 2, 22);
   RowMatrix off = GaussianRows(400, 2, 23);
   for (Eigen::Index i = 0; i < off.rows(); ++i) off.row(i) *= 3.5 / off.row(i).norm();  // ring r = 3.5
-  const Vector omega_on = dut.Score(on), omega_off = dut.Score(off);
-  const double auc = Auc(omega_off, omega_on);
-  std::cout << "[ report ] median Omega on data " << Quantile(omega_on, 0.5) << ", off (r = 3.5) "
-            << Quantile(omega_off, 0.5) << ", AUC(off vs on by Omega) " << auc
-            << ", floor fraction " << dut.floor_fraction() << "\n";
-  ::testing::Test::RecordProperty("auc_off_vs_on", std::to_string(auc));
-  EXPECT_TRUE(omega_on.allFinite() && omega_off.allFinite());
-  EXPECT_GE(omega_on.minCoeff(), std::sqrt(IjForest::kVarianceFloor));
+  for (IjVariance variance : {IjVariance::kCorrected, IjVariance::kRaw}) {
+    IjForestOptions o;
+    o.trees = 200;
+    o.max_features = 1.0;
+    o.variance = variance;
+    IjForest dut(o);
+    dut.Fit(x, 3);
+    const Vector omega_on = dut.Score(on), omega_off = dut.Score(off);
+    const double auc = Auc(omega_off, omega_on);
+    const std::string name = variance == IjVariance::kCorrected ? "iju" : "ij";
+    std::cout << "[ report ] --variance " << name << ": median Omega on data "
+              << Quantile(omega_on, 0.5) << ", off (r = 3.5) " << Quantile(omega_off, 0.5)
+              << ", AUC(off vs on by Omega) " << auc << ", floor fraction " << dut.floor_fraction()
+              << "\n";
+    ::testing::Test::RecordProperty("auc_off_vs_on_" + name, std::to_string(auc));
+    EXPECT_TRUE(omega_on.allFinite() && omega_off.allFinite());
+    EXPECT_GE(omega_on.minCoeff(), std::sqrt(IjForest::kVarianceFloor));
+  }
 }
 
 }  // namespace

@@ -265,17 +265,9 @@ TEST(KdeTest, ScottAndSilvermanFollowTheirFormulas) {
   }
 }
 
-TEST(KdeTest, CvPicksTheGridMultiplierMaximisingTheLooLikelihood) {
+TEST(KdeTest, CvPicksTheGridMultiplierMaximisingTheHeldOutLikelihood) {
   const RowMatrix rows = MixtureRows(300, 2, 9);
   const int n = 300, k = 2;
-  KdeOptions o;
-  o.bandwidth = KdeBandwidth::kCv;
-  o.method = KdeMethod::kExact;
-  auto dut = FitKde(rows, o);
-  o.method = KdeMethod::kKdTree;
-  auto tree = FitKde(rows, o);
-  // independent LOO: log of (1/(N-1)) sum_{j != i} N(x_i; x_j, diag(h^2)), floored at
-  // tol * normaliser like the estimator, for h = m * Scott's h
   const RowMatrix c = rows.rowwise() - rows.colwise().mean();
   const Vector sigma = (c.colwise().squaredNorm().transpose() / (n - 1.0)).cwiseSqrt();
   const Vector scott = sigma * std::pow(static_cast<double>(n), -1.0 / (k + 4.0));
@@ -283,35 +275,78 @@ TEST(KdeTest, CvPicksTheGridMultiplierMaximisingTheLooLikelihood) {
   ASSERT_EQ(grid.size(), 21u);
   EXPECT_DOUBLE_EQ(grid.front(), 1.0 / 16.0);
   EXPECT_DOUBLE_EQ(grid.back(), 2.0);
-  ASSERT_EQ(dut->cv_scores().size(), grid.size());
-  double best = -1e300;
-  size_t best_g = 0;
-  for (size_t g = 0; g < grid.size(); ++g) {
-    const Vector h = scott * grid[g];
-    const double log_norm = -std::log(2.0 * std::numbers::pi) - std::log(h[0]) - std::log(h[1]);
-    double total = 0.0;
-    for (int i = 0; i < n; ++i) {
-      double s = 0.0;
-      for (int j = 0; j < n; ++j) {
-        if (j == i) continue;
-        const double a = (rows(i, 0) - rows(j, 0)) / h[0], b = (rows(i, 1) - rows(j, 1)) / h[1];
-        s += std::exp(-0.5 * (a * a + b * b));
+  // block 1 = leave-one-out; block 40 = 8 folds of consecutive rows (the last one short)
+  for (int block : {1, 40}) {
+    KdeOptions o;
+    o.bandwidth = KdeBandwidth::kCv;
+    o.cv_block = block;
+    o.method = KdeMethod::kExact;
+    auto dut = FitKde(rows, o);
+    o.method = KdeMethod::kBrute;
+    auto brute = FitKde(rows, o);
+    o.method = KdeMethod::kKdTree;
+    auto tree = FitKde(rows, o);
+    ASSERT_EQ(dut->cv_scores().size(), grid.size());
+    // independent: log of the mean of N(x_i; x_j, diag(h^2)) over the rows j outside the fold
+    // of i, floored at tol * C(h0) for every h = m * h0 (h0 Scott's h) like the estimator
+    double best = -1e300;
+    size_t best_g = 0;
+    for (size_t g = 0; g < grid.size(); ++g) {
+      const Vector h = scott * grid[g];
+      const double log_norm = -std::log(2.0 * std::numbers::pi) - std::log(h[0]) - std::log(h[1]);
+      const double log_floor =
+          std::log(o.tol) - std::log(2.0 * std::numbers::pi) - std::log(scott[0]) - std::log(scott[1]);
+      double total = 0.0;
+      for (int i = 0; i < n; ++i) {
+        double s = 0.0;
+        int used = 0;
+        for (int j = 0; j < n; ++j) {
+          if (j / block == i / block) continue;
+          const double a = (rows(i, 0) - rows(j, 0)) / h[0], b = (rows(i, 1) - rows(j, 1)) / h[1];
+          s += std::exp(-0.5 * (a * a + b * b));
+          ++used;
+        }
+        total += std::max(std::log(s / used) + log_norm, log_floor);
       }
-      total += std::log(std::max(s / (n - 1.0), o.tol)) + log_norm;
+      const double score = total / n;
+      EXPECT_NEAR(dut->cv_scores()[g], score, 1e-10 * std::abs(score)) << block << " " << g;
+      EXPECT_NEAR(brute->cv_scores()[g], score, 1e-10 * std::abs(score)) << block << " " << g;
+      if (score > best) {
+        best = score;
+        best_g = g;
+      }
     }
-    const double score = total / n;
-    EXPECT_NEAR(dut->cv_scores()[g], score, 1e-9 * std::abs(score)) << g;
-    if (score > best) {
-      best = score;
-      best_g = g;
+    // an interior optimum (so the test checks the argmax, not a grid edge)
+    ASSERT_GT(best_g, 0u);
+    ASSERT_LT(best_g, grid.size() - 1);
+    EXPECT_EQ(dut->cv_multiplier(), grid[best_g]);
+    EXPECT_EQ(brute->cv_multiplier(), grid[best_g]);
+    EXPECT_EQ(tree->cv_multiplier(), grid[best_g]);
+    for (int j = 0; j < k; ++j) EXPECT_NEAR(dut->bandwidths()[j], scott[j] * grid[best_g], 1e-12);
+  }
+}
+
+TEST(KdeTest, CvBlocksFindTheBandwidthThatTimeCorrelationHides) {
+  // rows in time order: 6 slow random walks of 100 steps; leave-one-out sees the neighbouring
+  // steps and undersmooths, folds of whole walks smooth over the walks
+  std::mt19937_64 rng(31);
+  std::normal_distribution<double> g(0.0, 1.0);
+  RowMatrix rows(600, 2);
+  for (int w = 0; w < 6; ++w) {
+    double x = g(rng), y = g(rng);
+    for (int t = 0; t < 100; ++t) {
+      x = 0.99 * x + 0.005 * g(rng);
+      y = 0.99 * y + 0.005 * g(rng);
+      rows.row(w * 100 + t) << x, y;
     }
   }
-  // an interior optimum (so the test checks the argmax, not a grid edge)
-  ASSERT_GT(best_g, 0u);
-  ASSERT_LT(best_g, grid.size() - 1);
-  EXPECT_EQ(dut->cv_multiplier(), grid[best_g]);
-  EXPECT_EQ(tree->cv_multiplier(), grid[best_g]);
-  for (int j = 0; j < k; ++j) EXPECT_NEAR(dut->bandwidths()[j], scott[j] * grid[best_g], 1e-12);
+  KdeOptions o;
+  o.bandwidth = KdeBandwidth::kCv;
+  o.cv_block = 1;
+  auto loo = FitKde(rows, o);
+  o.cv_block = 100;
+  auto folds = FitKde(rows, o);
+  EXPECT_GT(folds->cv_multiplier(), 4.0 * loo->cv_multiplier()) << folds->cv_multiplier();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -466,21 +501,25 @@ TEST(KdeTest, TruncatedOrCorruptedPayloadsThrowFormatError) {
   corrupt(17, &rule, 4);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   corrupt(33, &nan, 8);                  // tol
+  const int32_t zero = 0;
+  corrupt(41, &zero, 4);                 // CV block
   const int32_t dim = 4;
-  corrupt(41, &dim, 4);                  // dimension no longer matches the centre
+  corrupt(45, &dim, 4);                  // dimension no longer matches the centre
   const size_t end = bytes.size();
   const double ref = 0.5;
-  corrupt(end - 16, &ref, 8);            // reference sum inconsistent with the rows
+  corrupt(end - 24, &ref, 8);            // reference sum inconsistent with the rows
   const int32_t row = 12;
-  corrupt(end - 8, &row, 4);             // reference row out of range
+  corrupt(end - 16, &row, 4);            // reference row out of range
   const int32_t method = 0;
-  corrupt(end - 4, &method, 4);          // unresolved method
+  corrupt(end - 12, &method, 4);         // unresolved method
+  const double share = 2.0;
+  corrupt(end - 8, &share, 8);           // neighbour share above 1
   const double big = 1e6;
-  corrupt(end - 16 - 8 * 3 * 12 + 8 * 3 * dut->ref_row(), &big, 8);  // the reference row itself
+  corrupt(end - 24 - 8 * 3 * 12 + 8 * 3 * dut->ref_row(), &big, 8);  // the reference row itself
   // a payload too short for the counts it claims
   std::vector<uint8_t> b = bytes;
   const uint64_t huge = uint64_t{1} << 40;
-  std::memcpy(b.data() + 45, &huge, 8);  // centre length
+  std::memcpy(b.data() + 49, &huge, 8);  // centre length
   Kde empty;
   ByteReader r(b);
   EXPECT_THROW(empty.Load(r), FormatError);
@@ -503,14 +542,15 @@ TEST(KdeTest, BadOptionsThrowInputErrorNamingTheOption) {
       {{{"tol", "0"}}, "--tol"},
       {{{"tol", "0.5"}}, "--tol"},
       {{{"whiten", "yes"}}, "--whiten"},
+      {{{"cv-block", "0"}}, "--cv-block"},
   };
   for (const auto& [opts, name] : cases) {
     const std::string text = ErrorText([&] { MakeKde(opts); });
     EXPECT_NE(text.find(name), std::string::npos) << text;
   }
   // every option parses and is consumed
-  EstimatorOptions ok{{"pca", "3"}, {"whiten", ""}, {"bandwidth", "0.25"},
-                      {"kde-method", "brute"}, {"tol", "1e-6"}};
+  EstimatorOptions ok{{"pca", "3"},         {"whiten", ""}, {"bandwidth", "0.25"},
+                      {"kde-method", "brute"}, {"tol", "1e-6"}, {"cv-block", "50"}};
   auto est = MakeKde(ok);
   ok.RejectUnused("kde");
   auto* kde = dynamic_cast<Kde*>(est.get());
@@ -522,6 +562,7 @@ TEST(KdeTest, BadOptionsThrowInputErrorNamingTheOption) {
   EXPECT_EQ(kde->options().fixed_bandwidth, 0.25);
   EXPECT_EQ(kde->options().method, KdeMethod::kBrute);
   EXPECT_EQ(kde->options().tol, 1e-6);
+  EXPECT_EQ(kde->options().cv_block, 50);
 }
 
 TEST(KdeTest, BadInputsThrowInputError) {
@@ -593,7 +634,6 @@ TEST(KdeTest, CloneUnfittedDescribeAndAutoMethod) {
   o.pca = 3;
   o.bandwidth = KdeBandwidth::kCv;
   auto dut = FitKde(rows, o);
-  EXPECT_EQ(dut->method_used(), KdeMethod::kKdTree);  // k = 3 <= kKdTreeMaxDim
   auto clone = dut->CloneUnfitted();
   EXPECT_EQ(clone->dim(), 0);
   EXPECT_EQ(clone->kind(), "kde");
@@ -601,20 +641,34 @@ TEST(KdeTest, CloneUnfittedDescribeAndAutoMethod) {
   EXPECT_EQ(SaveBytes(*dynamic_cast<Kde*>(clone.get())), SaveBytes(*dut));
   const Description desc = dut->Describe();
   auto find = [&](const std::string& key) {
-    for (const auto& [k, v] : desc)
-      if (k == key) return true;
+    for (const auto& [name, v] : desc)
+      if (name == key) return true;
     return false;
   };
-  for (const char* key : {"pca", "whiten", "bandwidth", "rows", "dim", "components",
+  for (const char* key : {"pca", "whiten", "bandwidth", "cv_block", "rows", "dim", "components",
                           "explained_variance", "h", "cv_multiplier", "log_f_ref", "tol",
-                          "kernel_sum_error_bound", "omega_max", "method", "cache_bytes"}) {
+                          "kernel_sum_error_bound", "omega_max", "method", "neighbour_fraction",
+                          "cache_bytes"}) {
     EXPECT_TRUE(find(key)) << key;
   }
-  KdeOptions wide;
-  wide.bandwidth = KdeBandwidth::kScott;
-  auto brute = FitKde(rows, wide);  // k = d = 6 > kKdTreeMaxDim
-  EXPECT_EQ(brute->method_used(), KdeMethod::kBrute);
-  EXPECT_EQ(brute->error_bound(), 0.0);
+  // auto: the share of rows within the radius, counted independently at the same 64 sampled
+  // rows, decides the path (KD-tree iff share * k <= kKdTreeMaxWork)
+  for (double h : {0.05, 0.3, 2.0}) {
+    KdeOptions a;
+    a.bandwidth = KdeBandwidth::kFixed;
+    a.fixed_bandwidth = h;
+    auto fit = FitKde(rows, a);
+    const double r2 = fit->radius() * fit->radius();
+    double count = 0.0;
+    for (int s = 0; s < 64; ++s) {
+      const int i = s * 400 / 64;
+      for (int j = 0; j < 400; ++j) count += ((rows.row(i) - rows.row(j)).squaredNorm() / (h * h) < r2);
+    }
+    const double share = count / (64.0 * 400.0);
+    EXPECT_NEAR(fit->neighbour_fraction(), share, 1e-12);
+    EXPECT_EQ(fit->method_used(), share * 6 <= Kde::kKdTreeMaxWork ? KdeMethod::kKdTree : KdeMethod::kBrute);
+    EXPECT_EQ(fit->error_bound(), fit->method_used() == KdeMethod::kKdTree ? a.tol : 0.0);
+  }
 }
 
 }  // namespace

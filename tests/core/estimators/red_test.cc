@@ -76,7 +76,7 @@ TEST(RedTest, InSampleErrorFallsWithTraining) {
   // same seed: same initial networks, so the same error before training
   EXPECT_EQ(few.initial_in_sample_omega(), many.initial_in_sample_omega());
   EXPECT_LT(few.final_in_sample_omega(), few.initial_in_sample_omega());
-  EXPECT_LT(many.final_in_sample_omega(), 0.5 * few.final_in_sample_omega());
+  EXPECT_LT(many.final_in_sample_omega(), 0.1 * few.final_in_sample_omega());
   EXPECT_NEAR(many.Score(x).mean(), many.final_in_sample_omega(), 1e-12);
 
   const Description d = many.Describe();
@@ -102,11 +102,11 @@ TEST(RedTest, ErrorIsLargerOffSupport) {
 
   const Vector on = dut.Score(x), near = dut.Score(held_out);
   const Vector far = dut.Score(shifted), off = dut.Score(scrambled);
-  EXPECT_GT(far.mean(), 10.0 * on.mean());
-  EXPECT_GT(off.mean(), 2.0 * near.mean());
+  EXPECT_GT(far.mean(), 50.0 * on.mean());
+  EXPECT_GT(off.mean(), 10.0 * near.mean());
   // reward = -Omega: expert rows should out-rank off-support rows
   EXPECT_GT(Auc(-near, -far), 0.99);
-  EXPECT_GT(Auc(-near, -off), 0.8);
+  EXPECT_GT(Auc(-near, -off), 0.95);
   EXPECT_TRUE((on.array() >= 0).all());
 }
 

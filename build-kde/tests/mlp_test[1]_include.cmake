@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build-kde/tests/mlp_test[1]_tests.cmake")
-  include("/work/main/build-kde/tests/mlp_test[1]_tests.cmake")
-else()
-  add_test(mlp_test_NOT_BUILT mlp_test_NOT_BUILT)
-endif()

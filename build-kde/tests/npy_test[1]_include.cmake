@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build-kde/tests/npy_test[1]_tests.cmake")
-  include("/work/main/build-kde/tests/npy_test[1]_tests.cmake")
-else()
-  add_test(npy_test_NOT_BUILT npy_test_NOT_BUILT)
-endif()

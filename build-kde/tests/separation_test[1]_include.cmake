@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build-kde/tests/separation_test[1]_tests.cmake")
-  include("/work/main/build-kde/tests/separation_test[1]_tests.cmake")
-else()
-  add_test(separation_test_NOT_BUILT separation_test_NOT_BUILT)
-endif()

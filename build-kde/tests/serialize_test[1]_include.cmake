@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build-kde/tests/serialize_test[1]_tests.cmake")
-  include("/work/main/build-kde/tests/serialize_test[1]_tests.cmake")
-else()
-  add_test(serialize_test_NOT_BUILT serialize_test_NOT_BUILT)
-endif()

@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build-ntk/tests/fit_test[1]_tests.cmake")
-  include("/work/main/build-ntk/tests/fit_test[1]_tests.cmake")
-else()
-  add_test(fit_test_NOT_BUILT fit_test_NOT_BUILT)
-endif()

@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build-ntk/tests/model_file_test[1]_tests.cmake")
-  include("/work/main/build-ntk/tests/model_file_test[1]_tests.cmake")
-else()
-  add_test(model_file_test_NOT_BUILT model_file_test_NOT_BUILT)
-endif()

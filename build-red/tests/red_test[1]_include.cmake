@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build-red/tests/red_test[1]_tests.cmake")
-  include("/work/main/build-red/tests/red_test[1]_tests.cmake")
-else()
-  add_test(red_test_NOT_BUILT red_test_NOT_BUILT)
-endif()

@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build-red/tests/sieve_test[1]_tests.cmake")
-  include("/work/main/build-red/tests/sieve_test[1]_tests.cmake")
-else()
-  add_test(sieve_test_NOT_BUILT sieve_test_NOT_BUILT)
-endif()

@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build-red/tests/student_t_test[1]_tests.cmake")
-  include("/work/main/build-red/tests/student_t_test[1]_tests.cmake")
-else()
-  add_test(student_t_test_NOT_BUILT student_t_test_NOT_BUILT)
-endif()

@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build/tests/ij_forest_test[1]_tests.cmake")
-  include("/work/main/build/tests/ij_forest_test[1]_tests.cmake")
-else()
-  add_test(ij_forest_test_NOT_BUILT ij_forest_test_NOT_BUILT)
-endif()

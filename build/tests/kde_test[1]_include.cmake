@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build/tests/kde_test[1]_tests.cmake")
-  include("/work/main/build/tests/kde_test[1]_tests.cmake")
-else()
-  add_test(kde_test_NOT_BUILT kde_test_NOT_BUILT)
-endif()

@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build/tests/metrics_test[1]_tests.cmake")
-  include("/work/main/build/tests/metrics_test[1]_tests.cmake")
-else()
-  add_test(metrics_test_NOT_BUILT metrics_test_NOT_BUILT)
-endif()

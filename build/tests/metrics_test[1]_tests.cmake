@@ -1,5 +1,0 @@
-add_test([=[MetricsTest.AucEqualsPairwiseCountWithTies]=]  /work/main/build/tests/metrics_test [==[--gtest_filter=MetricsTest.AucEqualsPairwiseCountWithTies]==] --gtest_also_run_disabled_tests)
-set_tests_properties([=[MetricsTest.AucEqualsPairwiseCountWithTies]=]  PROPERTIES WORKING_DIRECTORY /work/main/build/tests SKIP_REGULAR_EXPRESSION [==[\[  SKIPPED \]]==] TIMEOUT 300)
-add_test([=[MetricsTest.QuantileInterpolatesLikeNumpy]=]  /work/main/build/tests/metrics_test [==[--gtest_filter=MetricsTest.QuantileInterpolatesLikeNumpy]==] --gtest_also_run_disabled_tests)
-set_tests_properties([=[MetricsTest.QuantileInterpolatesLikeNumpy]=]  PROPERTIES WORKING_DIRECTORY /work/main/build/tests SKIP_REGULAR_EXPRESSION [==[\[  SKIPPED \]]==] TIMEOUT 300)
-set(  metrics_test_TESTS MetricsTest.AucEqualsPairwiseCountWithTies MetricsTest.QuantileInterpolatesLikeNumpy)

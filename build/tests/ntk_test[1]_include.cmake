@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build/tests/ntk_test[1]_tests.cmake")
-  include("/work/main/build/tests/ntk_test[1]_tests.cmake")
-else()
-  add_test(ntk_test_NOT_BUILT ntk_test_NOT_BUILT)
-endif()

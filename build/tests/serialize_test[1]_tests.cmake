@@ -1,7 +1,0 @@
-add_test([=[SerializeTest.RoundTripsEveryKind]=]  /work/main/build/tests/serialize_test [==[--gtest_filter=SerializeTest.RoundTripsEveryKind]==] --gtest_also_run_disabled_tests)
-set_tests_properties([=[SerializeTest.RoundTripsEveryKind]=]  PROPERTIES WORKING_DIRECTORY /work/main/build/tests SKIP_REGULAR_EXPRESSION [==[\[  SKIPPED \]]==] TIMEOUT 300)
-add_test([=[SerializeTest.TruncationAndImplausibleLengthsThrow]=]  /work/main/build/tests/serialize_test [==[--gtest_filter=SerializeTest.TruncationAndImplausibleLengthsThrow]==] --gtest_also_run_disabled_tests)
-set_tests_properties([=[SerializeTest.TruncationAndImplausibleLengthsThrow]=]  PROPERTIES WORKING_DIRECTORY /work/main/build/tests SKIP_REGULAR_EXPRESSION [==[\[  SKIPPED \]]==] TIMEOUT 300)
-add_test([=[SerializeTest.Fnv1aKnownValue]=]  /work/main/build/tests/serialize_test [==[--gtest_filter=SerializeTest.Fnv1aKnownValue]==] --gtest_also_run_disabled_tests)
-set_tests_properties([=[SerializeTest.Fnv1aKnownValue]=]  PROPERTIES WORKING_DIRECTORY /work/main/build/tests SKIP_REGULAR_EXPRESSION [==[\[  SKIPPED \]]==] TIMEOUT 300)
-set(  serialize_test_TESTS SerializeTest.RoundTripsEveryKind SerializeTest.TruncationAndImplausibleLengthsThrow SerializeTest.Fnv1aKnownValue)

@@ -1,7 +1,0 @@
-add_test([=[StudentTTest.QuantilesMatchTables]=]  /work/main/build/tests/student_t_test [==[--gtest_filter=StudentTTest.QuantilesMatchTables]==] --gtest_also_run_disabled_tests)
-set_tests_properties([=[StudentTTest.QuantilesMatchTables]=]  PROPERTIES WORKING_DIRECTORY /work/main/build/tests SKIP_REGULAR_EXPRESSION [==[\[  SKIPPED \]]==] TIMEOUT 300)
-add_test([=[StudentTTest.CdfIsSymmetricAndInvertsTheQuantile]=]  /work/main/build/tests/student_t_test [==[--gtest_filter=StudentTTest.CdfIsSymmetricAndInvertsTheQuantile]==] --gtest_also_run_disabled_tests)
-set_tests_properties([=[StudentTTest.CdfIsSymmetricAndInvertsTheQuantile]=]  PROPERTIES WORKING_DIRECTORY /work/main/build/tests SKIP_REGULAR_EXPRESSION [==[\[  SKIPPED \]]==] TIMEOUT 300)
-add_test([=[StudentTTest.BadArgumentsThrow]=]  /work/main/build/tests/student_t_test [==[--gtest_filter=StudentTTest.BadArgumentsThrow]==] --gtest_also_run_disabled_tests)
-set_tests_properties([=[StudentTTest.BadArgumentsThrow]=]  PROPERTIES WORKING_DIRECTORY /work/main/build/tests SKIP_REGULAR_EXPRESSION [==[\[  SKIPPED \]]==] TIMEOUT 300)
-set(  student_t_test_TESTS StudentTTest.QuantilesMatchTables StudentTTest.CdfIsSymmetricAndInvertsTheQuantile StudentTTest.BadArgumentsThrow)

@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Installs missing dependencies, configures and builds EVB into build/ (Release).
+# Usage: scripts/build.sh [extra cmake -D options]
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+"$root/scripts/install_deps.sh"
+build_dir=${EVB_BUILD_DIR:-$root/build}
+cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release "$@" >/dev/null
+cmake --build "$build_dir" -j"$(nproc)"

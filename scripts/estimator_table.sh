@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# Measures every estimator (defaults, plus the variants docs/estimators.md discusses) on the three
+# bundled environments with support_eval (4 folds: fit on 3 trajectories, score the 4th against
+# the same states with shuffled / random actions), appends one JSON line per run to
+# results/estimators/separation.jsonl (runs already there are skipped, so an interrupted run
+# resumes), then rewrites the measured table in docs/estimators.md.
+# Usage: scripts/estimator_table.sh [--fresh] [--only LABEL-SUBSTRING]
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+"$root/scripts/build.sh"
+bin=${EVB_BUILD_DIR:-$root/build}/tools
+out=$root/results/estimators
+mkdir -p "$out"
+log=$out/separation.jsonl
+only=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --fresh) rm -f "$log"; shift ;;
+    --only) only=$2; shift 2 ;;
+    *) echo "unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+touch "$log"
+
+# label | estimator and options (the first entry of each estimator is its default)
+configs=(
+  "evb|--estimator evb"
+  "evb poly2|--estimator evb --basis poly2"
+  "evb linear|--estimator evb --basis linear"
+  "evb relu|--estimator evb --basis relu"
+  "evb paper-linear|--estimator evb --basis paper-linear"
+  "ij|--estimator ij"
+  "ntk|--estimator ntk"
+  "kde|--estimator kde"
+  "kde paper pca0.95 whiten|--estimator kde --pca-variance 0.95 --whiten"
+  "kde pca3|--estimator kde --pca 3"
+  "kde pca5|--estimator kde --pca 5"
+  "red|--estimator red"
+)
+for env in Hopper Walker2d HalfCheetah; do
+  for entry in "${configs[@]}"; do
+    label=${entry%%|*}
+    args=${entry#*|}
+    [ -n "$only" ] && [[ "$label" != *"$only"* ]] && continue
+    if grep -q "\"label\": \"$env $label\"" "$log"; then
+      echo "skip $env $label (already measured)"
+      continue
+    fi
+    echo "measure $env $label: support_eval $args"
+    # shellcheck disable=SC2086
+    line=$("$bin/support_eval" $args --obs "$root/data/$env-v2.observations.npy" \
+      --act "$root/data/$env-v2.actions.npy" --traj-len 1000 --seed 0 --json --label "$env $label")
+    echo "$line" >> "$log"
+    echo "  $line" | cut -c1-200
+  done
+done
+/usr/bin/python3 "$root/scripts/estimator_table.py" "$log" "$root/docs/estimators.md"

@@ -1,0 +1,143 @@
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/model.h"
+#include "io/model_file.h"
+#include "io/npy.h"
+#include "tools/commands.h"
+
+namespace evb::tools {
+namespace {
+
+using Runner = int (*)(int, const char* const*, std::ostream&, std::ostream&);
+
+struct ToolRun {
+  int code;
+  std::string out, err;
+};
+
+ToolRun Call(Runner runner, std::vector<std::string> args) {
+  args.insert(args.begin(), "tool");
+  std::vector<const char*> argv;
+  for (const auto& a : args) argv.push_back(a.c_str());
+  std::ostringstream out, err;
+  const int code = runner(static_cast<int>(argv.size()), argv.data(), out, err);
+  return {code, out.str(), err.str()};
+}
+
+class RewardToolsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = ::testing::TempDir() + "reward_tools_test_" + std::to_string(::getpid()) + "_";
+    const std::string data = EVB_DATA_DIR;
+    obs_ = ReadNpy(data + "/Hopper-v2.observations.npy").topRows(1000);
+    act_ = ReadNpy(data + "/Hopper-v2.actions.npy").topRows(1000);
+    WriteNpy(Path("obs.npy"), obs_);
+    WriteNpy(Path("act.npy"), act_);
+  }
+  std::string Path(const std::string& name) const { return dir_ + name; }
+  std::vector<std::string> FitArgs(const std::string& model) const {
+    return {"--estimator", "evb", "--obs", Path("obs.npy"), "--act", Path("act.npy"), "--traj-len", "250",
+            "--out", model, "--quiet"};
+  }
+  std::string dir_;
+  RowMatrix obs_, act_;
+};
+
+TEST_F(RewardToolsTest, FitThenScoreWritesOmegaAndReward) {
+  const std::string model = Path("m.model");
+  ToolRun fit = Call(RunRewardFit, FitArgs(model));
+  ASSERT_EQ(fit.code, 0) << fit.err;
+  EXPECT_NE(fit.out.find("tau"), std::string::npos);
+  EXPECT_NE(fit.out.find("q10 / q50 / q90"), std::string::npos);
+  ToolRun score = Call(RunRewardScore, {"--model", model, "--obs", Path("obs.npy"), "--act", Path("act.npy"), "--out",
+                                    Path("r.npy"), "--quiet"});
+  ASSERT_EQ(score.code, 0) << score.err;
+  const RowMatrix r = ReadNpy(Path("r.npy"));
+  ASSERT_EQ(r.rows(), 1000);
+  ASSERT_EQ(r.cols(), 2);
+  Vector omega, reward;
+  LoadModel(model).Score(ConcatRows(obs_, act_), &omega, &reward);
+  EXPECT_EQ(Vector(r.col(0)), omega);
+  EXPECT_EQ(Vector(r.col(1)), reward);
+}
+
+TEST_F(RewardToolsTest, JsonSummaryCarriesTheFacts) {
+  std::vector<std::string> args = FitArgs(Path("j.model"));
+  args.push_back("--json");
+  ToolRun fit = Call(RunRewardFit, args);
+  ASSERT_EQ(fit.code, 0) << fit.err;
+  for (const char* key : {"\"estimator\": \"evb\"", "\"rows\": 1000", "\"dims\": 14", "\"tau\": ", "\"fit_seconds\"",
+                          "\"held_out_reward_quantiles_10_50_90\": ["})
+    EXPECT_NE(fit.out.find(key), std::string::npos) << key << " missing in " << fit.out;
+}
+
+TEST_F(RewardToolsTest, FitRefusesBadInputWithAReason) {
+  const auto expect_error = [&](std::vector<std::string> args, const std::string& needle) {
+    const ToolRun r = Call(RunRewardFit, args);
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << "expected '" << needle << "' in: " << r.err;
+  };
+  std::vector<std::string> a = FitArgs(Path("x.model"));
+  a[1] = "svm";
+  expect_error(a, "unknown estimator 'svm'");
+  a = FitArgs(Path("x.model"));
+  a.insert(a.end(), {"--trees", "5"});
+  expect_error(a, "--trees");
+  a = FitArgs(Path("x.model"));
+  a.insert(a.end(), {"--basis", "cubic"});
+  expect_error(a, "--basis cubic");
+  a = FitArgs(Path("x.model"));
+  a[3] = Path("missing.npy");
+  expect_error(a, "missing.npy: cannot open");
+  RowMatrix bad = obs_;
+  bad(17, 3) = INFINITY;
+  WriteNpy(Path("bad.npy"), bad);
+  a = FitArgs(Path("x.model"));
+  a[3] = Path("bad.npy");
+  expect_error(a, "row 17, column 3");
+  WriteNpy(Path("short.npy"), RowMatrix(act_.topRows(999)));
+  a = FitArgs(Path("x.model"));
+  a[5] = Path("short.npy");
+  expect_error(a, "rows");
+  a = FitArgs(Path("x.model"));
+  a[7] = "300";
+  expect_error(a, "whole trajectories");
+  a = FitArgs(Path("x.model"));
+  a.insert(a.end(), {"--tau", "1", "--calibrate"});
+  expect_error(a, "exclude");
+  // nothing was written by any failed run
+  EXPECT_FALSE(std::ifstream(Path("x.model")).good());
+}
+
+TEST_F(RewardToolsTest, ScoreRefusesBadInputWithAReason) {
+  const std::string model = Path("s.model");
+  ASSERT_EQ(Call(RunRewardFit, FitArgs(model)).code, 0);
+  const auto expect_error = [&](const std::string& m, const std::string& o, const std::string& a,
+                                const std::string& needle) {
+    const ToolRun r = Call(RunRewardScore, {"--model", m, "--obs", o, "--act", a, "--out", Path("never.npy")});
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << "expected '" << needle << "' in: " << r.err;
+  };
+  RowMatrix nan_act = act_;
+  nan_act(5, 2) = NAN;
+  WriteNpy(Path("nan_act.npy"), nan_act);
+  expect_error(model, Path("obs.npy"), Path("nan_act.npy"), "row 5, column 2");
+  WriteNpy(Path("wide.npy"), RowMatrix::Zero(1000, 12));
+  expect_error(model, Path("wide.npy"), Path("act.npy"), "obs_dim 11");
+  WriteNpy(Path("few.npy"), RowMatrix(act_.topRows(10)));
+  expect_error(model, Path("obs.npy"), Path("few.npy"), "rows");
+  expect_error(Path("obs.npy"), Path("obs.npy"), Path("act.npy"), "not an EVB model file");
+  const ToolRun unknown = Call(RunRewardScore, {"--model", model, "--bogus", "1"});
+  EXPECT_EQ(unknown.code, 2);
+  EXPECT_FALSE(std::ifstream(Path("never.npy")).good());
+}
+
+}  // namespace
+}  // namespace evb::tools
