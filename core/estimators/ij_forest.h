@@ -36,8 +36,10 @@ struct IjForestOptions {
   /// 3 because trees that disagree on a smooth function extrapolate differently off support
   /// (Hopper AUC for V_IJ: 0.82 at 0, 0.89 at 1, 0.95 at 3).
   double signal = 3.0;
-  /// --variance iju (V_IJ-U, default) or ij (raw V_IJ).
-  IjVariance variance = IjVariance::kCorrected;
+  /// --variance ij (raw V_IJ, the paper's eq. 11; default) or iju (bias-corrected V_IJ-U, as
+  /// method.md states it). The default is ij because V_IJ-U does not separate joint
+  /// state-action support on the bundled data (AUC about 0.5; docs/estimators.md).
+  IjVariance variance = IjVariance::kRaw;
 };
 
 /// Support score from the infinitesimal-jackknife variance of a random forest (paper 3.2.2,
@@ -51,8 +53,8 @@ struct IjForestOptions {
 /// predictions and tbar(x) their mean,
 ///   V_IJ(x)   = sum_i ( (1/B) sum_b (N_bi - 1) (T_b(x) - tbar(x)) )^2           (eq. 11)
 ///   V_IJ-U(x) = V_IJ(x) - (N / B^2) sum_b (T_b(x) - tbar(x))^2                   (bias-corrected)
-///   Omega(x)  = sqrt(max(V_IJ-U(x), kVarianceFloor))    (--variance iju, the default)
-///   Omega(x)  = sqrt(max(V_IJ(x), kVarianceFloor))      (--variance ij).
+///   Omega(x)  = sqrt(max(V_IJ-U(x), kVarianceFloor))    (--variance iju)
+///   Omega(x)  = sqrt(max(V_IJ(x), kVarianceFloor))      (--variance ij, the default).
 /// Negative V_IJ-U (Monte Carlo noise of a finite B) is floored and the fraction of training
 /// rows floored at fit time is reported by Describe. With B << N the raw V_IJ is dominated by
 /// its Monte Carlo term (N/B) var_b T_b(x), the trees' disagreement, which is what separates

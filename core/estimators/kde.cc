@@ -26,7 +26,7 @@ constexpr Eigen::Index kFitBlockRows = 256;
 constexpr Eigen::Index kBruteChunk = 512;
 // exponents below this are clamped (exp(-700) ~ 1e-304 is normal; exp(-709.4) is subnormal)
 constexpr double kMinExponent = -700.0;
-// nanoflann leaf size (measured: 16 to 32 are equally fast for k <= 8)
+// nanoflann leaf size (not tuned; nanoflann defaults to 10)
 constexpr size_t kLeafSize = 16;
 
 double LogTwoPi() { return std::log(2.0 * std::numbers::pi); }
@@ -310,8 +310,8 @@ std::vector<double> Kde::CvGrid() {
 
 KdeMethod Kde::Resolve(KdeMethod method, double neighbour_fraction, Eigen::Index k) {
   if (method != KdeMethod::kAuto) return method;
-  return neighbour_fraction * static_cast<double>(k) <= kKdTreeMaxWork ? KdeMethod::kKdTree
-                                                                       : KdeMethod::kBrute;
+  const double kd = static_cast<double>(k);
+  return neighbour_fraction * kd * kd <= kKdTreeMaxWork ? KdeMethod::kKdTree : KdeMethod::kBrute;
 }
 
 void Kde::Reset() {
@@ -363,6 +363,10 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
   EVB_THROW_UNLESS(options_.pca <= d, "--pca " << options_.pca << " exceeds the row dimension "
                                                << d << "; give at most " << d
                                                << " (or 0 for no projection)");
+  EVB_THROW_UNLESS(options_.bandwidth != KdeBandwidth::kCv || options_.cv_block < n,
+                   "--cv-block " << options_.cv_block << " leaves no rows outside the fold for "
+                                 << n << " expert rows; give at most " << n - 1
+                                 << " (a trajectory length; 1 = leave-one-out)");
   Reset();
   const bool project = options_.pca > 0 || options_.pca_variance > 0.0;
 
@@ -439,7 +443,6 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
       break;
     case KdeBandwidth::kCv: bandwidth_ = scott; break;
   }
-  dim_ = static_cast<int>(d);
   const double radius2 = RadiusSquared(options_.tol);
 
   const bool wants_tree = options_.method == KdeMethod::kAuto || options_.method == KdeMethod::kKdTree;
@@ -451,16 +454,14 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
     // radius whose neglected tail is below that floor: exp(-r_m^2 / 2) = min(tol m^k, tol).
     // mean log f = mean log max(S_out, tol m^k) + log C(h0) - k log m
     const Eigen::Index fold = options_.cv_block;
-    EVB_THROW_UNLESS(fold < n, "--cv-block " << fold << " leaves no rows outside the fold for "
-                                             << n << " expert rows; give at most " << n - 1
-                                             << " (a trajectory length; 1 = leave-one-out)");
     BuildCaches();
     const RowMatrix u0 = ScaledProject(rows);
     const Vector norms0 = u0.rowwise().squaredNorm();
     const std::unique_ptr<Tree> tree0 = wants_tree ? BuildTree(u0) : nullptr;
     double best = -std::numeric_limits<double>::infinity();
     for (double m : CvGrid()) {
-      const double log_floor = std::log(options_.tol) + kd * std::log(m);
+      // (kept above the brute path's exponent clamp, which only binds for tol m^k < e^-700)
+      const double log_floor = std::max(std::log(options_.tol) + kd * std::log(m), kMinExponent);
       Pass pass;
       pass.inv_m2 = 1.0 / (m * m);
       pass.radius2 = -2.0 * std::min(log_floor, std::log(options_.tol)) * m * m;
@@ -504,6 +505,7 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
   ref_sum_ = s.maxCoeff(&arg);
   ref_row_ = static_cast<int>(arg);
   EVB_DEMAND(ref_sum_ > 0.0 && std::isfinite(ref_sum_));
+  dim_ = static_cast<int>(d);  // fitted only now: a throw above leaves the estimator unfitted
 }
 
 Kde::Pass Kde::ScoringPass(KdeMethod method) const {
@@ -644,7 +646,9 @@ Description Kde::Describe() const {
   d.emplace_back("density_error_bound", error_bound() * std::exp(log_norm_));
   d.emplace_back("omega_max", omega_max());
   d.emplace_back("method", KdeMethodName(method_used_));
-  d.emplace_back("neighbour_fraction", neighbour_fraction_);
+  if (options_.method == KdeMethod::kAuto || options_.method == KdeMethod::kKdTree) {
+    d.emplace_back("neighbour_fraction", neighbour_fraction_);
+  }
   d.emplace_back("cache_bytes", cache_bytes());
   return d;
 }

@@ -86,30 +86,45 @@ class Kde : public SupportEstimator {
   /// Smallest number of expert rows Fit accepts.
   static constexpr int kMinRows = 3;
   /// Auto path: the KD-tree when (share of the expert rows within the truncation radius of an
-  /// expert row) * k <= kKdTreeMaxWork, brute force otherwise (measured crossover: the share
-  /// where both cost the same was about 0.3, 0.2, 0.15, 0.1, 0.05 at k = 3, 5, 8, 14, 23).
-  static constexpr double kKdTreeMaxWork = 1.0;
+  /// expert row) * k^2 <= kKdTreeMaxWork, brute force otherwise. Measured (-march=native, AVX2;
+  /// 4000 rows, 4096 queries, one thread): both cost the same at a share of about 0.15, 0.07,
+  /// 0.04, 0.01, 0.003 for k = 3, 5, 8, 14, 23; the rule picked the faster path in all 25 cases.
+  static constexpr double kKdTreeMaxWork = 2.0;
   /// Expert rows sampled (evenly spaced) to measure that share.
   static constexpr int kFractionSamples = 64;
   /// Components whose variance is below kMinVarianceRatio * (largest variance) are degenerate.
   static constexpr double kMinVarianceRatio = 1e-12;
   /// CV multipliers of Scott's h: 2^(t/4), t = -16..4 (1/16 to 2, 21 values, log-spaced).
   static constexpr int kCvGridMin = -16;
+  /// Last exponent t of the CV grid.
   static constexpr int kCvGridMax = 4;
   /// Model payload version written by Save.
   static constexpr uint32_t kPayloadVersion = 1;
 
+  /// An unfitted estimator with the given options (MakeKde parses them from the command line).
   explicit Kde(KdeOptions options = {});
   ~Kde() override;
+  /// Not copyable (the KD-tree points into the scaled rows); CloneUnfitted copies the options.
   Kde(const Kde&) = delete;
   Kde& operator=(const Kde&) = delete;
 
+  /// "kde".
   std::string kind() const override { return "kde"; }
+  /// PCA, bandwidth (CV if asked), scaled rows, KD-tree and S_ref. Deterministic: seed unused.
+  /// Throws InputError for fewer than kMinRows rows, non-finite values, --pca above d, a
+  /// degenerate kept component or a --cv-block that leaves no rows out of the fold.
   void Fit(const RowMatrix& rows, uint64_t seed) override;
+  /// Input dimension d (0 before Fit or Load).
   int dim() const override { return dim_; }
+  /// Options, projection, bandwidths, CV scores, scaled rows and S_ref (never nanoflann's
+  /// internals: Load rebuilds the tree, so scores after Load are bit-identical).
   void Save(ByteWriter& out) const override;
+  /// Reads what Save wrote; FormatError on any inconsistent size, value or reference sum.
   void Load(ByteReader& in) override;
+  /// Options, N, d, k, explained variance, h, CV multiplier, log f_ref, radius and error bound,
+  /// Omega's cap, the resolved path and cache bytes.
   Description Describe() const override;
+  /// A new unfitted Kde with the same options.
   std::unique_ptr<SupportEstimator> CloneUnfitted() const override;
 
   /// The CV grid of multipliers of Scott's h, in order.
@@ -127,13 +142,17 @@ class Kde : public SupportEstimator {
   /// Unnormalised kernel sums S(u(x)) of input rows by the given path (kAuto = the resolved one).
   Vector KernelSums(RowsRef rows, KdeMethod method) const;
 
+  /// The options this estimator was made (or loaded) with.
   const KdeOptions& options() const { return options_; }
-  /// Number of expert rows N and kept components k.
+  /// Number of expert rows N.
   int rows() const { return static_cast<int>(scaled_.rows()); }
+  /// Number of kept components k (d without projection).
   int components() const { return static_cast<int>(scaled_.cols()); }
-  /// Centre (d), components (d x k; identity columns without projection), whitening scales (k).
+  /// Centre of the projection (d; the expert mean, 0 without projection).
   const Vector& center() const { return center_; }
+  /// Orthonormal components V (d x k; the identity without projection).
   const Matrix& basis() const { return basis_; }
+  /// Whitening scales s (k; sqrt of the component variances, or 1 without --whiten).
   const Vector& whiten_scale() const { return whiten_scale_; }
   /// Sample variances of all d principal components (or of the d columns without projection),
   /// sorted descending for PCA.
@@ -144,12 +163,13 @@ class Kde : public SupportEstimator {
   const Vector& bandwidths() const { return bandwidth_; }
   /// Sample std of each projected dimension (k), the sigma of Scott's and Silverman's rules.
   const Vector& projected_std() const { return projected_std_; }
-  /// CV: the chosen multiplier of Scott's h (1 otherwise) and the mean LOO log-likelihood per
-  /// grid multiplier (empty unless --bandwidth cv).
+  /// CV: the chosen multiplier of Scott's h (1 otherwise).
   double cv_multiplier() const { return cv_multiplier_; }
+  /// CV: mean held-out log density per CvGrid() multiplier (empty unless --bandwidth cv).
   const std::vector<double>& cv_scores() const { return cv_scores_; }
-  /// Reference kernel sum S_ref (largest over the expert rows) and the expert row attaining it.
+  /// Reference kernel sum S_ref (the largest over the expert rows).
   double ref_sum() const { return ref_sum_; }
+  /// The expert row attaining S_ref.
   int ref_row() const { return ref_row_; }
   /// log f_ref = log S_ref + log of the normalising constant.
   double log_f_ref() const;
@@ -169,17 +189,18 @@ class Kde : public SupportEstimator {
   /// Bytes held for scoring: scaled rows, their norms, the projection and the KD-tree.
   int64_t cache_bytes() const;
 
+  /// Rows per parallel scoring block.
   Eigen::Index block_rows() const override { return 256; }
 
   /// One kernel-sum pass: kernel exp(-0.5 * inv_m2 * |u - u_i|^2), truncation radius2 (KD-tree
   /// path), the path, and for cross-validation the folds: with fold > 0, query q is expert row
   /// offset + q and skips the rows of its own fold of `fold` consecutive rows.
   struct Pass {
-    double inv_m2 = 1.0;
-    double radius2 = 0.0;
-    KdeMethod method = KdeMethod::kExact;
-    Eigen::Index fold = 0;
-    Eigen::Index offset = 0;
+    double inv_m2 = 1.0;                   ///< 1 / m^2 for bandwidth m h
+    double radius2 = 0.0;                  ///< squared truncation radius, in the rows' units
+    KdeMethod method = KdeMethod::kExact;  ///< resolved path (never kAuto)
+    Eigen::Index fold = 0;                 ///< CV fold length (0: no fold left out)
+    Eigen::Index offset = 0;               ///< expert row index of the first query
   };
 
  protected:
@@ -196,7 +217,7 @@ class Kde : public SupportEstimator {
                            const Pass& pass);
   static double NeighbourFraction(const RowMatrix& scaled_ref, const Tree& tree, double radius2);
   static std::unique_ptr<Tree> BuildTree(const RowMatrix& scaled);
-  // auto: the KD-tree when the in-radius share times k is small enough, else brute force
+  // auto: the KD-tree when the in-radius share times k^2 is small enough, else brute force
   static KdeMethod Resolve(KdeMethod method, double neighbour_fraction, Eigen::Index k);
   RowMatrix ScaledProject(RowsRef rows) const;
   // a pass over the fitted rows with the given path (kAuto = the resolved one)

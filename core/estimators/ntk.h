@@ -55,8 +55,9 @@ class NtkKernel {
 
 /// Options of the ntk estimator (command line: --depth, --lambda, --inducing, --bias).
 struct NtkOptions {
-  /// Hidden ReLU layers D of the kernel (--depth).
-  int depth = 3;
+  /// Hidden ReLU layers D of the kernel (--depth). 1 gave the best held-out separation on the
+  /// bundled Hopper, Walker2d and HalfCheetah data (docs/estimators.md); deeper is within 0.005.
+  int depth = 1;
   /// Ridge relative to the mean Gram diagonal: the absolute ridge is
   /// lambda * mean_i Theta(x_i, x_i) (--lambda). 0 is allowed (noise-free posterior) but the
   /// fit fails on a singular Gram matrix.
@@ -65,7 +66,7 @@ struct NtkOptions {
   /// kAutoInducing points); M >= 1 = Nystrom with M points (M <= N; M = N reproduces exact).
   int64_t inducing = 0;
   /// Bias standard deviation beta of the network (--bias).
-  double bias = 1.0;
+  double bias = 2.0;
 };
 
 /// Neural-tangent-kernel posterior variance (method.md section 3, paper 3.2.3):

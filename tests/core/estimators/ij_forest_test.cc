@@ -37,6 +37,7 @@ IjForestOptions SmallOptions() {
   o.trees = 40;
   o.min_leaf = 3;
   o.max_features = 0.5;
+  o.variance = IjVariance::kCorrected;  // the corrected path exercises the floor as well
   return o;
 }
 
@@ -348,7 +349,7 @@ TEST(IjForestOptionsTest, ParsesEveryOptionAndConsumesIt) {
   EXPECT_EQ(f.options().signal, 0.5);
   EXPECT_EQ(f.options().variance, IjVariance::kRaw);
   EXPECT_EQ(dynamic_cast<const IjForest&>(*MakeIjForest({})).options().variance,
-            IjVariance::kCorrected);
+            IjVariance::kRaw);
   const auto clone = est->CloneUnfitted();
   EXPECT_EQ(clone->dim(), 0);
   EXPECT_EQ(dynamic_cast<const IjForest&>(*clone).options().trees, 17);

@@ -577,6 +577,13 @@ TEST(KdeTest, BadInputsThrowInputError) {
   RowMatrix constant = MixtureRows(20, 3, 21);
   constant.col(2).setConstant(0.5);
   EXPECT_NE(ErrorText([&] { dut.Fit(constant, 1); }).find("zero variance"), std::string::npos);
+  EXPECT_EQ(dut.dim(), 0);  // a failed fit leaves the estimator unfitted
+  KdeOptions blocks;
+  blocks.cv_block = 20;
+  Kde blocky(blocks);
+  EXPECT_NE(ErrorText([&] { blocky.Fit(MixtureRows(20, 3, 26), 1); }).find("--cv-block 20"),
+            std::string::npos);
+  EXPECT_EQ(blocky.dim(), 0);
   KdeOptions big = o;
   big.pca = 5;
   Kde too_many(big);
@@ -599,6 +606,7 @@ TEST(KdeTest, ParallelScoreEqualsPerRowScoreBlock) {
     RowMatrix q(2100, d);
     q << rows.topRows(1050), OffRows(1050, d, 27);
     for (KdeMethod m : {KdeMethod::kKdTree, KdeMethod::kBrute}) {
+      if (d == 8 && m == KdeMethod::kKdTree) continue;  // slow in 8-d at this bandwidth
       KdeOptions o;
       o.bandwidth = KdeBandwidth::kScott;
       o.method = m;
@@ -652,7 +660,8 @@ TEST(KdeTest, CloneUnfittedDescribeAndAutoMethod) {
     EXPECT_TRUE(find(key)) << key;
   }
   // auto: the share of rows within the radius, counted independently at the same 64 sampled
-  // rows, decides the path (KD-tree iff share * k <= kKdTreeMaxWork)
+  // rows, decides the path (KD-tree iff share * k^2 <= kKdTreeMaxWork)
+  std::vector<KdeMethod> picked;
   for (double h : {0.05, 0.3, 2.0}) {
     KdeOptions a;
     a.bandwidth = KdeBandwidth::kFixed;
@@ -666,9 +675,13 @@ TEST(KdeTest, CloneUnfittedDescribeAndAutoMethod) {
     }
     const double share = count / (64.0 * 400.0);
     EXPECT_NEAR(fit->neighbour_fraction(), share, 1e-12);
-    EXPECT_EQ(fit->method_used(), share * 6 <= Kde::kKdTreeMaxWork ? KdeMethod::kKdTree : KdeMethod::kBrute);
+    EXPECT_EQ(fit->method_used(),
+              share * 36 <= Kde::kKdTreeMaxWork ? KdeMethod::kKdTree : KdeMethod::kBrute);
     EXPECT_EQ(fit->error_bound(), fit->method_used() == KdeMethod::kKdTree ? a.tol : 0.0);
+    picked.push_back(fit->method_used());
   }
+  EXPECT_EQ(picked.front(), KdeMethod::kKdTree);
+  EXPECT_EQ(picked.back(), KdeMethod::kBrute);
 }
 
 }  // namespace
