@@ -20,4 +20,7 @@ echo "== reward_fit --estimator $estimator on data/Hopper-v2 (4 expert trajector
 echo "== reward_score on the same rows"
 "$bin/reward_score" --model "$out/hopper.$estimator.model" --obs "$data/Hopper-v2.observations.npy" \
   --act "$data/Hopper-v2.actions.npy" --out "$out/hopper.$estimator.scores.npy"
+echo "== support_eval: held-out trajectory 4 against the same states with shuffled / random actions"
+"$bin/support_eval" --estimator "$estimator" --obs "$data/Hopper-v2.observations.npy" \
+  --act "$data/Hopper-v2.actions.npy" --traj-len 1000 --folds 1 "${args[@]}" 2>/dev/null
 echo "== wrote $out/hopper.$estimator.model and $out/hopper.$estimator.scores.npy (columns: Omega, reward)"

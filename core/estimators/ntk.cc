@@ -28,6 +28,9 @@ constexpr double kJitterFirst = 1e-10;
 constexpr double kJitterMax = 1e-4;
 // rows of X per chunk when accumulating Phi^T Phi (bounds the fit's memory at M x kFitChunk)
 constexpr Eigen::Index kFitChunk = 2048;
+// pivoted selection stops once every residual Theta - Q is below this fraction of the mean
+// diagonal (the rest of X lies in the span of the pivots to the jitter's precision)
+constexpr double kResidualStop = 1e-10;
 // columns per TBB task in the elementwise recursion
 constexpr Eigen::Index kColumnsPerTask = 16;
 
@@ -40,7 +43,8 @@ inline double Recurse(double s, double qa, double qb, int depth, double beta2) {
     const double c = norm > 0.0 ? std::clamp(s / norm, -1.0, 1.0) : 0.0;
     const double t = std::acos(c);
     const double sin_t = std::sqrt(std::max(0.0, 1.0 - c * c));
-    // arc-cosine step: Sigma^h = (1/pi) sqrt(..)(sin t + (pi - t) cos t) + beta^2, dSigma^h = (pi - t)/pi
+    // arc-cosine step: Sigma^h = (1/pi) n_h (sin t + (pi - t) cos t) + beta^2,
+    // dSigma^h = (pi - t) / pi
     s = kInvPi * norm * (sin_t + (kPi - t) * c) + beta2;
     // tangent step: Theta^h = Theta^{h-1} dSigma^h + Sigma^h
     theta = theta * (kPi - t) * kInvPi + s;
@@ -134,8 +138,8 @@ NtkKernel::NtkKernel(int depth, double bias) : depth_(depth), bias_(bias) {
 }
 
 Matrix NtkKernel::Cross(RowsRef a, RowsRef b) const {
-  EVB_THROW_UNLESS(a.cols() == b.cols(), "NTK rows have " << a.cols() << " and " << b.cols()
-                                                          << " columns");
+  EVB_THROW_UNLESS(a.cols() == b.cols(),
+                   "NTK rows have " << a.cols() << " and " << b.cols() << " columns");
   const double inv_d = 1.0 / static_cast<double>(a.cols());
   const double beta2 = bias_ * bias_;
   // layer 0: Sigma^0(x, y) = x.y / d + beta^2 (one GEMM) and its diagonals q = |x|^2 / d + beta^2
@@ -200,6 +204,9 @@ void Ntk::Fit(const RowMatrix& rows, uint64_t seed) {
   const int64_t m = InducingFor(options_.inducing, n);
   EVB_THROW_UNLESS(m <= n, "--inducing " << m << " exceeds the " << n
                                          << " fit rows; use at most N (or 0 for exact)");
+  EVB_THROW_UNLESS(kernel_.Diagonal(rows).maxCoeff() > 0.0,
+                   "ntk: every fit row has zero prior variance Theta(x, x) (all-zero rows with "
+                   "--bias 0); use --bias > 0");
   // reset, so that a failed fit leaves an unfitted estimator
   *this = Ntk(options_);
   if (m == 0) {
@@ -223,8 +230,8 @@ void Ntk::FitExact(const RowMatrix& rows) {
   double cond = 0.0;
   EVB_THROW_UNLESS(FactorInPlace(gram, &cond),
                    "ntk: the Gram matrix Theta(X, X) + r I of the "
-                       << n << " fit rows is not numerically positive definite (ridge r = "
-                       << ridge << " from --lambda " << options_.lambda
+                       << n << " fit rows is not numerically positive definite (ridge r = " << ridge
+                       << " from --lambda " << options_.lambda
                        << "); increase --lambda or remove duplicate rows");
   mode_ = Mode::kExact;
   mean_diag_ = mean_diag;
@@ -234,23 +241,64 @@ void Ntk::FitExact(const RowMatrix& rows) {
   factor_ = std::move(gram);
 }
 
-void Ntk::FitNystrom(const RowMatrix& rows, int64_t m, uint64_t seed) {
+std::vector<Eigen::Index> Ntk::SelectInducing(const RowMatrix& rows, int64_t m, uint64_t seed,
+                                              double mean_diag, double* residual_max) const {
   const Eigen::Index n = rows.rows();
-  // inducing rows: seeded partial Fisher-Yates (mt19937_64 raw draws, portable), sorted
-  std::vector<Eigen::Index> order(static_cast<size_t>(n));
-  std::iota(order.begin(), order.end(), Eigen::Index{0});
-  std::mt19937_64 rng(seed);
-  for (Eigen::Index i = 0; i < m; ++i) {
-    const auto j = i + static_cast<Eigen::Index>(rng() % static_cast<uint64_t>(n - i));
-    std::swap(order[static_cast<size_t>(i)], order[static_cast<size_t>(j)]);
+  // candidate rows: all of X, or a seeded uniform subset (partial Fisher-Yates on mt19937_64 raw
+  // draws, portable across standard libraries) when X is larger than kMaxCandidates
+  std::vector<Eigen::Index> pool(static_cast<size_t>(n));
+  std::iota(pool.begin(), pool.end(), Eigen::Index{0});
+  const Eigen::Index nc = std::min<Eigen::Index>(n, std::max<Eigen::Index>(kMaxCandidates, m));
+  if (nc < n) {
+    std::mt19937_64 rng(seed);
+    for (Eigen::Index i = 0; i < nc; ++i) {
+      const auto j = i + static_cast<Eigen::Index>(rng() % static_cast<uint64_t>(n - i));
+      std::swap(pool[static_cast<size_t>(i)], pool[static_cast<size_t>(j)]);
+    }
+    pool.resize(static_cast<size_t>(nc));
+    std::sort(pool.begin(), pool.end());
   }
-  std::sort(order.begin(), order.begin() + m);
-  RowMatrix z(m, rows.cols());
-  for (Eigen::Index i = 0; i < m; ++i) z.row(i) = rows.row(order[static_cast<size_t>(i)]);
+  RowMatrix cand(nc, rows.cols());
+  for (Eigen::Index i = 0; i < nc; ++i) cand.row(i) = rows.row(pool[static_cast<size_t>(i)]);
 
+  // greedy pivoted cholesky of Theta(C, C): residual d_i = Theta(c_i, c_i) - Q(c_i, c_i),
+  // next pivot p = argmax d (first on ties), g_j = (Theta(C, c_p) - G g_p) / sqrt(d_p)
+  Vector resid = kernel_.Diagonal(cand);
+  Matrix g(nc, m);
+  std::vector<Eigen::Index> picked;
+  for (Eigen::Index j = 0; j < m; ++j) {
+    Eigen::Index p = 0;
+    for (Eigen::Index i = 1; i < nc; ++i)
+      if (resid[i] > resid[p]) p = i;
+    // the rest of C is already in the span of the pivots (to the jitter's precision)
+    if (!(resid[p] > kResidualStop * mean_diag)) break;
+    Vector col = kernel_.Cross(cand, cand.row(p)).col(0);
+    col.noalias() -= g.leftCols(j) * g.row(p).head(j).transpose();
+    col /= std::sqrt(resid[p]);
+    g.col(j) = col;
+    resid -= col.cwiseAbs2();
+    resid[p] = 0.0;
+    picked.push_back(pool[static_cast<size_t>(p)]);
+  }
+  *residual_max = std::max(0.0, resid.maxCoeff());
+  std::sort(picked.begin(), picked.end());
+  return picked;
+}
+
+void Ntk::FitNystrom(const RowMatrix& rows, int64_t m_requested, uint64_t seed) {
+  const Eigen::Index n = rows.rows();
   // ridge from the full Gram diagonal: r = lambda * mean_i Theta(x_i, x_i)
   const double mean_diag = kernel_.Diagonal(rows).mean();
   const double ridge = options_.lambda * mean_diag;
+
+  // inducing rows Z: greedy pivoted-Cholesky selection, in row order
+  double residual_max = 0.0;
+  const std::vector<Eigen::Index> picked =
+      SelectInducing(rows, m_requested, seed, mean_diag, &residual_max);
+  const auto m = static_cast<Eigen::Index>(picked.size());
+  EVB_DEMAND(m >= 1);  // Fit checked max Theta(x, x) > 0, so the first pivot is accepted
+  RowMatrix z(m, rows.cols());
+  for (Eigen::Index i = 0; i < m; ++i) z.row(i) = rows.row(picked[static_cast<size_t>(i)]);
 
   // L_Z L_Z^T = Theta(Z, Z) + eps I, eps raised tenfold until the factorisation succeeds
   const Matrix kzz = kernel_.Gram(z);
@@ -263,8 +311,9 @@ void Ntk::FitNystrom(const RowMatrix& rows, int64_t m, uint64_t seed) {
     lz.diagonal().array() += jitter;
     ok = FactorInPlace(lz, &cond_z);
   }
-  EVB_THROW_UNLESS(ok, "ntk: Theta(Z, Z) of the " << m << " inducing rows is not positive definite "
-                       "even with jitter " << jitter << "; use fewer --inducing points");
+  EVB_THROW_UNLESS(ok, "ntk: Theta(Z, Z) of the " << m << " inducing rows is not positive "
+                           << "definite even with jitter " << jitter
+                           << "; use fewer --inducing points");
 
   // A = Phi^T Phi + r I, Phi^T = L_Z^-1 Theta(Z, X), accumulated over row chunks
   Matrix a = Matrix::Zero(m, m);
@@ -278,13 +327,15 @@ void Ntk::FitNystrom(const RowMatrix& rows, int64_t m, uint64_t seed) {
   // cholesky: L_A L_A^T = A
   double cond_a = 0.0;
   EVB_THROW_UNLESS(FactorInPlace(a, &cond_a),
-                   "ntk: Phi^T Phi + r I (" << m << " inducing rows, ridge r = " << ridge
-                       << " from --lambda " << options_.lambda
+                   "ntk: Phi^T Phi + r I ("
+                       << m << " inducing rows, ridge r = " << ridge << " from --lambda "
+                       << options_.lambda
                        << ") is not numerically positive definite; increase --lambda");
   mode_ = Mode::kNystrom;
   mean_diag_ = mean_diag;
   ridge_ = ridge;
   jitter_ = jitter;
+  residual_max_ = residual_max;
   cond_gram_ = cond_z;
   cond_a_ = cond_a;
   points_ = std::move(z);
@@ -321,6 +372,7 @@ void Ntk::Save(ByteWriter& out) const {
   out.Put<uint64_t>(seed_);
   out.Put<double>(mean_diag_);
   out.Put<double>(jitter_);
+  out.Put<double>(residual_max_);
   out.Put<double>(cond_gram_);
   out.Put<double>(cond_a_);
   out.PutRowMatrix(points_);
@@ -354,24 +406,30 @@ void Ntk::Load(ByteReader& in) {
   loaded.seed_ = in.Get<uint64_t>();
   loaded.mean_diag_ = in.Get<double>();
   loaded.jitter_ = in.Get<double>();
+  loaded.residual_max_ = in.Get<double>();
   loaded.cond_gram_ = in.Get<double>();
   loaded.cond_a_ = in.Get<double>();
   if (loaded.rows_ < 2) fail("stored row count " + std::to_string(loaded.rows_) + " is below 2");
   if (!(std::isfinite(loaded.mean_diag_) && loaded.mean_diag_ > 0.0) ||
-      !(std::isfinite(loaded.jitter_) && loaded.jitter_ >= 0.0))
-    fail("stored Gram diagonal or jitter is not a finite positive number");
+      !(std::isfinite(loaded.jitter_) && loaded.jitter_ >= 0.0) ||
+      !(std::isfinite(loaded.residual_max_) && loaded.residual_max_ >= 0.0))
+    fail("stored Gram diagonal, jitter or residual is not a finite non-negative number");
   // the one mode and point count the options give for the stored row count
   const int64_t want_m = InducingFor(o.inducing, loaded.rows_);
   if ((want_m == 0) != (loaded.mode_ == Mode::kExact))
     fail(std::string("stored mode ") + ModeName(loaded.mode_) + " contradicts --inducing " +
          std::to_string(o.inducing) + " with " + std::to_string(loaded.rows_) + " rows");
   loaded.points_ = in.GetRowMatrix();
+  // exact: all N rows; nystrom: 1..M (the selection may stop early)
   const int64_t want_points = want_m == 0 ? loaded.rows_ : want_m;
-  if (loaded.points_.rows() != want_points || loaded.points_.cols() < 1 ||
+  const bool points_ok = want_m == 0
+                             ? loaded.points_.rows() == want_points
+                             : loaded.points_.rows() >= 1 && loaded.points_.rows() <= want_m;
+  if (!points_ok || loaded.points_.cols() < 1 ||
       loaded.points_.cols() > std::numeric_limits<int>::max())
     fail("stored points are " + std::to_string(loaded.points_.rows()) + " x " +
-         std::to_string(loaded.points_.cols()) + ", expected " + std::to_string(want_points) +
-         " rows");
+         std::to_string(loaded.points_.cols()) + ", expected " + (want_m == 0 ? "" : "at most ") +
+         std::to_string(want_points) + " rows");
   if (!loaded.points_.allFinite()) fail("stored points contain a non-finite value");
   loaded.factor_ = GetLower(in, "Cholesky factor");
   if (loaded.factor_.rows() != loaded.points_.rows())
@@ -380,11 +438,10 @@ void Ntk::Load(ByteReader& in) {
   if (loaded.mode_ == Mode::kNystrom) {
     loaded.factor_a_ = GetLower(in, "factor of Phi^T Phi + r I");
     if (loaded.factor_a_.rows() != loaded.points_.rows())
-      fail("stored factor of Phi^T Phi + r I has order " +
-           std::to_string(loaded.factor_a_.rows()) + " for " +
-           std::to_string(loaded.points_.rows()) + " points");
-  } else if (loaded.jitter_ != 0.0) {
-    fail("stored jitter is non-zero in exact mode");
+      fail("stored factor of Phi^T Phi + r I has order " + std::to_string(loaded.factor_a_.rows()) +
+           " for " + std::to_string(loaded.points_.rows()) + " points");
+  } else if (loaded.jitter_ != 0.0 || loaded.residual_max_ != 0.0) {
+    fail("stored jitter or residual is non-zero in exact mode");
   }
   loaded.dim_ = static_cast<int>(loaded.points_.cols());
   loaded.ridge_ = o.lambda * loaded.mean_diag_;
@@ -393,17 +450,15 @@ void Ntk::Load(ByteReader& in) {
 
 Description Ntk::Describe() const {
   Description d = {
-      {"depth", int64_t{options_.depth}},
-      {"lambda", options_.lambda},
-      {"inducing", options_.inducing},
-      {"bias", options_.bias},
+      {"depth", int64_t{options_.depth}},     {"lambda", options_.lambda},
+      {"inducing", options_.inducing},        {"bias", options_.bias},
       {"mode", std::string(ModeName(mode_))},
   };
   if (mode_ == Mode::kUnfitted) return d;
   const auto m = static_cast<int64_t>(points_.rows());
   // bytes of the cached points and dense factors
-  const int64_t cache_bytes = static_cast<int64_t>(sizeof(double)) *
-                              (points_.size() + factor_.size() + factor_a_.size());
+  const int64_t cache_bytes =
+      static_cast<int64_t>(sizeof(double)) * (points_.size() + factor_.size() + factor_a_.size());
   d.emplace_back("rows", rows_);
   d.emplace_back("dim", int64_t{dim_});
   d.emplace_back("inducing_points", mode_ == Mode::kNystrom ? m : int64_t{0});
@@ -414,6 +469,7 @@ Description Ntk::Describe() const {
     d.emplace_back("gram_condition_lower_bound", cond_gram_);
   } else {
     d.emplace_back("jitter", jitter_);
+    d.emplace_back("inducing_residual_max", residual_max_);
     d.emplace_back("kzz_condition_lower_bound", cond_gram_);
     d.emplace_back("a_condition_lower_bound", cond_a_);
   }

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "core/estimator.h"
 #include "core/serialize.h"
@@ -19,9 +20,9 @@ namespace evb {
 /// all weights and biases N(0, 1), width n -> infinity. The kernel is the arc-cosine recursion
 ///
 ///   Sigma^0(x, y)  = x.y / d + beta^2
-///   cos t_h        = Sigma^{h-1}(x, y) / sqrt(Sigma^{h-1}(x, x) Sigma^{h-1}(y, y)), clamped to [-1, 1]
-///   Sigma^h(x, y)  = (1/pi) sqrt(Sigma^{h-1}(x, x) Sigma^{h-1}(y, y)) (sin t_h + (pi - t_h) cos t_h)
-///                    + beta^2
+///   n_h(x, y)      = sqrt(Sigma^{h-1}(x, x) Sigma^{h-1}(y, y))
+///   cos t_h        = Sigma^{h-1}(x, y) / n_h(x, y), clamped to [-1, 1]
+///   Sigma^h(x, y)  = (1/pi) n_h(x, y) (sin t_h + (pi - t_h) cos t_h) + beta^2
 ///   dSigma^h(x, y) = (pi - t_h) / pi
 ///   Theta^0 = Sigma^0,  Theta^h = Theta^{h-1} dSigma^h + Sigma^h,  Theta = Theta^D.
 ///
@@ -56,14 +57,16 @@ class NtkKernel {
 /// Options of the ntk estimator (command line: --depth, --lambda, --inducing, --bias).
 struct NtkOptions {
   /// Hidden ReLU layers D of the kernel (--depth). 1 gave the best held-out separation on the
-  /// bundled Hopper, Walker2d and HalfCheetah data (docs/estimators.md); deeper is within 0.005.
+  /// bundled Hopper, Walker2d and HalfCheetah data (docs/estimators.md); 2 and 3 are within
+  /// 0.003 AUC at --bias 2.
   int depth = 1;
   /// Ridge relative to the mean Gram diagonal: the absolute ridge is
   /// lambda * mean_i Theta(x_i, x_i) (--lambda). 0 is allowed (noise-free posterior) but the
   /// fit fails on a singular Gram matrix.
   double lambda = 1e-3;
-  /// Inducing points M (--inducing): 0 = automatic (exact for N <= kExactMaxRows, else
-  /// kAutoInducing points); M >= 1 = Nystrom with M points (M <= N; M = N reproduces exact).
+  /// Inducing points M (--inducing): 0 = automatic (exact for N <= Ntk::kExactMaxRows = 6000,
+  /// else Ntk::kAutoInducing = 1000 points); M >= 1 = Nystrom with at most M points (M <= N;
+  /// M = N reproduces exact up to the jitter).
   int64_t inducing = 0;
   /// Bias standard deviation beta of the network (--bias).
   double bias = 2.0;
@@ -71,13 +74,16 @@ struct NtkOptions {
 
 /// Neural-tangent-kernel posterior variance (method.md section 3, paper 3.2.3):
 ///
-///   v(x) = Theta(x, x) - Theta(x, X) (Theta(X, X) + r I)^-1 Theta(X, x),  Omega(x) = sqrt(max(v, 0)),
+///   v(x) = Theta(x, x) - Theta(x, X) (Theta(X, X) + r I)^-1 Theta(X, x),
+///   Omega(x) = sqrt(max(v, 0)),
 ///
 /// r = lambda * mean_i Theta(x_i, x_i). Exact mode caches X and the Cholesky factor L of
 /// Theta(X, X) + r I; a batch is one kernel evaluation Theta(X, B), one triangular solve
 /// L^-1 Theta(X, B) and column norms: O(N d + N^2) per row, O(N^2 d + N^3 / 3) to fit.
 ///
-/// Nystrom mode caches M inducing rows Z (a seeded uniform sample of X without replacement),
+/// Nystrom mode caches M inducing rows Z, chosen from X by greedy pivoted Cholesky on Theta
+/// (each pivot is the row whose residual variance Theta(x, x) - Q(x, x) is largest; deterministic,
+/// ties to the lowest row; above kMaxCandidates rows the candidates are a seeded uniform subset),
 /// the factor L_Z of Theta(Z, Z) + eps I (eps a small jitter) and the factor L_A of
 /// A = Phi^T Phi + r I, Phi = Theta(X, Z) L_Z^-T. With phi = L_Z^-1 Theta(Z, x),
 ///
@@ -85,7 +91,9 @@ struct NtkOptions {
 ///
 /// the DTC predictive variance: r phi^T A^-1 phi is the exact posterior variance under the
 /// Nystrom kernel Q(x, y) = phi(x).phi(y) (Woodbury), plus the Nystrom residual
-/// Theta(x, x) - Q(x, x) >= 0. O(M d + M^2) per row, O(N M^2 + M^3) to fit.
+/// Theta(x, x) - Q(x, x) >= 0. O(M d + M^2) per row, O(N M^2 + M^3) to fit (selection included).
+/// Selection stops early, with fewer than M points, once every candidate's residual is below
+/// 1e-10 of the mean Gram diagonal.
 ///
 /// Threading: Fit and Load are not thread-safe; Score is const and safe for concurrent callers.
 class Ntk : public SupportEstimator {
@@ -93,7 +101,9 @@ class Ntk : public SupportEstimator {
   /// Exact mode is used up to this many rows when --inducing is 0.
   static constexpr int64_t kExactMaxRows = 6000;
   /// Inducing points used above kExactMaxRows when --inducing is 0.
-  static constexpr int64_t kAutoInducing = 2000;
+  static constexpr int64_t kAutoInducing = 1000;
+  /// Most candidate rows the pivoted selection scans (memory candidates x M doubles).
+  static constexpr int64_t kMaxCandidates = 10000;
   /// Largest accepted --depth.
   static constexpr int kMaxDepth = 32;
   /// Largest accepted --bias.
@@ -133,7 +143,9 @@ class Ntk : public SupportEstimator {
   double jitter() const { return jitter_; }
   /// Training rows N.
   int64_t rows() const { return rows_; }
-  /// Inducing points M in Nystrom mode, 0 in exact mode.
+  /// Largest residual Theta(x, x) - Q(x, x) over the selection's candidate rows (Nystrom mode).
+  double residual_max() const { return residual_max_; }
+  /// Inducing points M in Nystrom mode (at most --inducing), 0 in exact mode.
   int64_t inducing_points() const { return mode_ == Mode::kNystrom ? points_.rows() : 0; }
   /// The cached rows: X in exact mode, Z in Nystrom mode.
   const RowMatrix& points() const { return points_; }
@@ -143,7 +155,10 @@ class Ntk : public SupportEstimator {
 
  private:
   void FitExact(const RowMatrix& rows);
-  void FitNystrom(const RowMatrix& rows, int64_t m, uint64_t seed);
+  void FitNystrom(const RowMatrix& rows, int64_t m_requested, uint64_t seed);
+  // indices of at most m inducing rows of X, ascending
+  std::vector<Eigen::Index> SelectInducing(const RowMatrix& rows, int64_t m, uint64_t seed,
+                                           double mean_diag, double* residual_max) const;
 
   NtkOptions options_;
   NtkKernel kernel_;
@@ -154,6 +169,7 @@ class Ntk : public SupportEstimator {
   double mean_diag_ = 0.0;
   double ridge_ = 0.0;
   double jitter_ = 0.0;
+  double residual_max_ = 0.0;
   // cheap lower bounds on the condition numbers, (max_i L_ii / min_i L_ii)^2
   double cond_gram_ = 0.0;
   double cond_a_ = 0.0;

@@ -46,6 +46,8 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"evb", {{"basis", "linear"}}, 0.85, 0.85},
                       Case{"ij", {{"trees", "100"}}, 0.90, 0.93},
                       Case{"kde", {}, 0.95, 0.99},
+                      Case{"ntk", {}, 0.95, 0.99},
+                      Case{"ntk", {{"inducing", "300"}}, 0.95, 0.99},
                       Case{"red", {{"epochs", "20"}}, 0.93, 0.98}),
     [](const ::testing::TestParamInfo<Case>& param_info) {
       std::string name = param_info.param.estimator + "_" + std::to_string(param_info.index);

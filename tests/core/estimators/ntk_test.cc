@@ -321,6 +321,26 @@ TEST(NtkTest, NystromWithAllRowsEqualsExact) {
   }
 }
 
+TEST(NtkTest, NystromTrainingRowsBelowRidgePlusResidual) {
+  const RowMatrix x = RandomRows(400, 4, 35);
+  Ntk dut(Options(2, 1e-3, 120, 1.0));
+  dut.Fit(x, 1);
+  ASSERT_EQ(dut.inducing_points(), 120);
+  // v(x_i) = [Theta - Q](x_i) + var_Q(x_i) <= residual_max + r: the pivoted selection bounds the
+  // first term over X, a posterior variance at an observed row is at most the noise r; the jitter
+  // eps lowers Q by eps k^T K^-1 (K + eps)^-1 k <= (eps / lambda_min(K_ZZ)) Theta
+  const Eigen::SelfAdjointEigenSolver<Matrix> eig(dut.kernel().Gram(dut.points()));
+  const double jitter_slack = dut.jitter() / eig.eigenvalues().minCoeff();
+  const Vector omega = dut.Score(x);
+  const Vector theta = dut.kernel().Diagonal(x);
+  for (Eigen::Index i = 0; i < x.rows(); ++i)
+    EXPECT_LE(omega[i] * omega[i],
+              dut.residual_max() + dut.ridge() + (jitter_slack + 1e-9) * theta[i])
+        << i;
+  // and the residual left by 120 pivots is well below the prior variance
+  EXPECT_LT(dut.residual_max(), 0.5 * theta.minCoeff());
+}
+
 TEST(NtkTest, NystromSubsetIsBoundedAndConverges) {
   const RowMatrix x = RandomRows(300, 5, 41);
   RowMatrix q(200, 5);
@@ -365,7 +385,7 @@ TEST(NtkTest, NystromSubsetIsBoundedAndConverges) {
     }
     mean_rel_error.push_back(rel);
   }
-  // nested inducing sets: the error to the exact Omega shrinks (measured 0.61, 0.22, 0.02)
+  // nested inducing sets: the error to the exact Omega shrinks (measured 0.65, 0.19, 0.008)
   EXPECT_LT(mean_rel_error[1], mean_rel_error[0]);
   EXPECT_LT(mean_rel_error[2], mean_rel_error[1]);
   EXPECT_LT(mean_rel_error[2], 0.05);
@@ -382,10 +402,11 @@ TEST(NtkTest, DeterministicAndSeeded) {
     b.Fit(x, 9);
     EXPECT_EQ(Saved(a), Saved(b)) << m;
   }
+  // pivoted selection is deterministic: below kMaxCandidates rows the seed does not matter
   Ntk c(Options(2, 1e-3, 60, 1.0)), d(Options(2, 1e-3, 60, 1.0));
   c.Fit(x, 9);
   d.Fit(x, 10);
-  EXPECT_FALSE(c.points() == d.points());
+  EXPECT_TRUE(c.points() == d.points());
 }
 
 TEST(NtkTest, SaveLoadGivesBitIdenticalScores) {
@@ -419,13 +440,14 @@ TEST(NtkTest, TruncatedOrCorruptedPayloadThrowsFormatError) {
       ByteReader in(b);
       target.Load(in);
     };
-    for (size_t cut : {size_t{0}, size_t{3}, size_t{20}, size_t{90}, bytes.size() / 2,
-                       bytes.size() - 1}) {
+    for (size_t cut :
+         {size_t{0}, size_t{3}, size_t{20}, size_t{90}, bytes.size() / 2, bytes.size() - 1}) {
       EXPECT_THROW(load(std::vector<uint8_t>(bytes.begin(), bytes.begin() + cut)), FormatError)
           << cut;
     }
     // layout: version u32 @0, depth i32 @4, lambda @8, inducing @16, bias @24, mode u8 @32,
-    // rows i64 @33, seed @41, mean diag @49, jitter @57, conds @65 @73, points rows u64 @81
+    // rows i64 @33, seed @41, mean diag @49, jitter @57, residual @65, conds @73 @81,
+    // points rows u64 @89, cols @97, data @105
     auto corrupt = [&](size_t offset, auto value) {
       std::vector<uint8_t> b = bytes;
       std::memcpy(b.data() + offset, &value, sizeof(value));
@@ -436,12 +458,15 @@ TEST(NtkTest, TruncatedOrCorruptedPayloadThrowsFormatError) {
     EXPECT_THROW(load(corrupt(8, -1.0)), FormatError);
     EXPECT_THROW(load(corrupt(24, std::nan(""))), FormatError);
     EXPECT_THROW(load(corrupt(32, uint8_t{7})), FormatError);
-    EXPECT_THROW(load(corrupt(32, static_cast<uint8_t>(m == 0 ? 2 : 1))), FormatError);  // mode vs options
+    EXPECT_THROW(load(corrupt(32, static_cast<uint8_t>(m == 0 ? 2 : 1))),
+                 FormatError);  // mode vs options
     EXPECT_THROW(load(corrupt(33, int64_t{1})), FormatError);
     EXPECT_THROW(load(corrupt(49, -2.0)), FormatError);
-    EXPECT_THROW(load(corrupt(81, static_cast<uint64_t>(m == 0 ? 39 : 14))), FormatError);
+    EXPECT_THROW(load(corrupt(65, -1.0)), FormatError);
+    EXPECT_THROW(load(corrupt(89, static_cast<uint64_t>(m == 0 ? 39 : 16))), FormatError);
+    EXPECT_THROW(load(corrupt(97, uint64_t{4})), FormatError);
     // first entry of the factor is its diagonal L_00 > 0
-    const size_t factor = 97 + sizeof(double) * x.cols() * (m == 0 ? 40 : 15) + 8;
+    const size_t factor = 105 + sizeof(double) * x.cols() * dut.points().rows() + 8;
     EXPECT_THROW(load(corrupt(factor, -1.0)), FormatError);
     EXPECT_THROW(load(corrupt(factor, std::numeric_limits<double>::infinity())), FormatError);
     EXPECT_NO_THROW(load(bytes));
@@ -477,7 +502,8 @@ TEST(NtkTest, BadOptionsThrowNamingTheOption) {
   ExpectInputError([] { MakeNtk({{"bias", "-0.5"}}); }, "--bias");
   ExpectInputError([] { Ntk(Options(0, 1e-3, 0, 1.0)); }, "--depth");
   ExpectInputError([] { Ntk(Options(2, -1.0, 0, 1.0)); }, "--lambda");
-  const EstimatorOptions good{{"depth", "4"}, {"lambda", "0.01"}, {"inducing", "7"}, {"bias", "0.2"}};
+  const EstimatorOptions good{
+      {"depth", "4"}, {"lambda", "0.01"}, {"inducing", "7"}, {"bias", "0.2"}};
   const auto made = MakeNtk(good);
   const auto& ntk = dynamic_cast<const Ntk&>(*made);
   EXPECT_EQ(ntk.options().depth, 4);
@@ -501,6 +527,10 @@ TEST(NtkTest, BadFitInputThrows) {
   dup.bottomRows(15) = dup.topRows(15);
   ExpectInputError([&] { Ntk(Options(2, 0.0, 0, 1.0)).Fit(dup, 0); }, "--lambda");
   EXPECT_NO_THROW(Ntk(Options(2, 1e-3, 0, 1.0)).Fit(dup, 0));
+  // with --bias 0 an all-zero row has Theta(x, x) = 0: nothing to fit in either mode
+  const RowMatrix zeros = RowMatrix::Zero(10, 3);
+  ExpectInputError([&] { Ntk(Options(1, 1e-3, 0, 0.0)).Fit(zeros, 0); }, "--bias");
+  ExpectInputError([&] { Ntk(Options(1, 1e-3, 5, 0.0)).Fit(zeros, 0); }, "--bias");
   // unfitted and wrong-width use
   Ntk unfitted;
   ExpectInputError([&] { unfitted.Score(RandomRows(3, 3, 1)); }, "not fitted");
