@@ -5,10 +5,8 @@
 #include <cstdlib>
 #include <sstream>
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-
 #include "core/check.h"
+#include "core/parallel_blocks.h"
 
 namespace evb {
 
@@ -90,22 +88,10 @@ void SupportEstimator::Score(RowsRef rows, Eigen::Ref<Vector> omega) const {
                                                       << kind() << " model expects " << dim());
   EVB_THROW_UNLESS(omega.size() == rows.rows(), "omega has " << omega.size() << " entries for "
                                                              << rows.rows() << " rows");
-  const Eigen::Index n = rows.rows();
-  const Eigen::Index block = block_rows();
-  if (n <= block) {
-    ScoreBlock(rows, omega);
-    return;
-  }
   // blocks in parallel: each block is its own GEMM, writing a disjoint slice of omega
-  const Eigen::Index blocks = (n + block - 1) / block;
-  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, blocks, 1),
-                    [&](const tbb::blocked_range<Eigen::Index>& r) {
-                      for (Eigen::Index b = r.begin(); b != r.end(); ++b) {
-                        const Eigen::Index begin = b * block;
-                        const Eigen::Index len = std::min(block, n - begin);
-                        ScoreBlock(rows.middleRows(begin, len), omega.segment(begin, len));
-                      }
-                    });
+  ForEachBlock(rows.rows(), block_rows(), [&](Eigen::Index begin, Eigen::Index len) {
+    ScoreBlock(rows.middleRows(begin, len), omega.segment(begin, len));
+  });
 }
 
 Vector SupportEstimator::Score(RowsRef rows) const {

@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <sstream>
 
+#include <tbb/global_control.h>
+
 #include "core/check.h"
 
 namespace evb::tools {
@@ -72,6 +74,14 @@ bool Args::TakeFlag(const std::string& name) {
   EVB_THROW_UNLESS(it->second.empty(), "--" << name << " is a flag and takes no value, got '" << it->second << "'");
   values_.erase(it);
   return true;
+}
+
+std::shared_ptr<void> Args::TakeThreadLimit() {
+  const long long threads = TakeInt("threads", 0);
+  EVB_THROW_UNLESS(threads >= 0, "--threads must be >= 0 (0: all cores), got " << threads);
+  if (threads == 0) return nullptr;
+  return std::make_shared<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                               static_cast<size_t>(threads));
 }
 
 EstimatorOptions Args::TakeRestAsEstimatorOptions() {

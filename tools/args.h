@@ -1,6 +1,7 @@
 #pragma once
 
 #include <map>
+#include <memory>
 #include <set>
 #include <string>
 #include <vector>
@@ -26,6 +27,8 @@ class Args {
   double TakeDouble(const std::string& name, double fallback);
   long long TakeInt(const std::string& name, long long fallback);
   bool TakeFlag(const std::string& name);
+  /// Takes --threads N (0 or absent: all cores) and returns the TBB limit to hold while working.
+  std::shared_ptr<void> TakeThreadLimit();
   /// Moves the remaining options into estimator options.
   EstimatorOptions TakeRestAsEstimatorOptions();
   /// Throws InputError listing every option not taken.

@@ -4,8 +4,6 @@
 #include <memory>
 #include <sstream>
 
-#include <tbb/global_control.h>
-
 #include "core/check.h"
 #include "core/fit.h"
 #include "core/registry.h"
@@ -65,14 +63,11 @@ int RunRewardFit(int argc, const char* const* argv, std::ostream& out, std::ostr
     config.calibration_r = args.TakeDouble("calibration-r", config.calibration_r);
     const bool json = args.TakeFlag("json");
     const bool quiet = args.TakeFlag("quiet");
-    const long long threads = args.TakeInt("threads", 0);
-    EVB_THROW_UNLESS(threads >= 0, "--threads must be >= 0 (0: all cores), got " << threads);
+    const auto thread_limit = args.TakeThreadLimit();
     config.options = args.TakeRestAsEstimatorOptions();
     // unknown estimator or options fail here, before the data is read
     MakeEstimator(config.estimator, config.options);
 
-    std::unique_ptr<tbb::global_control> limit;
-    if (threads > 0) limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads);
 
     const RowMatrix obs = ReadNpy(obs_path);
     const RowMatrix act = ReadNpy(act_path);

@@ -2,8 +2,6 @@
 #include <iomanip>
 #include <memory>
 
-#include <tbb/global_control.h>
-
 #include "core/check.h"
 #include "core/registry.h"
 #include "core/separation.h"
@@ -38,13 +36,11 @@ int RunSupportEval(int argc, const char* const* argv, std::ostream& out, std::os
     config.seed = static_cast<uint64_t>(args.TakeInt("seed", 0));
     const std::string folds = args.TakeString("folds", "all");
     config.throughput_rows = static_cast<int>(args.TakeInt("throughput-rows", config.throughput_rows));
-    const long long threads = args.TakeInt("threads", 0);
+    const auto thread_limit = args.TakeThreadLimit();
     const bool json = args.TakeFlag("json");
     const std::string label = args.TakeString("label", "");
     config.options = args.TakeRestAsEstimatorOptions();
     MakeEstimator(config.estimator, config.options);
-    std::unique_ptr<tbb::global_control> limit;
-    if (threads > 0) limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads);
 
     const RowMatrix obs = ReadNpy(obs_path);
     const RowMatrix act = ReadNpy(act_path);

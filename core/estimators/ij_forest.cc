@@ -12,6 +12,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/check.h"
+#include "core/parallel_blocks.h"
 #include "core/metrics.h"
 #include "core/registry.h"
 
@@ -59,23 +60,6 @@ Vector SyntheticResponses(const RowMatrix& rows, double signal, std::mt19937_64&
   // unit noise
   for (Eigen::Index i = 0; i < n; ++i) y[i] += StandardNormal(rng);
   return y;
-}
-
-// blocks of Score: the same partition for ComputeVariances, so both give the same bits
-template <typename Body>
-void ForEachBlock(Eigen::Index n, Eigen::Index block, const Body& body) {
-  if (n <= block) {
-    body(Eigen::Index{0}, n);
-    return;
-  }
-  const Eigen::Index blocks = (n + block - 1) / block;
-  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, blocks, 1),
-                    [&](const tbb::blocked_range<Eigen::Index>& r) {
-                      for (Eigen::Index b = r.begin(); b != r.end(); ++b) {
-                        const Eigen::Index begin = b * block;
-                        body(begin, std::min(block, n - begin));
-                      }
-                    });
 }
 
 // option ranges, shared by the constructor and Load
