@@ -16,6 +16,7 @@ find_package(TBB REQUIRED)
 find_package(Threads REQUIRED)
 
 include(cmake/EvbWarnings.cmake)
+include(cmake/EvbLcm.cmake)
 
 # one instruction set for every target: Eigen's alignment must agree across translation units
 if(EVB_NATIVE)
@@ -27,6 +28,7 @@ if(EVB_NATIVE)
   endif()
 endif()
 
+add_subdirectory(lcmtypes)
 add_subdirectory(io)
 add_subdirectory(nn)
 add_subdirectory(core)

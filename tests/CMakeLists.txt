@@ -27,3 +27,6 @@ evb_add_test(fit_test core/fit_test.cc)
 
 evb_add_test(reward_tools_test tools/reward_tools_test.cc)
 target_link_libraries(reward_tools_test PRIVATE evb::tools)
+
+evb_add_test(wire_types_test lcmtypes/wire_types_test.cc)
+target_link_libraries(wire_types_test PRIVATE evb::lcmtypes)
