@@ -17,6 +17,7 @@ find_package(Threads REQUIRED)
 
 include(cmake/EvbWarnings.cmake)
 include(cmake/EvbLcm.cmake)
+include(cmake/EvbLibrary.cmake)
 
 # one instruction set for every target: Eigen's alignment must agree across translation units
 if(EVB_NATIVE)
@@ -33,6 +34,7 @@ add_subdirectory(io)
 add_subdirectory(nn)
 add_subdirectory(core)
 add_subdirectory(tools)
+add_subdirectory(server)
 
 if(EVB_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -1,6 +1,9 @@
+# evb_base: checks, errors and byte serialisation, used by every library (nn included).
+evb_library(base SOURCES check.cc serialize.cc DEPS Eigen3::Eigen)
+
 # evb_core: the support estimators and the reward math. No file or network I/O here.
-add_library(evb_core
-  check.cc
+evb_library(core
+  SOURCES
   estimator.cc
   fit.cc
   metrics.cc
@@ -8,7 +11,6 @@ add_library(evb_core
   registry.cc
   reward_transform.cc
   separation.cc
-  serialize.cc
   standardizer.cc
   student_t.cc
   estimators/ij_forest.cc
@@ -18,9 +20,5 @@ add_library(evb_core
   estimators/regression_tree.cc
   estimators/sieve.cc
   estimators/sieve_basis.cc
+  DEPS evb::base evb::nn Eigen3::Eigen TBB::tbb
 )
-add_library(evb::core ALIAS evb_core)
-target_include_directories(evb_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_features(evb_core PUBLIC cxx_std_20)
-target_link_libraries(evb_core PUBLIC Eigen3::Eigen TBB::tbb evb::nn)
-evb_set_warnings(evb_core)

@@ -30,3 +30,6 @@ target_link_libraries(reward_tools_test PRIVATE evb::tools)
 
 evb_add_test(wire_types_test lcmtypes/wire_types_test.cc)
 target_link_libraries(wire_types_test PRIVATE evb::lcmtypes)
+
+evb_add_test(request_handler_test server/request_handler_test.cc)
+target_link_libraries(request_handler_test PRIVATE evb::server)

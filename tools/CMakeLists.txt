@@ -1,15 +1,12 @@
 # evb_tools: the command-line tools as functions (tests call them in-process); thin mains.
-add_library(evb_tools
+evb_library(tools
+  SOURCES
   args.cc
   reward_fit_tool.cc
   reward_score_tool.cc
   support_eval_tool.cc
+  DEPS evb::core evb::io
 )
-add_library(evb::tools ALIAS evb_tools)
-target_include_directories(evb_tools PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_features(evb_tools PUBLIC cxx_std_20)
-target_link_libraries(evb_tools PUBLIC evb::core evb::io)
-evb_set_warnings(evb_tools)
 
 foreach(tool reward_fit reward_score support_eval)
   add_executable(${tool} ${tool}_main.cc)

@@ -1,0 +1,46 @@
+#include "server/model_store.h"
+
+#include "core/check.h"
+#include "io/model_file.h"
+
+namespace evb::server {
+
+void ModelStore::Load(const std::string& name, const std::string& path) {
+  EVB_THROW_UNLESS(!name.empty(), "a model needs a name: --model NAME=PATH");
+  // load outside the lock: a slow disk does not stall lookups
+  auto model = std::make_shared<const RewardModel>(LoadModel(path));
+  std::lock_guard<std::mutex> lock(mutex_);
+  entries_[name] = Entry{path, std::move(model)};
+}
+
+std::vector<std::string> ModelStore::ReloadAll() {
+  std::map<std::string, std::string> paths;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [name, e] : entries_) paths[name] = e.path;
+  }
+  std::vector<std::string> failures;
+  for (const auto& [name, path] : paths) {
+    try {
+      Load(name, path);
+    } catch (const std::exception& e) {
+      failures.push_back("model " + name + " kept its previous version: " + e.what());
+    }
+  }
+  return failures;
+}
+
+std::shared_ptr<const RewardModel> ModelStore::Find(const std::string& name) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = entries_.find(name);
+  return it == entries_.end() ? nullptr : it->second.model;
+}
+
+std::vector<std::string> ModelStore::Names() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<std::string> names;
+  for (const auto& [name, e] : entries_) names.push_back(name);
+  return names;
+}
+
+}  // namespace evb::server

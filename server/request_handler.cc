@@ -1,0 +1,153 @@
+#include "server/request_handler.h"
+
+#include <cmath>
+#include <cstring>
+#include <sstream>
+
+namespace evb::server {
+
+namespace {
+
+using Reply = evblcm::reward_reply;
+
+// walks lcm-gen's big-endian layout of reward_request without allocating
+class LayoutWalker {
+ public:
+  LayoutWalker(const uint8_t* data, int64_t size) : data_(data), size_(size) {}
+  bool Skip(int64_t n) {
+    if (n < 0 || n > size_ - pos_) return false;
+    pos_ += n;
+    return true;
+  }
+  bool Int32(int32_t* out) {
+    if (size_ - pos_ < 4) return false;
+    const uint8_t* p = data_ + pos_;
+    *out = static_cast<int32_t>((uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | p[3]);
+    pos_ += 4;
+    return true;
+  }
+  // lcm strings: int32 length including the NUL, then the bytes
+  bool String() {
+    int32_t len = 0;
+    return Int32(&len) && len >= 1 && Skip(len);
+  }
+  bool Doubles(int32_t* count) { return Int32(count) && *count >= 0 && Skip(int64_t{*count} * 8); }
+  int64_t position() const { return pos_; }
+
+ private:
+  const uint8_t* data_;
+  int64_t size_;
+  int64_t pos_ = 0;
+};
+
+}  // namespace
+
+std::optional<evblcm::reward_request> DecodeRequest(const void* data, int64_t size, const RequestLimits& limits,
+                                                    std::string* error) {
+  if (size > limits.max_bytes) {
+    *error = "message of " + std::to_string(size) + " bytes exceeds the cap of " + std::to_string(limits.max_bytes);
+    return std::nullopt;
+  }
+  LayoutWalker w(static_cast<const uint8_t*>(data), size);
+  int32_t ignored = 0, obs_len = 0, act_len = 0;
+  // hash, request_id, client_id, send_utime, deadline_us, model, rows, obs_dim, act_dim, obs, act
+  const bool ok = w.Skip(8) && w.Skip(8) && w.String() && w.Skip(8) && w.Skip(4) && w.String() &&
+                  w.Int32(&ignored) && w.Int32(&ignored) && w.Int32(&ignored) && w.Doubles(&obs_len) &&
+                  w.Doubles(&act_len);
+  if (!ok) {
+    *error = "malformed reward_request: a length field is negative or runs past the " + std::to_string(size) +
+             "-byte message";
+    return std::nullopt;
+  }
+  evblcm::reward_request request;
+  const int consumed = request.decode(data, 0, static_cast<int>(size));
+  if (consumed < 0) {
+    *error = "not a reward_request (type fingerprint or layout mismatch)";
+    return std::nullopt;
+  }
+  if (consumed != size || w.position() != size) {
+    *error = "reward_request decode consumed " + std::to_string(consumed) + " of " + std::to_string(size) + " bytes";
+    return std::nullopt;
+  }
+  return request;
+}
+
+Validation ValidateRequest(const evblcm::reward_request& r, const ModelStore& models, const RequestLimits& limits) {
+  Validation v;
+  const auto fail = [&](int8_t status, const std::string& why) {
+    v.status = status;
+    v.error = why;
+    v.model.reset();
+    return v;
+  };
+  if (r.rows < 0 || r.obs_dim <= 0 || r.act_dim <= 0)
+    return fail(Reply::STATUS_BAD_REQUEST, "rows " + std::to_string(r.rows) + ", obs_dim " + std::to_string(r.obs_dim) +
+                                               ", act_dim " + std::to_string(r.act_dim) +
+                                               ": rows must be >= 0 and dimensions positive");
+  if (r.rows > limits.max_rows)
+    return fail(Reply::STATUS_TOO_LARGE, std::to_string(r.rows) + " rows exceed the server's cap of " +
+                                             std::to_string(limits.max_rows) + " per request; split the batch");
+  if (int64_t{r.obs_dim} + r.act_dim > limits.max_dim)
+    return fail(Reply::STATUS_TOO_LARGE, "obs_dim + act_dim = " + std::to_string(int64_t{r.obs_dim} + r.act_dim) +
+                                             " exceeds the cap of " + std::to_string(limits.max_dim));
+  if (int64_t{r.obs_len} != int64_t{r.rows} * r.obs_dim || r.obs.size() != static_cast<size_t>(r.obs_len))
+    return fail(Reply::STATUS_BAD_REQUEST, "obs_len " + std::to_string(r.obs_len) + " is not rows * obs_dim = " +
+                                               std::to_string(int64_t{r.rows} * r.obs_dim));
+  if (int64_t{r.act_len} != int64_t{r.rows} * r.act_dim || r.act.size() != static_cast<size_t>(r.act_len))
+    return fail(Reply::STATUS_BAD_REQUEST, "act_len " + std::to_string(r.act_len) + " is not rows * act_dim = " +
+                                               std::to_string(int64_t{r.rows} * r.act_dim));
+  auto model = models.Find(r.model);
+  if (!model) {
+    std::string known;
+    for (const auto& n : models.Names()) known += (known.empty() ? "" : ", ") + n;
+    return fail(Reply::STATUS_UNKNOWN_MODEL, "unknown model '" + r.model + "'; this server holds: " + known);
+  }
+  if (r.obs_dim != model->info().obs_dim || r.act_dim != model->info().act_dim)
+    return fail(Reply::STATUS_BAD_REQUEST, "model '" + r.model + "' takes obs_dim " +
+                                               std::to_string(model->info().obs_dim) + " and act_dim " +
+                                               std::to_string(model->info().act_dim) + ", the request has " +
+                                               std::to_string(r.obs_dim) + " and " + std::to_string(r.act_dim));
+  for (size_t i = 0; i < r.obs.size(); ++i)
+    if (!std::isfinite(r.obs[i]))
+      return fail(Reply::STATUS_BAD_REQUEST, "obs has a non-finite value at row " + std::to_string(i / r.obs_dim) +
+                                                 ", column " + std::to_string(i % r.obs_dim));
+  for (size_t i = 0; i < r.act.size(); ++i)
+    if (!std::isfinite(r.act[i]))
+      return fail(Reply::STATUS_BAD_REQUEST, "act has a non-finite value at row " + std::to_string(i / r.act_dim) +
+                                                 ", column " + std::to_string(i % r.act_dim));
+  v.model = std::move(model);
+  return v;
+}
+
+evblcm::reward_reply ErrorReply(const evblcm::reward_request& request, int8_t status, const std::string& error) {
+  Reply reply;
+  reply.request_id = request.request_id;
+  reply.client_id = request.client_id;
+  reply.status = status;
+  reply.error = error;
+  reply.server_utime = 0;
+  reply.queue_us = 0;
+  reply.compute_us = 0;
+  reply.rows = 0;
+  return reply;
+}
+
+evblcm::reward_reply ScoreRequest(const evblcm::reward_request& r, const RewardModel& model) {
+  if (r.rows == 0) return ErrorReply(r, Reply::STATUS_OK, "");
+  try {
+    // rows = [obs, act], mapped straight from the request's flat arrays
+    const Eigen::Map<const RowMatrix> obs(r.obs.data(), r.rows, r.obs_dim);
+    const Eigen::Map<const RowMatrix> act(r.act.data(), r.rows, r.act_dim);
+    Vector omega, reward;
+    model.Score(ConcatRows(obs, act), &omega, &reward);
+    Reply reply = ErrorReply(r, Reply::STATUS_OK, "");
+    reply.rows = r.rows;
+    reply.omega.assign(omega.data(), omega.data() + omega.size());
+    reply.reward.assign(reward.data(), reward.data() + reward.size());
+    return reply;
+  } catch (const std::exception& e) {
+    return ErrorReply(r, Reply::STATUS_INTERNAL_ERROR, std::string("scoring failed: ") + e.what());
+  }
+}
+
+}  // namespace evb::server

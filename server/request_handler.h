@@ -1,0 +1,48 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "core/model.h"
+#include "evblcm/reward_reply.hpp"
+#include "evblcm/reward_request.hpp"
+#include "server/model_store.h"
+
+namespace evb::server {
+
+/// Hard caps on what one request may carry (checked before any allocation or math).
+struct RequestLimits {
+  int32_t max_rows = 65536;   ///< rows per request
+  int32_t max_dim = 1024;     ///< obs_dim + act_dim
+  int64_t max_bytes = 64 << 20;  ///< encoded message size
+};
+
+/// Decodes a reward_request from an LCM payload. Unlike lcm-gen's decode (which resizes arrays
+/// to whatever a length field claims before checking the buffer), the layout is walked first:
+/// every length non-negative and within the bytes left, the message size under the cap, and the
+/// whole buffer consumed. Returns nullopt with the reason in *error otherwise.
+std::optional<evblcm::reward_request> DecodeRequest(const void* data, int64_t size, const RequestLimits& limits,
+                                                    std::string* error);
+
+/// Outcome of validating a decoded request.
+struct Validation {
+  int8_t status = evblcm::reward_reply::STATUS_OK;
+  std::string error;
+  std::shared_ptr<const RewardModel> model;  ///< set when status is STATUS_OK
+};
+
+/// Everything checked before the math: size fields match their arrays, rows under the cap,
+/// the model known, dimensions equal to the model's, every value finite (first bad one named).
+Validation ValidateRequest(const evblcm::reward_request& request, const ModelStore& models,
+                           const RequestLimits& limits);
+
+/// A reply carrying the request's ids and an error status and reason (no rows).
+evblcm::reward_reply ErrorReply(const evblcm::reward_request& request, int8_t status, const std::string& error);
+
+/// Scores a validated request: Omega and reward per row, status OK. Any exception from the
+/// model becomes a STATUS_INTERNAL_ERROR reply; nothing propagates.
+evblcm::reward_reply ScoreRequest(const evblcm::reward_request& request, const RewardModel& model);
+
+}  // namespace evb::server

@@ -1,0 +1,169 @@
+#include "server/request_handler.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "core/fit.h"
+#include "io/model_file.h"
+#include "io/npy.h"
+
+namespace evb::server {
+namespace {
+
+using Reply = evblcm::reward_reply;
+
+class RequestHandlerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const std::string data = EVB_DATA_DIR;
+    obs_ = ReadNpy(data + "/Hopper-v2.observations.npy").topRows(1000);
+    act_ = ReadNpy(data + "/Hopper-v2.actions.npy").topRows(1000);
+    FitConfig config;
+    config.traj_len = 500;
+    config.options.Set("features", "64");
+    path_ = ::testing::TempDir() + "request_handler_test_" + std::to_string(::getpid()) + ".model";
+    SaveModel(path_, FitRewardModel(obs_, act_, config));
+    store_.Load("hopper", path_);
+  }
+
+  evblcm::reward_request Request(int first, int rows) const {
+    evblcm::reward_request r;
+    r.request_id = 9;
+    r.client_id = "w1";
+    r.send_utime = 1;
+    r.deadline_us = 0;
+    r.model = "hopper";
+    r.rows = rows;
+    r.obs_dim = 11;
+    r.act_dim = 3;
+    const RowMatrix o = obs_.middleRows(first, rows), a = act_.middleRows(first, rows);
+    r.obs.assign(o.data(), o.data() + o.size());
+    r.act.assign(a.data(), a.data() + a.size());
+    r.obs_len = static_cast<int32_t>(r.obs.size());
+    r.act_len = static_cast<int32_t>(r.act.size());
+    return r;
+  }
+
+  static std::vector<uint8_t> Encode(const evblcm::reward_request& r) {
+    std::vector<uint8_t> buf(r.getEncodedSize());
+    r.encode(buf.data(), 0, static_cast<int>(buf.size()));
+    return buf;
+  }
+
+  Validation Check(const evblcm::reward_request& r) const { return ValidateRequest(r, store_, limits_); }
+
+  RowMatrix obs_, act_;
+  std::string path_;
+  ModelStore store_;
+  RequestLimits limits_;
+};
+
+TEST_F(RequestHandlerTest, ValidRequestScoresExactlyAsTheModel) {
+  const evblcm::reward_request r = Request(100, 37);
+  std::string error;
+  const auto decoded = DecodeRequest(Encode(r).data(), r.getEncodedSize(), limits_, &error);
+  ASSERT_TRUE(decoded.has_value()) << error;
+  const Validation v = Check(*decoded);
+  ASSERT_EQ(v.status, Reply::STATUS_OK) << v.error;
+  const Reply reply = ScoreRequest(*decoded, *v.model);
+  ASSERT_EQ(reply.status, Reply::STATUS_OK);
+  EXPECT_EQ(reply.request_id, 9);
+  EXPECT_EQ(reply.client_id, "w1");
+  Vector omega, reward;
+  LoadModel(path_).Score(ConcatRows(obs_.middleRows(100, 37), act_.middleRows(100, 37)), &omega, &reward);
+  ASSERT_EQ(reply.rows, 37);
+  for (int i = 0; i < 37; ++i) {
+    EXPECT_EQ(reply.omega[i], omega[i]);
+    EXPECT_EQ(reply.reward[i], reward[i]);
+  }
+  const Reply empty = ScoreRequest(Request(0, 0), *v.model);
+  EXPECT_EQ(empty.status, Reply::STATUS_OK);
+  EXPECT_EQ(empty.rows, 0);
+}
+
+TEST_F(RequestHandlerTest, MalformedBytesAreRefusedBeforeAllocation) {
+  std::string error;
+  std::vector<uint8_t> buf = Encode(Request(0, 4));
+  // trailing and missing bytes
+  std::vector<uint8_t> longer = buf;
+  longer.push_back(0);
+  EXPECT_FALSE(DecodeRequest(longer.data(), longer.size(), limits_, &error));
+  EXPECT_FALSE(DecodeRequest(buf.data(), buf.size() - 3, limits_, &error));
+  // garbage and the wrong message type
+  std::vector<uint8_t> junk(200, 0xab);
+  EXPECT_FALSE(DecodeRequest(junk.data(), junk.size(), limits_, &error));
+  Reply reply = ErrorReply(Request(0, 1), Reply::STATUS_OK, "");
+  std::vector<uint8_t> rbuf(reply.getEncodedSize());
+  reply.encode(rbuf.data(), 0, static_cast<int>(rbuf.size()));
+  EXPECT_FALSE(DecodeRequest(rbuf.data(), rbuf.size(), limits_, &error));
+  EXPECT_NE(error.find("malformed"), std::string::npos) << error;
+  // a forged obs_len of 2^31 - 1 in a small message: refused, never resized
+  evblcm::reward_request forged = Request(0, 1);
+  std::vector<uint8_t> fbuf = Encode(forged);
+  const size_t obs_len_at = 8 + 8 + 4 + 3 + 8 + 4 + 4 + 7 + 4 + 4 + 4;  // hash .. act_dim
+  ASSERT_EQ(fbuf[obs_len_at + 3], 11);
+  fbuf[obs_len_at] = 0x7f;
+  fbuf[obs_len_at + 1] = fbuf[obs_len_at + 2] = fbuf[obs_len_at + 3] = 0xff;
+  EXPECT_FALSE(DecodeRequest(fbuf.data(), fbuf.size(), limits_, &error));
+  // a negative string length
+  std::vector<uint8_t> neg = buf;
+  neg[16] = 0xff;
+  EXPECT_FALSE(DecodeRequest(neg.data(), neg.size(), limits_, &error));
+  // over the size cap
+  RequestLimits tiny;
+  tiny.max_bytes = 100;
+  EXPECT_FALSE(DecodeRequest(buf.data(), buf.size(), tiny, &error));
+  EXPECT_NE(error.find("cap"), std::string::npos);
+}
+
+TEST_F(RequestHandlerTest, EveryBadRequestGetsItsStatusAndReason) {
+  const auto expect = [&](const evblcm::reward_request& r, int8_t status, const std::string& needle) {
+    const Validation v = Check(r);
+    EXPECT_EQ(v.status, status) << v.error;
+    EXPECT_NE(v.error.find(needle), std::string::npos) << "expected '" << needle << "' in: " << v.error;
+    EXPECT_EQ(v.model, nullptr);
+  };
+  evblcm::reward_request r = Request(0, 5);
+  r.model = "walker";
+  expect(r, Reply::STATUS_UNKNOWN_MODEL, "hopper");
+  r = Request(0, 5);
+  r.obs_len = 54;
+  expect(r, Reply::STATUS_BAD_REQUEST, "obs_len");
+  r = Request(0, 5);
+  r.act_dim = 4;
+  r.act.resize(20);
+  r.act_len = 20;
+  expect(r, Reply::STATUS_BAD_REQUEST, "act_dim 3");
+  r = Request(0, 5);
+  r.act[3 * 2 + 1] = NAN;
+  expect(r, Reply::STATUS_BAD_REQUEST, "act has a non-finite value at row 2, column 1");
+  r = Request(0, 5);
+  r.obs[11 * 4 + 10] = INFINITY;
+  expect(r, Reply::STATUS_BAD_REQUEST, "row 4, column 10");
+  limits_.max_rows = 4;
+  expect(Request(0, 5), Reply::STATUS_TOO_LARGE, "cap of 4");
+  limits_.max_rows = 100;
+  r = Request(0, 5);
+  r.rows = -1;
+  expect(r, Reply::STATUS_BAD_REQUEST, "rows -1");
+  limits_.max_dim = 10;
+  expect(Request(0, 5), Reply::STATUS_TOO_LARGE, "obs_dim + act_dim = 14");
+}
+
+TEST_F(RequestHandlerTest, ReloadKeepsTheOldModelOnABadFile) {
+  const auto before = store_.Find("hopper");
+  std::ofstream(path_, std::ios::binary | std::ios::trunc) << "garbage";
+  const std::vector<std::string> failures = store_.ReloadAll();
+  ASSERT_EQ(failures.size(), 1u);
+  EXPECT_NE(failures[0].find("kept its previous version"), std::string::npos) << failures[0];
+  EXPECT_EQ(store_.Find("hopper"), before);
+  EXPECT_THROW(store_.Load("other", path_), InputError);
+  EXPECT_EQ(store_.Find("other"), nullptr);
+}
+
+}  // namespace
+}  // namespace evb::server
