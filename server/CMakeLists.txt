@@ -1,2 +1,3 @@
 # evb_server: the reward server's request path (decode, validate, score) and model store.
-evb_library(server SOURCES model_store.cc request_handler.cc DEPS evb::core evb::io evb::lcmtypes)
+evb_library(server SOURCES model_store.cc request_handler.cc reward_server.cc
+  DEPS evb::core evb::io evb::lcmtypes TBB::tbb Threads::Threads)

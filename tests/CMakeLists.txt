@@ -33,3 +33,5 @@ target_link_libraries(wire_types_test PRIVATE evb::lcmtypes)
 
 evb_add_test(request_handler_test server/request_handler_test.cc)
 target_link_libraries(request_handler_test PRIVATE evb::server)
+evb_add_test(reward_server_test server/reward_server_test.cc)
+target_link_libraries(reward_server_test PRIVATE evb::server)
