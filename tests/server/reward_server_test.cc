@@ -1,6 +1,7 @@
 // The server's LCM loop in process over memq://: replies equal ScoreRequest, bad requests get
 // their error reply, garbage and other types on the request channel do not stop it.
 #include "server/reward_server.h"
+#include "server/server_app.h"
 
 #include <unistd.h>
 
@@ -8,6 +9,7 @@
 #include <condition_variable>
 #include <map>
 #include <mutex>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
@@ -142,6 +144,34 @@ TEST_F(RewardServerTest, OverloadIsAnsweredNotDropped) {
   EXPECT_EQ(ok + rejected, n);  // every request answered, one way or the other
   EXPECT_GE(ok, 1);
   EXPECT_EQ(dut.counters().rejected_overloaded, rejected);
+}
+
+}  // namespace
+}  // namespace evb::server
+
+namespace evb::server {
+namespace {
+
+int RunServer(std::vector<std::string> args, std::string* err_text) {
+  args.insert(args.begin(), "reward_server");
+  std::vector<const char*> argv;
+  for (const auto& a : args) argv.push_back(a.c_str());
+  std::ostringstream out, err;
+  const int code = RunRewardServer(static_cast<int>(argv.size()), argv.data(), out, err);
+  *err_text = err.str();
+  return code;
+}
+
+TEST(RewardServerAppTest, FailsFastOnBadStartupInput) {
+  std::string err;
+  EXPECT_EQ(RunServer({}, &err), 2);
+  EXPECT_NE(err.find("no model given"), std::string::npos) << err;
+  EXPECT_EQ(RunServer({"--model", "justapath"}, &err), 2);
+  EXPECT_NE(err.find("NAME=PATH"), std::string::npos) << err;
+  EXPECT_EQ(RunServer({"--model", "m=/nonexistent/x.model"}, &err), 2);
+  EXPECT_NE(err.find("/nonexistent/x.model: cannot open"), std::string::npos) << err;
+  EXPECT_EQ(RunServer({"--model", "m=/nonexistent/x.model", "--bogus", "1"}, &err), 2);
+  EXPECT_NE(err.find("--bogus"), std::string::npos) << err;
 }
 
 }  // namespace

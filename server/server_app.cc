@@ -1,0 +1,108 @@
+#include "server/server_app.h"
+
+#include <pthread.h>
+#include <signal.h>
+
+#include <cstdlib>
+#include <sstream>
+
+#include "core/check.h"
+#include "server/reward_server.h"
+#include "tools/args.h"
+
+namespace evb::server {
+
+namespace {
+constexpr const char* kUsage =
+    "usage: reward_server --model NAME=PATH [--model NAME=PATH ...] [--lcm-url URL]\n"
+    "                     [--request-channel C] [--reply-prefix P] [--max-rows N] [--max-in-flight N]\n"
+    "SIGTERM / SIGINT: drain in-flight requests and exit 0. SIGHUP: reload every model file.\n";
+}  // namespace
+
+int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
+  try {
+    // --model repeats, so it is taken out before the generic parser sees the rest
+    std::vector<std::pair<std::string, std::string>> model_specs;
+    std::vector<const char*> rest{argv[0]};
+    for (int i = 1; i < argc; ++i) {
+      if (std::string(argv[i]) == "--model") {
+        EVB_THROW_UNLESS(i + 1 < argc, "--model needs NAME=PATH");
+        const std::string spec = argv[++i];
+        const auto eq = spec.find('=');
+        EVB_THROW_UNLESS(eq != std::string::npos && eq > 0 && eq + 1 < spec.size(),
+                         "--model " << spec << " is not NAME=PATH");
+        model_specs.emplace_back(spec.substr(0, eq), spec.substr(eq + 1));
+      } else {
+        rest.push_back(argv[i]);
+      }
+    }
+    tools::Args args(static_cast<int>(rest.size()), rest.data());
+    if (args.TakeFlag("help")) {
+      out << kUsage;
+      return 0;
+    }
+    EVB_THROW_UNLESS(!model_specs.empty(), "no model given: --model NAME=PATH (a file from reward_fit)");
+    ServerConfig config;
+    const char* env_url = std::getenv("LCM_DEFAULT_URL");
+    const std::string url = args.TakeString("lcm-url", env_url && *env_url ? env_url : kDefaultLcmUrl);
+    config.request_channel = args.TakeString("request-channel", config.request_channel);
+    config.reply_prefix = args.TakeString("reply-prefix", config.reply_prefix);
+    config.limits.max_rows = static_cast<int32_t>(args.TakeInt("max-rows", config.limits.max_rows));
+    config.max_in_flight = static_cast<int>(args.TakeInt("max-in-flight", config.max_in_flight));
+    EVB_THROW_UNLESS(config.limits.max_rows > 0 && config.max_in_flight > 0,
+                     "--max-rows and --max-in-flight must be positive");
+    args.RejectRest("reward_server");
+
+    // fail fast: every model loads before anything listens
+    ModelStore models;
+    for (const auto& [name, path] : model_specs) {
+      models.Load(name, path);
+      const auto m = models.Find(name);
+      err << "reward_server: event=model name=" << name << " path=" << path << " estimator=" << m->estimator().kind()
+          << " obs_dim=" << m->info().obs_dim << " act_dim=" << m->info().act_dim << " tau=" << m->transform().tau
+          << "\n";
+    }
+
+    // signals go to a sigwait loop in this thread, not to handlers
+    sigset_t signals;
+    sigemptyset(&signals);
+    sigaddset(&signals, SIGTERM);
+    sigaddset(&signals, SIGINT);
+    sigaddset(&signals, SIGHUP);
+    pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+    lcm::LCM lcm(url);
+    EVB_THROW_UNLESS(lcm.good(), "cannot open LCM at " << url
+                                                       << " (no multicast route? ip link set lo multicast on; "
+                                                          "ip route add 224.0.0.0/4 dev lo)");
+    RewardServer server(lcm, models, config);
+    server.Start();
+    err << "reward_server: event=start url=" << url << " request_channel=" << config.request_channel
+        << " reply_prefix=" << config.reply_prefix << " max_rows=" << config.limits.max_rows
+        << " max_in_flight=" << config.max_in_flight << std::endl;
+    for (;;) {
+      int sig = 0;
+      sigwait(&signals, &sig);
+      if (sig == SIGHUP) {
+        const auto failures = models.ReloadAll();
+        for (const auto& f : failures) err << "reward_server: event=error kind=reload detail=\"" << f << "\"\n";
+        err << "reward_server: event=reload failed=" << failures.size() << std::endl;
+        continue;
+      }
+      break;
+    }
+    server.Stop();
+    const ServerCounters c = server.counters();
+    err << "reward_server: event=stop requests=" << c.requests << " rows=" << c.rows << " errors=" << c.errors
+        << " rejected_overloaded=" << c.rejected_overloaded << std::endl;
+    return 0;
+  } catch (const InputError& e) {
+    err << "reward_server: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    err << "reward_server: internal error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace evb::server
