@@ -20,8 +20,9 @@ void LogError(const char* kind, const std::string& what) {
 }
 }  // namespace
 
-RewardServer::RewardServer(lcm::LCM& lcm, const ModelStore& models, ServerConfig config)
-    : lcm_(lcm), models_(models), config_(std::move(config)) {}
+RewardServer::RewardServer(lcm::LCM& request_lcm, lcm::LCM& reply_lcm, const ModelStore& models,
+                           ServerConfig config)
+    : lcm_(request_lcm), reply_lcm_(reply_lcm), models_(models), config_(std::move(config)) {}
 
 RewardServer::~RewardServer() { Stop(); }
 
@@ -61,7 +62,7 @@ ServerCounters RewardServer::counters() const {
 void RewardServer::PublishReply(const evblcm::reward_reply& reply) {
   evblcm::reward_reply stamped = reply;
   stamped.server_utime = NowMicros();
-  if (lcm_.publish(config_.reply_prefix + reply.client_id, &stamped) != 0)
+  if (reply_lcm_.publish(config_.reply_prefix + reply.client_id, &stamped) != 0)
     LogError("publish", "reply to " + reply.client_id + " request " + std::to_string(reply.request_id));
 }
 

@@ -40,8 +40,10 @@ struct ServerCounters {
 /// Threading: Start/Stop from one owner thread; counters() from any thread.
 class RewardServer {
  public:
-  /// lcm must outlive the server; models too.
-  RewardServer(lcm::LCM& lcm, const ModelStore& models, ServerConfig config);
+  /// Requests are received on request_lcm and replies published on reply_lcm (two udpm ports,
+  /// so clients never receive each other's requests; the same instance for memq tests). Both
+  /// must outlive the server; models too.
+  RewardServer(lcm::LCM& request_lcm, lcm::LCM& reply_lcm, const ModelStore& models, ServerConfig config);
   ~RewardServer();
   RewardServer(const RewardServer&) = delete;
   RewardServer& operator=(const RewardServer&) = delete;
@@ -60,6 +62,7 @@ class RewardServer {
   void PublishReply(const evblcm::reward_reply& reply);
 
   lcm::LCM& lcm_;
+  lcm::LCM& reply_lcm_;
   const ModelStore& models_;
   ServerConfig config_;
   lcm::Subscription* subscription_ = nullptr;

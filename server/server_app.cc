@@ -14,10 +14,24 @@ namespace evb::server {
 
 namespace {
 constexpr const char* kUsage =
-    "usage: reward_server --model NAME=PATH [--model NAME=PATH ...] [--lcm-url URL]\n"
+    "usage: reward_server --model NAME=PATH [--model NAME=PATH ...] [--lcm-url URL] [--reply-lcm-url URL]\n"
     "                     [--request-channel C] [--reply-prefix P] [--max-rows N] [--max-in-flight N]\n"
     "SIGTERM / SIGINT: drain in-flight requests and exit 0. SIGHUP: reload every model file.\n";
 }  // namespace
+
+std::string ReplyUrlFor(const std::string& request_url) {
+  const std::string scheme = "udpm://";
+  if (request_url.rfind(scheme, 0) != 0) return request_url;
+  const auto colon = request_url.find(':', scheme.size());
+  EVB_THROW_UNLESS(colon != std::string::npos, "udpm URL " << request_url << " has no port");
+  auto end = request_url.find('?', colon);
+  if (end == std::string::npos) end = request_url.size();
+  const std::string port = request_url.substr(colon + 1, end - colon - 1);
+  char* stop = nullptr;
+  const long p = std::strtol(port.c_str(), &stop, 10);
+  EVB_THROW_UNLESS(!port.empty() && *stop == '\0' && p > 0 && p < 65535, "udpm URL " << request_url << " has a bad port");
+  return request_url.substr(0, colon + 1) + std::to_string(p + 1) + request_url.substr(end);
+}
 
 int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
   try {
@@ -45,6 +59,7 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     ServerConfig config;
     const char* env_url = std::getenv("LCM_DEFAULT_URL");
     const std::string url = args.TakeString("lcm-url", env_url && *env_url ? env_url : kDefaultLcmUrl);
+    const std::string reply_url = args.TakeString("reply-lcm-url", ReplyUrlFor(url));
     config.request_channel = args.TakeString("request-channel", config.request_channel);
     config.reply_prefix = args.TakeString("reply-prefix", config.reply_prefix);
     config.limits.max_rows = static_cast<int32_t>(args.TakeInt("max-rows", config.limits.max_rows));
@@ -75,9 +90,11 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     EVB_THROW_UNLESS(lcm.good(), "cannot open LCM at " << url
                                                        << " (no multicast route? ip link set lo multicast on; "
                                                           "ip route add 224.0.0.0/4 dev lo)");
-    RewardServer server(lcm, models, config);
+    lcm::LCM reply_lcm(reply_url);
+    EVB_THROW_UNLESS(reply_lcm.good(), "cannot open LCM at " << reply_url << " for replies");
+    RewardServer server(lcm, reply_lcm, models, config);
     server.Start();
-    err << "reward_server: event=start url=" << url << " request_channel=" << config.request_channel
+    err << "reward_server: event=start url=" << url << " reply_url=" << reply_url << " request_channel=" << config.request_channel
         << " reply_prefix=" << config.reply_prefix << " max_rows=" << config.limits.max_rows
         << " max_in_flight=" << config.max_in_flight << std::endl;
     for (;;) {

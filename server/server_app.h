@@ -1,6 +1,7 @@
 #pragma once
 
 #include <ostream>
+#include <string>
 
 namespace evb::server {
 
@@ -13,5 +14,10 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
 
 /// The default LCM URL when neither --lcm-url nor LCM_DEFAULT_URL is given.
 inline constexpr const char* kDefaultLcmUrl = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304";
+
+/// The reply URL for a request URL: a udpm URL with its port plus one (LCM delivers every
+/// group on a port to every subscriber of that port, so requests and replies are kept apart by
+/// port); any other provider unchanged. Throws InputError for a udpm URL without a port.
+std::string ReplyUrlFor(const std::string& request_url);
 
 }  // namespace evb::server

@@ -15,6 +15,7 @@
 
 #include "core/fit.h"
 #include "io/model_file.h"
+#include "core/check.h"
 #include "io/npy.h"
 
 namespace evb::server {
@@ -85,7 +86,7 @@ class RewardServerTest : public ::testing::Test {
 };
 
 TEST_F(RewardServerTest, RepliesEqualOfflineScoresAndBadInputIsAnswered) {
-  RewardServer dut(lcm_, models_, ServerConfig{});
+  RewardServer dut(lcm_, lcm_, models_, ServerConfig{});
   dut.Start();
   // garbage bytes and a message of another type first: the server must keep serving
   const char junk[] = "not an lcm message";
@@ -127,7 +128,7 @@ TEST_F(RewardServerTest, RepliesEqualOfflineScoresAndBadInputIsAnswered) {
 TEST_F(RewardServerTest, OverloadIsAnsweredNotDropped) {
   ServerConfig config;
   config.max_in_flight = 1;
-  RewardServer dut(lcm_, models_, config);
+  RewardServer dut(lcm_, lcm_, models_, config);
   dut.Start();
   const int n = 40;
   for (int k = 0; k < n; ++k) {
@@ -160,6 +161,14 @@ int RunServer(std::vector<std::string> args, std::string* err_text) {
   const int code = RunRewardServer(static_cast<int>(argv.size()), argv.data(), out, err);
   *err_text = err.str();
   return code;
+}
+
+TEST(RewardServerAppTest, RepliesGoToTheNextPort) {
+  EXPECT_EQ(ReplyUrlFor("udpm://239.255.76.67:7667?ttl=0"), "udpm://239.255.76.67:7668?ttl=0");
+  EXPECT_EQ(ReplyUrlFor("udpm://239.255.76.67:17000"), "udpm://239.255.76.67:17001");
+  EXPECT_EQ(ReplyUrlFor("memq://"), "memq://");
+  EXPECT_THROW(ReplyUrlFor("udpm://239.255.76.67"), InputError);
+  EXPECT_THROW(ReplyUrlFor("udpm://239.255.76.67:x?ttl=0"), InputError);
 }
 
 TEST(RewardServerAppTest, FailsFastOnBadStartupInput) {
