@@ -10,6 +10,7 @@
 #include "core/fit.h"
 #include "io/model_file.h"
 #include "io/npy.h"
+#include "tests/support/requests.h"
 
 namespace evb::server {
 namespace {
@@ -31,20 +32,8 @@ class RequestHandlerTest : public ::testing::Test {
   }
 
   evblcm::reward_request Request(int first, int rows) const {
-    evblcm::reward_request r;
-    r.request_id = 9;
-    r.client_id = "w1";
+    evblcm::reward_request r = testing_support::MakeRequest(obs_, act_, 9, "w1", "hopper", first, rows);
     r.send_utime = 1;
-    r.deadline_us = 0;
-    r.model = "hopper";
-    r.rows = rows;
-    r.obs_dim = 11;
-    r.act_dim = 3;
-    const RowMatrix o = obs_.middleRows(first, rows), a = act_.middleRows(first, rows);
-    r.obs.assign(o.data(), o.data() + o.size());
-    r.act.assign(a.data(), a.data() + a.size());
-    r.obs_len = static_cast<int32_t>(r.obs.size());
-    r.act_len = static_cast<int32_t>(r.act.size());
     return r;
   }
 

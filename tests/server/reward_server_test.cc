@@ -17,6 +17,7 @@
 #include "io/model_file.h"
 #include "core/check.h"
 #include "io/npy.h"
+#include "tests/support/requests.h"
 
 namespace evb::server {
 namespace {
@@ -62,21 +63,7 @@ class RewardServerTest : public ::testing::Test {
   }
 
   evblcm::reward_request Request(int64_t id, int first, int rows) const {
-    evblcm::reward_request r;
-    r.request_id = id;
-    r.client_id = "t1";
-    r.send_utime = 0;
-    r.deadline_us = 0;
-    r.model = "walker";
-    r.rows = rows;
-    r.obs_dim = 17;
-    r.act_dim = 6;
-    const RowMatrix o = obs_.middleRows(first, rows), a = act_.middleRows(first, rows);
-    r.obs.assign(o.data(), o.data() + o.size());
-    r.act.assign(a.data(), a.data() + a.size());
-    r.obs_len = static_cast<int32_t>(r.obs.size());
-    r.act_len = static_cast<int32_t>(r.act.size());
-    return r;
+    return testing_support::MakeRequest(obs_, act_, id, "t1", "walker", first, rows);
   }
 
   RowMatrix obs_, act_;
