@@ -10,6 +10,7 @@
 #include "core/fit.h"
 #include "io/model_file.h"
 #include "io/npy.h"
+#include "tests/support/expert_data.h"
 #include "tests/support/requests.h"
 
 namespace evb::server {
@@ -20,14 +21,11 @@ using Reply = evblcm::reward_reply;
 class RequestHandlerTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    const std::string data = EVB_DATA_DIR;
-    obs_ = ReadNpy(data + "/Hopper-v2.observations.npy").topRows(1000);
-    act_ = ReadNpy(data + "/Hopper-v2.actions.npy").topRows(1000);
-    FitConfig config;
-    config.traj_len = 500;
-    config.options.Set("features", "64");
+    const testing_support::ExpertRows e = testing_support::LoadExpert("Hopper", 1000);
+    obs_ = e.obs;
+    act_ = e.act;
     path_ = ::testing::TempDir() + "request_handler_test_" + std::to_string(::getpid()) + ".model";
-    SaveModel(path_, FitRewardModel(obs_, act_, config));
+    testing_support::SaveSmallEvbModel(e, path_);
     store_.Load("hopper", path_);
   }
 

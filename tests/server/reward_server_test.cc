@@ -17,6 +17,7 @@
 #include "io/model_file.h"
 #include "core/check.h"
 #include "io/npy.h"
+#include "tests/support/expert_data.h"
 #include "tests/support/requests.h"
 
 namespace evb::server {
@@ -49,14 +50,11 @@ class ReplyCollector {
 class RewardServerTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    const std::string data = EVB_DATA_DIR;
-    obs_ = ReadNpy(data + "/Walker2d-v2.observations.npy").topRows(1000);
-    act_ = ReadNpy(data + "/Walker2d-v2.actions.npy").topRows(1000);
-    FitConfig config;
-    config.traj_len = 500;
-    config.options.Set("features", "64");
+    const testing_support::ExpertRows e = testing_support::LoadExpert("Walker2d", 1000);
+    obs_ = e.obs;
+    act_ = e.act;
     const std::string path = ::testing::TempDir() + "reward_server_test_" + std::to_string(::getpid()) + ".model";
-    SaveModel(path, FitRewardModel(obs_, act_, config));
+    testing_support::SaveSmallEvbModel(e, path);
     models_.Load("walker", path);
     ASSERT_TRUE(lcm_.good());
     lcm_.subscribe("EVB_REWARD_REPLY_t1", &ReplyCollector::Handle, &collector_);
