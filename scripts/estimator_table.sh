@@ -37,7 +37,9 @@ configs=(
   "kde paper pca0.95 whiten|--estimator kde --pca-variance 0.95 --whiten"
   "kde pca3|--estimator kde --pca 3"
   "kde pca5|--estimator kde --pca 5"
+  "kde tol1e-8|--estimator kde --tol 1e-8"
   "red|--estimator red"
+  "red raw|--estimator red --raw"
 )
 for env in Hopper Walker2d HalfCheetah; do
   for entry in "${configs[@]}"; do
