@@ -88,9 +88,22 @@ void SupportEstimator::Score(RowsRef rows, Eigen::Ref<Vector> omega) const {
                                                       << kind() << " model expects " << dim());
   EVB_THROW_UNLESS(omega.size() == rows.rows(), "omega has " << omega.size() << " entries for "
                                                              << rows.rows() << " rows");
-  // blocks in parallel: each block is its own GEMM, writing a disjoint slice of omega
-  ForEachBlock(rows.rows(), block_rows(), [&](Eigen::Index begin, Eigen::Index len) {
-    ScoreBlock(rows.middleRows(begin, len), omega.segment(begin, len));
+  // blocks in parallel: each block is its own GEMM, writing a disjoint slice of omega. A
+  // partial block is padded to the full block size, so every row goes through kernels of one
+  // shape: a row's score is bit-identical whatever rows share its batch (the server coalesces
+  // requests freely and reward_client must return exactly what reward_score does)
+  const Eigen::Index block = block_rows();
+  ForEachBlock(rows.rows(), block, [&](Eigen::Index begin, Eigen::Index len) {
+    if (len == block) {
+      ScoreBlock(rows.middleRows(begin, len), omega.segment(begin, len));
+      return;
+    }
+    RowMatrix padded(block, rows.cols());
+    padded.topRows(len) = rows.middleRows(begin, len);
+    padded.bottomRows(block - len).rowwise() = rows.row(begin);
+    Vector padded_omega(block);
+    ScoreBlock(padded, padded_omega);
+    omega.segment(begin, len) = padded_omega.head(len);
   });
 }
 

@@ -57,6 +57,12 @@ class EstimatorOptions {
 ///
 /// Threading: Fit, Load are not thread-safe. Score and everything const are safe for any number
 /// of concurrent callers on a fitted estimator (the server scores on TBB workers).
+/// Rows per scoring block. Every block is scored at this size (a partial block is padded), so
+/// a row's score never depends on the rows batched with it. A multiple of every GEMM register
+/// tile height Eigen uses for doubles (4, 8, 12, 16, 24 rows): rows that fall in a kernel's
+/// remainder are summed in another order, which changed the last bits at 256.
+inline constexpr Eigen::Index kScoreBlockRows = 240;
+
 class SupportEstimator {
  public:
   virtual ~SupportEstimator() = default;
@@ -81,13 +87,13 @@ class SupportEstimator {
   /// Default tau when neither --tau nor --calibrate is given (0: calibrate).
   virtual double default_tau() const { return 0.0; }
 
-  /// Scores a batch into omega (rows.rows() entries). Large batches are split into blocks
-  /// scored in parallel on TBB; each block goes through ScoreBlock.
+  /// Scores a batch into omega (rows.rows() entries). The batch is split into blocks of
+  /// block_rows() scored in parallel on TBB; each block goes through ScoreBlock at full size.
   void Score(RowsRef rows, Eigen::Ref<Vector> omega) const;
   Vector Score(RowsRef rows) const;
 
-  /// Rows per parallel block (a block is one GEMM-sized unit of work).
-  virtual Eigen::Index block_rows() const { return 256; }
+  /// Rows per parallel block (a block is one GEMM-sized unit of work; see kScoreBlockRows).
+  virtual Eigen::Index block_rows() const { return kScoreBlockRows; }
 
  protected:
   /// Scores one block; must be thread-safe (const, no shared scratch).

@@ -12,8 +12,11 @@ double RewardTransform::Apply(double omega) const {
 }
 
 Vector RewardTransform::Apply(const Vector& omega) const {
-  if (power == 1.0) return (-tau * omega.array()).exp().matrix();
-  return (-tau * omega.array().pow(power)).exp().matrix();
+  // element by element through the scalar form: Eigen's vectorised exp differs from std::exp in
+  // the last bits and only covers whole packets, so a row's reward would depend on its position
+  Vector reward(omega.size());
+  for (Eigen::Index i = 0; i < omega.size(); ++i) reward[i] = Apply(omega[i]);
+  return reward;
 }
 
 double CalibrateTau(const Vector& held_out_omega, double q, double r_star, double power) {

@@ -76,7 +76,7 @@ class IjForest : public SupportEstimator {
   /// Number of random cosines in the synthetic response.
   static constexpr int kCosineTerms = 8;
   /// Rows per scoring block.
-  static constexpr Eigen::Index kBlockRows = 256;
+  static constexpr Eigen::Index kBlockRows = kScoreBlockRows;
 
   /// Throws InputError naming the option when an option is out of range.
   explicit IjForest(const IjForestOptions& options = {});

@@ -190,7 +190,7 @@ class Kde : public SupportEstimator {
   int64_t cache_bytes() const;
 
   /// Rows per parallel scoring block.
-  Eigen::Index block_rows() const override { return 256; }
+  Eigen::Index block_rows() const override { return kScoreBlockRows; }
 
   /// One kernel-sum pass: kernel exp(-0.5 * inv_m2 * |u - u_i|^2), truncation radius2 (KD-tree
   /// path), the path, and for cross-validation the folds: with fold > 0, query q is expert row
