@@ -10,7 +10,8 @@ void ModelStore::Load(const std::string& name, const std::string& path) {
   // load outside the lock: a slow disk does not stall lookups
   auto model = std::make_shared<const RewardModel>(LoadModel(path));
   std::lock_guard<std::mutex> lock(mutex_);
-  entries_[name] = Entry{path, std::move(model)};
+  Entry& e = entries_[name];
+  e = Entry{path, std::move(model), e.loads + 1};
 }
 
 std::vector<std::string> ModelStore::ReloadAll() {
@@ -41,6 +42,13 @@ std::vector<std::string> ModelStore::Names() const {
   std::vector<std::string> names;
   for (const auto& [name, e] : entries_) names.push_back(name);
   return names;
+}
+
+std::vector<ModelStore::Held> ModelStore::Snapshot() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<Held> held;
+  for (const auto& [name, e] : entries_) held.push_back(Held{name, e.path, e.model, e.loads});
+  return held;
 }
 
 }  // namespace evb::server

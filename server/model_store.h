@@ -27,10 +27,21 @@ class ModelStore {
   /// Names in order.
   std::vector<std::string> Names() const;
 
+  /// One held model: its current version and how many times it has been loaded.
+  struct Held {
+    std::string name;
+    std::string path;
+    std::shared_ptr<const RewardModel> model;
+    int loads = 0;
+  };
+  /// Every model, in name order.
+  std::vector<Held> Snapshot() const;
+
  private:
   struct Entry {
     std::string path;
     std::shared_ptr<const RewardModel> model;
+    int loads = 0;
   };
   mutable std::mutex mutex_;
   std::map<std::string, Entry> entries_;

@@ -4,6 +4,8 @@
 #include <cstring>
 #include <sstream>
 
+#include "core/check.h"
+
 namespace evb::server {
 
 namespace {
@@ -132,22 +134,50 @@ evblcm::reward_reply ErrorReply(const evblcm::reward_request& request, int8_t st
   return reply;
 }
 
-evblcm::reward_reply ScoreRequest(const evblcm::reward_request& r, const RewardModel& model) {
-  if (r.rows == 0) return ErrorReply(r, Reply::STATUS_OK, "");
-  try {
-    // rows = [obs, act], mapped straight from the request's flat arrays
-    const Eigen::Map<const RowMatrix> obs(r.obs.data(), r.rows, r.obs_dim);
-    const Eigen::Map<const RowMatrix> act(r.act.data(), r.rows, r.act_dim);
-    Vector omega, reward;
-    model.Score(ConcatRows(obs, act), &omega, &reward);
-    Reply reply = ErrorReply(r, Reply::STATUS_OK, "");
-    reply.rows = r.rows;
-    reply.omega.assign(omega.data(), omega.data() + omega.size());
-    reply.reward.assign(reward.data(), reward.data() + reward.size());
-    return reply;
-  } catch (const std::exception& e) {
-    return ErrorReply(r, Reply::STATUS_INTERNAL_ERROR, std::string("scoring failed: ") + e.what());
+std::vector<evblcm::reward_reply> ScoreBatch(const std::vector<const evblcm::reward_request*>& requests,
+                                             const RewardModel& model) {
+  std::vector<Reply> replies;
+  replies.reserve(requests.size());
+  int64_t total = 0;
+  for (const auto* r : requests) {
+    replies.push_back(ErrorReply(*r, Reply::STATUS_OK, ""));
+    total += r->rows;
   }
+  if (total == 0) return replies;
+  try {
+    // rows = [obs, act] of every request, stacked in request order
+    const int obs_dim = model.info().obs_dim, act_dim = model.info().act_dim;
+    RowMatrix rows(total, obs_dim + act_dim);
+    Eigen::Index at = 0;
+    for (const auto* r : requests) {
+      EVB_THROW_UNLESS(r->obs_dim == obs_dim && r->act_dim == act_dim &&
+                           r->obs.size() == static_cast<size_t>(r->rows) * obs_dim &&
+                           r->act.size() == static_cast<size_t>(r->rows) * act_dim,
+                       "request " << r->request_id << " was not validated against the model");
+      rows.block(at, 0, r->rows, obs_dim) = Eigen::Map<const RowMatrix>(r->obs.data(), r->rows, obs_dim);
+      rows.block(at, obs_dim, r->rows, act_dim) = Eigen::Map<const RowMatrix>(r->act.data(), r->rows, act_dim);
+      at += r->rows;
+    }
+    Vector omega, reward;
+    model.Score(rows, &omega, &reward);
+    // split: each reply gets its own slice, in order
+    at = 0;
+    for (size_t k = 0; k < requests.size(); ++k) {
+      const int n = requests[k]->rows;
+      replies[k].rows = n;
+      replies[k].omega.assign(omega.data() + at, omega.data() + at + n);
+      replies[k].reward.assign(reward.data() + at, reward.data() + at + n);
+      at += n;
+    }
+  } catch (const std::exception& e) {
+    for (size_t k = 0; k < requests.size(); ++k)
+      replies[k] = ErrorReply(*requests[k], Reply::STATUS_INTERNAL_ERROR, std::string("scoring failed: ") + e.what());
+  }
+  return replies;
+}
+
+evblcm::reward_reply ScoreRequest(const evblcm::reward_request& r, const RewardModel& model) {
+  return ScoreBatch({&r}, model).front();
 }
 
 }  // namespace evb::server

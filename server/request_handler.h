@@ -4,6 +4,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/model.h"
 #include "evblcm/reward_reply.hpp"
@@ -41,8 +42,14 @@ Validation ValidateRequest(const evblcm::reward_request& request, const ModelSto
 /// A reply carrying the request's ids and an error status and reason (no rows).
 evblcm::reward_reply ErrorReply(const evblcm::reward_request& request, int8_t status, const std::string& error);
 
-/// Scores a validated request: Omega and reward per row, status OK. Any exception from the
-/// model becomes a STATUS_INTERNAL_ERROR reply; nothing propagates.
+/// Scores validated requests of one model as one batch (their rows stacked in order, one
+/// RewardModel::Score call) and splits the result: one reply per request, in order, each with
+/// that request's rows. Rows score bit-identically whatever they are batched with. Any exception
+/// from the model makes every reply STATUS_INTERNAL_ERROR; nothing propagates.
+std::vector<evblcm::reward_reply> ScoreBatch(const std::vector<const evblcm::reward_request*>& requests,
+                                             const RewardModel& model);
+
+/// ScoreBatch of one request.
 evblcm::reward_reply ScoreRequest(const evblcm::reward_request& request, const RewardModel& model);
 
 }  // namespace evb::server

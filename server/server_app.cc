@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <sstream>
 
+#include <tbb/task_arena.h>
+
 #include "core/check.h"
 #include "server/reward_server.h"
 #include "tools/args.h"
@@ -15,7 +17,11 @@ namespace evb::server {
 namespace {
 constexpr const char* kUsage =
     "usage: reward_server --model NAME=PATH [--model NAME=PATH ...] [--lcm-url URL] [--reply-lcm-url URL]\n"
-    "                     [--request-channel C] [--reply-prefix P] [--max-rows N] [--max-in-flight N]\n"
+    "                     [--request-channel C] [--reply-prefix P] [--status-channel C] [--status-period-ms N]\n"
+    "                     [--max-rows N] [--max-in-flight N] [--max-queued-rows N]\n"
+    "                     [--batch-rows N] [--batch-delay-us N] [--batch-workers N] [--threads N]\n"
+    "                     [--server-id ID]\n"
+    "Defaults and meaning: docs/server.md.\n"
     "SIGTERM / SIGINT: drain in-flight requests and exit 0. SIGHUP: reload every model file.\n";
 }  // namespace
 
@@ -62,10 +68,30 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     const std::string reply_url = args.TakeString("reply-lcm-url", ReplyUrlFor(url));
     config.request_channel = args.TakeString("request-channel", config.request_channel);
     config.reply_prefix = args.TakeString("reply-prefix", config.reply_prefix);
+    config.status_channel = args.TakeString("status-channel", config.status_channel);
+    config.status_period_ms = static_cast<int>(args.TakeInt("status-period-ms", config.status_period_ms));
     config.limits.max_rows = static_cast<int32_t>(args.TakeInt("max-rows", config.limits.max_rows));
     config.max_in_flight = static_cast<int>(args.TakeInt("max-in-flight", config.max_in_flight));
-    EVB_THROW_UNLESS(config.limits.max_rows > 0 && config.max_in_flight > 0,
-                     "--max-rows and --max-in-flight must be positive");
+    config.max_queued_rows = args.TakeInt("max-queued-rows", config.max_queued_rows);
+    config.batching.max_batch_rows = static_cast<int>(args.TakeInt("batch-rows", config.batching.max_batch_rows));
+    config.batching.max_queue_delay_us =
+        static_cast<int>(args.TakeInt("batch-delay-us", config.batching.max_queue_delay_us));
+    config.batching.workers = static_cast<int>(args.TakeInt("batch-workers", config.batching.workers));
+    config.server_id = args.TakeString("server-id", "");
+    const auto thread_limit = args.TakeThreadLimit();  // held while serving
+    EVB_THROW_UNLESS(config.limits.max_rows > 0 && config.limits.max_rows <= (1 << 24),
+                     "--max-rows must be in [1, 16777216], got " << config.limits.max_rows);
+    EVB_THROW_UNLESS(config.max_in_flight > 0, "--max-in-flight must be positive, got " << config.max_in_flight);
+    EVB_THROW_UNLESS(config.max_queued_rows >= config.limits.max_rows,
+                     "--max-queued-rows " << config.max_queued_rows << " is below --max-rows "
+                                          << config.limits.max_rows << ": a largest request could never be admitted");
+    EVB_THROW_UNLESS(config.status_period_ms >= 0, "--status-period-ms must be >= 0, got " << config.status_period_ms);
+    for (const std::string* channel : {&config.request_channel, &config.status_channel})
+      EVB_THROW_UNLESS(!channel->empty() && channel->size() <= 63,
+                       "channel name '" << *channel << "' must have 1-63 characters (LCM's limit)");
+    EVB_THROW_UNLESS(!config.reply_prefix.empty() && config.reply_prefix.size() <= 23,
+                     "--reply-prefix '" << config.reply_prefix
+                                        << "' must have 1-23 characters (a 40-character client id follows it)");
     args.RejectRest("reward_server");
 
     // fail fast: every model loads before anything listens
@@ -94,9 +120,13 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     EVB_THROW_UNLESS(reply_lcm.good(), "cannot open LCM at " << reply_url << " for replies");
     RewardServer server(lcm, reply_lcm, models, config);
     server.Start();
-    err << "reward_server: event=start url=" << url << " reply_url=" << reply_url << " request_channel=" << config.request_channel
-        << " reply_prefix=" << config.reply_prefix << " max_rows=" << config.limits.max_rows
-        << " max_in_flight=" << config.max_in_flight << std::endl;
+    err << "reward_server: event=start url=" << url << " reply_url=" << reply_url
+        << " request_channel=" << config.request_channel << " reply_prefix=" << config.reply_prefix
+        << " status_channel=" << config.status_channel << " status_period_ms=" << config.status_period_ms
+        << " max_rows=" << config.limits.max_rows << " max_in_flight=" << config.max_in_flight
+        << " max_queued_rows=" << config.max_queued_rows << " batch_rows=" << config.batching.max_batch_rows
+        << " batch_delay_us=" << config.batching.max_queue_delay_us << " batch_workers=" << config.batching.workers
+        << " tbb_threads=" << tbb::this_task_arena::max_concurrency() << std::endl;
     for (;;) {
       int sig = 0;
       sigwait(&signals, &sig);
@@ -110,8 +140,11 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     }
     server.Stop();
     const ServerCounters c = server.counters();
-    err << "reward_server: event=stop requests=" << c.requests << " rows=" << c.rows << " errors=" << c.errors
-        << " rejected_overloaded=" << c.rejected_overloaded << std::endl;
+    err << "reward_server: event=stop requests=" << c.requests << " replies_ok=" << c.replies_ok << " rows=" << c.rows
+        << " batches=" << c.batches << " rejected_overloaded=" << c.rejected_overloaded
+        << " decode_errors=" << c.decode_errors << " client_id_errors=" << c.client_id_errors
+        << " bad_request=" << c.bad_request << " unknown_model=" << c.unknown_model << " too_large=" << c.too_large
+        << " internal_errors=" << c.internal_errors << " publish_errors=" << c.publish_errors << std::endl;
     return 0;
   } catch (const InputError& e) {
     err << "reward_server: error: " << e.what() << "\n";

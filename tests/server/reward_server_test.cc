@@ -10,6 +10,7 @@
 #include <map>
 #include <mutex>
 #include <sstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -64,7 +65,22 @@ class RewardServerTest : public ::testing::Test {
     return testing_support::MakeRequest(obs_, act_, id, "t1", "walker", first, rows);
   }
 
+  // publishes n requests of 1000 rows at once to a server with this config; every one is answered
+  std::map<int64_t, Reply> Flood(const ServerConfig& config, int n) {
+    RewardServer dut(lcm_, lcm_, models_, config);
+    dut.Start();
+    for (int k = 0; k < n; ++k) {
+      const auto r = Request(k, 0, 1000);
+      lcm_.publish("EVB_REWARD_REQUEST", &r);
+    }
+    EXPECT_TRUE(collector_.WaitFor(static_cast<size_t>(n)));
+    dut.Stop();
+    rejected_counter_ = dut.counters().rejected_overloaded;
+    return collector_.replies();
+  }
+
   RowMatrix obs_, act_;
+  int64_t rejected_counter_ = 0;
   ModelStore models_;
   lcm::LCM lcm_{"memq://"};
   ReplyCollector collector_;
@@ -107,30 +123,172 @@ TEST_F(RewardServerTest, RepliesEqualOfflineScoresAndBadInputIsAnswered) {
   const ServerCounters c = dut.counters();
   EXPECT_EQ(c.requests, 14);
   EXPECT_EQ(c.rows, 500);
-  EXPECT_EQ(c.errors, 4);  // junk, wrong type, NaN, unknown model
+  EXPECT_EQ(c.errors(), 4);  // junk, wrong type, NaN, unknown model
+  EXPECT_EQ(c.decode_errors, 2);
+  EXPECT_EQ(c.bad_request, 1);
+  EXPECT_EQ(c.unknown_model, 1);
 }
 
 TEST_F(RewardServerTest, OverloadIsAnsweredNotDropped) {
   ServerConfig config;
   config.max_in_flight = 1;
-  RewardServer dut(lcm_, lcm_, models_, config);
-  dut.Start();
   const int n = 40;
-  for (int k = 0; k < n; ++k) {
-    const auto r = Request(k, 0, 1000);
-    lcm_.publish("EVB_REWARD_REQUEST", &r);
-  }
-  ASSERT_TRUE(collector_.WaitFor(n));
-  dut.Stop();
   int ok = 0, rejected = 0;
-  for (const auto& [id, reply] : collector_.replies()) {
+  for (const auto& [id, reply] : Flood(config, n)) {
     if (reply.status == Reply::STATUS_OK) ++ok;
     if (reply.status == Reply::STATUS_REJECTED_OVERLOADED) ++rejected;
   }
   EXPECT_EQ(ok + rejected, n);  // every request answered, one way or the other
   EXPECT_GE(ok, 1);
-  EXPECT_EQ(dut.counters().rejected_overloaded, rejected);
+  EXPECT_EQ(rejected_counter_, rejected);
 }
+
+class StatusCollector {
+ public:
+  void Handle(const lcm::ReceiveBuffer*, const std::string&, const evblcm::server_status* msg) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    statuses_.push_back(*msg);
+  }
+  std::vector<evblcm::server_status> statuses() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return statuses_;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::vector<evblcm::server_status> statuses_;
+};
+
+TEST_F(RewardServerTest, StatusReportsModelsCountersAndLatency) {
+  StatusCollector status;
+  lcm_.subscribe("EVB_REWARD_STATUS", &StatusCollector::Handle, &status);
+  ServerConfig config;
+  config.status_period_ms = 20;
+  config.server_id = "test-server";
+  RewardServer dut(lcm_, lcm_, models_, config);
+  dut.Start();
+  for (int k = 0; k < 5; ++k) {
+    const auto r = Request(k, 100 * k, 100);
+    lcm_.publish("EVB_REWARD_REQUEST", &r);
+  }
+  auto bad = Request(9, 0, 2);
+  bad.obs_len = 3;
+  lcm_.publish("EVB_REWARD_REQUEST", &bad);
+  ASSERT_TRUE(collector_.WaitFor(6));
+  std::this_thread::sleep_for(std::chrono::milliseconds(60));  // at least one periodic status after the replies
+  dut.Stop();
+  // memq delivers on handle: the last status (published by Stop) is pumped here
+  while (lcm_.handleTimeout(50) > 0) {
+  }
+
+  const auto all = status.statuses();
+  ASSERT_GE(all.size(), 3u);  // at start, periodic, at stop
+  EXPECT_EQ(all.front().stopping, 0);
+  const evblcm::server_status& last = all.back();
+  EXPECT_EQ(last.stopping, 1);
+  EXPECT_EQ(last.server_id, "test-server");
+  ASSERT_EQ(last.num_models, 1);
+  EXPECT_EQ(last.models[0].name, "walker");
+  EXPECT_EQ(last.models[0].estimator, "evb");
+  EXPECT_EQ(last.models[0].obs_dim, 17);
+  EXPECT_EQ(last.models[0].act_dim, 6);
+  EXPECT_EQ(last.models[0].loads, 1);
+  EXPECT_EQ(last.models[0].tau, models_.Find("walker")->transform().tau);
+  EXPECT_EQ(last.requests, 6);
+  EXPECT_EQ(last.replies_ok, 5);
+  EXPECT_EQ(last.rows, 500);
+  EXPECT_EQ(last.bad_request, 1);
+  EXPECT_EQ(last.in_flight, 0);
+  EXPECT_EQ(last.queue_depth, 0);
+  EXPECT_EQ(last.latency_window, 5);
+  EXPECT_GT(last.latency_p50_us, 0.0);
+  EXPECT_LE(last.latency_p50_us, last.latency_p99_us);
+  EXPECT_LE(last.latency_p99_us, last.latency_max_us);
+  EXPECT_GE(last.batches, 1);
+  EXPECT_LE(last.batches, 5);
+  EXPECT_DOUBLE_EQ(last.mean_batch_rows, 500.0 / static_cast<double>(last.batches));
+}
+
+TEST_F(RewardServerTest, QueuedRowsAreBoundedToo) {
+  ServerConfig config;
+  config.max_in_flight = 1000;
+  config.max_queued_rows = 1000;  // one request of 1000 rows at a time
+  config.batching.workers = 1;
+  const int n = 30;
+  int ok = 0, rejected = 0;
+  for (const auto& [id, reply] : Flood(config, n)) {
+    if (reply.status == Reply::STATUS_OK) ++ok;
+    if (reply.status == Reply::STATUS_REJECTED_OVERLOADED) {
+      ++rejected;
+      EXPECT_NE(reply.error.find("rows queued"), std::string::npos) << reply.error;
+    }
+  }
+  EXPECT_EQ(ok + rejected, n);
+  EXPECT_GE(ok, 1);
+}
+
+// the round trip over the server equals RewardModel::Score on all rows (what reward_score
+// runs), bit for bit, for every estimator, with requests of uneven sizes coalesced into batches
+struct EstimatorCase {
+  const char* kind;
+  const char* option;
+  const char* value;
+};
+
+class RoundTripTest : public ::testing::TestWithParam<EstimatorCase> {};
+
+TEST_P(RoundTripTest, ServerRepliesEqualOfflineScoring) {
+  const auto e = testing_support::LoadExpert("Hopper", 1000);
+  FitConfig fit;
+  fit.estimator = GetParam().kind;
+  fit.traj_len = 500;
+  if (*GetParam().option) fit.options.Set(GetParam().option, GetParam().value);
+  const std::string path = ::testing::TempDir() + "round_trip_" + fit.estimator + std::to_string(::getpid()) + ".model";
+  SaveModel(path, FitRewardModel(e.obs, e.act, fit));
+  ModelStore models;
+  models.Load("m", path);
+  const auto model = models.Find("m");
+  Vector omega, reward;
+  model->Score(ConcatRows(e.obs, e.act), &omega, &reward);
+
+  lcm::LCM lcm("memq://");
+  ReplyCollector collector;
+  lcm.subscribe("EVB_REWARD_REPLY_rt", &ReplyCollector::Handle, &collector);
+  ServerConfig config;
+  config.batching.max_queue_delay_us = 3000;
+  RewardServer dut(lcm, lcm, models, config);
+  dut.Start();
+  std::vector<std::pair<int, int>> spans;  // (first, rows), uneven
+  for (int first = 0, k = 0; first < 1000; ++k) {
+    const int rows = std::min(1000 - first, 1 + (k * 37) % 150);
+    spans.emplace_back(first, rows);
+    first += rows;
+  }
+  for (size_t k = 0; k < spans.size(); ++k) {
+    const auto r = testing_support::MakeRequest(e.obs, e.act, static_cast<int64_t>(k), "rt", "m", spans[k].first,
+                                                spans[k].second);
+    lcm.publish("EVB_REWARD_REQUEST", &r);
+  }
+  ASSERT_TRUE(collector.WaitFor(spans.size()));
+  dut.Stop();
+  const auto replies = collector.replies();
+  for (size_t k = 0; k < spans.size(); ++k) {
+    const Reply& reply = replies.at(static_cast<int64_t>(k));
+    ASSERT_EQ(reply.status, Reply::STATUS_OK) << reply.error;
+    ASSERT_EQ(reply.rows, spans[k].second);
+    for (int i = 0; i < reply.rows; ++i) {
+      ASSERT_EQ(reply.omega[i], omega[spans[k].first + i]) << "request " << k << " row " << i;
+      ASSERT_EQ(reply.reward[i], reward[spans[k].first + i]) << "request " << k << " row " << i;
+    }
+  }
+  EXPECT_LT(dut.counters().batches, static_cast<int64_t>(spans.size()));  // requests were coalesced
+}
+
+INSTANTIATE_TEST_SUITE_P(AllEstimators, RoundTripTest,
+                         ::testing::Values(EstimatorCase{"evb", "features", "64"}, EstimatorCase{"ij", "trees", "20"},
+                                           EstimatorCase{"ntk", "inducing", "200"}, EstimatorCase{"kde", "", ""},
+                                           EstimatorCase{"red", "epochs", "2"}),
+                         [](const ::testing::TestParamInfo<EstimatorCase>& p) { return std::string(p.param.kind); });
 
 }  // namespace
 }  // namespace evb::server
