@@ -35,6 +35,7 @@ add_subdirectory(nn)
 add_subdirectory(core)
 add_subdirectory(tools)
 add_subdirectory(server)
+add_subdirectory(sim)
 
 if(EVB_BUILD_TESTS)
   find_package(GTest REQUIRED)
