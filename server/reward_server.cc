@@ -2,7 +2,6 @@
 
 #include <unistd.h>
 
-#include <cctype>
 #include <chrono>
 #include <cstdio>
 
@@ -42,13 +41,6 @@ RewardServer::RewardServer(lcm::LCM& request_lcm, lcm::LCM& reply_lcm, const Mod
 }
 
 RewardServer::~RewardServer() { Stop(); }
-
-bool RewardServer::ValidClientId(const std::string& id) {
-  if (id.empty() || id.size() > 40) return false;
-  for (char c : id)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) return false;
-  return true;
-}
 
 void RewardServer::Start() {
   start_utime_ = NowMicros();
@@ -215,7 +207,7 @@ void RewardServer::OnRequest(const lcm::ReceiveBuffer* buffer, const std::string
       LogError("decode", ++decode_errors_, error);  // no trustworthy client id: nothing to answer
       return;
     }
-    if (!ValidClientId(request->client_id)) {
+    if (!protocol::ValidClientId(request->client_id)) {
       LogError("client_id", ++client_id_errors_,
                "request " + std::to_string(request->request_id) + " has an unusable client id");
       return;

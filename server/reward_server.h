@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "evblcm/server_status.hpp"
+#include "protocol/endpoints.h"
 #include "server/batcher.h"
 #include "server/latency_window.h"
 #include "server/model_store.h"
@@ -19,11 +20,11 @@ namespace evb::server {
 
 /// Channels, limits and batching of a reward server (documented defaults, docs/server.md).
 struct ServerConfig {
-  std::string request_channel = "EVB_REWARD_REQUEST";
+  std::string request_channel = protocol::kDefaultRequestChannel;
   /// Replies go to reply_prefix + client_id, so a worker decodes only its own replies.
-  std::string reply_prefix = "EVB_REWARD_REPLY_";
+  std::string reply_prefix = protocol::kDefaultReplyPrefix;
   /// server_status goes here, on the reply LCM, every status_period_ms (0: only at start/stop).
-  std::string status_channel = "EVB_REWARD_STATUS";
+  std::string status_channel = protocol::kDefaultStatusChannel;
   int status_period_ms = 1000;
   RequestLimits limits;
   /// Admission bound: requests admitted and not yet answered (queued + scoring). One more is
@@ -79,9 +80,6 @@ class RewardServer {
   ServerCounters counters() const;
   /// The status message as it would be published now.
   evblcm::server_status Status(bool stopping = false) const;
-
-  /// Whether a client id can name a reply channel: 1-40 of [A-Za-z0-9_-].
-  static bool ValidClientId(const std::string& id);
 
  private:
   void OnRequest(const lcm::ReceiveBuffer* buffer, const std::string& channel);

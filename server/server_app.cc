@@ -9,6 +9,7 @@
 #include <tbb/task_arena.h>
 
 #include "core/check.h"
+#include "protocol/endpoints.h"
 #include "server/reward_server.h"
 #include "tools/args.h"
 
@@ -24,20 +25,6 @@ constexpr const char* kUsage =
     "Defaults and meaning: docs/server.md.\n"
     "SIGTERM / SIGINT: drain in-flight requests and exit 0. SIGHUP: reload every model file.\n";
 }  // namespace
-
-std::string ReplyUrlFor(const std::string& request_url) {
-  const std::string scheme = "udpm://";
-  if (request_url.rfind(scheme, 0) != 0) return request_url;
-  const auto colon = request_url.find(':', scheme.size());
-  EVB_THROW_UNLESS(colon != std::string::npos, "udpm URL " << request_url << " has no port");
-  auto end = request_url.find('?', colon);
-  if (end == std::string::npos) end = request_url.size();
-  const std::string port = request_url.substr(colon + 1, end - colon - 1);
-  char* stop = nullptr;
-  const long p = std::strtol(port.c_str(), &stop, 10);
-  EVB_THROW_UNLESS(!port.empty() && *stop == '\0' && p > 0 && p < 65535, "udpm URL " << request_url << " has a bad port");
-  return request_url.substr(0, colon + 1) + std::to_string(p + 1) + request_url.substr(end);
-}
 
 int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
   try {
@@ -63,9 +50,8 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     }
     EVB_THROW_UNLESS(!model_specs.empty(), "no model given: --model NAME=PATH (a file from reward_fit)");
     ServerConfig config;
-    const char* env_url = std::getenv("LCM_DEFAULT_URL");
-    const std::string url = args.TakeString("lcm-url", env_url && *env_url ? env_url : kDefaultLcmUrl);
-    const std::string reply_url = args.TakeString("reply-lcm-url", ReplyUrlFor(url));
+    const std::string url = protocol::ResolveLcmUrl(args.TakeString("lcm-url", ""));
+    const std::string reply_url = args.TakeString("reply-lcm-url", protocol::ReplyUrlFor(url));
     config.request_channel = args.TakeString("request-channel", config.request_channel);
     config.reply_prefix = args.TakeString("reply-prefix", config.reply_prefix);
     config.status_channel = args.TakeString("status-channel", config.status_channel);
@@ -89,9 +75,11 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     for (const std::string* channel : {&config.request_channel, &config.status_channel})
       EVB_THROW_UNLESS(!channel->empty() && channel->size() <= 63,
                        "channel name '" << *channel << "' must have 1-63 characters (LCM's limit)");
-    EVB_THROW_UNLESS(!config.reply_prefix.empty() && config.reply_prefix.size() <= 23,
-                     "--reply-prefix '" << config.reply_prefix
-                                        << "' must have 1-23 characters (a 40-character client id follows it)");
+    EVB_THROW_UNLESS(!config.reply_prefix.empty() &&
+                         config.reply_prefix.size() <= static_cast<size_t>(protocol::kMaxReplyPrefixLength),
+                     "--reply-prefix '" << config.reply_prefix << "' must have 1-" << protocol::kMaxReplyPrefixLength
+                                        << " characters (a client id of up to " << protocol::kMaxClientIdLength
+                                        << " follows it)");
     args.RejectRest("reward_server");
 
     // fail fast: every model loads before anything listens
@@ -113,11 +101,9 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
     lcm::LCM lcm(url);
-    EVB_THROW_UNLESS(lcm.good(), "cannot open LCM at " << url
-                                                       << " (no multicast route? ip link set lo multicast on; "
-                                                          "ip route add 224.0.0.0/4 dev lo)");
+    EVB_THROW_UNLESS(lcm.good(), protocol::LcmOpenError(url));
     lcm::LCM reply_lcm(reply_url);
-    EVB_THROW_UNLESS(reply_lcm.good(), "cannot open LCM at " << reply_url << " for replies");
+    EVB_THROW_UNLESS(reply_lcm.good(), protocol::LcmOpenError(reply_url) << " for replies");
     RewardServer server(lcm, reply_lcm, models, config);
     server.Start();
     err << "reward_server: event=start url=" << url << " reply_url=" << reply_url

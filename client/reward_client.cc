@@ -1,0 +1,321 @@
+#include "client/reward_client.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/check.h"
+#include "evblcm/reward_reply.hpp"
+#include "evblcm/reward_request.hpp"
+
+namespace evb::client {
+
+namespace {
+using Reply = evblcm::reward_reply;
+
+ScoreStatus FromWire(int8_t status) {
+  switch (status) {
+    case Reply::STATUS_OK: return ScoreStatus::kOk;
+    case Reply::STATUS_BAD_REQUEST: return ScoreStatus::kBadRequest;
+    case Reply::STATUS_UNKNOWN_MODEL: return ScoreStatus::kUnknownModel;
+    case Reply::STATUS_TOO_LARGE: return ScoreStatus::kTooLarge;
+    default: return ScoreStatus::kServerError;
+  }
+}
+
+int64_t NowMicros() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+ScoreResult Failure(ScoreStatus status, std::string error) {
+  ScoreResult r;
+  r.status = status;
+  r.error = std::move(error);
+  return r;
+}
+
+void RunCallback(const RewardClient::Callback& done, ScoreResult result) {
+  try {
+    done(std::move(result));
+  } catch (...) {
+    // a caller's callback must not take the client's thread down
+  }
+}
+}  // namespace
+
+const char* ScoreStatusName(ScoreStatus status) {
+  switch (status) {
+    case ScoreStatus::kOk: return "ok";
+    case ScoreStatus::kBadRequest: return "bad_request";
+    case ScoreStatus::kUnknownModel: return "unknown_model";
+    case ScoreStatus::kTooLarge: return "too_large";
+    case ScoreStatus::kServerError: return "server_error";
+    case ScoreStatus::kDeadlineExceeded: return "deadline_exceeded";
+    case ScoreStatus::kInvalidArgument: return "invalid_argument";
+    case ScoreStatus::kClosed: return "closed";
+  }
+  return "unknown";
+}
+
+RewardClient::RewardClient(ClientConfig config) : config_(std::move(config)) {
+  config_.lcm_url = protocol::ResolveLcmUrl(config_.lcm_url);
+  if (config_.reply_lcm_url.empty()) config_.reply_lcm_url = protocol::ReplyUrlFor(config_.lcm_url);
+  request_lcm_ = std::make_shared<lcm::LCM>(config_.lcm_url);
+  EVB_THROW_UNLESS(request_lcm_->good(), protocol::LcmOpenError(config_.lcm_url));
+  if (config_.reply_lcm_url == config_.lcm_url && config_.lcm_url.rfind("memq://", 0) == 0) {
+    reply_lcm_ = request_lcm_;  // one in-process bus
+  } else {
+    reply_lcm_ = std::make_shared<lcm::LCM>(config_.reply_lcm_url);
+    EVB_THROW_UNLESS(reply_lcm_->good(), protocol::LcmOpenError(config_.reply_lcm_url) << " for replies");
+  }
+  Start();
+}
+
+RewardClient::RewardClient(std::shared_ptr<lcm::LCM> request_lcm, std::shared_ptr<lcm::LCM> reply_lcm,
+                           ClientConfig config)
+    : config_(std::move(config)), request_lcm_(std::move(request_lcm)), reply_lcm_(std::move(reply_lcm)) {
+  EVB_THROW_UNLESS(request_lcm_ && reply_lcm_, "RewardClient needs two LCM instances (or one twice)");
+  Start();
+}
+
+void RewardClient::Start() {
+  if (config_.client_id.empty()) config_.client_id = protocol::MakeClientId("evb");
+  EVB_THROW_UNLESS(protocol::ValidClientId(config_.client_id),
+                   "client id '" << config_.client_id << "' must be 1-" << protocol::kMaxClientIdLength
+                                 << " of [A-Za-z0-9_-]");
+  EVB_THROW_UNLESS(config_.max_in_flight > 0, "max_in_flight must be positive, got " << config_.max_in_flight);
+  EVB_THROW_UNLESS(config_.deadline.count() > 0, "the default deadline must be positive");
+  EVB_THROW_UNLESS(config_.retry_interval.count() > 0 && config_.max_retry_interval >= config_.retry_interval,
+                   "retry interval must be positive and at most the maximum retry interval");
+  EVB_THROW_UNLESS(config_.backoff >= 1.0, "backoff must be >= 1, got " << config_.backoff);
+  jitter_state_ = std::hash<std::string>{}(config_.client_id) | 1;
+  subscription_ = reply_lcm_->subscribe(config_.reply_prefix + config_.client_id, &RewardClient::OnReply, this);
+  subscription_->setQueueCapacity(0);  // bounded by max_in_flight; LCM's silent drop is worse
+  pump_ = std::thread([this] { Pump(); });
+}
+
+RewardClient::~RewardClient() {
+  running_ = false;
+  if (pump_.joinable()) pump_.join();
+  if (subscription_) reply_lcm_->unsubscribe(subscription_);
+  std::vector<int64_t> ids;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [id, p] : pending_) ids.push_back(id);
+  }
+  for (int64_t id : ids) Finish(id, Failure(ScoreStatus::kClosed, "the client was closed before a reply arrived"));
+}
+
+ClientStats RewardClient::stats() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stats_;
+}
+
+std::chrono::milliseconds RewardClient::NextInterval(std::chrono::milliseconds interval) {
+  // xorshift for +-20% jitter: clients that lost the same server do not retry in lockstep
+  jitter_state_ ^= jitter_state_ << 13;
+  jitter_state_ ^= jitter_state_ >> 7;
+  jitter_state_ ^= jitter_state_ << 17;
+  const double u = static_cast<double>(jitter_state_ % 1000) / 1000.0;
+  const double next = std::min(static_cast<double>(interval.count()) * config_.backoff,
+                               static_cast<double>(config_.max_retry_interval.count()));
+  return std::chrono::milliseconds(std::max<int64_t>(1, std::llround(next * (0.8 + 0.4 * u))));
+}
+
+ScoreResult RewardClient::Score(const std::string& model, RowsRef obs, RowsRef act,
+                                std::optional<std::chrono::milliseconds> deadline) {
+  return ScoreAsync(model, obs, act, deadline).get();
+}
+
+std::future<ScoreResult> RewardClient::ScoreAsync(const std::string& model, RowsRef obs, RowsRef act,
+                                                  std::optional<std::chrono::milliseconds> deadline) {
+  auto promise = std::make_shared<std::promise<ScoreResult>>();
+  auto future = promise->get_future();
+  Submit(model, obs, act, [promise](ScoreResult r) { promise->set_value(std::move(r)); }, deadline);
+  return future;
+}
+
+void RewardClient::ScoreAsync(const std::string& model, RowsRef obs, RowsRef act, Callback done,
+                              std::optional<std::chrono::milliseconds> deadline) {
+  Submit(model, obs, act, std::move(done), deadline);
+}
+
+void RewardClient::Submit(const std::string& model, RowsRef obs, RowsRef act, Callback done,
+                          std::optional<std::chrono::milliseconds> deadline) {
+  const auto start = Clock::now();
+  const auto budget = deadline.value_or(config_.deadline);
+  // refuse locally what the server would refuse anyway
+  std::string problem;
+  if (model.empty()) problem = "no model name";
+  else if (obs.rows() != act.rows())
+    problem = "obs has " + std::to_string(obs.rows()) + " rows but act has " + std::to_string(act.rows());
+  else if (obs.cols() == 0 || act.cols() == 0) problem = "obs and act need at least one column each";
+  else if (!obs.allFinite() || !act.allFinite()) problem = "obs or act holds a non-finite value";
+  else if (budget.count() <= 0) problem = "the deadline must be positive";
+  else if (obs.rows() > std::numeric_limits<int32_t>::max() / std::max<Eigen::Index>(obs.cols(), act.cols()))
+    problem = "too many rows for one request";
+  if (!problem.empty()) {
+    RunCallback(done, Failure(ScoreStatus::kInvalidArgument, problem));
+    return;
+  }
+
+  // the request, encoded once: a retry resends the same bytes under the same id
+  evblcm::reward_request r;
+  r.client_id = config_.client_id;
+  r.deadline_us = static_cast<int32_t>(std::min<int64_t>(budget.count() * 1000, std::numeric_limits<int32_t>::max()));
+  r.model = model;
+  r.rows = static_cast<int32_t>(obs.rows());
+  r.obs_dim = static_cast<int32_t>(obs.cols());
+  r.act_dim = static_cast<int32_t>(act.cols());
+  r.obs.assign(obs.data(), obs.data() + obs.size());
+  r.act.assign(act.data(), act.data() + act.size());
+  r.obs_len = static_cast<int32_t>(r.obs.size());
+  r.act_len = static_cast<int32_t>(r.act.size());
+
+  std::unique_lock<std::mutex> lock(mutex_);
+  const auto deadline_at = start + budget;
+  if (!slot_free_.wait_until(lock, deadline_at, [&] {
+        return !running_ || static_cast<int>(pending_.size()) < config_.max_in_flight;
+      })) {
+    ++stats_.deadline_exceeded;
+    lock.unlock();
+    RunCallback(done, Failure(ScoreStatus::kDeadlineExceeded,
+                              "no in-flight slot freed within the deadline (" +
+                                  std::to_string(config_.max_in_flight) + " requests pending)"));
+    return;
+  }
+  if (!running_) {
+    lock.unlock();
+    RunCallback(done, Failure(ScoreStatus::kClosed, "the client is closing"));
+    return;
+  }
+  const int64_t id = next_id_++;
+  r.request_id = id;
+  r.send_utime = NowMicros();
+  auto encoded = std::make_shared<std::vector<uint8_t>>(static_cast<size_t>(r.getEncodedSize()));
+  r.encode(encoded->data(), 0, static_cast<int>(encoded->size()));
+  Pending& p = pending_[id];
+  p.encoded = encoded;
+  p.rows = r.rows;
+  p.first_send = Clock::now();
+  p.deadline = deadline_at;
+  p.interval = config_.retry_interval;
+  p.next_send = p.first_send + p.interval;
+  p.attempts = 1;
+  p.done = std::move(done);
+  ++stats_.sent;
+  lock.unlock();
+  Publish(*encoded);  // outside the lock: a large message must not stall the reply thread
+}
+
+void RewardClient::Publish(const std::vector<uint8_t>& encoded) {
+  // a failed publish is a lost request: the retry timer covers it
+  request_lcm_->publish(config_.request_channel, encoded.data(), static_cast<unsigned int>(encoded.size()));
+}
+
+void RewardClient::Pump() {
+  while (running_) {
+    reply_lcm_->handleTimeout(5);
+    RunTimers(Clock::now());
+  }
+}
+
+void RewardClient::RunTimers(Clock::time_point now) {
+  std::vector<std::shared_ptr<const std::vector<uint8_t>>> resend;
+  std::vector<std::pair<int64_t, ScoreResult>> expired;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (auto& [id, p] : pending_) {
+      if (now >= p.deadline) {
+        std::string why = "no reply within the deadline after " + std::to_string(p.attempts) + " attempt" +
+                          (p.attempts == 1 ? "" : "s");
+        if (!p.last_problem.empty()) why += "; last problem: " + p.last_problem;
+        ScoreResult r = Failure(ScoreStatus::kDeadlineExceeded, why);
+        r.attempts = p.attempts;
+        r.overloaded_replies = p.overloaded;
+        r.latency_us = std::chrono::duration<double, std::micro>(now - p.first_send).count();
+        expired.emplace_back(id, std::move(r));
+      } else if (now >= p.next_send) {
+        ++p.attempts;
+        ++stats_.resent;
+        p.interval = NextInterval(p.interval);
+        p.next_send = now + p.interval;
+        resend.push_back(p.encoded);
+      }
+    }
+    stats_.deadline_exceeded += static_cast<int64_t>(expired.size());
+  }
+  for (const auto& bytes : resend) Publish(*bytes);
+  for (auto& [id, r] : expired) Finish(id, std::move(r));
+}
+
+void RewardClient::Finish(int64_t id, ScoreResult result) {
+  Callback done;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = pending_.find(id);
+    if (it == pending_.end()) return;
+    done = std::move(it->second.done);
+    pending_.erase(it);
+  }
+  slot_free_.notify_one();
+  RunCallback(done, std::move(result));
+}
+
+void RewardClient::OnReply(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/) {
+  // inside LCM's C callback: nothing may throw out of here
+  try {
+    Reply reply;
+    const int consumed = reply.decode(buffer->data, 0, static_cast<int>(buffer->data_size));
+    std::unique_lock<std::mutex> lock(mutex_);
+    ++stats_.replies;
+    if (consumed < 0 || static_cast<uint32_t>(consumed) != buffer->data_size) {
+      ++stats_.malformed_replies;
+      return;
+    }
+    auto it = pending_.find(reply.request_id);
+    if (it == pending_.end() || reply.client_id != config_.client_id) {
+      ++stats_.stale_replies;  // a duplicate, or late for a request already finished
+      return;
+    }
+    Pending& p = it->second;
+    const auto now = Clock::now();
+    if (reply.status == Reply::STATUS_REJECTED_OVERLOADED) {
+      // ride it out: back off and resend, within the deadline
+      ++stats_.overloaded;
+      ++p.overloaded;
+      p.last_problem = "server overloaded: " + reply.error;
+      p.interval = NextInterval(p.interval);
+      p.next_send = now + p.interval;
+      return;
+    }
+    ScoreResult result;
+    result.attempts = p.attempts;
+    result.overloaded_replies = p.overloaded;
+    result.latency_us = std::chrono::duration<double, std::micro>(now - p.first_send).count();
+    result.queue_us = reply.queue_us;
+    result.compute_us = reply.compute_us;
+    if (reply.status == Reply::STATUS_OK) {
+      if (reply.rows != p.rows || reply.omega.size() != static_cast<size_t>(p.rows) ||
+          reply.reward.size() != static_cast<size_t>(p.rows)) {
+        // never hand out a mismatched result: treat it as lost, the retry may get a good one
+        ++stats_.malformed_replies;
+        p.last_problem = "a reply carried " + std::to_string(reply.rows) + " rows for a request of " +
+                         std::to_string(p.rows);
+        return;
+      }
+      result.omega = Eigen::Map<const Vector>(reply.omega.data(), p.rows);
+      result.reward = Eigen::Map<const Vector>(reply.reward.data(), p.rows);
+    } else {
+      result.status = FromWire(reply.status);
+      result.error = reply.error.empty() ? "server status " + std::to_string(reply.status) : reply.error;
+    }
+    const int64_t id = reply.request_id;
+    lock.unlock();
+    Finish(id, std::move(result));
+  } catch (...) {
+    // a reply we cannot handle is a lost reply: the retry timer covers it
+  }
+}
+
+}  // namespace evb::client

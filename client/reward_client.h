@@ -1,0 +1,165 @@
+#pragma once
+
+#include <lcm/lcm-cpp.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <future>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/types.h"
+#include "protocol/endpoints.h"
+
+namespace evb::client {
+
+/// How a score request ended. Everything but kOk carries a reason in ScoreResult::error.
+enum class ScoreStatus {
+  kOk,
+  kBadRequest,        ///< the server refused the rows (sizes, dimensions, values)
+  kUnknownModel,      ///< the server holds no model of that name
+  kTooLarge,          ///< more rows or columns than the server's caps
+  kServerError,       ///< the server failed scoring (STATUS_INTERNAL_ERROR)
+  kDeadlineExceeded,  ///< no usable reply before the deadline, retries included
+  kInvalidArgument,   ///< refused before sending (shape mismatch, non-finite value, no model name)
+  kClosed,            ///< the client was destroyed while the request was pending
+};
+
+/// "ok", "bad_request", ... (as the tools print them).
+const char* ScoreStatusName(ScoreStatus status);
+
+/// The outcome of one score request: typed, never an exception across threads.
+struct ScoreResult {
+  ScoreStatus status = ScoreStatus::kOk;
+  std::string error;
+  Vector omega;   ///< support score per row (kOk only)
+  Vector reward;  ///< reward per row (kOk only)
+  int attempts = 0;            ///< sends, first included
+  int overloaded_replies = 0;  ///< REJECTED_OVERLOADED answers ridden out
+  double latency_us = 0;       ///< first send to the accepted reply (or to the failure)
+  int32_t queue_us = 0;        ///< the accepted reply's server-side queue time
+  int32_t compute_us = 0;      ///< the accepted reply's server-side batch compute time
+  bool ok() const { return status == ScoreStatus::kOk; }
+};
+
+/// Where the server is and how to ride out loss (docs/protocol.md, "retries and deadlines").
+struct ClientConfig {
+  /// Request URL; empty: LCM_DEFAULT_URL, else protocol::kDefaultLcmUrl.
+  std::string lcm_url;
+  /// Reply URL; empty: protocol::ReplyUrlFor(lcm_url) (the udpm port plus one).
+  std::string reply_lcm_url;
+  std::string request_channel = protocol::kDefaultRequestChannel;
+  std::string reply_prefix = protocol::kDefaultReplyPrefix;
+  /// Empty: protocol::MakeClientId("evb"), unique per process and run.
+  std::string client_id;
+  /// Requests sent and not yet finished; further calls wait for a slot (within their deadline).
+  int max_in_flight = 8;
+  /// Deadline of a request that does not give its own.
+  std::chrono::milliseconds deadline{30000};
+  /// Resend a request with no reply after this long, then back off by `backoff` per attempt up
+  /// to max_retry_interval (an overloaded answer backs off the same way).
+  std::chrono::milliseconds retry_interval{250};
+  double backoff = 2.0;
+  std::chrono::milliseconds max_retry_interval{4000};
+};
+
+/// Counters of one client (monotonic).
+struct ClientStats {
+  int64_t sent = 0;            ///< first sends
+  int64_t resent = 0;          ///< retries after a timeout or an overloaded answer
+  int64_t replies = 0;         ///< replies received on this client's channel
+  int64_t stale_replies = 0;   ///< for a request already finished (duplicate or late): discarded
+  int64_t malformed_replies = 0;  ///< undecodable, or rows not matching the request: discarded
+  int64_t overloaded = 0;
+  int64_t deadline_exceeded = 0;
+};
+
+/// A client of reward_server: scores batches of state-action rows, synchronously or
+/// asynchronously, with per-request deadlines, retries with backoff for lost requests or
+/// replies, replies matched by request id (duplicates and late replies discarded), and a bound
+/// on requests in flight.
+///
+/// A retry resends the same request id; any reply to it carries the same rows' scores, so the
+/// first usable one wins. Request ids count up from 1 within a client id that is unique per run.
+///
+/// Threading: every method is safe for concurrent callers. One internal thread receives replies
+/// and runs retries; callbacks of ScoreAsync run on it (keep them short, and never call the
+/// blocking Score from one).
+class RewardClient {
+ public:
+  using Callback = std::function<void(ScoreResult)>;
+
+  /// Opens both LCM URLs; throws InputError naming the URL (and the multicast fix) if one fails.
+  explicit RewardClient(ClientConfig config = {});
+  /// Uses given LCM instances (the same one twice for memq://): the client pumps reply_lcm on
+  /// its own thread, so nothing else may call handle on it. The URLs in config are ignored.
+  RewardClient(std::shared_ptr<lcm::LCM> request_lcm, std::shared_ptr<lcm::LCM> reply_lcm, ClientConfig config);
+  /// Pending requests finish with kClosed.
+  ~RewardClient();
+  RewardClient(const RewardClient&) = delete;
+  RewardClient& operator=(const RewardClient&) = delete;
+
+  /// Scores rows [obs, act] with the named model and waits for the result.
+  ScoreResult Score(const std::string& model, RowsRef obs, RowsRef act,
+                    std::optional<std::chrono::milliseconds> deadline = std::nullopt);
+  /// Sends and returns at once (after waiting for an in-flight slot, within the deadline).
+  std::future<ScoreResult> ScoreAsync(const std::string& model, RowsRef obs, RowsRef act,
+                                      std::optional<std::chrono::milliseconds> deadline = std::nullopt);
+  /// As above; `done` runs exactly once, on the client's thread (or on the caller's if the
+  /// request fails before it is sent). Exceptions from `done` are caught and dropped.
+  void ScoreAsync(const std::string& model, RowsRef obs, RowsRef act, Callback done,
+                  std::optional<std::chrono::milliseconds> deadline = std::nullopt);
+
+  const std::string& client_id() const { return config_.client_id; }
+  const ClientConfig& config() const { return config_; }
+  ClientStats stats() const;
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  struct Pending {
+    std::shared_ptr<const std::vector<uint8_t>> encoded;  ///< the request as sent, for resends
+    int rows = 0;
+    Clock::time_point first_send, deadline, next_send;
+    std::chrono::milliseconds interval{0};
+    int attempts = 0;
+    int overloaded = 0;
+    std::string last_problem;
+    Callback done;
+  };
+
+  void Submit(const std::string& model, RowsRef obs, RowsRef act, Callback done,
+              std::optional<std::chrono::milliseconds> deadline);
+  void OnReply(const lcm::ReceiveBuffer* buffer, const std::string& channel);
+  void Pump();
+  /// Resends what is due and fails what is past its deadline.
+  void RunTimers(Clock::time_point now);
+  /// Removes a pending request and runs its callback with the result (outside the lock).
+  void Finish(int64_t id, ScoreResult result);
+  void Publish(const std::vector<uint8_t>& encoded);
+  /// The next retry interval after `interval`: times backoff, capped, with +-20% jitter.
+  std::chrono::milliseconds NextInterval(std::chrono::milliseconds interval);
+  void Start();
+
+  ClientConfig config_;
+  std::shared_ptr<lcm::LCM> request_lcm_, reply_lcm_;
+  lcm::Subscription* subscription_ = nullptr;
+  std::thread pump_;
+  std::atomic<bool> running_{true};
+
+  mutable std::mutex mutex_;
+  std::condition_variable slot_free_;
+  std::map<int64_t, Pending> pending_;
+  int64_t next_id_ = 1;
+  ClientStats stats_;
+  uint64_t jitter_state_ = 0;
+};
+
+}  // namespace evb::client

@@ -1,0 +1,3 @@
+# evb_protocol: what the server and its clients agree on besides the wire types: default URLs and
+# channels, the reply-port rule, client ids.
+evb_library(protocol SOURCES endpoints.cc DEPS evb::base evb::lcmtypes)

@@ -1,0 +1,59 @@
+#include "protocol/endpoints.h"
+
+#include <unistd.h>
+
+#include <cctype>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+
+#include "core/check.h"
+
+namespace evb::protocol {
+
+std::string ResolveLcmUrl(const std::string& flag) {
+  if (!flag.empty()) return flag;
+  const char* env = std::getenv("LCM_DEFAULT_URL");
+  return env && *env ? env : kDefaultLcmUrl;
+}
+
+std::string ReplyUrlFor(const std::string& request_url) {
+  const std::string scheme = "udpm://";
+  if (request_url.rfind(scheme, 0) != 0) return request_url;
+  const auto colon = request_url.find(':', scheme.size());
+  EVB_THROW_UNLESS(colon != std::string::npos, "udpm URL " << request_url << " has no port");
+  auto end = request_url.find('?', colon);
+  if (end == std::string::npos) end = request_url.size();
+  const std::string port = request_url.substr(colon + 1, end - colon - 1);
+  char* stop = nullptr;
+  const long p = std::strtol(port.c_str(), &stop, 10);
+  EVB_THROW_UNLESS(!port.empty() && *stop == '\0' && p > 0 && p < 65535, "udpm URL " << request_url << " has a bad port");
+  return request_url.substr(0, colon + 1) + std::to_string(p + 1) + request_url.substr(end);
+}
+
+bool ValidClientId(const std::string& id) {
+  if (id.empty() || id.size() > static_cast<size_t>(kMaxClientIdLength)) return false;
+  for (char c : id)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) return false;
+  return true;
+}
+
+std::string MakeClientId(const std::string& prefix) {
+  // entropy from the device and the clock: two processes with one pid (containers) still differ
+  std::random_device device;
+  const auto now = static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
+  std::mt19937_64 mix(device() ^ (now * 0x9E3779B97F4A7C15ULL) ^ static_cast<uint64_t>(getpid()));
+  char tail[32];
+  std::snprintf(tail, sizeof tail, "-%d-%08x", static_cast<int>(getpid()), static_cast<unsigned>(mix() & 0xffffffffu));
+  std::string id = prefix.substr(0, static_cast<size_t>(kMaxClientIdLength) - 20) + tail;
+  EVB_THROW_UNLESS(ValidClientId(id), "client id prefix '" << prefix << "' may only use [A-Za-z0-9_-]");
+  return id;
+}
+
+std::string LcmOpenError(const std::string& url) {
+  return "cannot open LCM at " + url +
+         " (no multicast route? ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo)";
+}
+
+}  // namespace evb::protocol

@@ -1,0 +1,38 @@
+#pragma once
+
+#include <string>
+
+namespace evb::protocol {
+
+/// Where requests go when neither --lcm-url nor LCM_DEFAULT_URL is given: host-only UDP
+/// multicast (ttl=0) with a 4 MB kernel receive buffer (rmem_max on the project's machines).
+inline constexpr const char* kDefaultLcmUrl = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304";
+/// Default channel names (docs/protocol.md).
+inline constexpr const char* kDefaultRequestChannel = "EVB_REWARD_REQUEST";
+inline constexpr const char* kDefaultReplyPrefix = "EVB_REWARD_REPLY_";
+inline constexpr const char* kDefaultStatusChannel = "EVB_REWARD_STATUS";
+/// A client id has 1-40 of [A-Za-z0-9_-]; with a prefix of at most 23 characters the reply
+/// channel stays within LCM's 63.
+inline constexpr int kMaxClientIdLength = 40;
+inline constexpr int kMaxReplyPrefixLength = 23;
+
+/// The request URL a tool uses: the --lcm-url flag if given (non-empty), else LCM_DEFAULT_URL if
+/// set and non-empty, else kDefaultLcmUrl.
+std::string ResolveLcmUrl(const std::string& flag);
+
+/// The reply URL for a request URL: a udpm URL with its port plus one (LCM delivers every
+/// group on a port to every subscriber of that port, so requests and replies are kept apart by
+/// port); any other provider unchanged. Throws InputError for a udpm URL without a valid port.
+std::string ReplyUrlFor(const std::string& request_url);
+
+/// Whether a client id can name a reply channel: 1-40 of [A-Za-z0-9_-].
+bool ValidClientId(const std::string& id);
+
+/// A client id unique to this process and moment: "<prefix>-<pid>-<8 hex digits of entropy>", so
+/// a restarted client never receives replies meant for its previous run.
+std::string MakeClientId(const std::string& prefix);
+
+/// The text of an LCM open failure: the URL and the multicast-route fix.
+std::string LcmOpenError(const std::string& url);
+
+}  // namespace evb::protocol

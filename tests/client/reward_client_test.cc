@@ -1,0 +1,279 @@
+// RewardClient against a scripted fake server over memq://: lost requests and replies are
+// retried, duplicates and late replies discarded, overload ridden out, malformed replies never
+// handed out, deadlines and in-flight bounds kept, several caller threads served correctly.
+#include "client/reward_client.h"
+
+#include <map>
+#include <mutex>
+#include <random>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "evblcm/reward_reply.hpp"
+#include "evblcm/reward_request.hpp"
+
+namespace evb::client {
+namespace {
+
+using Reply = evblcm::reward_reply;
+using Request = evblcm::reward_request;
+
+// what the fake server does with one arrival of a request (attempt counts from 1)
+enum class Act { kReply, kDrop, kReplyTwice, kOverloaded, kWrongRows, kBadRequest };
+
+// omega = row sum, reward = the row's first observation: a result proves which rows it scored
+Reply Answer(const Request& r) {
+  Reply reply;
+  reply.request_id = r.request_id;
+  reply.client_id = r.client_id;
+  reply.status = Reply::STATUS_OK;
+  reply.server_utime = 0;
+  reply.queue_us = 1;
+  reply.compute_us = 2;
+  reply.rows = r.rows;
+  for (int i = 0; i < r.rows; ++i) {
+    double sum = 0;
+    for (int j = 0; j < r.obs_dim; ++j) sum += r.obs[static_cast<size_t>(i * r.obs_dim + j)];
+    for (int j = 0; j < r.act_dim; ++j) sum += r.act[static_cast<size_t>(i * r.act_dim + j)];
+    reply.omega.push_back(sum);
+    reply.reward.push_back(r.obs[static_cast<size_t>(i * r.obs_dim)]);
+  }
+  return reply;
+}
+
+class FakeServer {
+ public:
+  using Script = std::function<Act(int64_t id, int attempt)>;
+  FakeServer(lcm::LCM& lcm, Script script) : lcm_(lcm), script_(std::move(script)) {
+    lcm_.subscribe("EVB_REWARD_REQUEST", &FakeServer::Handle, this);
+  }
+  // runs on the client's pump thread (memq delivers on handle)
+  void Handle(const lcm::ReceiveBuffer*, const std::string&, const Request* r) {
+    int attempt;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      attempt = ++arrivals_[r->request_id];
+    }
+    Reply reply = Answer(*r);
+    switch (script_(r->request_id, attempt)) {
+      case Act::kDrop: return;
+      case Act::kReplyTwice: Publish(reply); break;
+      case Act::kOverloaded:
+        reply = Reply{reply.request_id, reply.client_id, Reply::STATUS_REJECTED_OVERLOADED, "busy", 0, 0, 0, 0, {}, {}};
+        break;
+      case Act::kWrongRows:
+        reply.rows -= 1;
+        reply.omega.pop_back();
+        reply.reward.pop_back();
+        break;
+      case Act::kBadRequest:
+        reply = Reply{reply.request_id, reply.client_id, Reply::STATUS_BAD_REQUEST, "no good", 0, 0, 0, 0, {}, {}};
+        break;
+      case Act::kReply: break;
+    }
+    Publish(reply);
+  }
+  int arrivals(int64_t id) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return arrivals_[id];
+  }
+
+ private:
+  void Publish(const Reply& reply) { lcm_.publish("EVB_REWARD_REPLY_" + reply.client_id, &reply); }
+  lcm::LCM& lcm_;
+  Script script_;
+  std::mutex mutex_;
+  std::map<int64_t, int> arrivals_;
+};
+
+class RewardClientTest : public ::testing::Test {
+ protected:
+  std::unique_ptr<RewardClient> MakeClient(FakeServer::Script script, int max_in_flight = 8) {
+    fake_ = std::make_unique<FakeServer>(*lcm_, std::move(script));
+    ClientConfig config;
+    config.client_id = "test-client";
+    config.retry_interval = std::chrono::milliseconds(10);
+    config.max_retry_interval = std::chrono::milliseconds(40);
+    config.deadline = std::chrono::milliseconds(3000);
+    config.max_in_flight = max_in_flight;
+    return std::make_unique<RewardClient>(lcm_, lcm_, config);
+  }
+
+  // rows with a recognisable content per (tag, row)
+  static std::pair<RowMatrix, RowMatrix> Rows(int tag, int rows) {
+    RowMatrix obs(rows, 3), act(rows, 2);
+    for (int i = 0; i < rows; ++i) {
+      obs.row(i) << tag * 1000.0 + i, 0.5, -1.0;
+      act.row(i) << 0.25 * tag, 2.0;
+    }
+    return {obs, act};
+  }
+
+  static void ExpectScoresOf(const ScoreResult& r, int tag, int rows) {
+    ASSERT_EQ(r.status, ScoreStatus::kOk) << r.error;
+    ASSERT_EQ(r.omega.size(), rows);
+    for (int i = 0; i < rows; ++i) {
+      ASSERT_DOUBLE_EQ(r.reward[i], tag * 1000.0 + i) << "row " << i << " of tag " << tag;
+      ASSERT_DOUBLE_EQ(r.omega[i], tag * 1000.0 + i + 0.5 - 1.0 + 0.25 * tag + 2.0);
+    }
+  }
+
+  std::shared_ptr<lcm::LCM> lcm_ = std::make_shared<lcm::LCM>("memq://");
+  std::unique_ptr<FakeServer> fake_;
+};
+
+TEST_F(RewardClientTest, ScoresSynchronously) {
+  auto dut = MakeClient([](int64_t, int) { return Act::kReply; });
+  const auto [obs, act] = Rows(1, 5);
+  const ScoreResult r = dut->Score("m", obs, act);
+  ExpectScoresOf(r, 1, 5);
+  EXPECT_EQ(r.attempts, 1);
+  EXPECT_EQ(r.queue_us, 1);
+  EXPECT_EQ(r.compute_us, 2);
+  EXPECT_EQ(dut->stats().sent, 1);
+  EXPECT_EQ(dut->stats().resent, 0);
+}
+
+TEST_F(RewardClientTest, LostRequestsAndRepliesAreRetried) {
+  // the first two arrivals of every request vanish (a lost request, then a lost reply)
+  auto dut = MakeClient([](int64_t, int attempt) { return attempt <= 2 ? Act::kDrop : Act::kReply; });
+  const auto [obs, act] = Rows(2, 4);
+  const ScoreResult r = dut->Score("m", obs, act);
+  ExpectScoresOf(r, 2, 4);
+  EXPECT_EQ(r.attempts, 3);
+  EXPECT_EQ(fake_->arrivals(1), 3);
+  EXPECT_EQ(dut->stats().resent, 2);
+}
+
+TEST_F(RewardClientTest, DuplicateAndLateRepliesAreDiscarded) {
+  auto dut = MakeClient([](int64_t, int) { return Act::kReplyTwice; });
+  for (int k = 0; k < 5; ++k) {
+    const auto [obs, act] = Rows(k, 3);
+    ExpectScoresOf(dut->Score("m", obs, act), k, 3);
+  }
+  // each second reply arrives for a finished request
+  for (int spin = 0; spin < 100 && dut->stats().stale_replies < 5; ++spin)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  // (a slow reply may also have been retried: every reply but the five accepted is stale)
+  EXPECT_GE(dut->stats().stale_replies, 5);
+  EXPECT_EQ(dut->stats().stale_replies, dut->stats().replies - 5);
+}
+
+TEST_F(RewardClientTest, OverloadIsRiddenOutWithBackoff) {
+  auto dut = MakeClient([](int64_t, int attempt) { return attempt <= 3 ? Act::kOverloaded : Act::kReply; });
+  const auto [obs, act] = Rows(3, 2);
+  const ScoreResult r = dut->Score("m", obs, act);
+  ExpectScoresOf(r, 3, 2);
+  EXPECT_EQ(r.overloaded_replies, 3);
+  EXPECT_EQ(r.attempts, 4);
+}
+
+TEST_F(RewardClientTest, MismatchedRepliesAreNeverHandedOut) {
+  auto dut = MakeClient([](int64_t, int attempt) { return attempt == 1 ? Act::kWrongRows : Act::kReply; });
+  const auto [obs, act] = Rows(4, 6);
+  const ScoreResult r = dut->Score("m", obs, act);
+  ExpectScoresOf(r, 4, 6);
+  EXPECT_EQ(dut->stats().malformed_replies, 1);
+}
+
+TEST_F(RewardClientTest, ServerErrorsAreTypedResults) {
+  auto dut = MakeClient([](int64_t, int) { return Act::kBadRequest; });
+  const auto [obs, act] = Rows(5, 2);
+  const ScoreResult r = dut->Score("m", obs, act);
+  EXPECT_EQ(r.status, ScoreStatus::kBadRequest);
+  EXPECT_EQ(r.error, "no good");
+  EXPECT_EQ(r.attempts, 1);  // terminal: not retried
+}
+
+TEST_F(RewardClientTest, DeadlineEndsARequestNobodyAnswers) {
+  auto dut = MakeClient([](int64_t, int) { return Act::kDrop; });
+  const auto [obs, act] = Rows(6, 2);
+  const ScoreResult r = dut->Score("m", obs, act, std::chrono::milliseconds(150));
+  EXPECT_EQ(r.status, ScoreStatus::kDeadlineExceeded);
+  EXPECT_GE(r.attempts, 2);  // resent after 10 ms, then about 20 and 40 ms apart
+  EXPECT_NE(r.error.find("attempts"), std::string::npos) << r.error;
+  EXPECT_GE(r.latency_us, 150e3);
+  EXPECT_EQ(dut->stats().deadline_exceeded, 1);
+}
+
+TEST_F(RewardClientTest, BadArgumentsAreRefusedBeforeSending) {
+  auto dut = MakeClient([](int64_t, int) { return Act::kReply; });
+  RowMatrix obs = RowMatrix::Zero(3, 2), act = RowMatrix::Zero(2, 1);
+  EXPECT_EQ(dut->Score("m", obs, act).status, ScoreStatus::kInvalidArgument);
+  act = RowMatrix::Zero(3, 1);
+  EXPECT_EQ(dut->Score("", obs, act).status, ScoreStatus::kInvalidArgument);
+  obs(1, 1) = std::numeric_limits<double>::quiet_NaN();
+  const ScoreResult r = dut->Score("m", obs, act);
+  EXPECT_EQ(r.status, ScoreStatus::kInvalidArgument);
+  EXPECT_NE(r.error.find("non-finite"), std::string::npos);
+  EXPECT_EQ(dut->stats().sent, 0);
+}
+
+TEST_F(RewardClientTest, InFlightRequestsAreBounded) {
+  // nothing is answered until the test lets it: the third request finds no slot
+  std::atomic<bool> answer{false};
+  auto dut = MakeClient([&](int64_t, int) { return answer ? Act::kReply : Act::kDrop; }, 2);
+  const auto [obs, act] = Rows(7, 1);
+  auto a = dut->ScoreAsync("m", obs, act);
+  auto b = dut->ScoreAsync("m", obs, act);
+  const ScoreResult c = dut->Score("m", obs, act, std::chrono::milliseconds(100));
+  EXPECT_EQ(c.status, ScoreStatus::kDeadlineExceeded);
+  EXPECT_NE(c.error.find("in-flight slot"), std::string::npos) << c.error;
+  EXPECT_EQ(dut->stats().sent, 2);
+  answer = true;
+  ExpectScoresOf(a.get(), 7, 1);
+  ExpectScoresOf(b.get(), 7, 1);
+}
+
+TEST_F(RewardClientTest, CallbacksRunOnceAndPendingRequestsCloseWithTheClient) {
+  std::atomic<int> calls{0};
+  ScoreStatus last = ScoreStatus::kOk;
+  {
+    auto dut = MakeClient([](int64_t, int) { return Act::kDrop; });
+    const auto [obs, act] = Rows(8, 1);
+    dut->ScoreAsync(
+        "m", obs, act,
+        [&](ScoreResult r) {
+          last = r.status;
+          ++calls;
+        },
+        std::chrono::milliseconds(60000));
+  }
+  EXPECT_EQ(calls, 1);
+  EXPECT_EQ(last, ScoreStatus::kClosed);
+}
+
+TEST_F(RewardClientTest, SeveralCallerThreadsOverALossyServerEachGetTheirOwnRows) {
+  // seeded loss and duplication per (request, attempt)
+  auto dut = MakeClient(
+      [](int64_t id, int attempt) {
+        std::mt19937_64 rng(static_cast<uint64_t>(id) * 7919 + static_cast<uint64_t>(attempt));
+        const double u = std::uniform_real_distribution<double>(0, 1)(rng);
+        if (attempt < 4 && u < 0.3) return Act::kDrop;
+        if (u < 0.5) return Act::kReplyTwice;
+        return Act::kReply;
+      },
+      4);
+  const int threads = 4, per_thread = 15;
+  std::vector<std::thread> callers;
+  std::atomic<int> good{0};
+  for (int t = 0; t < threads; ++t) {
+    callers.emplace_back([&, t] {
+      for (int k = 0; k < per_thread; ++k) {
+        const int tag = t * 100 + k;
+        const auto [obs, act] = Rows(tag, 1 + k % 7);
+        const ScoreResult r = dut->Score("m", obs, act);
+        ExpectScoresOf(r, tag, 1 + k % 7);
+        if (r.ok()) ++good;
+      }
+    });
+  }
+  for (auto& c : callers) c.join();
+  EXPECT_EQ(good, threads * per_thread);
+  EXPECT_GT(dut->stats().resent, 0);
+  EXPECT_GT(dut->stats().stale_replies, 0);
+}
+
+}  // namespace
+}  // namespace evb::client
