@@ -1,0 +1,100 @@
+#include "rl/csv_log.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "core/check.h"
+
+namespace evb::rl {
+
+namespace {
+
+std::string Join(const std::vector<std::string>& cells) {
+  std::string line;
+  for (size_t i = 0; i < cells.size(); ++i) {
+    if (i > 0) line += ',';
+    line += cells[i];
+  }
+  return line;
+}
+
+}  // namespace
+
+std::string CsvNumber(double value) {
+  if (std::isnan(value)) return "nan";
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof(buf), value);
+  return std::string(buf, res.ptr);
+}
+
+CsvLog::CsvLog(const std::string& path, const std::vector<std::string>& columns)
+    : path_(path), columns_(columns.size()) {
+  EVB_THROW_UNLESS(!columns.empty(), "a CSV log needs at least one column");
+  const std::string header = Join(columns);
+  // read what is there: the header line, and whether the last line is complete
+  std::string existing;
+  {
+    std::ifstream in(path, std::ios::binary);
+    if (in) {
+      std::ostringstream all;
+      all << in.rdbuf();
+      existing = all.str();
+    }
+  }
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  EVB_THROW_UNLESS(fd_ >= 0, "cannot open the CSV log " << path << ": " << std::strerror(errno));
+  if (!existing.empty()) {
+    const size_t last_newline = existing.rfind('\n');
+    // drop a half-written last line (a crash in the middle of a write)
+    if (last_newline + 1 != existing.size()) {
+      const size_t keep = last_newline == std::string::npos ? 0 : last_newline + 1;
+      if (::ftruncate(fd_, static_cast<off_t>(keep)) != 0) {
+        const std::string why = std::strerror(errno);
+        ::close(fd_);
+        fd_ = -1;
+        EVB_THROW_UNLESS(false, "cannot repair the half line at the end of " << path << ": " << why);
+      }
+      existing.resize(keep);
+    }
+  }
+  if (existing.empty()) {
+    WriteLine(header);
+    return;
+  }
+  const std::string first = existing.substr(0, existing.find('\n'));
+  if (first != header) {
+    ::close(fd_);
+    fd_ = -1;
+    EVB_THROW_UNLESS(false, "the CSV log " << path << " has the header '" << first << "', expected '"
+                                           << header << "'; write to a new file");
+  }
+}
+
+CsvLog::~CsvLog() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void CsvLog::Append(const std::vector<std::string>& cells) {
+  EVB_THROW_UNLESS(cells.size() == columns_, "CSV row has " << cells.size() << " cells, the log " << path_
+                                                            << " has " << columns_ << " columns");
+  WriteLine(Join(cells));
+}
+
+void CsvLog::WriteLine(const std::string& line) {
+  // one write of the whole line; O_APPEND puts it at the end
+  const std::string data = line + "\n";
+  const ssize_t written = ::write(fd_, data.data(), data.size());
+  EVB_THROW_UNLESS(
+      written == static_cast<ssize_t>(data.size()),
+      "writing the CSV log " << path_ << " failed: " << (written < 0 ? std::strerror(errno) : "short write"));
+}
+
+}  // namespace evb::rl

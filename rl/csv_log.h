@@ -1,0 +1,37 @@
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace evb::rl {
+
+/// An append-only CSV file written one whole line at a time: each row is one write(2) of the
+/// complete line on a file opened with O_APPEND, so a crash leaves either the row or nothing
+/// (a half line from a write cut short is removed when the log is reopened). The header is
+/// written once, when the file is new or empty; reopening a log with another header throws.
+///
+/// Threading: not thread-safe.
+class CsvLog {
+ public:
+  /// Opens (creating if needed) path for appending; throws InputError naming the file when it
+  /// cannot be opened or its first line is not `columns` joined by commas.
+  CsvLog(const std::string& path, const std::vector<std::string>& columns);
+  ~CsvLog();
+  CsvLog(const CsvLog&) = delete;
+  CsvLog& operator=(const CsvLog&) = delete;
+
+  /// Appends one row (as many cells as columns; InputError otherwise, or when the write fails).
+  void Append(const std::vector<std::string>& cells);
+  const std::string& path() const { return path_; }
+
+ private:
+  void WriteLine(const std::string& line);
+  std::string path_;
+  size_t columns_ = 0;
+  int fd_ = -1;
+};
+
+/// A number as a CSV cell: shortest round-trip text ("nan" for NaN).
+std::string CsvNumber(double value);
+
+}  // namespace evb::rl
