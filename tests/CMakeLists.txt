@@ -36,6 +36,13 @@ target_link_libraries(request_handler_test PRIVATE evb::server)
 evb_add_test(reward_server_test server/reward_server_test.cc)
 target_link_libraries(reward_server_test PRIVATE evb::server)
 evb_add_test(row_independence_test core/row_independence_test.cc)
+
+evb_add_test(rl_parts_test rl/policy_test.cc rl/normalizer_test.cc rl/gae_test.cc rl/value_function_test.cc)
+target_link_libraries(rl_parts_test PRIVATE evb::rl)
+evb_add_test(rl_learners_test rl/trpo_test.cc rl/ppo_test.cc rl/behavior_cloning_test.cc)
+target_link_libraries(rl_learners_test PRIVATE evb::rl)
+evb_add_test(rl_training_test rl/rollout_test.cc rl/trainer_test.cc)
+target_link_libraries(rl_training_test PRIVATE evb::rl)
 evb_add_test(batcher_test server/batcher_test.cc)
 target_link_libraries(batcher_test PRIVATE evb::server)
 
