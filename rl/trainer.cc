@@ -213,9 +213,18 @@ void Trainer::Deserialize(const std::vector<uint8_t>& bytes) {
   Rng rng = RngFromState(in.GetString());
   in.ExpectEnd();
   if (iteration < 0 || total_steps < 0 || total_episodes < 0) throw FormatError("corrupt: negative counters");
-  ByteReader state_in(state);
-  updater_->Load(state_in);
-  state_in.ExpectEnd();
+  // the updater loads in place: restore its previous state if the record does not fit
+  ByteWriter previous;
+  updater_->Save(previous);
+  try {
+    ByteReader state_in(state);
+    updater_->Load(state_in);
+    state_in.ExpectEnd();
+  } catch (...) {
+    ByteReader restore(previous.bytes());
+    updater_->Load(restore);
+    throw;
+  }
   agent_ = std::move(agent);
   iteration_ = iteration;
   total_steps_ = total_steps;
