@@ -52,7 +52,14 @@ RolloutBatch RolloutCollector::Collect(const Agent& agent, int steps, Rng& rng, 
     }
     // act, step, record
     const Vector a = deterministic ? agent.MeanAction(obs_) : agent.Act(obs_, rng);
-    sim::StepResult r = env_.Step(a);
+    sim::StepResult r;
+    try {
+      r = env_.Step(a);
+    } catch (...) {
+      // an environment that threw needs a reset before its next step
+      in_episode_ = false;
+      throw;
+    }
     b.obs.row(t) = obs_.transpose();
     b.act.row(t) = a.transpose();
     b.env_act.row(t) = a.cwiseMax(low_).cwiseMin(high_).transpose();

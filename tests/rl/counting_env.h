@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 
 #include "core/check.h"
@@ -13,7 +14,8 @@ namespace evb::rl::testing {
 /// A scripted environment for rollout bookkeeping tests: observation (k, tag) with k the steps
 /// taken in the episode and tag = seed % 97 of its reset; reward k after the k-th step; the
 /// episode terminates after terminate_at steps (when > 0), else it is truncated after max_steps.
-/// Actions have one dimension bounded to [-0.5, 0.5] and are recorded in last_action().
+/// Actions have one dimension bounded to [-0.5, 0.5] and are recorded in last_action(); FailOnceAt
+/// scripts an environment error.
 class CountingEnv : public sim::Environment {
  public:
   CountingEnv(int max_steps, int terminate_at) : max_steps_(max_steps), terminate_at_(terminate_at) {}
@@ -36,6 +38,10 @@ class CountingEnv : public sim::Environment {
     EVB_THROW_UNLESS(action.size() == 1, "CountingEnv takes one action");
     last_action_ = action[0];
     ++k_;
+    if (k_ == fail_at_) {
+      fail_at_ = 0;
+      throw std::runtime_error("CountingEnv: scripted failure");
+    }
     sim::StepResult r;
     r.observation = Eigen::Vector2d(k_, tag_);
     r.reward = k_;
@@ -44,6 +50,8 @@ class CountingEnv : public sim::Environment {
     return r;
   }
 
+  /// The next step that reaches episode step k throws std::runtime_error (once).
+  void FailOnceAt(int k) { fail_at_ = k; }
   int resets() const { return resets_; }
   double last_action() const { return last_action_; }
 
@@ -53,6 +61,7 @@ class CountingEnv : public sim::Environment {
   int k_ = 0;
   double tag_ = 0.0;
   int resets_ = 0;
+  int fail_at_ = 0;
   double last_action_ = 0.0;
 };
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <stdexcept>
 #include <vector>
 
 #include "core/check.h"
@@ -76,6 +77,19 @@ TEST(RolloutCollectorTest, RecordsSampledAndClippedActionsAndRepeatsWithTheSeed)
   Rng rng_c(6);
   const RolloutBatch mean = b.Collect(agent, 3, rng_c, /*deterministic=*/true);
   EXPECT_EQ(mean.act.row(0), agent.MeanAction(mean.obs.row(0).transpose()).transpose());
+}
+
+TEST(RolloutCollectorTest, AnEnvironmentErrorAbandonsTheEpisodeAndTheNextBatchResets) {
+  CountingEnv env(10, 0);
+  RolloutCollector dut(env);
+  const Agent agent = CountingAgent(1);
+  Rng rng(7);
+  env.FailOnceAt(3);
+  EXPECT_THROW(dut.Collect(agent, 5, rng), std::runtime_error);
+  EXPECT_EQ(env.resets(), 1);
+  const RolloutBatch b = dut.Collect(agent, 2, rng);
+  EXPECT_EQ(env.resets(), 2);
+  EXPECT_EQ(b.obs(0, 0), 0.0);
 }
 
 TEST(RolloutCollectorTest, RejectsAnAgentOfTheWrongShape) {
