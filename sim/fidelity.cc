@@ -24,8 +24,8 @@ double Quantile(std::vector<double>& values, double q) {
 }
 
 FidelityReport MeasureFidelity(const std::string& env_name, const RowMatrix& obs, const RowMatrix& act,
-                               int traj_len) {
-  auto env = MakeMujocoEnvironment(env_name);
+                               int traj_len, ModelPtr model) {
+  auto env = MakeMujocoEnvironment(env_name, std::move(model));
   const int n = static_cast<int>(obs.rows());
   const int d = env->obs_dim();
   EVB_THROW_UNLESS(obs.cols() == d,
@@ -45,6 +45,7 @@ FidelityReport MeasureFidelity(const std::string& env_name, const RowMatrix& obs
   r.env = env_name;
   r.rows = n;
   r.trajectories = n / traj_len;
+  r.dims = env->ObservationNames();
   const Eigen::RowVectorXd mean = obs.colwise().mean();
   r.expert_std = ((obs.rowwise() - mean).array().square().colwise().sum() / n).sqrt().transpose();
   for (int j = 0; j < d; ++j) {

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/types.h"
+#include "sim/model.h"
 
 namespace evb::sim {
 
@@ -21,6 +22,7 @@ struct FidelityReport {
   int skipped_end = 0;               ///< last rows of trajectories (no successor)
   int skipped_clipped = 0;           ///< other rows with a clipped velocity (|v| >= 10, Hopper / Walker2d)
   int unhealthy = 0;                 ///< replayed steps after which this environment would terminate
+  std::vector<std::string> dims;     ///< observation entry names
   Eigen::VectorXd expert_std;        ///< per dimension (population std over all rows)
   Eigen::VectorXd median, p90, max;  ///< per dimension, in expert std units
   double pooled_median = 0, pooled_p90 = 0, pooled_max = 0;  ///< over all dimensions and rows
@@ -40,9 +42,10 @@ struct FidelityReport {
 
 /// Replays the rows as described above. Throws evb::InputError for an unknown environment, for
 /// arrays of the wrong width or length, or a length that is not whole trajectories, and
-/// std::runtime_error if a replay raises a MuJoCo warning.
+/// std::runtime_error if a replay raises a MuJoCo warning. `model` replaces the bundled model
+/// (an edited model file, to see what the check detects).
 FidelityReport MeasureFidelity(const std::string& env, const RowMatrix& obs, const RowMatrix& act,
-                               int traj_len);
+                               int traj_len, ModelPtr model = nullptr);
 
 /// Linear-interpolation quantile (numpy's default) of values, q in [0, 1]; values is reordered.
 double Quantile(std::vector<double>& values, double q);

@@ -18,13 +18,14 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: sim_fidelity --env Hopper|Walker2d|HalfCheetah [--data DIR | --obs O.npy --act A.npy]\n"
-    "                    [--traj-len 1000] [--json | --markdown] [--label L]\n"
+    "                    [--traj-len 1000] [--model EDITED.xml] [--json | --markdown] [--label L]\n"
     "       sim_fidelity --env NAME --bench STEPS [--threads N] [--seed S] [--json | --markdown]\n"
     "Replays every usable expert row one environment step (from the recorded state, with the\n"
     "recorded action) and reports the error against the next row per observation dimension in\n"
     "units of the expert's std (median, p90, max), and the true return of each trajectory under\n"
     "the environment's reward. --data DIR reads DIR/ENV-v2.observations.npy and .actions.npy\n"
-    "(default DIR: data). --bench measures env steps per second with uniform random actions in\n"
+    "(default DIR: data). --model replays with an edited model file instead of the bundled one.\n"
+    "--bench measures env steps per second with uniform random actions in\n"
     "[-1, 1] (reset when an episode ends), N threads each with its own environment (default 1).\n";
 
 std::string Fmt(double v, int precision = 3) {
@@ -41,6 +42,12 @@ std::string FmtFixed(double v, int decimals) {
 
 std::vector<double> ToStd(const Eigen::VectorXd& v) {
   return std::vector<double>(v.data(), v.data() + v.size());
+}
+
+std::string JsonStrings(const std::vector<std::string>& v) {
+  std::string s = "[";
+  for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + tools::JsonQuote(v[i]);
+  return s + "]";
 }
 
 double Mean(const std::vector<double>& v) {
@@ -101,6 +108,7 @@ int RunSimFidelity(int argc, const char* const* argv, std::ostream& out, std::os
     const std::string obs_path = args.TakeString("obs", dir + "/" + env + "-v2.observations.npy");
     const std::string act_path = args.TakeString("act", dir + "/" + env + "-v2.actions.npy");
     const int traj_len = static_cast<int>(args.TakeInt("traj-len", 1000));
+    const std::string model_path = args.TakeString("model", "");
     const bool json = args.TakeFlag("json");
     const bool markdown = args.TakeFlag("markdown");
     const std::string label = args.TakeString("label", env);
@@ -109,7 +117,8 @@ int RunSimFidelity(int argc, const char* const* argv, std::ostream& out, std::os
 
     const RowMatrix obs = ReadNpy(obs_path);
     const RowMatrix act = ReadNpy(act_path);
-    const FidelityReport r = MeasureFidelity(env, obs, act, traj_len);
+    const FidelityReport r =
+        MeasureFidelity(env, obs, act, traj_len, model_path.empty() ? nullptr : LoadModelFile(model_path));
     const double mean_return = Mean(r.returns);
     int estimated = 0;
     for (int e : r.estimated_rows) estimated += e;
@@ -119,6 +128,7 @@ int RunSimFidelity(int argc, const char* const* argv, std::ostream& out, std::os
       j.Add("label", label)
           .Add("env", r.env)
           .Add("obs", obs_path)
+          .Add("model", model_path.empty() ? "bundled" : model_path)
           .Add("rows", r.rows)
           .Add("trajectories", r.trajectories)
           .Add("replayed", r.replayed)
@@ -130,6 +140,7 @@ int RunSimFidelity(int argc, const char* const* argv, std::ostream& out, std::os
           .Add("pooled_max", r.pooled_max)
           .Add("pooled_mean", r.pooled_mean)
           .Add("worst_dim", r.worst_dim)
+          .AddRaw("dims", JsonStrings(r.dims))
           .Add("median", ToStd(r.median))
           .Add("p90", ToStd(r.p90))
           .Add("max", ToStd(r.max))
@@ -155,11 +166,11 @@ int RunSimFidelity(int argc, const char* const* argv, std::ostream& out, std::os
       out << "one-step error in expert std units, all dimensions: median " << Fmt(r.pooled_median) << ", p90 "
           << Fmt(r.pooled_p90) << ", max " << Fmt(r.pooled_max) << ", mean " << Fmt(r.pooled_mean)
           << "; steps our health check ends: " << r.unhealthy << "\n";
-      out << "dim   expert_std   median      p90        max\n";
+      out << "dim  name              expert_std     median        p90        max\n";
       for (int j = 0; j < r.median.size(); ++j) {
-        char line[128];
-        std::snprintf(line, sizeof line, "%3d  %10.4g  %10.3g %10.3g %10.3g\n", j, r.expert_std[j],
-                      r.median[j], r.p90[j], r.max[j]);
+        char line[160];
+        std::snprintf(line, sizeof line, "%3d  %-16s %10.4g  %10.3g %10.3g %10.3g\n", j, r.dims[j].c_str(),
+                      r.expert_std[j], r.median[j], r.p90[j], r.max[j]);
         out << line;
       }
       out << "true return per trajectory (replayed; " << estimated

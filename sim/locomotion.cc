@@ -24,7 +24,7 @@ void UniformNoise(std::mt19937_64& rng, const mjModel& m, double scale, double* 
 
 }  // namespace
 
-Hopper::Hopper(ModelPtr model) : MujocoEnvironment("Hopper", std::move(model), kHopperFrameSkip) {}
+Hopper::Hopper(ModelPtr model) : MujocoEnvironment("Hopper", std::move(model), kHopperFrameSkip, 6, 3) {}
 
 bool Hopper::IsHealthy() const {
   const mjModel& m = model();
@@ -49,7 +49,8 @@ void Hopper::AddResetNoise(std::mt19937_64& rng, double* qpos, double* qvel) con
   UniformNoise(rng, model(), kSmallResetNoise, qpos, qvel);
 }
 
-Walker2d::Walker2d(ModelPtr model) : MujocoEnvironment("Walker2d", std::move(model), kWalkerFrameSkip) {}
+Walker2d::Walker2d(ModelPtr model)
+    : MujocoEnvironment("Walker2d", std::move(model), kWalkerFrameSkip, 9, 6) {}
 
 bool Walker2d::IsHealthy() const {
   const double z = data().qpos[1], angle = data().qpos[2];
@@ -61,7 +62,7 @@ void Walker2d::AddResetNoise(std::mt19937_64& rng, double* qpos, double* qvel) c
 }
 
 HalfCheetah::HalfCheetah(ModelPtr model)
-    : MujocoEnvironment("HalfCheetah", std::move(model), kCheetahFrameSkip) {}
+    : MujocoEnvironment("HalfCheetah", std::move(model), kCheetahFrameSkip, 9, 6) {}
 
 double HalfCheetah::ObservationVelocityClip() const { return std::numeric_limits<double>::infinity(); }
 
@@ -76,10 +77,12 @@ const std::vector<std::string>& EnvironmentNames() {
   return names;
 }
 
-std::unique_ptr<MujocoEnvironment> MakeMujocoEnvironment(const std::string& name) {
-  if (name == "Hopper") return std::make_unique<Hopper>();
-  if (name == "Walker2d") return std::make_unique<Walker2d>();
-  if (name == "HalfCheetah") return std::make_unique<HalfCheetah>();
+std::unique_ptr<MujocoEnvironment> MakeMujocoEnvironment(const std::string& name, ModelPtr model) {
+  std::unique_ptr<MujocoEnvironment> env;
+  if (name == "Hopper") env = std::make_unique<Hopper>(model ? model : SharedModel(name));
+  if (name == "Walker2d") env = std::make_unique<Walker2d>(model ? model : SharedModel(name));
+  if (name == "HalfCheetah") env = std::make_unique<HalfCheetah>(model ? model : SharedModel(name));
+  if (env) return env;
   std::string valid;
   for (const auto& n : EnvironmentNames()) valid += (valid.empty() ? "" : ", ") + n;
   throw InputError("unknown environment '" + name + "' (valid: " + valid + ")");

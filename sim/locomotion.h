@@ -60,9 +60,10 @@ class HalfCheetah final : public MujocoEnvironment {
 /// The valid environment names: "Hopper", "Walker2d", "HalfCheetah".
 const std::vector<std::string>& EnvironmentNames();
 
-/// A new environment on the shared model of its kind. Throws evb::InputError naming the valid
-/// names for an unknown one.
-std::unique_ptr<MujocoEnvironment> MakeMujocoEnvironment(const std::string& name);
+/// A new environment on the shared model of its kind, or on `model` if given (an edited model
+/// file, see LoadModelFile; it must have the same joints and actuators). Throws evb::InputError
+/// naming the valid names for an unknown one.
+std::unique_ptr<MujocoEnvironment> MakeMujocoEnvironment(const std::string& name, ModelPtr model = nullptr);
 std::unique_ptr<Environment> MakeEnvironment(const std::string& name);
 
 }  // namespace evb::sim

@@ -9,18 +9,24 @@
 
 namespace evb::sim {
 
-MujocoEnvironment::MujocoEnvironment(std::string name, ModelPtr model, int frame_skip)
+MujocoEnvironment::MujocoEnvironment(std::string name, ModelPtr model, int frame_skip, int nq, int nu)
     : name_(std::move(name)), model_(std::move(model)), frame_skip_(frame_skip) {
-  EVB_DEMAND(model_ != nullptr && frame_skip_ >= 1);
-  EVB_DEMAND(model_->nq == model_->nv && model_->nq >= 2);  // planar: rootx, rootz, rooty, joints
+  EVB_DEMAND(frame_skip_ >= 1);
+  EVB_THROW_UNLESS(model_ != nullptr, name_ << ": no model");
+  // planar: rootx, rootz, rooty, then hinges, one coordinate each
+  EVB_THROW_UNLESS(model_->nq == nq && model_->nv == nq && model_->njnt == nq && model_->nu == nu,
+                   name_ << ": the model has nq " << model_->nq << ", nv " << model_->nv << ", njnt "
+                         << model_->njnt << ", nu " << model_->nu << "; expected " << nq << ", " << nq << ", "
+                         << nq << ", " << nu);
+  for (int i = 0; i < nu; ++i) {
+    EVB_THROW_UNLESS(model_->actuator_ctrllimited[i], name_ << ": actuator " << i << " has no control range");
+  }
   data_ = mj_makeData(model_.get());
   if (data_ == nullptr) throw std::runtime_error(name_ + ": mj_makeData failed");
   obs_dim_ = (model_->nq - 1) + model_->nv;
-  const int nu = model_->nu;
   ctrl_low_.resize(nu);
   ctrl_high_.resize(nu);
   for (int i = 0; i < nu; ++i) {
-    EVB_DEMAND(model_->actuator_ctrllimited[i]);
     ctrl_low_[i] = model_->actuator_ctrlrange[2 * i];
     ctrl_high_[i] = model_->actuator_ctrlrange[2 * i + 1];
   }
@@ -46,6 +52,15 @@ Eigen::VectorXd MujocoEnvironment::Observation() const {
   for (int i = 1; i < nq; ++i) obs[i - 1] = data_->qpos[i];
   for (int i = 0; i < nv; ++i) obs[nq - 1 + i] = std::clamp(data_->qvel[i], -clip, clip);
   return obs;
+}
+
+std::vector<std::string> MujocoEnvironment::ObservationNames() const {
+  // planar models: one dof per joint, joint j at qpos[j] and qvel[j]
+  std::vector<std::string> names;
+  for (int j = 1; j < model_->njnt; ++j) names.push_back(mj_id2name(model_.get(), mjOBJ_JOINT, j));
+  for (int j = 0; j < model_->njnt; ++j)
+    names.push_back(std::string("v:") + mj_id2name(model_.get(), mjOBJ_JOINT, j));
+  return names;
 }
 
 void MujocoEnvironment::ThrowIfWarned(const char* where) {

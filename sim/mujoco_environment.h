@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "sim/environment.h"
 #include "sim/model.h"
@@ -59,6 +60,8 @@ class MujocoEnvironment : public Environment {
   Eigen::VectorXd qvel() const;
   /// The observation of the current state.
   Eigen::VectorXd Observation() const;
+  /// Names of the observation entries: the joint names of qpos[1:], then "v:" + joint names.
+  std::vector<std::string> ObservationNames() const;
   /// Gym's is_healthy for the current state (HalfCheetah: always true).
   virtual bool IsHealthy() const = 0;
   /// Whether an unhealthy state ends the episode (false for HalfCheetah).
@@ -81,7 +84,8 @@ class MujocoEnvironment : public Environment {
   Eigen::VectorXd SetStateFromObservation(const Eigen::VectorXd& observation, double x = 0.0);
 
  protected:
-  MujocoEnvironment(std::string name, ModelPtr model, int frame_skip);
+  /// Throws evb::InputError if the model does not have nq planar joints and nu limited actuators.
+  MujocoEnvironment(std::string name, ModelPtr model, int frame_skip, int nq, int nu);
 
   /// Adds the reset noise to qpos (already qpos0) and writes qvel (already zero).
   virtual void AddResetNoise(std::mt19937_64& rng, double* qpos, double* qvel) const = 0;

@@ -22,15 +22,14 @@ FidelityReport Measure(const std::string& env) {
 // scripts/env_fidelity.sh) move only with rounding (compiler, CPU, libm: ~1e-12 std units), so
 // the limits need no statistical margin. They are 2x the measured pooled median and 2x the
 // measured largest per-dimension median, and 1.5x the measured pooled mean (the mean is the
-// statistic most sensitive to contact changes, which touch few rows). Measured by replaying
-// with perturbed model files, this catches (ratio to the measured figure in brackets):
-//   Hopper: all gears 200 -> 190 (median 6x), armature 1 -> 0.9 (median 9x), Euler instead of
-//     RK4 (median 6.7x), foot friction 2.0 -> 1.9 (mean 1.8x);
-//   Walker2d: gears 100 -> 95 (mean 1.7x), both feet friction 1.9 as in v5 (worst dim 2.1x);
-//   HalfCheetah: bthigh stiffness 240 -> 230 (worst dim 2.9x), ffoot gear 30 -> 33 (worst dim
-//     6.6x), MuJoCo's default solimp (mean 2.9x), no settotalmass (median 12x).
-// It does not catch changes of a few percent in contact-only parameters (Hopper margin 0.001 ->
-// 0, mean 1.3x; HalfCheetah friction 0.4 -> 0.5, mean 1.4x): the model-facts test pins those.
+// statistic most sensitive to contact changes, which touch few rows). docs/environments.md
+// ("What the check detects", the same replay on edited model files) shows what they catch:
+// e.g. Hopper gears 200 -> 190 (median 6x), armature 1 -> 0.9 (9x), Euler instead of RK4
+// (median 6.7x), foot friction 2.0 -> 1.9 (mean 1.8x); Walker2d gears 100 -> 95 (mean 1.7x),
+// both feet friction 1.9 as in v5 (per-dim median 2.1x); HalfCheetah bthigh stiffness 240 ->
+// 230 (per-dim median 2.9x), MuJoCo's default solimp (mean 2.9x). Small contact-only changes
+// (Hopper margin 0.001 -> 0, HalfCheetah friction 0.4 -> 0.5) pass: tests/sim/model_test.cc
+// pins those values.
 struct Expected {
   const char* env;
   double pooled_median, worst_dim_median, pooled_mean;  // measured
@@ -103,6 +102,11 @@ TEST(SimFidelity, ToolReportsJsonAndFailsClearly) {
   EXPECT_NE(err.find("Hopper, Walker2d, HalfCheetah"), std::string::npos) << err;
   EXPECT_EQ(RunTool({"--env", "Hopper", "--data", "/nonexistent"}, &out, &err), 2);
   EXPECT_EQ(RunTool({"--env", "Hopper", "--frobnicate"}, &out, &err), 2);
+  EXPECT_EQ(RunTool({"--env", "Hopper", "--data", EVB_DATA_DIR, "--model",
+                     std::string(EVB_SIM_MODEL_DIR) + "/walker2d.xml"},
+                    &out, &err),
+            2);
+  EXPECT_NE(err.find("expected 6"), std::string::npos) << err;
   ASSERT_EQ(RunTool({"--env", "Hopper", "--bench", "200", "--threads", "2", "--json"}, &out, &err), 0) << err;
   EXPECT_NE(out.find("\"steps\": 400"), std::string::npos) << out;
 }

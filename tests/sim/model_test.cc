@@ -245,6 +245,11 @@ TEST(SimModel, UnknownNamesAndBadXmlFailClearly) {
     EXPECT_NE(std::string(e.what()).find("bad.xml"), std::string::npos) << e.what();
   }
   EXPECT_THROW(LoadModelFile("/nonexistent/model.xml"), std::runtime_error);
+  // a model of the wrong shape for the environment
+  EXPECT_THROW(Hopper(SharedModel("Walker2d")), InputError);
+  EXPECT_THROW(MakeMujocoEnvironment("HalfCheetah", SharedModel("Hopper")), InputError);
+  EXPECT_NO_THROW(
+      MakeMujocoEnvironment("Walker2d", LoadModelFile(std::string(EVB_SIM_MODEL_DIR) + "/walker2d.xml")));
 }
 
 TEST(SimModel, FactoryMakesEachEnvironment) {
