@@ -90,6 +90,44 @@ RolloutBatch RolloutCollector::Collect(const Agent& agent, int steps, Rng& rng, 
   return b;
 }
 
+RolloutBatch ConcatenateBatches(const std::vector<RolloutBatch>& parts) {
+  EVB_THROW_UNLESS(!parts.empty(), "no rollout batches to join");
+  Eigen::Index n = 0, finals = 0;
+  for (const RolloutBatch& p : parts) {
+    EVB_THROW_UNLESS(p.obs.cols() == parts[0].obs.cols() && p.act.cols() == parts[0].act.cols(),
+                     "rollout batches of different widths cannot be joined");
+    n += p.steps();
+    finals += p.final_obs.rows();
+  }
+  RolloutBatch out;
+  out.obs.resize(n, parts[0].obs.cols());
+  out.act.resize(n, parts[0].act.cols());
+  out.env_act.resize(n, parts[0].act.cols());
+  out.true_reward.resize(n);
+  out.reward.resize(n);
+  out.final_obs.resize(finals, parts[0].obs.cols());
+  Eigen::Index at = 0, final_at = 0;
+  for (const RolloutBatch& p : parts) {
+    // rows at their offset; final steps shifted by it
+    const Eigen::Index m = p.steps();
+    out.obs.middleRows(at, m) = p.obs;
+    out.act.middleRows(at, m) = p.act;
+    out.env_act.middleRows(at, m) = p.env_act;
+    out.true_reward.segment(at, m) = p.true_reward;
+    out.reward.segment(at, m) = p.reward;
+    out.final_obs.middleRows(final_at, p.final_obs.rows()) = p.final_obs;
+    out.terminated.insert(out.terminated.end(), p.terminated.begin(), p.terminated.end());
+    out.truncated.insert(out.truncated.end(), p.truncated.begin(), p.truncated.end());
+    out.ends.insert(out.ends.end(), p.ends.begin(), p.ends.end());
+    for (Eigen::Index t : p.final_steps) out.final_steps.push_back(at + t);
+    out.episode_returns.insert(out.episode_returns.end(), p.episode_returns.begin(), p.episode_returns.end());
+    out.episode_lengths.insert(out.episode_lengths.end(), p.episode_lengths.begin(), p.episode_lengths.end());
+    at += m;
+    final_at += p.final_obs.rows();
+  }
+  return out;
+}
+
 std::vector<double> EvaluateReturns(sim::Environment& env, const Agent& agent, int episodes, uint64_t seed) {
   EVB_THROW_UNLESS(episodes >= 1, "evaluation needs at least one episode, got " << episodes);
   std::vector<double> returns;

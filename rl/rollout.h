@@ -91,6 +91,11 @@ class RolloutCollector {
   int64_t episodes_started_ = 0;
 };
 
+/// The batches one after another, as one batch (e.g. from several rollout workers). Valid for GAE
+/// because every batch's last step ends its segment; final_steps are shifted to the joined
+/// indices. Throws InputError for an empty list or batches of different widths.
+RolloutBatch ConcatenateBatches(const std::vector<RolloutBatch>& parts);
+
 /// True returns of `episodes` full episodes with the policy's deterministic mean action, episode i
 /// reset with seed + i (the evaluation protocol of method.md: true environment return).
 std::vector<double> EvaluateReturns(sim::Environment& env, const Agent& agent, int episodes, uint64_t seed);

@@ -79,10 +79,23 @@ Trainer::Trainer(sim::Environment& env, Agent agent, std::unique_ptr<PolicyUpdat
 
 IterationStats Trainer::RunIteration() {
   const auto start = std::chrono::steady_clock::now();
-  const RolloutSettings settings = updater_->rollout_settings();
+  RolloutBatch batch = collector_.Collect(agent_, updater_->rollout_settings().steps_per_batch, rng_);
+  return LearnFromBatch(std::move(batch),
+                        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+}
 
-  // collect a batch; the learner's reward from the source when one is plugged in
-  RolloutBatch batch = collector_.Collect(agent_, settings.steps_per_batch, rng_);
+IterationStats Trainer::LearnFromBatch(RolloutBatch batch, double collect_seconds) {
+  const auto start = std::chrono::steady_clock::now();
+  const RolloutSettings settings = updater_->rollout_settings();
+  const Eigen::Index n = batch.steps();
+  EVB_THROW_UNLESS(
+      n > 0 && batch.obs.cols() == env_.obs_dim() && batch.act.rows() == n &&
+          batch.act.cols() == env_.act_dim() && batch.env_act.rows() == n && batch.true_reward.size() == n &&
+          batch.reward.size() == n && static_cast<Eigen::Index>(batch.ends.size()) == n &&
+          batch.final_obs.rows() == static_cast<Eigen::Index>(batch.final_steps.size()),
+      "the rollout batch's parts disagree with each other or with " << env_.name() << "'s dimensions");
+
+  // the learner's reward from the source when one is plugged in
   if (reward_source_ != nullptr) reward_source_->Rewards(batch.obs, batch.env_act, &batch.reward);
 
   // values, bootstrap values, GAE, old log-probabilities
@@ -106,7 +119,8 @@ IterationStats Trainer::RunIteration() {
       Mean(std::vector<double>(batch.episode_lengths.begin(), batch.episode_lengths.end()));
   s.mean_true_reward = batch.true_reward.mean();
   s.mean_learned_reward = batch.reward.mean();
-  s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  s.seconds =
+      collect_seconds + std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   s.steps_per_second = s.seconds > 0 ? static_cast<double>(batch.steps()) / s.seconds : 0.0;
 
   // one csv row per iteration

@@ -73,6 +73,11 @@ class Trainer {
 
   /// One iteration: collect, reward, GAE, update, normaliser, CSV row (when a log is set).
   IterationStats RunIteration();
+  /// The iteration after collection, on a batch collected elsewhere (rollout workers; several
+  /// workers' batches joined by ConcatenateBatches) with the current agent's policy and
+  /// normaliser. collect_seconds is added to the iteration's wall time. Throws InputError when the
+  /// batch's parts disagree with each other or with the environment's dimensions.
+  IterationStats LearnFromBatch(RolloutBatch batch, double collect_seconds = 0.0);
   /// Runs iterations until iteration() reaches total_iterations, writing one progress line per
   /// iteration to progress (when not null) and checkpoints as TrainerOptions says.
   void Train(int64_t total_iterations, std::ostream* progress);

@@ -218,6 +218,49 @@ TEST(PrepareUpdateTest, BootstrapsTruncatedStepsFromTheirFinalObservationAndNotT
   }
 }
 
+TEST(ConcatenateBatchesTest, GaeOnJoinedBatchesEqualsGaeOnEachPart) {
+  // two "workers" with their own environments and generators
+  testing::CountingEnv env_a(3, 0), env_b(4, 2);
+  RolloutCollector wa(env_a), wb(env_b);
+  const Agent agent = testing::CountingAgent(1);
+  Rng ra(1), rb(2);
+  const RolloutBatch a = wa.Collect(agent, 5, ra);
+  const RolloutBatch b = wb.Collect(agent, 6, rb);
+  const RolloutBatch joined = ConcatenateBatches({a, b});
+  ASSERT_EQ(joined.steps(), 11);
+  EXPECT_EQ(joined.final_steps.size(), a.final_steps.size() + b.final_steps.size());
+  EXPECT_EQ(joined.episode_returns.size(), a.episode_returns.size() + b.episode_returns.size());
+  const UpdateBatch ua = PrepareUpdate(agent, a, 0.9, 0.8);
+  const UpdateBatch ub = PrepareUpdate(agent, b, 0.9, 0.8);
+  const UpdateBatch uj = PrepareUpdate(agent, joined, 0.9, 0.8);
+  EXPECT_EQ(uj.advantages.head(5), ua.advantages);
+  EXPECT_EQ(uj.advantages.tail(6), ub.advantages);
+  EXPECT_EQ(uj.returns.tail(6), ub.returns);
+}
+
+TEST_F(TrainerTest, LearnsFromABatchCollectedElsewhere) {
+  testing::PointMass env, worker_env;
+  Trainer dut(env, testing::PointMassAgent(1), SmallUpdater("trpo"), 5);
+  RolloutCollector worker(worker_env);
+  Rng rng(6);
+  const RolloutBatch part1 = worker.Collect(dut.agent(), 100, rng);
+  const RolloutBatch part2 = worker.Collect(dut.agent(), 156, rng);
+  const GaussianPolicy before = dut.agent().policy;
+  const IterationStats s = dut.LearnFromBatch(ConcatenateBatches({part1, part2}), 0.5);
+  EXPECT_EQ(s.total_steps, 256);
+  EXPECT_EQ(dut.iteration(), 1);
+  EXPECT_GE(s.seconds, 0.5);
+  EXPECT_FALSE(dut.agent().policy == before);
+  // a batch whose parts disagree is refused
+  RolloutBatch no_finals = part1;
+  no_finals.final_obs.resize(0, 2);
+  EXPECT_THROW(dut.LearnFromBatch(no_finals), InputError);
+  RolloutBatch wide = part1;
+  wide.obs.conservativeResize(Eigen::NoChange, 3);
+  EXPECT_THROW(dut.LearnFromBatch(wide), InputError);
+  EXPECT_EQ(dut.iteration(), 1);
+}
+
 TEST_F(TrainerTest, RejectsAnAgentThatDoesNotFitTheEnvironment) {
   testing::PointMass env;
   PolicyOptions po;
