@@ -26,6 +26,7 @@ struct Agent {
   static Agent Make(int obs_dim, int act_dim, const PolicyOptions& policy_options,
                     const ValueOptions& value_options, uint64_t seed);
 
+  /// Observation and action widths (the policy's).
   int obs_dim() const { return policy.obs_dim(); }
   int act_dim() const { return policy.act_dim(); }
   /// A sampled action for one raw observation (before the environment's clipping).

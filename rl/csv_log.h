@@ -22,6 +22,7 @@ class CsvLog {
 
   /// Appends one row (as many cells as columns; InputError otherwise, or when the write fails).
   void Append(const std::vector<std::string>& cells);
+  /// The file appended to.
   const std::string& path() const { return path_; }
 
  private:

@@ -42,6 +42,7 @@ class GaussianPolicy {
   /// InputError for bad dimensions or options.
   GaussianPolicy(int obs_dim, int act_dim, const PolicyOptions& options, uint64_t seed);
 
+  /// Input (normalised observation) and action widths.
   int obs_dim() const { return mean_.input_dim(); }
   int act_dim() const { return mean_.output_dim(); }
   /// Length of params(): the mean network's parameters plus act_dim() log-stds.

@@ -36,6 +36,7 @@ class ObservationNormalizer {
   /// The normalised, clipped rows (n x dim()).
   RowMatrix Apply(RowsRef obs) const;
 
+  /// Number of columns normalised (0 when empty).
   int dim() const { return static_cast<int>(mean_.size()); }
   /// Rows seen so far.
   int64_t count() const { return count_; }
@@ -45,6 +46,7 @@ class ObservationNormalizer {
   Vector variance() const;
   /// The divisor sqrt(max(variance, min_variance)) applied by Apply.
   Vector std() const;
+  /// The clip range, the variance floor and whether Update is ignored.
   double clip() const { return clip_; }
   double min_variance() const { return min_variance_; }
   bool frozen() const { return frozen_; }

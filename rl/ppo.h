@@ -66,6 +66,7 @@ class PpoUpdater : public PolicyUpdater {
   void Save(ByteWriter& out) const override;
   void Load(ByteReader& in) override;
 
+  /// The options in use and the number of updates done.
   const PpoOptions& options() const { return options_; }
   int64_t updates() const { return updates_; }
 

@@ -29,6 +29,7 @@ struct RolloutBatch {
   std::vector<double> episode_returns;    ///< true returns of the episodes that ended in this batch
   std::vector<int> episode_lengths;       ///< their lengths in steps (including steps of earlier batches)
 
+  /// Number of steps n.
   Eigen::Index steps() const { return obs.rows(); }
 };
 
@@ -48,6 +49,7 @@ class RewardSource {
 class CallbackRewardSource : public RewardSource {
  public:
   using Callback = std::function<void(RowsRef obs, RowsRef act, Vector* rewards)>;
+  /// A source named `name` calling `callback`; throws InputError for an empty callback.
   CallbackRewardSource(std::string name, Callback callback);
   std::string name() const override { return name_; }
   /// Calls the callback and checks that it gave one finite reward per row (InputError otherwise).

@@ -89,9 +89,11 @@ class Trainer {
   /// truncated, corrupted, another updater or shape).
   void LoadCheckpoint(const std::string& path);
 
+  /// The agent being trained (mutable: e.g. to freeze the normaliser or pre-train by BC).
   const Agent& agent() const { return agent_; }
   Agent& mutable_agent() { return agent_; }
   const PolicyUpdater& updater() const { return *updater_; }
+  /// Iterations done, environment steps taken and episodes finished (restored by LoadCheckpoint).
   int64_t iteration() const { return iteration_; }
   int64_t total_steps() const { return total_steps_; }
   int64_t total_episodes() const { return total_episodes_; }

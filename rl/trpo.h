@@ -53,6 +53,7 @@ class TrpoUpdater : public PolicyUpdater {
   void Save(ByteWriter& out) const override;
   void Load(ByteReader& in) override;
 
+  /// The options in use and the number of updates done.
   const TrpoOptions& options() const { return options_; }
   int64_t updates() const { return updates_; }
 
