@@ -73,7 +73,7 @@ class GaussianPolicy {
   /// (num_params(); overwritten). The loss's averaging belongs in the weights.
   void LogProbBackward(nn::MlpWorkspace& ws, RowsRef act, const Vector& weights,
                        Eigen::Ref<Vector> grad) const;
-  /// After any forward pass on a batch z of n rows (Mean-producing call with ws): the product of
+  /// After Forward(z, ws) or LogProb(z, act, ws) on a batch of n rows: the product of
   /// the Fisher information averaged over the batch with v, F v = (1/n) sum_i J_i^T diag(1/sigma^2)
   /// J_i v_mu for the mean block (J_i the mean network's parameter Jacobian at z_i; one tangent and
   /// one backward pass, no matrices) and 2 v_logsigma for the log-std block. F is the Hessian of
