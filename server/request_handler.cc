@@ -50,7 +50,19 @@ std::optional<evblcm::reward_request> DecodeRequest(const void* data, int64_t si
     *error = "message of " + std::to_string(size) + " bytes exceeds the cap of " + std::to_string(limits.max_bytes);
     return std::nullopt;
   }
-  LayoutWalker w(static_cast<const uint8_t*>(data), size);
+  // the type fingerprint first: a message of another type is named as such
+  const auto* bytes = static_cast<const uint8_t*>(data);
+  if (size < 8) {
+    *error = "message of " + std::to_string(size) + " bytes is too short to be a reward_request";
+    return std::nullopt;
+  }
+  uint64_t hash = 0;
+  for (int i = 0; i < 8; ++i) hash = (hash << 8) | bytes[i];
+  if (hash != static_cast<uint64_t>(evblcm::reward_request::getHash())) {
+    *error = "not a reward_request (type fingerprint differs: another message type, or not LCM-encoded)";
+    return std::nullopt;
+  }
+  LayoutWalker w(bytes, size);
   int32_t ignored = 0, obs_len = 0, act_len = 0;
   // hash, request_id, client_id, send_utime, deadline_us, model, rows, obs_dim, act_dim, obs, act
   const bool ok = w.Skip(8) && w.Skip(8) && w.String() && w.Skip(8) && w.Skip(4) && w.String() &&

@@ -1,14 +1,19 @@
 include(GoogleTest)
 
-# evb_add_test(name source...): one GoogleTest binary, discovered into ctest.
+# evb_add_test(name source... [LABEL label]): one GoogleTest binary, discovered into ctest.
 function(evb_add_test name)
-  add_executable(${name} ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL" "" ${ARGN})
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE evb::core evb::io evb::nn GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE EVB_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                                              EVB_BINARY_DIR="${PROJECT_BINARY_DIR}")
   evb_set_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  if(ARG_LABEL)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS ${ARG_LABEL})
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  endif()
 endfunction()
 
 evb_add_test(serialize_test core/serialize_test.cc)
@@ -54,3 +59,8 @@ evb_add_test(sim_fidelity_test sim/fidelity_test.cc)
 target_link_libraries(sim_fidelity_test PRIVATE evb::sim evb::sim_tools)
 evb_add_test(reward_client_test client/reward_client_test.cc)
 target_link_libraries(reward_client_test PRIVATE evb::client)
+
+# integration: the server as a separate process over real UDP multicast (skips without it)
+evb_add_test(reward_server_udp_test integration/reward_server_udp_test.cc LABEL integration)
+target_link_libraries(reward_server_udp_test PRIVATE evb::protocol evb::lcmtypes)
+add_dependencies(reward_server_udp_test reward_server reward_client)

@@ -13,3 +13,19 @@ foreach(tool reward_fit reward_score support_eval)
   target_link_libraries(${tool} PRIVATE evb::tools)
   evb_set_warnings(${tool})
 endforeach()
+
+# evb_client_tools: the tools that talk to a running reward_server over LCM.
+evb_library(client_tools
+  SOURCES
+  client_options.cc
+  reward_client_tool.cc
+  reward_load_tool.cc
+  reward_status_tool.cc
+  DEPS evb::tools evb::client evb::lcmtypes evb::protocol
+)
+
+foreach(tool reward_client reward_load reward_status)
+  add_executable(${tool} ${tool}_main.cc)
+  target_link_libraries(${tool} PRIVATE evb::client_tools)
+  evb_set_warnings(${tool})
+endforeach()

@@ -188,4 +188,22 @@ std::string FormatDescription(const Description& description) {
   return out.str();
 }
 
+int RunTool(const std::string& name, const std::string& usage, int argc, const char* const* argv, std::ostream& out,
+            std::ostream& err, const std::function<int(Args&)>& body) {
+  try {
+    Args args(argc, argv);
+    if (args.TakeFlag("help")) {
+      out << usage;
+      return 0;
+    }
+    return body(args);
+  } catch (const InputError& e) {
+    err << name << ": error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    err << name << ": internal error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
 }  // namespace evb::tools

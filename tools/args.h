@@ -1,6 +1,8 @@
 #pragma once
 
+#include <functional>
 #include <map>
+#include <ostream>
 #include <memory>
 #include <set>
 #include <string>
@@ -37,6 +39,12 @@ class Args {
  private:
   std::map<std::string, std::string> values_;
 };
+
+/// The frame of every tool: parses argv, answers --help with the usage (exit 0), runs body, and
+/// turns InputError into exit 2 ("NAME: error: ...") and any other exception into exit 1
+/// ("NAME: internal error: ..."). body returns the exit code.
+int RunTool(const std::string& name, const std::string& usage, int argc, const char* const* argv, std::ostream& out,
+            std::ostream& err, const std::function<int(Args&)>& body);
 
 /// Minimal JSON object writer for the tools' --json output.
 class JsonObject {

@@ -87,7 +87,9 @@ TEST_F(RequestHandlerTest, MalformedBytesAreRefusedBeforeAllocation) {
   std::vector<uint8_t> rbuf(reply.getEncodedSize());
   reply.encode(rbuf.data(), 0, static_cast<int>(rbuf.size()));
   EXPECT_FALSE(DecodeRequest(rbuf.data(), rbuf.size(), limits_, &error));
-  EXPECT_NE(error.find("malformed"), std::string::npos) << error;
+  EXPECT_NE(error.find("not a reward_request"), std::string::npos) << error;
+  EXPECT_FALSE(DecodeRequest(junk.data(), 5, limits_, &error));
+  EXPECT_NE(error.find("too short"), std::string::npos) << error;
   // a forged obs_len of 2^31 - 1 in a small message: refused, never resized
   evblcm::reward_request forged = Request(0, 1);
   std::vector<uint8_t> fbuf = Encode(forged);
@@ -96,6 +98,7 @@ TEST_F(RequestHandlerTest, MalformedBytesAreRefusedBeforeAllocation) {
   fbuf[obs_len_at] = 0x7f;
   fbuf[obs_len_at + 1] = fbuf[obs_len_at + 2] = fbuf[obs_len_at + 3] = 0xff;
   EXPECT_FALSE(DecodeRequest(fbuf.data(), fbuf.size(), limits_, &error));
+  EXPECT_NE(error.find("malformed"), std::string::npos) << error;
   // a negative string length
   std::vector<uint8_t> neg = buf;
   neg[16] = 0xff;

@@ -1,0 +1,274 @@
+// Integration over real UDP multicast (label: integration): reward_server runs as its own
+// process and reward_client processes score through it. Checks that several clients at once
+// get exactly the offline scores, that the clients ride out the server being killed and
+// restarted mid-run, and that garbage on the server's port does not stop it. Skips, saying
+// why, where host-only multicast is not available.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <atomic>
+#include <cstring>
+#include <fstream>
+#include <mutex>
+#include <random>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <lcm/lcm-cpp.hpp>
+
+#include "core/fit.h"
+#include "evblcm/reward_reply.hpp"
+#include "evblcm/reward_request.hpp"
+#include "evblcm/server_status.hpp"
+#include "io/model_file.h"
+#include "io/npy.h"
+#include "protocol/endpoints.h"
+#include "tests/support/expert_data.h"
+#include "tests/support/process.h"
+
+namespace evb {
+namespace {
+
+using testing_support::ChildProcess;
+using namespace std::chrono_literals;
+
+// the latest server_status seen on the reply port, pumped on its own thread
+class StatusWatcher {
+ public:
+  explicit StatusWatcher(const std::string& reply_url) : lcm_(reply_url) {
+    if (!lcm_.good()) return;
+    lcm_.subscribe(protocol::kDefaultStatusChannel, &StatusWatcher::Handle, this);
+    pump_ = std::thread([this] {
+      while (running_) lcm_.handleTimeout(20);
+    });
+  }
+  ~StatusWatcher() {
+    running_ = false;
+    if (pump_.joinable()) pump_.join();
+  }
+  void Handle(const lcm::ReceiveBuffer*, const std::string&, const evblcm::server_status* s) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    latest_ = *s;
+    ++seen_;
+  }
+  // waits until a status from a server other than `not_id` satisfies pred
+  template <typename Pred>
+  bool WaitFor(Pred pred, std::chrono::milliseconds timeout, evblcm::server_status* out = nullptr) {
+    const auto give_up = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < give_up) {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (seen_ > 0 && pred(latest_)) {
+          if (out) *out = latest_;
+          return true;
+        }
+      }
+      std::this_thread::sleep_for(5ms);
+    }
+    return false;
+  }
+
+ private:
+  lcm::LCM lcm_;
+  std::thread pump_;
+  std::atomic<bool> running_{true};
+  std::mutex mutex_;
+  evblcm::server_status latest_;
+  int seen_ = 0;
+};
+
+class RewardServerUdpTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    // a port pair of this process's own, so parallel test runs never hear each other
+    port_ = 20000 + static_cast<int>(::getpid() % 9000) * 4 + next_port_offset_++ * 2 % 4;
+    url_ = "udpm://239.255.76.67:" + std::to_string(port_) + "?ttl=0&recv_buf_size=4194304";
+    reply_url_ = protocol::ReplyUrlFor(url_);
+    {
+      lcm::LCM probe(url_);
+      if (!probe.good())
+        GTEST_SKIP() << "no UDP multicast here (lcm_create failed for " << url_
+                     << "; needs a multicast route, e.g. ip route add 224.0.0.0/4 dev lo)";
+    }
+    dir_ = ::testing::TempDir() + "evb_udp_" + std::to_string(::getpid()) + "_" + std::to_string(port_) + "/";
+    ASSERT_EQ(std::system(("mkdir -p " + dir_).c_str()), 0);
+    const auto e = testing_support::LoadExpert("Hopper", 4000);
+    model_path_ = dir_ + "hopper.model";
+    testing_support::SaveSmallEvbModel({e.obs.topRows(1000), e.act.topRows(1000)}, model_path_);
+    model_ = std::make_unique<RewardModel>(LoadModel(model_path_));
+    // each client scores its own rows: a trajectory with its actions perturbed by a seeded noise
+    for (int c = 0; c < kClients; ++c) {
+      RowMatrix obs = e.obs.middleRows(1000 * c, 1000), act = e.act.middleRows(1000 * c, 1000);
+      std::mt19937_64 rng(100 + c);
+      std::normal_distribution<double> noise(0.0, 0.2);
+      for (Eigen::Index i = 0; i < act.size(); ++i) act.data()[i] += noise(rng);
+      WriteNpy(Path("obs", c), obs);
+      WriteNpy(Path("act", c), act);
+      Vector omega, reward;
+      model_->Score(ConcatRows(obs, act), &omega, &reward);
+      RowMatrix expected(1000, 2);
+      expected.col(0) = omega;
+      expected.col(1) = reward;
+      expected_.push_back(expected);
+    }
+  }
+
+  std::string Path(const std::string& what, int c) const { return dir_ + what + std::to_string(c) + ".npy"; }
+  static std::string Bin(const std::string& rel) { return std::string(EVB_BINARY_DIR) + "/" + rel; }
+
+  std::unique_ptr<ChildProcess> StartServer(const std::string& log) {
+    auto p = std::make_unique<ChildProcess>(
+        std::vector<std::string>{Bin("server/reward_server"), "--model", "hopper=" + model_path_, "--lcm-url", url_,
+                                 "--status-period-ms", "20"},
+        dir_ + log);
+    EXPECT_TRUE(p->started());
+    return p;
+  }
+
+  std::unique_ptr<ChildProcess> StartClient(int c, int batch_rows) {
+    return std::make_unique<ChildProcess>(
+        std::vector<std::string>{Bin("tools/reward_client"), "--model", "hopper", "--obs", Path("obs", c), "--act",
+                                 Path("act", c), "--out", Path("out", c), "--batch-rows", std::to_string(batch_rows),
+                                 "--lcm-url", url_, "--max-in-flight", "2", "--retry-ms", "100", "--deadline-ms",
+                                 "30000"},
+        dir_ + "client" + std::to_string(c) + ".log");
+  }
+
+  static std::string Log(const ChildProcess& p) {
+    std::ifstream in(p.log_path());
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  }
+
+  void ExpectExactOutputs() {
+    for (int c = 0; c < kClients; ++c) {
+      const RowMatrix got = ReadNpy(Path("out", c));
+      ASSERT_EQ(got.rows(), 1000);
+      for (Eigen::Index i = 0; i < got.rows(); ++i)
+        for (int j = 0; j < 2; ++j) ASSERT_EQ(got(i, j), expected_[c](i, j)) << "client " << c << " row " << i;
+    }
+  }
+
+  static constexpr int kClients = 3;
+  static inline int next_port_offset_ = 0;
+  int port_ = 0;
+  std::string url_, reply_url_, dir_, model_path_;
+  std::unique_ptr<RewardModel> model_;
+  std::vector<RowMatrix> expected_;
+};
+
+TEST_F(RewardServerUdpTest, SeveralClientProcessesGetExactlyTheOfflineScores) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log");
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
+  std::vector<std::unique_ptr<ChildProcess>> clients;
+  for (int c = 0; c < kClients; ++c) clients.push_back(StartClient(c, 137 + 100 * c));
+  for (int c = 0; c < kClients; ++c) ASSERT_EQ(clients[c]->Wait(60s), 0) << Log(*clients[c]);
+  ExpectExactOutputs();
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+  EXPECT_NE(Log(*server).find("event=stop"), std::string::npos);
+}
+
+TEST_F(RewardServerUdpTest, ClientsRideOutAServerKilledAndRestartedMidRun) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server1.log");
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
+  // small batches: 50 requests per client, so the kill lands mid-run
+  std::vector<std::unique_ptr<ChildProcess>> clients;
+  for (int c = 0; c < kClients; ++c) clients.push_back(StartClient(c, 20));
+  evblcm::server_status before;
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.requests >= 10; }, 20s, &before)) << Log(*server);
+  server->Signal(SIGKILL);
+  ASSERT_EQ(server->Wait(5s), 128 + SIGKILL);
+  std::this_thread::sleep_for(300ms);  // requests sent now are lost: only retries recover them
+  server = StartServer("server2.log");
+  for (int c = 0; c < kClients; ++c) ASSERT_EQ(clients[c]->Wait(60s), 0) << Log(*clients[c]);
+  ExpectExactOutputs();
+  // the second server answered part of the run, and the clients had to retry
+  evblcm::server_status after;
+  ASSERT_TRUE(status.WaitFor([&](const auto& s) { return s.server_id != before.server_id && s.replies_ok > 0; }, 5s,
+                             &after));
+  EXPECT_LT(after.replies_ok, 3 * 50);
+  int retries = 0;
+  for (int c = 0; c < kClients; ++c) {
+    const std::string log = Log(*clients[c]);
+    const auto at = log.find(" retries");
+    ASSERT_NE(at, std::string::npos) << log;
+    retries += std::stoi(log.substr(log.rfind(' ', at - 1) + 1));
+  }
+  EXPECT_GT(retries, 0);
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
+TEST_F(RewardServerUdpTest, GarbageOnTheServersPortDoesNotStopIt) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log");
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
+  {
+    lcm::LCM lcm(url_);
+    ASSERT_TRUE(lcm.good());
+    std::mt19937_64 rng(5);
+    std::vector<uint8_t> junk(3000);
+    for (auto& b : junk) b = static_cast<uint8_t>(rng());
+    // random bytes of many lengths on the request channel and on other channels of the port
+    for (size_t n : {size_t{0}, size_t{1}, size_t{7}, size_t{8}, size_t{100}, size_t{3000}}) {
+      lcm.publish(protocol::kDefaultRequestChannel, junk.data(), static_cast<unsigned>(n));
+      lcm.publish("SOMETHING_ELSE", junk.data(), static_cast<unsigned>(n));
+    }
+    // messages of the wrong type, and a real request cut short or with a lying length field
+    evblcm::reward_reply reply{};
+    lcm.publish(protocol::kDefaultRequestChannel, &reply);
+    evblcm::server_status st{};
+    lcm.publish(protocol::kDefaultRequestChannel, &st);
+    evblcm::reward_request r{};
+    r.client_id = "intruder";
+    r.model = "hopper";
+    r.rows = 1;
+    r.obs_dim = 11;
+    r.act_dim = 3;
+    r.obs.assign(11, 0.0);
+    r.act.assign(3, 0.0);
+    r.obs_len = 11;
+    r.act_len = 3;
+    std::vector<uint8_t> bytes(static_cast<size_t>(r.getEncodedSize()));
+    r.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+    lcm.publish(protocol::kDefaultRequestChannel, bytes.data(), static_cast<unsigned>(bytes.size() - 9));
+    // a lying obs_len (0x4000000b): patched into the big-endian bytes by hand
+    std::vector<uint8_t> patched = bytes;
+    const size_t obs_len_at = 8 + 8 + (4 + r.client_id.size() + 1) + 8 + 4 + (4 + r.model.size() + 1) + 12;
+    patched[obs_len_at] = 0x40;
+    lcm.publish(protocol::kDefaultRequestChannel, patched.data(), static_cast<unsigned>(patched.size()));
+  }
+  {
+    // raw UDP datagrams that are not LCM at all, to the request port
+    const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+    ASSERT_GE(fd, 0);
+    unsigned char ttl = 0, loop = 1;
+    setsockopt(fd, IPPROTO_IP, IP_MULTICAST_TTL, &ttl, sizeof ttl);
+    setsockopt(fd, IPPROTO_IP, IP_MULTICAST_LOOP, &loop, sizeof loop);
+    sockaddr_in to{};
+    to.sin_family = AF_INET;
+    to.sin_port = htons(static_cast<uint16_t>(port_));
+    inet_pton(AF_INET, "239.255.76.67", &to.sin_addr);
+    const char* datagrams[] = {"", "x", "LC02 not really", "\x4c\x43\x30\x32\xff\xff\xff\xff"};
+    for (const char* d : datagrams)
+      ::sendto(fd, d, std::strlen(d), 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
+    ::close(fd);
+  }
+  // the server is alive, counted the junk, and still scores exactly
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.decode_errors >= 6; }, 10s)) << Log(*server);
+  ASSERT_TRUE(server->running()) << Log(*server);
+  auto client = StartClient(0, 500);
+  ASSERT_EQ(client->Wait(60s), 0) << Log(*client);
+  const RowMatrix got = ReadNpy(Path("out", 0));
+  for (Eigen::Index i = 0; i < got.rows(); ++i) ASSERT_EQ(got(i, 1), expected_[0](i, 1)) << "row " << i;
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
+}  // namespace
+}  // namespace evb

@@ -1,0 +1,14 @@
+#pragma once
+
+#include <ostream>
+
+namespace evb::tools {
+
+/// The tools that talk to a running reward_server, callable in-process. Each returns the exit
+/// code: 0 success, 2 bad input or options (or input the server refused), 3 no server reached
+/// in time, 1 internal error.
+int RunRewardClient(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
+int RunRewardStatus(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
+int RunRewardLoad(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
+
+}  // namespace evb::tools
