@@ -1,12 +1,12 @@
 #include "tools/args.h"
 
+#include <tbb/global_control.h>
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
-
-#include <tbb/global_control.h>
 
 #include "core/check.h"
 
@@ -64,14 +64,16 @@ long long Args::TakeInt(const std::string& name, long long fallback) {
   char* end = nullptr;
   errno = 0;
   const long long v = std::strtoll(s.c_str(), &end, 10);
-  EVB_THROW_UNLESS(end != s.c_str() && *end == '\0' && errno == 0, "--" << name << " expects an integer, got '" << s << "'");
+  EVB_THROW_UNLESS(end != s.c_str() && *end == '\0' && errno == 0,
+                   "--" << name << " expects an integer, got '" << s << "'");
   return v;
 }
 
 bool Args::TakeFlag(const std::string& name) {
   auto it = values_.find(name);
   if (it == values_.end()) return false;
-  EVB_THROW_UNLESS(it->second.empty(), "--" << name << " is a flag and takes no value, got '" << it->second << "'");
+  EVB_THROW_UNLESS(it->second.empty(),
+                   "--" << name << " is a flag and takes no value, got '" << it->second << "'");
   values_.erase(it);
   return true;
 }
@@ -104,10 +106,18 @@ std::string JsonQuote(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           char buf[8];
@@ -162,9 +172,12 @@ JsonObject& JsonObject::Add(const std::string& key, const std::vector<double>& v
 JsonObject& JsonObject::Add(const std::string& key, const Description& description) {
   JsonObject inner;
   for (const auto& [k, v] : description) {
-    if (const auto* i = std::get_if<int64_t>(&v)) inner.Add(k, static_cast<long long>(*i));
-    else if (const auto* d = std::get_if<double>(&v)) inner.Add(k, *d);
-    else inner.Add(k, std::get<std::string>(v));
+    if (const auto* i = std::get_if<int64_t>(&v))
+      inner.Add(k, static_cast<long long>(*i));
+    else if (const auto* d = std::get_if<double>(&v))
+      inner.Add(k, *d);
+    else
+      inner.Add(k, std::get<std::string>(v));
   }
   return AddRaw(key, inner.str());
 }
@@ -181,15 +194,18 @@ std::string FormatDescription(const Description& description) {
   for (const auto& [k, v] : description) {
     out << (first ? "" : " ") << k << "=";
     first = false;
-    if (const auto* i = std::get_if<int64_t>(&v)) out << *i;
-    else if (const auto* d = std::get_if<double>(&v)) out << FormatNumber(*d);
-    else out << std::get<std::string>(v);
+    if (const auto* i = std::get_if<int64_t>(&v))
+      out << *i;
+    else if (const auto* d = std::get_if<double>(&v))
+      out << FormatNumber(*d);
+    else
+      out << std::get<std::string>(v);
   }
   return out.str();
 }
 
-int RunTool(const std::string& name, const std::string& usage, int argc, const char* const* argv, std::ostream& out,
-            std::ostream& err, const std::function<int(Args&)>& body) {
+int RunTool(const std::string& name, const std::string& usage, int argc, const char* const* argv,
+            std::ostream& out, std::ostream& err, const std::function<int(Args&)>& body) {
   try {
     Args args(argc, argv);
     if (args.TakeFlag("help")) {

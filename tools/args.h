@@ -2,8 +2,8 @@
 
 #include <functional>
 #include <map>
-#include <ostream>
 #include <memory>
+#include <ostream>
 #include <set>
 #include <string>
 #include <vector>
@@ -43,8 +43,8 @@ class Args {
 /// The frame of every tool: parses argv, answers --help with the usage (exit 0), runs body, and
 /// turns InputError into exit 2 ("NAME: error: ...") and any other exception into exit 1
 /// ("NAME: internal error: ..."). body returns the exit code.
-int RunTool(const std::string& name, const std::string& usage, int argc, const char* const* argv, std::ostream& out,
-            std::ostream& err, const std::function<int(Args&)>& body);
+int RunTool(const std::string& name, const std::string& usage, int argc, const char* const* argv,
+            std::ostream& out, std::ostream& err, const std::function<int(Args&)>& body);
 
 /// Minimal JSON object writer for the tools' --json output.
 class JsonObject {

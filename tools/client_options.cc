@@ -2,7 +2,8 @@
 
 namespace evb::tools {
 
-client::ClientConfig TakeClientOptions(Args& args, int default_in_flight, std::chrono::milliseconds default_deadline) {
+client::ClientConfig TakeClientOptions(Args& args, int default_in_flight,
+                                       std::chrono::milliseconds default_deadline) {
   client::ClientConfig c;
   c.lcm_url = args.TakeString("lcm-url", "");
   c.reply_lcm_url = args.TakeString("reply-lcm-url", "");
@@ -19,13 +20,17 @@ client::ClientConfig TakeClientOptions(Args& args, int default_in_flight, std::c
 int ExitCodeFor(client::ScoreStatus status) {
   using client::ScoreStatus;
   switch (status) {
-    case ScoreStatus::kOk: return 0;
+    case ScoreStatus::kOk:
+      return 0;
     case ScoreStatus::kBadRequest:
     case ScoreStatus::kUnknownModel:
     case ScoreStatus::kTooLarge:
-    case ScoreStatus::kInvalidArgument: return 2;
-    case ScoreStatus::kDeadlineExceeded: return 3;
-    default: return 1;
+    case ScoreStatus::kInvalidArgument:
+      return 2;
+    case ScoreStatus::kDeadlineExceeded:
+      return 3;
+    default:
+      return 1;
   }
 }
 

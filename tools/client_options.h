@@ -8,7 +8,8 @@ namespace evb::tools {
 /// Takes the options every tool that talks to reward_server shares: --lcm-url, --reply-lcm-url,
 /// --request-channel, --reply-prefix, --client-id, --max-in-flight, --deadline-ms, --retry-ms.
 /// Values are checked by RewardClient.
-client::ClientConfig TakeClientOptions(Args& args, int default_in_flight, std::chrono::milliseconds default_deadline);
+client::ClientConfig TakeClientOptions(Args& args, int default_in_flight,
+                                       std::chrono::milliseconds default_deadline);
 
 /// Usage text of those options.
 inline constexpr const char* kClientOptionsUsage =

@@ -21,67 +21,72 @@ constexpr const char* kUsage =
 }  // namespace
 
 int RunRewardClient(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
-  return RunTool("reward_client", std::string(kUsage) + kClientOptionsUsage, argc, argv, out, err, [&](Args& args) {
-  const std::string model = args.TakeRequired("model", "the name the server holds the model under");
-  const std::string obs_path = args.TakeRequired("obs", "observations .npy");
-  const std::string act_path = args.TakeRequired("act", "actions .npy");
-  const std::string out_path = args.TakeRequired("out", "where to write the (rows, 2) .npy");
-  const long long batch_rows = args.TakeInt("batch-rows", 4096);
-  EVB_THROW_UNLESS(batch_rows > 0 && batch_rows <= (1 << 24), "--batch-rows must be in [1, 16777216], got " << batch_rows);
-  const bool quiet = args.TakeFlag("quiet");
-  const client::ClientConfig config = TakeClientOptions(args, 4, std::chrono::milliseconds(60000));
-  args.RejectRest("reward_client");
+  return RunTool(
+      "reward_client", std::string(kUsage) + kClientOptionsUsage, argc, argv, out, err, [&](Args& args) {
+        const std::string model = args.TakeRequired("model", "the name the server holds the model under");
+        const std::string obs_path = args.TakeRequired("obs", "observations .npy");
+        const std::string act_path = args.TakeRequired("act", "actions .npy");
+        const std::string out_path = args.TakeRequired("out", "where to write the (rows, 2) .npy");
+        const long long batch_rows = args.TakeInt("batch-rows", 4096);
+        EVB_THROW_UNLESS(batch_rows > 0 && batch_rows <= (1 << 24),
+                         "--batch-rows must be in [1, 16777216], got " << batch_rows);
+        const bool quiet = args.TakeFlag("quiet");
+        const client::ClientConfig config = TakeClientOptions(args, 4, std::chrono::milliseconds(60000));
+        args.RejectRest("reward_client");
 
-  const RowMatrix obs = ReadNpy(obs_path);
-  const RowMatrix act = ReadNpy(act_path);
-  EVB_THROW_UNLESS(obs.rows() == act.rows(), obs_path << " has " << obs.rows() << " rows but " << act_path
-                                                      << " has " << act.rows());
-  RequireFinite(obs, obs_path);
-  RequireFinite(act, act_path);
-  client::RewardClient client(config);
+        const RowMatrix obs = ReadNpy(obs_path);
+        const RowMatrix act = ReadNpy(act_path);
+        EVB_THROW_UNLESS(obs.rows() == act.rows(), obs_path << " has " << obs.rows() << " rows but "
+                                                            << act_path << " has " << act.rows());
+        RequireFinite(obs, obs_path);
+        RequireFinite(act, act_path);
+        client::RewardClient client(config);
 
-  // every batch in flight up to the client's bound; results gathered in order
-  const auto start = std::chrono::steady_clock::now();
-  std::vector<std::future<client::ScoreResult>> futures;
-  std::vector<std::pair<Eigen::Index, Eigen::Index>> spans;
-  for (Eigen::Index first = 0; first < obs.rows(); first += batch_rows) {
-    const Eigen::Index n = std::min<Eigen::Index>(batch_rows, obs.rows() - first);
-    spans.emplace_back(first, n);
-    futures.push_back(client.ScoreAsync(model, obs.middleRows(first, n), act.middleRows(first, n)));
-  }
-  RowMatrix result(obs.rows(), 2);
-  int attempts = 0, overloaded = 0;
-  auto last_report = start;
-  for (size_t k = 0; k < futures.size(); ++k) {
-    const client::ScoreResult r = futures[k].get();
-    if (!r.ok()) {
-      // nothing is written: a partial result must never look like a whole one
-      err << "reward_client: error: batch " << k + 1 << " of " << futures.size() << " (rows " << spans[k].first
-          << ".." << spans[k].first + spans[k].second - 1 << "): " << client::ScoreStatusName(r.status) << ": "
-          << r.error << "; nothing written\n";
-      return ExitCodeFor(r.status);
-    }
-    result.block(spans[k].first, 0, spans[k].second, 1) = r.omega;
-    result.block(spans[k].first, 1, spans[k].second, 1) = r.reward;
-    attempts += r.attempts;
-    overloaded += r.overloaded_replies;
-    const auto now = std::chrono::steady_clock::now();
-    if (!quiet && now - last_report > std::chrono::seconds(2)) {
-      err << "reward_client: " << spans[k].first + spans[k].second << " / " << obs.rows() << " rows\n";
-      last_report = now;
-    }
-  }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  WriteNpy(out_path, result);
-  if (!quiet) {
-    const client::ClientStats s = client.stats();
-    err << "reward_client: " << obs.rows() << " rows in " << futures.size() << " batches, " << std::setprecision(3)
-        << seconds * 1e3 << " ms (" << std::setprecision(4) << (seconds > 0 ? obs.rows() / seconds : 0.0)
-        << " rows/s); " << attempts - static_cast<int>(futures.size()) << " retries, " << overloaded
-        << " overloaded answers, " << s.stale_replies << " stale replies discarded; wrote " << out_path << "\n";
-  }
-  return 0;
-  });
+        // every batch in flight up to the client's bound; results gathered in order
+        const auto start = std::chrono::steady_clock::now();
+        std::vector<std::future<client::ScoreResult>> futures;
+        std::vector<std::pair<Eigen::Index, Eigen::Index>> spans;
+        for (Eigen::Index first = 0; first < obs.rows(); first += batch_rows) {
+          const Eigen::Index n = std::min<Eigen::Index>(batch_rows, obs.rows() - first);
+          spans.emplace_back(first, n);
+          futures.push_back(client.ScoreAsync(model, obs.middleRows(first, n), act.middleRows(first, n)));
+        }
+        RowMatrix result(obs.rows(), 2);
+        int attempts = 0, overloaded = 0;
+        auto last_report = start;
+        for (size_t k = 0; k < futures.size(); ++k) {
+          const client::ScoreResult r = futures[k].get();
+          if (!r.ok()) {
+            // nothing is written: a partial result must never look like a whole one
+            err << "reward_client: error: batch " << k + 1 << " of " << futures.size() << " (rows "
+                << spans[k].first << ".." << spans[k].first + spans[k].second - 1
+                << "): " << client::ScoreStatusName(r.status) << ": " << r.error << "; nothing written\n";
+            return ExitCodeFor(r.status);
+          }
+          result.block(spans[k].first, 0, spans[k].second, 1) = r.omega;
+          result.block(spans[k].first, 1, spans[k].second, 1) = r.reward;
+          attempts += r.attempts;
+          overloaded += r.overloaded_replies;
+          const auto now = std::chrono::steady_clock::now();
+          if (!quiet && now - last_report > std::chrono::seconds(2)) {
+            err << "reward_client: " << spans[k].first + spans[k].second << " / " << obs.rows() << " rows\n";
+            last_report = now;
+          }
+        }
+        const double seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        WriteNpy(out_path, result);
+        if (!quiet) {
+          const client::ClientStats s = client.stats();
+          err << "reward_client: " << obs.rows() << " rows in " << futures.size() << " batches, "
+              << std::setprecision(3) << seconds * 1e3 << " ms (" << std::setprecision(4)
+              << (seconds > 0 ? obs.rows() / seconds : 0.0) << " rows/s); "
+              << attempts - static_cast<int>(futures.size()) << " retries, " << overloaded
+              << " overloaded answers, " << s.stale_replies << " stale replies discarded; wrote " << out_path
+              << "\n";
+        }
+        return 0;
+      });
 }
 
 }  // namespace evb::tools

@@ -1,8 +1,7 @@
 // reward_status: print a running reward_server's status message.
-#include <lcm/lcm-cpp.hpp>
-
 #include <chrono>
 #include <iomanip>
+#include <lcm/lcm-cpp.hpp>
 #include <sstream>
 
 #include "core/check.h"
@@ -44,13 +43,18 @@ std::string Json(const evblcm::server_status& s) {
     models += mo.str();
   }
   o.AddRaw("models", models + "]");
-  const std::pair<const char*, int64_t> counters[] = {
-      {"requests", s.requests},           {"replies_ok", s.replies_ok},
-      {"rows", s.rows},                   {"batches", s.batches},
-      {"rejected_overloaded", s.rejected_overloaded}, {"decode_errors", s.decode_errors},
-      {"client_id_errors", s.client_id_errors}, {"bad_request", s.bad_request},
-      {"unknown_model", s.unknown_model}, {"too_large", s.too_large},
-      {"internal_errors", s.internal_errors}, {"publish_errors", s.publish_errors}};
+  const std::pair<const char*, int64_t> counters[] = {{"requests", s.requests},
+                                                      {"replies_ok", s.replies_ok},
+                                                      {"rows", s.rows},
+                                                      {"batches", s.batches},
+                                                      {"rejected_overloaded", s.rejected_overloaded},
+                                                      {"decode_errors", s.decode_errors},
+                                                      {"client_id_errors", s.client_id_errors},
+                                                      {"bad_request", s.bad_request},
+                                                      {"unknown_model", s.unknown_model},
+                                                      {"too_large", s.too_large},
+                                                      {"internal_errors", s.internal_errors},
+                                                      {"publish_errors", s.publish_errors}};
   for (const auto& [k, v] : counters) o.Add(k, static_cast<long long>(v));
   o.Add("queue_depth", s.queue_depth).Add("in_flight", s.in_flight).Add("max_in_flight", s.max_in_flight);
   o.Add("latency_window", s.latency_window).Add("latency_p50_us", s.latency_p50_us);
@@ -67,47 +71,48 @@ std::string Text(const evblcm::server_status& s) {
   for (const auto& m : s.models)
     t << "  model " << m.name << ": " << m.estimator << ", obs_dim " << m.obs_dim << ", act_dim " << m.act_dim
       << ", tau " << m.tau << ", power " << m.power << ", loaded " << m.loads << "x\n";
-  t << "  requests " << s.requests << ", ok " << s.replies_ok << ", rows " << s.rows << ", batches " << s.batches
-    << " (mean " << s.mean_batch_rows << " rows)\n";
-  t << "  rejected_overloaded " << s.rejected_overloaded << "; errors: decode " << s.decode_errors << ", client_id "
-    << s.client_id_errors << ", bad_request " << s.bad_request << ", unknown_model " << s.unknown_model
-    << ", too_large " << s.too_large << ", internal " << s.internal_errors << ", publish " << s.publish_errors << "\n";
+  t << "  requests " << s.requests << ", ok " << s.replies_ok << ", rows " << s.rows << ", batches "
+    << s.batches << " (mean " << s.mean_batch_rows << " rows)\n";
+  t << "  rejected_overloaded " << s.rejected_overloaded << "; errors: decode " << s.decode_errors
+    << ", client_id " << s.client_id_errors << ", bad_request " << s.bad_request << ", unknown_model "
+    << s.unknown_model << ", too_large " << s.too_large << ", internal " << s.internal_errors << ", publish "
+    << s.publish_errors << "\n";
   t << "  queue " << s.queue_depth << ", in flight " << s.in_flight << " / " << s.max_in_flight << "\n";
-  t << "  latency over the last " << s.latency_window << " ok replies: p50 " << s.latency_p50_us * 1e-3 << " ms, p90 "
-    << s.latency_p90_us * 1e-3 << " ms, p99 " << s.latency_p99_us * 1e-3 << " ms, max " << s.latency_max_us * 1e-3
-    << " ms\n";
+  t << "  latency over the last " << s.latency_window << " ok replies: p50 " << s.latency_p50_us * 1e-3
+    << " ms, p90 " << s.latency_p90_us * 1e-3 << " ms, p99 " << s.latency_p99_us * 1e-3 << " ms, max "
+    << s.latency_max_us * 1e-3 << " ms\n";
   return t.str();
 }
 }  // namespace
 
 int RunRewardStatus(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
   return RunTool("reward_status", kUsage, argc, argv, out, err, [&](Args& args) {
-  const std::string url = protocol::ResolveLcmUrl(args.TakeString("lcm-url", ""));
-  const std::string reply_url = args.TakeString("reply-lcm-url", protocol::ReplyUrlFor(url));
-  const std::string channel = args.TakeString("status-channel", protocol::kDefaultStatusChannel);
-  const long long timeout_ms = args.TakeInt("timeout-ms", 3000);
-  const long long count = args.TakeInt("count", 1);
-  const bool json = args.TakeFlag("json");
-  args.RejectRest("reward_status");
-  EVB_THROW_UNLESS(timeout_ms > 0, "--timeout-ms must be positive, got " << timeout_ms);
-  EVB_THROW_UNLESS(count >= 0, "--count must be >= 0, got " << count);
+    const std::string url = protocol::ResolveLcmUrl(args.TakeString("lcm-url", ""));
+    const std::string reply_url = args.TakeString("reply-lcm-url", protocol::ReplyUrlFor(url));
+    const std::string channel = args.TakeString("status-channel", protocol::kDefaultStatusChannel);
+    const long long timeout_ms = args.TakeInt("timeout-ms", 3000);
+    const long long count = args.TakeInt("count", 1);
+    const bool json = args.TakeFlag("json");
+    args.RejectRest("reward_status");
+    EVB_THROW_UNLESS(timeout_ms > 0, "--timeout-ms must be positive, got " << timeout_ms);
+    EVB_THROW_UNLESS(count >= 0, "--count must be >= 0, got " << count);
 
-  lcm::LCM lcm(reply_url);
-  EVB_THROW_UNLESS(lcm.good(), protocol::LcmOpenError(reply_url));
-  Receiver receiver;
-  lcm.subscribe(channel, &Receiver::Handle, &receiver);
-  for (long long printed = 0; count == 0 || printed < count; ++printed) {
-    const int before = receiver.received;
-    const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-    while (receiver.received == before && std::chrono::steady_clock::now() < give_up) lcm.handleTimeout(50);
-    if (receiver.received == before) {
-      err << "reward_status: no server_status on " << channel << " at " << reply_url << " within " << timeout_ms
-          << " ms (is reward_server running with the same --lcm-url and --status-channel?)\n";
-      return 3;
+    lcm::LCM lcm(reply_url);
+    EVB_THROW_UNLESS(lcm.good(), protocol::LcmOpenError(reply_url));
+    Receiver receiver;
+    lcm.subscribe(channel, &Receiver::Handle, &receiver);
+    for (long long printed = 0; count == 0 || printed < count; ++printed) {
+      const int before = receiver.received;
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+      while (receiver.received == before && std::chrono::steady_clock::now() < give_up) lcm.handleTimeout(50);
+      if (receiver.received == before) {
+        err << "reward_status: no server_status on " << channel << " at " << reply_url << " within "
+            << timeout_ms << " ms (is reward_server running with the same --lcm-url and --status-channel?)\n";
+        return 3;
+      }
+      out << (json ? Json(receiver.latest) + "\n" : Text(receiver.latest)) << std::flush;
     }
-    out << (json ? Json(receiver.latest) + "\n" : Text(receiver.latest)) << std::flush;
-  }
-  return 0;
+    return 0;
   });
 }
 
