@@ -13,6 +13,7 @@ MujocoEnvironment::MujocoEnvironment(std::string name, ModelPtr model, int frame
     : name_(std::move(name)), model_(std::move(model)), frame_skip_(frame_skip) {
   EVB_DEMAND(frame_skip_ >= 1);
   EVB_THROW_UNLESS(model_ != nullptr, name_ << ": no model");
+  InstallMujocoHandlers();  // also for a model compiled elsewhere
   // planar: rootx, rootz, rooty, then hinges, one coordinate each
   EVB_THROW_UNLESS(model_->nq == nq && model_->nv == nq && model_->njnt == nq && model_->nu == nu,
                    name_ << ": the model has nq " << model_->nq << ", nv " << model_->nv << ", njnt "
@@ -100,6 +101,7 @@ Eigen::VectorXd MujocoEnvironment::SetState(const Eigen::VectorXd& qpos, const E
   mju_zero(data_->qacc_warmstart, model_->nv);
   mju_zero(data_->ctrl, model_->nu);
   data_->time = 0.0;
+  data_->pstack = 0;  // nothing lives on MuJoCo's stack between calls (a MuJoCo error may leave it set)
   for (int w = 0; w < mjNWARNING; ++w) data_->warning[w].number = 0;
   mj_forward(model_.get(), data_);
   elapsed_steps_ = 0;

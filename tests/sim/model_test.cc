@@ -252,6 +252,18 @@ TEST(SimModel, UnknownNamesAndBadXmlFailClearly) {
       MakeMujocoEnvironment("Walker2d", LoadModelFile(std::string(EVB_SIM_MODEL_DIR) + "/walker2d.xml")));
 }
 
+TEST(SimModel, MujocoErrorsThrowInsteadOfExiting) {
+  const ModelPtr m = SharedModel("Hopper");  // installs the handlers
+  mjData* d = mj_makeData(m.get());
+  try {
+    mj_stackAlloc(d, 1 << 30);  // more than the arena: MuJoCo calls mju_error inside its C code
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("MuJoCo error"), std::string::npos) << e.what();
+  }
+  mj_deleteData(d);
+}
+
 TEST(SimModel, FactoryMakesEachEnvironment) {
   for (const auto& name : EnvironmentNames()) {
     auto env = MakeEnvironment(name);
