@@ -23,11 +23,12 @@ namespace {
 constexpr const char* kUsage =
     "usage: reward_load (--model NAME | --in-process MODEL_FILE) --obs O.npy --act A.npy\n"
     "                   [--batch-rows N] [--concurrency C] [--seconds S] [--warmup-ms MS] [--noise X]\n"
-    "                   [--seed S] [--label L] [--json]\n"
+    "                   [--seed S] [--label L] [--json] [--latencies-out L.npy]\n"
     "C caller threads each score batches of N rows in a closed loop for S seconds (after a warm-up\n"
     "that is not counted): windows of the given rows with Gaussian noise of X column standard\n"
     "deviations added to the actions. --in-process scores the same batches with the model file in\n"
-    "this process (what reward_score does) instead of through the server.\n";
+    "this process (what reward_score does) instead of through the server. --latencies-out writes\n"
+    "every counted request's (latency, server queue, server compute) in ms, for merging runs.\n";
 
 // a fixed pool of batches, so generation stays out of the timed loop
 struct Batch {
@@ -77,6 +78,7 @@ int RunRewardLoad(int argc, const char* const* argv, std::ostream& out, std::ost
         const double noise = args.TakeDouble("noise", 0.1);
         const auto seed = static_cast<uint64_t>(args.TakeInt("seed", 1));
         const std::string label = args.TakeString("label", "");
+    const std::string latencies_out = args.TakeString("latencies-out", "");
         const bool json = args.TakeFlag("json");
         const client::ClientConfig config = TakeClientOptions(
             args, static_cast<int>(std::max(1LL, concurrency)), std::chrono::milliseconds(30000));
@@ -160,7 +162,14 @@ int RunRewardLoad(int argc, const char* const* argv, std::ostream& out, std::ost
           queue[i] = samples[static_cast<size_t>(i)].queue_us * 1e-3;
           compute[i] = samples[static_cast<size_t>(i)].compute_us * 1e-3;
         }
-        const auto q = [&](const Vector& v, double p) { return v.size() ? Quantile(v, p) : 0.0; };
+        if (!latencies_out.empty()) {
+      RowMatrix raw(n, 3);
+      raw.col(0) = lat;
+      raw.col(1) = queue;
+      raw.col(2) = compute;
+      WriteNpy(latencies_out, raw);
+    }
+    const auto q = [&](const Vector& v, double p) { return v.size() ? Quantile(v, p) : 0.0; };
         const double rows_per_s = static_cast<double>(n) * static_cast<double>(batch_rows) / elapsed;
         JsonObject o;
         if (!label.empty()) o.Add("label", label);
