@@ -39,6 +39,7 @@ add_subdirectory(tools)
 add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(sim)
+add_subdirectory(experts)
 
 if(EVB_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -64,3 +64,6 @@ target_link_libraries(reward_client_test PRIVATE evb::client)
 evb_add_test(reward_server_udp_test integration/reward_server_udp_test.cc LABEL integration)
 target_link_libraries(reward_server_udp_test PRIVATE evb::protocol evb::lcmtypes)
 add_dependencies(reward_server_udp_test reward_server reward_client)
+
+evb_add_test(experts_test experts/expert_tools_test.cc)
+target_link_libraries(experts_test PRIVATE evb::experts)

@@ -1,0 +1,292 @@
+#include "experts/expert_training.h"
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <ostream>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/check.h"
+#include "experts/actor_file.h"
+#include "experts/demos.h"
+#include "io/npy.h"
+#include "rl/ppo.h"
+#include "rl/rollout.h"
+#include "rl/trainer.h"
+#include "rl/trpo.h"
+#include "sim/locomotion.h"
+#include "tools/args.h"
+
+namespace evb::experts {
+
+namespace {
+
+constexpr int kCollectRetries = 3;                 // environment errors tolerated per iteration
+constexpr uint64_t kEvalSeedOffset = 1'000'000;    // evaluation resets never reuse training seeds
+constexpr uint64_t kSeedMix = 0x9E3779B97F4A7C15;  // golden-ratio increment (splitmix64)
+
+// splitmix64 finaliser: independent collection streams per (seed, iteration)
+uint64_t MixSeed(uint64_t seed, uint64_t iteration) {
+  uint64_t z = seed + kSeedMix * (iteration + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EB;
+  return z ^ (z >> 31);
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// the log's complete lines (a half line at the end is dropped)
+std::vector<std::string> ReadLines(const std::string& path) {
+  const std::string text = ReadText(path);
+  std::vector<std::string> lines;
+  size_t at = 0;
+  for (size_t nl = text.find('\n'); nl != std::string::npos; nl = text.find('\n', at)) {
+    lines.push_back(text.substr(at, nl - at));
+    at = nl + 1;
+  }
+  return lines;
+}
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> cells;
+  std::stringstream s(line);
+  for (std::string cell; std::getline(s, cell, ',');) cells.push_back(cell);
+  return cells;
+}
+
+// cuts the log back to the header and the rows of iterations <= iteration (a resumed run redoes
+// the iterations after its checkpoint, which must not appear twice)
+void TrimLog(const std::string& path, int64_t iteration, std::ostream* progress) {
+  if (!std::filesystem::exists(path)) return;
+  const std::vector<std::string> lines = ReadLines(path);
+  if (lines.empty()) return;
+  std::string kept = lines[0] + "\n";
+  size_t dropped = 0;
+  for (size_t i = 1; i < lines.size(); ++i) {
+    const std::vector<std::string> cells = SplitCsv(lines[i]);
+    if (!cells.empty() && std::stoll(cells[0]) <= iteration)
+      kept += lines[i] + "\n";
+    else
+      ++dropped;
+  }
+  if (kept.size() == ReadText(path).size()) return;
+  WriteFileAtomically(path, kept);
+  if (progress != nullptr)
+    *progress << "cut " << dropped << " log rows after iteration " << iteration
+              << " (not in the checkpoint)\n";
+}
+
+// sum of the log's per-iteration seconds
+double LoggedSeconds(const std::string& path) {
+  const std::vector<std::string> lines = ReadLines(path);
+  if (lines.empty()) return 0.0;
+  const std::vector<std::string> header = SplitCsv(lines[0]);
+  size_t column = header.size();
+  for (size_t c = 0; c < header.size(); ++c)
+    if (header[c] == "seconds") column = c;
+  EVB_DEMAND(column < header.size());
+  double total = 0.0;
+  for (size_t i = 1; i < lines.size(); ++i) total += std::stod(SplitCsv(lines[i]).at(column));
+  return total;
+}
+
+std::unique_ptr<rl::PolicyUpdater> MakeUpdater(const ExpertSettings& s) {
+  if (s.algo == "trpo") {
+    rl::TrpoOptions o;
+    o.steps_per_batch = s.batch;
+    o.gamma = 0.99;
+    o.lambda = 0.98;
+    return std::make_unique<rl::TrpoUpdater>(o);
+  }
+  rl::PpoOptions o;
+  o.steps_per_batch = s.batch;
+  o.learning_rate = s.learning_rate;
+  o.anneal_updates = s.anneal ? static_cast<int>(s.iterations()) : 0;
+  // the value targets are scaled returns of tens: the clip of 0.2 per update would stall the fit
+  o.clip_value_loss = false;
+  return std::make_unique<rl::PpoUpdater>(o);
+}
+
+std::string ResultJson(const ExpertSettings& s, const ExpertResult& r) {
+  auto returns = [](const ReturnSummary& rs) {
+    std::vector<double> lengths(rs.lengths.begin(), rs.lengths.end());
+    tools::JsonObject j;
+    j.Add("mean", rs.mean).Add("std", rs.std).Add("returns", rs.returns).Add("lengths", lengths);
+    return j.str();
+  };
+  std::vector<double> hidden(s.hidden.begin(), s.hidden.end());
+  tools::JsonObject json;
+  json.Add("env", s.env)
+      .Add("algo", s.algo)
+      .Add("seed", static_cast<long long>(s.seed))
+      .Add("budget_steps", static_cast<long long>(s.steps))
+      .Add("batch", s.batch)
+      .Add("hidden", hidden)
+      .Add("learning_rate", s.learning_rate)
+      .AddRaw("anneal", s.anneal ? "true" : "false")
+      .Add("reward_scale", s.reward_scale)
+      .Add("iterations", static_cast<long long>(r.iterations))
+      .Add("steps", static_cast<long long>(r.steps))
+      .Add("episodes", static_cast<long long>(r.episodes))
+      .Add("train_seconds", r.train_seconds)
+      .Add("steps_per_second", r.steps_per_second)
+      .Add("eval_episodes", s.eval_episodes)
+      .Add("eval_seed", static_cast<long long>(s.seed + kEvalSeedOffset))
+      .AddRaw("deterministic", returns(r.deterministic))
+      .AddRaw("stochastic", returns(r.stochastic));
+  return json.str() + "\n";
+}
+
+}  // namespace
+
+RunFiles::RunFiles(const std::string& d)
+    : dir(d),
+      settings(d + "/settings.txt"),
+      checkpoint(d + "/checkpoint"),
+      csv(d + "/progress.csv"),
+      actor(d + "/expert.actor"),
+      final_json(d + "/final.json") {}
+
+std::string ExpertSettings::Describe() const {
+  std::ostringstream s;
+  s << "env " << env << "\nalgo " << algo << "\nseed " << seed << "\nhidden";
+  for (int h : hidden) s << ' ' << h;
+  s << "\nbatch " << batch << "\nlearning_rate " << learning_rate << "\nanneal " << (anneal ? 1 : 0)
+    << "\nreward_scale " << reward_scale << "\n";
+  return s.str();
+}
+
+void ExpertSettings::Validate() const {
+  sim::MakeEnvironment(env);  // throws for unknown names, listing the valid ones
+  EVB_THROW_UNLESS(algo == "ppo" || algo == "trpo", "--algo must be ppo or trpo, got '" << algo << "'");
+  EVB_THROW_UNLESS(steps >= 1, "--steps must be at least 1, got " << steps);
+  EVB_THROW_UNLESS(batch >= 2, "--batch must be at least 2, got " << batch);
+  EVB_THROW_UNLESS(!hidden.empty(), "--hidden needs at least one layer width, e.g. 64,64");
+  for (int h : hidden) EVB_THROW_UNLESS(h >= 1, "--hidden widths must be >= 1, got " << h);
+  EVB_THROW_UNLESS(learning_rate > 0, "--lr must be > 0, got " << learning_rate);
+  EVB_THROW_UNLESS(reward_scale > 0, "--reward-scale must be > 0, got " << reward_scale);
+  EVB_THROW_UNLESS(checkpoint_every >= 1, "--checkpoint-every must be >= 1, got " << checkpoint_every);
+  EVB_THROW_UNLESS(eval_episodes >= 1, "--eval-episodes must be >= 1, got " << eval_episodes);
+}
+
+ReturnSummary EvaluatePolicy(const std::string& env_name, const rl::Agent& agent, int episodes, uint64_t seed,
+                             bool deterministic, rl::Rng& rng) {
+  const std::unique_ptr<sim::Environment> env = sim::MakeEnvironment(env_name);
+  ReturnSummary r;
+  for (int e = 0; e < episodes; ++e) {
+    const Episode ep = RunEpisode(*env, agent, seed + static_cast<uint64_t>(e), deterministic, rng);
+    r.returns.push_back(ep.true_return);
+    r.lengths.push_back(ep.length);
+  }
+  MeanStd(r.returns, &r.mean, &r.std);
+  return r;
+}
+
+ExpertResult TrainExpert(const ExpertSettings& settings, const std::string& dir, std::ostream* progress) {
+  settings.Validate();
+  const RunFiles files(dir);
+  std::filesystem::create_directories(dir);
+
+  // a directory belongs to one set of settings (the budget may grow)
+  const std::string described = settings.Describe();
+  if (std::filesystem::exists(files.settings)) {
+    const std::string stored = ReadText(files.settings);
+    EVB_THROW_UNLESS(stored == described,
+                     dir << " holds a run with other settings:\n"
+                         << stored << "this call asks for:\n"
+                         << described << "repeat the original options, or pass a new --out directory");
+  } else {
+    WriteFileAtomically(files.settings, described);
+  }
+
+  // agent, updater and trainer; the checkpoint when there is one
+  const std::unique_ptr<sim::Environment> env = sim::MakeEnvironment(settings.env);
+  rl::PolicyOptions policy_options = rl::PpoPolicyOptions();
+  rl::ValueOptions value_options = rl::PpoValueOptions();
+  policy_options.hidden = settings.hidden;
+  value_options.hidden = settings.hidden;
+  rl::Agent agent =
+      rl::Agent::Make(env->obs_dim(), env->act_dim(), policy_options, value_options, settings.seed);
+  rl::TrainerOptions trainer_options;
+  trainer_options.csv_path = files.csv;
+  rl::Trainer trainer(*env, std::move(agent), MakeUpdater(settings), settings.seed + 2, trainer_options);
+  ExpertResult result;
+  if (std::filesystem::exists(files.checkpoint)) {
+    trainer.LoadCheckpoint(files.checkpoint);
+    result.resumed = true;
+    if (progress != nullptr)
+      *progress << "resuming " << dir << " at iteration " << trainer.iteration() << " ("
+                << trainer.total_steps() << " steps)\n";
+  }
+  TrimLog(files.csv, trainer.iteration(), progress);
+  const int64_t total_iterations = settings.iterations();
+  if (trainer.iteration() >= total_iterations && std::filesystem::exists(files.final_json) &&
+      std::filesystem::exists(files.actor)) {
+    result.already_done = true;
+    result.iterations = trainer.iteration();
+    result.steps = trainer.total_steps();
+    result.episodes = trainer.total_episodes();
+    if (progress != nullptr) *progress << dir << " is finished (" << files.final_json << "); nothing to do\n";
+    return result;
+  }
+
+  // the loop: collect on a stream fixed by (seed, iteration), scale the reward, update, checkpoint
+  rl::RolloutCollector collector(*env);
+  const double scale = settings.reward_scale;
+  while (trainer.iteration() < total_iterations) {
+    rl::Rng rng(MixSeed(settings.seed, static_cast<uint64_t>(trainer.iteration())));
+    const auto start = std::chrono::steady_clock::now();
+    rl::RolloutBatch batch;
+    for (int attempt = 0;; ++attempt) {
+      try {
+        batch = collector.Collect(trainer.agent(), settings.batch, rng);
+        break;
+      } catch (const std::runtime_error& e) {
+        // a MuJoCo warning ends the episode; the collector resets on the next call
+        if (attempt + 1 >= kCollectRetries || dynamic_cast<const InputError*>(&e) != nullptr) throw;
+        if (progress != nullptr)
+          *progress << "environment error, batch collected again: " << e.what() << "\n";
+      }
+    }
+    batch.reward = batch.true_reward * scale;
+    const double collect_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const rl::IterationStats s = trainer.LearnFromBatch(std::move(batch), collect_seconds);
+    if (progress != nullptr) *progress << rl::Trainer::ProgressLine(s) << '\n' << std::flush;
+    if (trainer.iteration() % settings.checkpoint_every == 0 || trainer.iteration() == total_iterations)
+      trainer.SaveCheckpoint(files.checkpoint);
+  }
+
+  // final evaluation: mean action and sampled actions, on seeds training never used
+  result.iterations = trainer.iteration();
+  result.steps = trainer.total_steps();
+  result.episodes = trainer.total_episodes();
+  result.train_seconds = LoggedSeconds(files.csv);
+  result.steps_per_second =
+      result.train_seconds > 0 ? static_cast<double>(result.steps) / result.train_seconds : 0;
+  rl::Rng eval_rng(settings.seed + kEvalSeedOffset);
+  const uint64_t eval_seed = settings.seed + kEvalSeedOffset;
+  result.deterministic =
+      EvaluatePolicy(settings.env, trainer.agent(), settings.eval_episodes, eval_seed, true, eval_rng);
+  result.stochastic =
+      EvaluatePolicy(settings.env, trainer.agent(), settings.eval_episodes, eval_seed, false, eval_rng);
+
+  // the actor first, then final.json, which marks the run finished
+  SaveActorFile(files.actor, trainer.agent());
+  WriteFileAtomically(files.final_json, ResultJson(settings, result));
+  if (progress != nullptr)
+    *progress << "final: " << settings.env << " " << result.steps << " steps, deterministic return "
+              << result.deterministic.mean << " +- " << result.deterministic.std << ", stochastic "
+              << result.stochastic.mean << " +- " << result.stochastic.std << "; wrote " << files.actor
+              << " and " << files.final_json << "\n";
+  return result;
+}
+
+}  // namespace evb::experts
