@@ -14,16 +14,22 @@ using Reply = evblcm::reward_reply;
 
 ScoreStatus FromWire(int8_t status) {
   switch (status) {
-    case Reply::STATUS_OK: return ScoreStatus::kOk;
-    case Reply::STATUS_BAD_REQUEST: return ScoreStatus::kBadRequest;
-    case Reply::STATUS_UNKNOWN_MODEL: return ScoreStatus::kUnknownModel;
-    case Reply::STATUS_TOO_LARGE: return ScoreStatus::kTooLarge;
-    default: return ScoreStatus::kServerError;
+    case Reply::STATUS_OK:
+      return ScoreStatus::kOk;
+    case Reply::STATUS_BAD_REQUEST:
+      return ScoreStatus::kBadRequest;
+    case Reply::STATUS_UNKNOWN_MODEL:
+      return ScoreStatus::kUnknownModel;
+    case Reply::STATUS_TOO_LARGE:
+      return ScoreStatus::kTooLarge;
+    default:
+      return ScoreStatus::kServerError;
   }
 }
 
 int64_t NowMicros() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
 
@@ -45,14 +51,22 @@ void RunCallback(const RewardClient::Callback& done, ScoreResult result) {
 
 const char* ScoreStatusName(ScoreStatus status) {
   switch (status) {
-    case ScoreStatus::kOk: return "ok";
-    case ScoreStatus::kBadRequest: return "bad_request";
-    case ScoreStatus::kUnknownModel: return "unknown_model";
-    case ScoreStatus::kTooLarge: return "too_large";
-    case ScoreStatus::kServerError: return "server_error";
-    case ScoreStatus::kDeadlineExceeded: return "deadline_exceeded";
-    case ScoreStatus::kInvalidArgument: return "invalid_argument";
-    case ScoreStatus::kClosed: return "closed";
+    case ScoreStatus::kOk:
+      return "ok";
+    case ScoreStatus::kBadRequest:
+      return "bad_request";
+    case ScoreStatus::kUnknownModel:
+      return "unknown_model";
+    case ScoreStatus::kTooLarge:
+      return "too_large";
+    case ScoreStatus::kServerError:
+      return "server_error";
+    case ScoreStatus::kDeadlineExceeded:
+      return "deadline_exceeded";
+    case ScoreStatus::kInvalidArgument:
+      return "invalid_argument";
+    case ScoreStatus::kClosed:
+      return "closed";
   }
   return "unknown";
 }
@@ -83,13 +97,15 @@ void RewardClient::Start() {
   EVB_THROW_UNLESS(protocol::ValidClientId(config_.client_id),
                    "client id '" << config_.client_id << "' must be 1-" << protocol::kMaxClientIdLength
                                  << " of [A-Za-z0-9_-]");
-  EVB_THROW_UNLESS(config_.max_in_flight > 0, "max_in_flight must be positive, got " << config_.max_in_flight);
+  EVB_THROW_UNLESS(config_.max_in_flight > 0,
+                   "max_in_flight must be positive, got " << config_.max_in_flight);
   EVB_THROW_UNLESS(config_.deadline.count() > 0, "the default deadline must be positive");
   EVB_THROW_UNLESS(config_.retry_interval.count() > 0 && config_.max_retry_interval >= config_.retry_interval,
                    "retry interval must be positive and at most the maximum retry interval");
   EVB_THROW_UNLESS(config_.backoff >= 1.0, "backoff must be >= 1, got " << config_.backoff);
   jitter_state_ = std::hash<std::string>{}(config_.client_id) | 1;
-  subscription_ = reply_lcm_->subscribe(config_.reply_prefix + config_.client_id, &RewardClient::OnReply, this);
+  subscription_ =
+      reply_lcm_->subscribe(config_.reply_prefix + config_.client_id, &RewardClient::OnReply, this);
   subscription_->setQueueCapacity(0);  // bounded by max_in_flight; LCM's silent drop is worse
   pump_ = std::thread([this] { Pump(); });
 }
@@ -103,12 +119,21 @@ RewardClient::~RewardClient() {
     std::lock_guard<std::mutex> lock(mutex_);
     for (const auto& [id, p] : pending_) ids.push_back(id);
   }
-  for (int64_t id : ids) Finish(id, Failure(ScoreStatus::kClosed, "the client was closed before a reply arrived"));
+  for (int64_t id : ids)
+    Finish(id, Failure(ScoreStatus::kClosed, "the client was closed before a reply arrived"));
 }
 
 ClientStats RewardClient::stats() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return stats_;
+  ClientStats s = stats_;
+  s.rto_ms = static_cast<double>(Rto().count());
+  return s;
+}
+
+std::chrono::milliseconds RewardClient::Rto() const {
+  if (!has_rtt_) return config_.retry_interval;
+  const auto ms = static_cast<int64_t>(std::ceil((srtt_us_ + 4.0 * rttvar_us_) * 1e-3));
+  return std::clamp(std::chrono::milliseconds(ms), config_.retry_interval, config_.max_retry_interval);
 }
 
 std::chrono::milliseconds RewardClient::NextInterval(std::chrono::milliseconds interval) {
@@ -131,7 +156,8 @@ std::future<ScoreResult> RewardClient::ScoreAsync(const std::string& model, Rows
                                                   std::optional<std::chrono::milliseconds> deadline) {
   auto promise = std::make_shared<std::promise<ScoreResult>>();
   auto future = promise->get_future();
-  Submit(model, obs, act, [promise](ScoreResult r) { promise->set_value(std::move(r)); }, deadline);
+  Submit(
+      model, obs, act, [promise](ScoreResult r) { promise->set_value(std::move(r)); }, deadline);
   return future;
 }
 
@@ -146,12 +172,16 @@ void RewardClient::Submit(const std::string& model, RowsRef obs, RowsRef act, Ca
   const auto budget = deadline.value_or(config_.deadline);
   // refuse locally what the server would refuse anyway
   std::string problem;
-  if (model.empty()) problem = "no model name";
+  if (model.empty())
+    problem = "no model name";
   else if (obs.rows() != act.rows())
     problem = "obs has " + std::to_string(obs.rows()) + " rows but act has " + std::to_string(act.rows());
-  else if (obs.cols() == 0 || act.cols() == 0) problem = "obs and act need at least one column each";
-  else if (!obs.allFinite() || !act.allFinite()) problem = "obs or act holds a non-finite value";
-  else if (budget.count() <= 0) problem = "the deadline must be positive";
+  else if (obs.cols() == 0 || act.cols() == 0)
+    problem = "obs and act need at least one column each";
+  else if (!obs.allFinite() || !act.allFinite())
+    problem = "obs or act holds a non-finite value";
+  else if (budget.count() <= 0)
+    problem = "the deadline must be positive";
   else if (obs.rows() > std::numeric_limits<int32_t>::max() / std::max<Eigen::Index>(obs.cols(), act.cols()))
     problem = "too many rows for one request";
   if (!problem.empty()) {
@@ -159,10 +189,11 @@ void RewardClient::Submit(const std::string& model, RowsRef obs, RowsRef act, Ca
     return;
   }
 
-  // the request, encoded once: a retry resends the same bytes under the same id
+  // the request, encoded once: a retry resends the same bytes under the same id, restamped
   evblcm::reward_request r;
   r.client_id = config_.client_id;
-  r.deadline_us = static_cast<int32_t>(std::min<int64_t>(budget.count() * 1000, std::numeric_limits<int32_t>::max()));
+  r.deadline_us =
+      static_cast<int32_t>(std::min<int64_t>(budget.count() * 1000, std::numeric_limits<int32_t>::max()));
   r.model = model;
   r.rows = static_cast<int32_t>(obs.rows());
   r.obs_dim = static_cast<int32_t>(obs.cols());
@@ -199,13 +230,23 @@ void RewardClient::Submit(const std::string& model, RowsRef obs, RowsRef act, Ca
   p.rows = r.rows;
   p.first_send = Clock::now();
   p.deadline = deadline_at;
-  p.interval = config_.retry_interval;
+  p.interval = Rto();
   p.next_send = p.first_send + p.interval;
   p.attempts = 1;
   p.done = std::move(done);
   ++stats_.sent;
   lock.unlock();
   Publish(*encoded);  // outside the lock: a large message must not stall the reply thread
+}
+
+void RewardClient::Resend(const std::vector<uint8_t>& encoded) {
+  // a copy with this attempt's send time: hash (8), request_id (8), client_id (4 + n + 1), then
+  // send_utime as a big-endian int64
+  std::vector<uint8_t> bytes = encoded;
+  const size_t at = 8 + 8 + 4 + config_.client_id.size() + 1;
+  const auto t = static_cast<uint64_t>(NowMicros());
+  for (int k = 0; k < 8; ++k) bytes[at + static_cast<size_t>(k)] = static_cast<uint8_t>(t >> (56 - 8 * k));
+  Publish(bytes);
 }
 
 void RewardClient::Publish(const std::vector<uint8_t>& encoded) {
@@ -245,7 +286,7 @@ void RewardClient::RunTimers(Clock::time_point now) {
     }
     stats_.deadline_exceeded += static_cast<int64_t>(expired.size());
   }
-  for (const auto& bytes : resend) Publish(*bytes);
+  for (const auto& bytes : resend) Resend(*bytes);
   for (auto& [id, r] : expired) Finish(id, std::move(r));
 }
 
@@ -280,6 +321,19 @@ void RewardClient::OnReply(const lcm::ReceiveBuffer* buffer, const std::string& 
     }
     Pending& p = it->second;
     const auto now = Clock::now();
+    // the round trip of the attempt this reply answers (its send time comes back echoed), so
+    // retried requests time the path too; a reply to an older attempt gives a larger sample
+    const double sample = static_cast<double>(NowMicros() - reply.request_send_utime);
+    if (reply.request_send_utime > 0 && sample >= 0 && sample < 3.6e9) {
+      if (!has_rtt_) {
+        srtt_us_ = sample;
+        rttvar_us_ = sample / 2;
+        has_rtt_ = true;
+      } else {
+        rttvar_us_ = 0.75 * rttvar_us_ + 0.25 * std::abs(srtt_us_ - sample);
+        srtt_us_ = 0.875 * srtt_us_ + 0.125 * sample;
+      }
+    }
     if (reply.status == Reply::STATUS_REJECTED_OVERLOADED) {
       // ride it out: back off and resend, within the deadline
       ++stats_.overloaded;

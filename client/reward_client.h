@@ -1,13 +1,12 @@
 #pragma once
 
-#include <lcm/lcm-cpp.hpp>
-
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <future>
+#include <lcm/lcm-cpp.hpp>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -40,8 +39,8 @@ const char* ScoreStatusName(ScoreStatus status);
 struct ScoreResult {
   ScoreStatus status = ScoreStatus::kOk;
   std::string error;
-  Vector omega;   ///< support score per row (kOk only)
-  Vector reward;  ///< reward per row (kOk only)
+  Vector omega;                ///< support score per row (kOk only)
+  Vector reward;               ///< reward per row (kOk only)
   int attempts = 0;            ///< sends, first included
   int overloaded_replies = 0;  ///< REJECTED_OVERLOADED answers ridden out
   double latency_us = 0;       ///< first send to the accepted reply (or to the failure)
@@ -64,8 +63,12 @@ struct ClientConfig {
   int max_in_flight = 8;
   /// Deadline of a request that does not give its own.
   std::chrono::milliseconds deadline{30000};
-  /// Resend a request with no reply after this long, then back off by `backoff` per attempt up
-  /// to max_retry_interval (an overloaded answer backs off the same way).
+  /// The first resend of a request with no reply waits the retransmission timeout: the smoothed
+  /// round trip plus four times its deviation (as TCP's RTO; every reply echoes its attempt's send
+  /// time), at least retry_interval and at most max_retry_interval; before any reply,
+  /// retry_interval.
+  /// Later resends back off by `backoff` per attempt up to max_retry_interval (an overloaded
+  /// answer backs off the same way).
   std::chrono::milliseconds retry_interval{250};
   double backoff = 2.0;
   std::chrono::milliseconds max_retry_interval{4000};
@@ -73,13 +76,14 @@ struct ClientConfig {
 
 /// Counters of one client (monotonic).
 struct ClientStats {
-  int64_t sent = 0;            ///< first sends
-  int64_t resent = 0;          ///< retries after a timeout or an overloaded answer
-  int64_t replies = 0;         ///< replies received on this client's channel
-  int64_t stale_replies = 0;   ///< for a request already finished (duplicate or late): discarded
+  int64_t sent = 0;               ///< first sends
+  int64_t resent = 0;             ///< retries after a timeout or an overloaded answer
+  int64_t replies = 0;            ///< replies received on this client's channel
+  int64_t stale_replies = 0;      ///< for a request already finished (duplicate or late): discarded
   int64_t malformed_replies = 0;  ///< undecodable, or rows not matching the request: discarded
   int64_t overloaded = 0;
   int64_t deadline_exceeded = 0;
+  double rto_ms = 0;  ///< the current retransmission timeout
 };
 
 /// A client of reward_server: scores batches of state-action rows, synchronously or
@@ -101,7 +105,8 @@ class RewardClient {
   explicit RewardClient(ClientConfig config = {});
   /// Uses given LCM instances (the same one twice for memq://): the client pumps reply_lcm on
   /// its own thread, so nothing else may call handle on it. The URLs in config are ignored.
-  RewardClient(std::shared_ptr<lcm::LCM> request_lcm, std::shared_ptr<lcm::LCM> reply_lcm, ClientConfig config);
+  RewardClient(std::shared_ptr<lcm::LCM> request_lcm, std::shared_ptr<lcm::LCM> reply_lcm,
+               ClientConfig config);
   /// Pending requests finish with kClosed.
   ~RewardClient();
   RewardClient(const RewardClient&) = delete;
@@ -144,6 +149,8 @@ class RewardClient {
   /// Removes a pending request and runs its callback with the result (outside the lock).
   void Finish(int64_t id, ScoreResult result);
   void Publish(const std::vector<uint8_t>& encoded);
+  /// Publishes a copy with send_utime restamped to now.
+  void Resend(const std::vector<uint8_t>& encoded);
   /// The next retry interval after `interval`: times backoff, capped, with +-20% jitter.
   std::chrono::milliseconds NextInterval(std::chrono::milliseconds interval);
   void Start();
@@ -160,6 +167,11 @@ class RewardClient {
   int64_t next_id_ = 1;
   ClientStats stats_;
   uint64_t jitter_state_ = 0;
+  /// round-trip estimate (microseconds) for the retransmission timeout; under mutex_
+  double srtt_us_ = 0, rttvar_us_ = 0;
+  bool has_rtt_ = false;
+  /// Under mutex_: the retransmission timeout now.
+  std::chrono::milliseconds Rto() const;
 };
 
 }  // namespace evb::client

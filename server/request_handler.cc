@@ -137,6 +137,7 @@ evblcm::reward_reply ErrorReply(const evblcm::reward_request& request, int8_t st
   Reply reply;
   reply.request_id = request.request_id;
   reply.client_id = request.client_id;
+  reply.request_send_utime = request.send_utime;
   reply.status = status;
   reply.error = error;
   reply.server_utime = 0;

@@ -11,7 +11,8 @@ namespace {
 using Reply = evblcm::reward_reply;
 
 int64_t NowMicros() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
 
@@ -36,7 +37,8 @@ RewardServer::RewardServer(lcm::LCM& request_lcm, lcm::LCM& reply_lcm, const Mod
       reply_lcm_(reply_lcm),
       models_(models),
       config_(std::move(config)),
-      batcher_(config_.batching, [this](Reply& reply, const Batcher::Item& item, int) { OnReply(reply, item); }) {
+      batcher_(config_.batching,
+               [this](Reply& reply, const Batcher::Item& item, int) { OnReply(reply, item); }) {
   if (config_.server_id.empty()) config_.server_id = DefaultServerId();
 }
 
@@ -63,7 +65,7 @@ void RewardServer::Start() {
 void RewardServer::Stop() {
   if (!running_.exchange(false)) return;
   if (dispatch_.joinable()) dispatch_.join();
-  batcher_.Stop();  // drain: every admitted request is answered
+  batcher_.Stop();                                      // drain: every admitted request is answered
   { std::lock_guard<std::mutex> lock(status_mutex_); }  // the status loop is waiting or will see running_
   status_cv_.notify_all();
   if (status_.joinable()) status_.join();
@@ -79,6 +81,7 @@ ServerCounters RewardServer::counters() const {
   c.rows = rows_;
   c.batches = batcher_.batches();
   c.rejected_overloaded = rejected_;
+  c.duplicate_requests = duplicates_;
   c.decode_errors = decode_errors_;
   c.client_id_errors = client_id_errors_;
   c.bad_request = bad_request_;
@@ -113,6 +116,7 @@ evblcm::server_status RewardServer::Status(bool stopping) const {
   s.rows = c.rows;
   s.batches = c.batches;
   s.rejected_overloaded = c.rejected_overloaded;
+  s.duplicate_requests = c.duplicate_requests;
   s.decode_errors = c.decode_errors;
   s.client_id_errors = c.client_id_errors;
   s.bad_request = c.bad_request;
@@ -160,7 +164,14 @@ void RewardServer::PublishReply(Reply& reply) {
 }
 
 void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
-  // runs on a batcher worker: count, publish, release the admission slot
+  // runs on a batcher worker. The admission slot and the request id are released before the
+  // reply goes out: a retry that arrives after the reply is scored again (the reply may be lost)
+  {
+    std::lock_guard<std::mutex> lock(ids_mutex_);
+    in_flight_ids_.erase({item.request.client_id, item.request.request_id});
+  }
+  queued_rows_ -= item.request.rows;
+  in_flight_.fetch_sub(1);
   try {
     if (reply.status == Reply::STATUS_OK) {
       ++replies_ok_;
@@ -173,11 +184,17 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
   } catch (const std::exception& e) {
     LogError("internal", ++internal_errors_, e.what());
   }
-  queued_rows_ -= item.request.rows;
-  in_flight_.fetch_sub(1);
 }
 
 void RewardServer::Admit(evblcm::reward_request request, std::shared_ptr<const RewardModel> model) {
+  // a client's retry of a request still queued or scoring: it will be answered once
+  {
+    std::lock_guard<std::mutex> lock(ids_mutex_);
+    if (!in_flight_ids_.insert({request.client_id, request.request_id}).second) {
+      ++duplicates_;
+      return;
+    }
+  }
   // bounded admission: over either cap, answer at once instead of queueing without bound
   const int rows = request.rows;
   const bool over_requests = in_flight_.fetch_add(1) >= config_.max_in_flight;
@@ -185,12 +202,17 @@ void RewardServer::Admit(evblcm::reward_request request, std::shared_ptr<const R
   if (over_requests || over_rows) {
     in_flight_.fetch_sub(1);
     queued_rows_ -= rows;
+    {
+      std::lock_guard<std::mutex> lock(ids_mutex_);
+      in_flight_ids_.erase({request.client_id, request.request_id});
+    }
     ++rejected_;
-    Reply reply = ErrorReply(request, Reply::STATUS_REJECTED_OVERLOADED,
-                             over_requests ? "server has " + std::to_string(config_.max_in_flight) +
-                                                 " requests in flight; retry later"
-                                           : "server has its cap of " + std::to_string(config_.max_queued_rows) +
-                                                 " rows queued; retry later");
+    Reply reply = ErrorReply(
+        request, Reply::STATUS_REJECTED_OVERLOADED,
+        over_requests
+            ? "server has " + std::to_string(config_.max_in_flight) + " requests in flight; retry later"
+            : "server has its cap of " + std::to_string(config_.max_queued_rows) +
+                  " rows queued; retry later");
     PublishReply(reply);
     return;
   }
@@ -220,7 +242,8 @@ void RewardServer::OnRequest(const lcm::ReceiveBuffer* buffer, const std::string
       std::atomic<int64_t>& counter = v.status == Reply::STATUS_UNKNOWN_MODEL ? unknown_model_
                                       : v.status == Reply::STATUS_TOO_LARGE   ? too_large_
                                                                               : bad_request_;
-      LogError(kind, ++counter, request->client_id + " request " + std::to_string(request->request_id) + ": " + v.error);
+      LogError(kind, ++counter,
+               request->client_id + " request " + std::to_string(request->request_id) + ": " + v.error);
       Reply reply = ErrorReply(*request, v.status, v.error);
       PublishReply(reply);
       return;

@@ -1,11 +1,11 @@
 #pragma once
 
-#include <lcm/lcm-cpp.hpp>
-
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <lcm/lcm-cpp.hpp>
 #include <mutex>
+#include <set>
 #include <string>
 #include <thread>
 
@@ -44,8 +44,9 @@ struct ServerCounters {
   int64_t rows = 0;  ///< rows scored
   int64_t batches = 0;
   int64_t rejected_overloaded = 0;
-  int64_t decode_errors = 0;     ///< undecodable: nobody to answer
-  int64_t client_id_errors = 0;  ///< unusable client id: nobody to answer
+  int64_t duplicate_requests = 0;  ///< retries of a request still in flight: ignored
+  int64_t decode_errors = 0;       ///< undecodable: nobody to answer
+  int64_t client_id_errors = 0;    ///< unusable client id: nobody to answer
   int64_t bad_request = 0;
   int64_t unknown_model = 0;
   int64_t too_large = 0;
@@ -102,10 +103,12 @@ class RewardServer {
   std::condition_variable status_cv_;
   int64_t start_utime_ = 0;
   std::atomic<int> in_flight_{0};
+  std::mutex ids_mutex_;
+  std::set<std::pair<std::string, int64_t>> in_flight_ids_;  ///< (client_id, request_id) admitted
   std::atomic<int64_t> queued_rows_{0};
-  std::atomic<int64_t> requests_{0}, replies_ok_{0}, rows_{0}, rejected_{0}, decode_errors_{0},
-      client_id_errors_{0}, bad_request_{0}, unknown_model_{0}, too_large_{0}, internal_errors_{0},
-      publish_errors_{0};
+  std::atomic<int64_t> requests_{0}, replies_ok_{0}, rows_{0}, rejected_{0}, duplicates_{0},
+      decode_errors_{0}, client_id_errors_{0}, bad_request_{0}, unknown_model_{0}, too_large_{0},
+      internal_errors_{0}, publish_errors_{0};
 };
 
 }  // namespace evb::server

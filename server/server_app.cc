@@ -128,6 +128,7 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     const ServerCounters c = server.counters();
     err << "reward_server: event=stop requests=" << c.requests << " replies_ok=" << c.replies_ok << " rows=" << c.rows
         << " batches=" << c.batches << " rejected_overloaded=" << c.rejected_overloaded
+        << " duplicate_requests=" << c.duplicate_requests
         << " decode_errors=" << c.decode_errors << " client_id_errors=" << c.client_id_errors
         << " bad_request=" << c.bad_request << " unknown_model=" << c.unknown_model << " too_large=" << c.too_large
         << " internal_errors=" << c.internal_errors << " publish_errors=" << c.publish_errors << std::endl;

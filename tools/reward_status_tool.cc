@@ -48,6 +48,7 @@ std::string Json(const evblcm::server_status& s) {
                                                       {"rows", s.rows},
                                                       {"batches", s.batches},
                                                       {"rejected_overloaded", s.rejected_overloaded},
+                                                      {"duplicate_requests", s.duplicate_requests},
                                                       {"decode_errors", s.decode_errors},
                                                       {"client_id_errors", s.client_id_errors},
                                                       {"bad_request", s.bad_request},
@@ -73,10 +74,10 @@ std::string Text(const evblcm::server_status& s) {
       << ", tau " << m.tau << ", power " << m.power << ", loaded " << m.loads << "x\n";
   t << "  requests " << s.requests << ", ok " << s.replies_ok << ", rows " << s.rows << ", batches "
     << s.batches << " (mean " << s.mean_batch_rows << " rows)\n";
-  t << "  rejected_overloaded " << s.rejected_overloaded << "; errors: decode " << s.decode_errors
-    << ", client_id " << s.client_id_errors << ", bad_request " << s.bad_request << ", unknown_model "
-    << s.unknown_model << ", too_large " << s.too_large << ", internal " << s.internal_errors << ", publish "
-    << s.publish_errors << "\n";
+  t << "  rejected_overloaded " << s.rejected_overloaded << ", duplicate_requests " << s.duplicate_requests
+    << "; errors: decode " << s.decode_errors << ", client_id " << s.client_id_errors << ", bad_request "
+    << s.bad_request << ", unknown_model " << s.unknown_model << ", too_large " << s.too_large
+    << ", internal " << s.internal_errors << ", publish " << s.publish_errors << "\n";
   t << "  queue " << s.queue_depth << ", in flight " << s.in_flight << " / " << s.max_in_flight << "\n";
   t << "  latency over the last " << s.latency_window << " ok replies: p50 " << s.latency_p50_us * 1e-3
     << " ms, p90 " << s.latency_p90_us * 1e-3 << " ms, p99 " << s.latency_p99_us * 1e-3 << " ms, max "

@@ -20,13 +20,14 @@ using Reply = evblcm::reward_reply;
 using Request = evblcm::reward_request;
 
 // what the fake server does with one arrival of a request (attempt counts from 1)
-enum class Act { kReply, kDrop, kReplyTwice, kOverloaded, kWrongRows, kBadRequest };
+enum class Act { kReply, kDrop, kReplyTwice, kOverloaded, kWrongRows, kBadRequest, kReplyAfter60ms };
 
 // omega = row sum, reward = the row's first observation: a result proves which rows it scored
 Reply Answer(const Request& r) {
   Reply reply;
   reply.request_id = r.request_id;
   reply.client_id = r.client_id;
+  reply.request_send_utime = r.send_utime;
   reply.status = Reply::STATUS_OK;
   reply.server_utime = 0;
   reply.queue_us = 1;
@@ -60,7 +61,7 @@ class FakeServer {
       case Act::kDrop: return;
       case Act::kReplyTwice: Publish(reply); break;
       case Act::kOverloaded:
-        reply = Reply{reply.request_id, reply.client_id, Reply::STATUS_REJECTED_OVERLOADED, "busy", 0, 0, 0, 0, {}, {}};
+        reply = Reply{reply.request_id, reply.client_id, r->send_utime, Reply::STATUS_REJECTED_OVERLOADED, "busy", 0, 0, 0, 0, {}, {}};
         break;
       case Act::kWrongRows:
         reply.rows -= 1;
@@ -68,11 +69,21 @@ class FakeServer {
         reply.reward.pop_back();
         break;
       case Act::kBadRequest:
-        reply = Reply{reply.request_id, reply.client_id, Reply::STATUS_BAD_REQUEST, "no good", 0, 0, 0, 0, {}, {}};
+        reply = Reply{reply.request_id, reply.client_id, r->send_utime, Reply::STATUS_BAD_REQUEST, "no good", 0, 0, 0, 0, {}, {}};
         break;
+      case Act::kReplyAfter60ms:
+        // from another thread, as a busy server would
+        delayed_.emplace_back([this, reply] {
+          std::this_thread::sleep_for(std::chrono::milliseconds(60));
+          Publish(reply);
+        });
+        return;
       case Act::kReply: break;
     }
     Publish(reply);
+  }
+  ~FakeServer() {
+    for (auto& t : delayed_) t.join();
   }
   int arrivals(int64_t id) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -85,16 +96,17 @@ class FakeServer {
   Script script_;
   std::mutex mutex_;
   std::map<int64_t, int> arrivals_;
+  std::vector<std::thread> delayed_;
 };
 
 class RewardClientTest : public ::testing::Test {
  protected:
-  std::unique_ptr<RewardClient> MakeClient(FakeServer::Script script, int max_in_flight = 8) {
+  std::unique_ptr<RewardClient> MakeClient(FakeServer::Script script, int max_in_flight = 8, int max_retry_ms = 40) {
     fake_ = std::make_unique<FakeServer>(*lcm_, std::move(script));
     ClientConfig config;
     config.client_id = "test-client";
     config.retry_interval = std::chrono::milliseconds(10);
-    config.max_retry_interval = std::chrono::milliseconds(40);
+    config.max_retry_interval = std::chrono::milliseconds(max_retry_ms);
     config.deadline = std::chrono::milliseconds(3000);
     config.max_in_flight = max_in_flight;
     return std::make_unique<RewardClient>(lcm_, lcm_, config);
@@ -175,6 +187,22 @@ TEST_F(RewardClientTest, MismatchedRepliesAreNeverHandedOut) {
   const ScoreResult r = dut->Score("m", obs, act);
   ExpectScoresOf(r, 4, 6);
   EXPECT_EQ(dut->stats().malformed_replies, 1);
+}
+
+TEST_F(RewardClientTest, RetransmissionTimeoutLearnsASlowServer) {
+  // every reply takes 60 ms; the first request is resent (10 ms floor) before its reply arrives,
+  // after which the timeout covers the round trip and later requests go out once
+  auto dut = MakeClient([](int64_t, int) { return Act::kReplyAfter60ms; }, 8, 1000);
+  const auto [obs, act] = Rows(9, 2);
+  const ScoreResult first = dut->Score("m", obs, act);
+  ExpectScoresOf(first, 9, 2);
+  EXPECT_GT(first.attempts, 1);
+  EXPECT_GE(dut->stats().rto_ms, 60.0);
+  for (int k = 0; k < 3; ++k) {
+    const ScoreResult r = dut->Score("m", obs, act);
+    ExpectScoresOf(r, 9, 2);
+    EXPECT_EQ(r.attempts, 1) << "request " << k << ", rto " << dut->stats().rto_ms << " ms";
+  }
 }
 
 TEST_F(RewardClientTest, ServerErrorsAreTypedResults) {

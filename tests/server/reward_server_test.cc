@@ -210,6 +210,26 @@ TEST_F(RewardServerTest, StatusReportsModelsCountersAndLatency) {
   EXPECT_DOUBLE_EQ(last.mean_batch_rows, 500.0 / static_cast<double>(last.batches));
 }
 
+TEST_F(RewardServerTest, ARetryOfARequestStillInFlightIsAnsweredOnce) {
+  ServerConfig config;
+  config.batching.max_queue_delay_us = 300'000;  // the first copy waits in the queue
+  RewardServer dut(lcm_, lcm_, models_, config);
+  dut.Start();
+  const auto r = Request(7, 0, 10);
+  lcm_.publish("EVB_REWARD_REQUEST", &r);
+  lcm_.publish("EVB_REWARD_REQUEST", &r);
+  ASSERT_TRUE(collector_.WaitFor(1));
+  // once answered, the same id is scored again (its reply may have been lost)
+  for (int spin = 0; spin < 200 && dut.counters().replies_ok < 1; ++spin)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  lcm_.publish("EVB_REWARD_REQUEST", &r);
+  for (int spin = 0; spin < 400 && dut.counters().replies_ok < 2; ++spin)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  dut.Stop();
+  EXPECT_EQ(dut.counters().duplicate_requests, 1);
+  EXPECT_EQ(dut.counters().replies_ok, 2);
+}
+
 TEST_F(RewardServerTest, QueuedRowsAreBoundedToo) {
   ServerConfig config;
   config.max_in_flight = 1000;
