@@ -1,5 +1,6 @@
 #include "core/estimator.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -89,19 +90,21 @@ void SupportEstimator::Score(RowsRef rows, Eigen::Ref<Vector> omega) const {
   EVB_THROW_UNLESS(omega.size() == rows.rows(), "omega has " << omega.size() << " entries for "
                                                              << rows.rows() << " rows");
   // blocks in parallel: each block is its own GEMM, writing a disjoint slice of omega. A
-  // partial block is padded to the full block size, so every row goes through kernels of one
-  // shape: a row's score is bit-identical whatever rows share its batch (the server coalesces
-  // requests freely and reward_client must return exactly what reward_score does)
+  // partial block is padded (with copies of its first row) to a multiple of the tile size, so
+  // every row goes through kernels of the same shapes: a row's score is bit-identical whatever
+  // rows share its batch (the server coalesces requests freely and reward_client must return
+  // exactly what reward_score does)
   const Eigen::Index block = block_rows();
   ForEachBlock(rows.rows(), block, [&](Eigen::Index begin, Eigen::Index len) {
-    if (len == block) {
+    const Eigen::Index padded_len = std::min(block, (len + kScoreTileRows - 1) / kScoreTileRows * kScoreTileRows);
+    if (len == padded_len) {
       ScoreBlock(rows.middleRows(begin, len), omega.segment(begin, len));
       return;
     }
-    RowMatrix padded(block, rows.cols());
+    RowMatrix padded(padded_len, rows.cols());
     padded.topRows(len) = rows.middleRows(begin, len);
-    padded.bottomRows(block - len).rowwise() = rows.row(begin);
-    Vector padded_omega(block);
+    padded.bottomRows(padded_len - len).rowwise() = rows.row(begin);
+    Vector padded_omega(padded_len);
     ScoreBlock(padded, padded_omega);
     omega.segment(begin, len) = padded_omega.head(len);
   });

@@ -49,6 +49,15 @@ class EstimatorOptions {
   mutable std::set<std::string> used_;
 };
 
+/// Rows per scoring block. Blocks are scored in kernels of fixed shapes, so a row's score never
+/// depends on the rows batched with it: a full block has kScoreBlockRows rows, and a partial one
+/// is padded to a multiple of kScoreTileRows. Both are multiples of every GEMM register tile
+/// height Eigen uses for doubles (4, 8, 12, 16, 24 rows): rows that fall in a kernel's remainder
+/// are summed in another order, which changed the last bits at 256
+/// (tests/core/row_independence_test.cc).
+inline constexpr Eigen::Index kScoreBlockRows = 240;
+inline constexpr Eigen::Index kScoreTileRows = 48;
+
 /// The one interface behind which every support estimator of the paper sits.
 ///
 /// An estimator is fitted once on expert rows and maps any row x to a support score
@@ -57,12 +66,6 @@ class EstimatorOptions {
 ///
 /// Threading: Fit, Load are not thread-safe. Score and everything const are safe for any number
 /// of concurrent callers on a fitted estimator (the server scores on TBB workers).
-/// Rows per scoring block. Every block is scored at this size (a partial block is padded), so
-/// a row's score never depends on the rows batched with it. A multiple of every GEMM register
-/// tile height Eigen uses for doubles (4, 8, 12, 16, 24 rows): rows that fall in a kernel's
-/// remainder are summed in another order, which changed the last bits at 256.
-inline constexpr Eigen::Index kScoreBlockRows = 240;
-
 class SupportEstimator {
  public:
   virtual ~SupportEstimator() = default;

@@ -14,17 +14,18 @@ namespace {
 struct Case {
   const char* kind;
   std::vector<std::pair<const char*, const char*>> options;
+  const char* env = "Hopper";
 };
 
 void PrintTo(const Case& c, std::ostream* os) {
-  *os << c.kind;
+  *os << c.kind << " on " << c.env;
   for (const auto& [k, v] : c.options) *os << " --" << k << " " << v;
 }
 
 class RowIndependenceTest : public ::testing::TestWithParam<Case> {};
 
 TEST_P(RowIndependenceTest, ScoresAreBitIdenticalForAnySplit) {
-  const auto e = testing_support::LoadExpert("Hopper", 1000);
+  const auto e = testing_support::LoadExpert(GetParam().env, 1000);
   EstimatorOptions options;
   for (const auto& [k, v] : GetParam().options) options.Set(k, v);
   const RowMatrix rows = ConcatRows(e.obs, e.act);
@@ -58,7 +59,8 @@ INSTANTIATE_TEST_SUITE_P(
     AllEstimators, RowIndependenceTest,
     ::testing::Values(Case{"evb", {{"features", "64"}}}, Case{"evb", {{"basis", "paper-linear"}}},
                       Case{"ij", {{"trees", "20"}}}, Case{"ntk", {}}, Case{"ntk", {{"inducing", "100"}}},
-                      Case{"kde", {}}, Case{"red", {{"epochs", "2"}}}),
+                      Case{"kde", {}}, Case{"red", {{"epochs", "2"}}},
+                      Case{"evb", {{"features", "64"}}, "HalfCheetah"}, Case{"ij", {{"trees", "20"}}, "Walker2d"}),
     [](const ::testing::TestParamInfo<Case>& p) { return std::string(p.param.kind) + std::to_string(p.index); });
 
 }  // namespace
