@@ -26,6 +26,7 @@ def main():
     ap.add_argument("--seconds", type=float, required=True)
     ap.add_argument("--estimator", required=True)
     ap.add_argument("--cpus", type=int, required=True)
+    ap.add_argument("--load", required=True, help="1-minute load average before and after the runs")
     a = ap.parse_args()
 
     lines = []
@@ -41,7 +42,7 @@ def main():
             "latency_p50_ms": float(np.percentile(lat, 50)), "latency_p99_ms": float(np.percentile(lat, 99)),
             "latency_max_ms": float(lat.max()),
             "retries": int(sum(r["retries"] for r in runs)), "failures": int(sum(r["failures"] for r in runs)),
-            "cpus": a.cpus,
+            "cpus": a.cpus, "loadavg_before_after": [float(x) for x in a.load.split()],
         })
     atomic_write(os.path.join(a.out, "throughput.jsonl"), "".join(json.dumps(l) + "\n" for l in lines))
 
@@ -52,6 +53,11 @@ def main():
         rows.append("| %s | %d | %s | %.3g | %.2f | %.2f | %.1f | %d |" % (
             l["mode"], l["batch_rows"], l["clients"] if l["mode"] == "server" else "- (1 thread)",
             l["rows_per_s"], l["latency_p50_ms"], l["latency_p99_ms"], l["latency_max_ms"], l["retries"]))
+    before, after = a.load.split()
+    rows.append("")
+    rows.append("%d CPUs; 1-minute load average %s before the runs, %s after (the runs themselves add "
+                "up to about %d); %.0f s per configuration." % (a.cpus, before, after, 1 + max(l["clients"] for l in lines),
+                                                              a.seconds))
     table = "\n".join(rows)
     doc = open(a.doc).read()
     pat = re.compile(r"(<!-- throughput:begin -->\n).*?(<!-- throughput:end -->)", re.S)

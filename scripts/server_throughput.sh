@@ -39,6 +39,7 @@ url="udpm://239.255.76.67:$((21000 + $$ % 4000 * 2))?ttl=0&recv_buf_size=4194304
 server_pid=$!
 "$build/tools/reward_status" --lcm-url "$url" --timeout-ms 10000 > /dev/null
 
+load_before=$(cut -d' ' -f1 /proc/loadavg)
 runs=$work/runs.txt
 : > "$runs"
 for b in $batches; do
@@ -65,4 +66,5 @@ wait $server_pid
 grep "event=stop" "$work/server.log" >&2 || true
 
 /usr/bin/python3 "$root/scripts/server_throughput.py" --runs "$runs" --work "$work" --out "$out" \
-  --doc "$root/docs/server.md" --seconds "$seconds" --estimator "$estimator" --cpus "$(nproc)"
+  --doc "$root/docs/server.md" --seconds "$seconds" --estimator "$estimator" --cpus "$(nproc)" \
+  --load "$load_before $(cut -d' ' -f1 /proc/loadavg)"
