@@ -142,13 +142,14 @@ class RewardServerUdpTest : public ::testing::Test {
     return s.str();
   }
 
+  void ExpectExactOutputsOf(int c) {
+    const RowMatrix got = ReadNpy(Path("out", c));
+    ASSERT_EQ(got.rows(), 1000);
+    for (Eigen::Index i = 0; i < got.rows(); ++i)
+      for (int j = 0; j < 2; ++j) ASSERT_EQ(got(i, j), expected_[c](i, j)) << "client " << c << " row " << i;
+  }
   void ExpectExactOutputs() {
-    for (int c = 0; c < kClients; ++c) {
-      const RowMatrix got = ReadNpy(Path("out", c));
-      ASSERT_EQ(got.rows(), 1000);
-      for (Eigen::Index i = 0; i < got.rows(); ++i)
-        for (int j = 0; j < 2; ++j) ASSERT_EQ(got(i, j), expected_[c](i, j)) << "client " << c << " row " << i;
-    }
+    for (int c = 0; c < kClients; ++c) ExpectExactOutputsOf(c);
   }
 
   static constexpr int kClients = 3;
@@ -264,8 +265,43 @@ TEST_F(RewardServerUdpTest, GarbageOnTheServersPortDoesNotStopIt) {
   ASSERT_TRUE(server->running()) << Log(*server);
   auto client = StartClient(0, 500);
   ASSERT_EQ(client->Wait(60s), 0) << Log(*client);
-  const RowMatrix got = ReadNpy(Path("out", 0));
-  for (Eigen::Index i = 0; i < got.rows(); ++i) ASSERT_EQ(got(i, 1), expected_[0](i, 1)) << "row " << i;
+  ExpectExactOutputsOf(0);
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
+TEST_F(RewardServerUdpTest, SighupReloadsAndKeepsTheOldModelOnABadFile) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log");
+  evblcm::server_status first;
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s, &first)) << Log(*server);
+  const double old_tau = first.models[0].tau;
+  // a corrupt file: the reload fails, the old model keeps serving
+  const std::string good = model_path_ + ".good";
+  ASSERT_EQ(std::rename(model_path_.c_str(), good.c_str()), 0);
+  { std::ofstream(model_path_) << "not a model"; }
+  server->Signal(SIGHUP);
+  for (int spin = 0; spin < 400 && Log(*server).find("event=reload") == std::string::npos; ++spin)
+    std::this_thread::sleep_for(5ms);
+  EXPECT_NE(Log(*server).find("kept its previous version"), std::string::npos) << Log(*server);
+  auto client = StartClient(0, 500);
+  ASSERT_EQ(client->Wait(60s), 0) << Log(*client);
+  ExpectExactOutputsOf(0);
+  // a new valid model with another tau: reloaded, counted
+  const auto e = testing_support::LoadExpert("Hopper", 1000);
+  FitConfig fit;
+  fit.traj_len = 500;
+  fit.options.Set("features", "64");
+  fit.tau_rule = TauRule::kFixed;
+  fit.tau = 2 * old_tau;
+  SaveModel(model_path_, FitRewardModel(e.obs, e.act, fit));
+  server->Signal(SIGHUP);
+  evblcm::server_status reloaded;
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1 && s.models[0].loads == 2; }, 10s,
+                             &reloaded))
+      << Log(*server);
+  EXPECT_DOUBLE_EQ(reloaded.models[0].tau, 2 * old_tau);
+  ASSERT_TRUE(server->running());
   server->Signal(SIGTERM);
   EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
 }
