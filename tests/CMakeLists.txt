@@ -67,3 +67,5 @@ add_dependencies(reward_server_udp_test reward_server reward_client)
 
 evb_add_test(experts_test experts/expert_tools_test.cc)
 target_link_libraries(experts_test PRIVATE evb::experts)
+evb_add_test(endpoints_test protocol/endpoints_test.cc)
+target_link_libraries(endpoints_test PRIVATE evb::protocol)

@@ -2,7 +2,6 @@
 // their error reply, garbage and other types on the request channel do not stop it.
 #include "server/reward_server.h"
 #include "server/server_app.h"
-#include "protocol/endpoints.h"
 
 #include <unistd.h>
 
@@ -325,14 +324,6 @@ int RunServer(std::vector<std::string> args, std::string* err_text) {
   const int code = RunRewardServer(static_cast<int>(argv.size()), argv.data(), out, err);
   *err_text = err.str();
   return code;
-}
-
-TEST(RewardServerAppTest, RepliesGoToTheNextPort) {
-  EXPECT_EQ(protocol::ReplyUrlFor("udpm://239.255.76.67:7667?ttl=0"), "udpm://239.255.76.67:7668?ttl=0");
-  EXPECT_EQ(protocol::ReplyUrlFor("udpm://239.255.76.67:17000"), "udpm://239.255.76.67:17001");
-  EXPECT_EQ(protocol::ReplyUrlFor("memq://"), "memq://");
-  EXPECT_THROW(protocol::ReplyUrlFor("udpm://239.255.76.67"), InputError);
-  EXPECT_THROW(protocol::ReplyUrlFor("udpm://239.255.76.67:x?ttl=0"), InputError);
 }
 
 TEST(RewardServerAppTest, FailsFastOnBadStartupInput) {
