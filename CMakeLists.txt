@@ -46,3 +46,7 @@ if(EVB_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+if(EVB_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

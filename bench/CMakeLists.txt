@@ -1,0 +1,12 @@
+# Benchmarks (issue 6): Google Benchmark programs, each also a ctest smoke test on tiny inputs.
+find_package(benchmark REQUIRED)
+
+add_executable(kernels_bench kernels_bench.cc)
+target_link_libraries(kernels_bench PRIVATE evb::core evb::io benchmark::benchmark TBB::tbb)
+target_compile_definitions(kernels_bench PRIVATE EVB_BENCH_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+evb_set_warnings(kernels_bench)
+
+if(EVB_BUILD_TESTS)
+  add_test(NAME kernels_bench_smoke COMMAND kernels_bench --smoke --benchmark_min_time=0.001)
+  set_tests_properties(kernels_bench_smoke PROPERTIES LABELS bench TIMEOUT 300)
+endif()

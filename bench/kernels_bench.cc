@@ -1,0 +1,218 @@
+// Kernel benchmarks (issue 6, part 1-2): the scoring rate of every estimator and its main
+// options over batch sizes and thread counts; beside it, a dense GEMM of the EVB kernel's main
+// product at the same shapes and threads (the machine's limit for those flops); and fitting time
+// against the number of expert rows. Rows per second are items_per_second.
+//
+//   build/bench/kernels_bench [--smoke] [google benchmark flags]
+//
+// --smoke registers one tiny case per benchmark (ctest runs it that way).
+#include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/fit.h"
+#include "core/parallel_blocks.h"
+#include "core/registry.h"
+#include "io/npy.h"
+
+namespace evb {
+namespace {
+
+bool g_smoke = false;
+
+std::string DataDir() {
+  const char* env = std::getenv("EVB_DATA_DIR");
+  return env && *env ? env : EVB_BENCH_DATA_DIR;
+}
+
+// the bundled Hopper demonstrations, [obs, act]
+const RowMatrix& ExpertRows() {
+  static const RowMatrix rows = ConcatRows(ReadNpy(DataDir() + "/Hopper-v2.observations.npy"),
+                                           ReadNpy(DataDir() + "/Hopper-v2.actions.npy"));
+  return rows;
+}
+constexpr int kObsDim = 11;
+
+// n rows resampled from the expert rows with Gaussian noise (0.1 per standardised unit)
+RowMatrix Resampled(Eigen::Index n, uint64_t seed) {
+  const RowMatrix& e = ExpertRows();
+  const Eigen::RowVectorXd sd =
+      ((e.rowwise() - e.colwise().mean()).array().square().colwise().mean()).sqrt().matrix();
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  RowMatrix out(n, e.cols());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    out.row(i) = e.row(static_cast<Eigen::Index>(rng() % static_cast<uint64_t>(e.rows())));
+    for (Eigen::Index j = 0; j < e.cols(); ++j) out(i, j) += noise(rng) * sd[j];
+  }
+  return out;
+}
+
+struct Variant {
+  std::string name;  // BM_Score_<name>
+  std::string kind;
+  std::vector<std::pair<std::string, std::string>> options;
+  int max_fit_rows;  // fitting cost grows fast for some (exact NTK: N^3)
+};
+
+const std::vector<Variant>& Variants() {
+  static const std::vector<Variant> v = {
+      {"Evb_Rff256", "evb", {}, 100000},
+      {"Evb_Rff1024", "evb", {{"features", "1024"}}, 100000},
+      {"Evb_Poly2", "evb", {{"basis", "poly2"}}, 100000},
+      {"Evb_PaperLinear", "evb", {{"basis", "paper-linear"}}, 100000},
+      {"Ij_Trees100", "ij", {}, 64000},
+      {"Ntk_Exact", "ntk", {}, 4000},
+      {"Ntk_Inducing500", "ntk", {{"inducing", "500"}}, 64000},
+      {"Kde_Cv", "kde", {}, 16000},
+      {"Kde_Pca5", "kde", {{"pca", "5"}}, 16000},
+      {"Red", "red", {}, 16000},
+  };
+  return v;
+}
+
+EstimatorOptions OptionsOf(const Variant& v) {
+  EstimatorOptions o;
+  for (const auto& [k, val] : v.options) o.Set(k, val);
+  if (g_smoke && v.kind == "red") o.Set("epochs", "1");
+  return o;
+}
+
+// fitted once per variant on the expert rows (2000 in smoke mode)
+const RewardModel& Fitted(const Variant& v) {
+  static std::mutex mutex;
+  static std::map<std::string, std::unique_ptr<RewardModel>> cache;
+  std::lock_guard<std::mutex> lock(mutex);
+  auto& slot = cache[v.name];
+  if (!slot) {
+    const RowMatrix& e = ExpertRows();
+    const RowMatrix rows = g_smoke ? RowMatrix(e.topRows(2000)) : e;
+    slot = std::make_unique<RewardModel>(FitSupportOnly(rows, kObsDim, v.kind, OptionsOf(v), 1));
+  }
+  return *slot;
+}
+
+int Threads(const benchmark::State& state) {
+  return state.range(1) > 0 ? static_cast<int>(state.range(1)) : tbb::info::default_concurrency();
+}
+
+void BM_Score(benchmark::State& state, const Variant& v) {
+  const RewardModel* fitted = nullptr;
+  try {
+    fitted = &Fitted(v);
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return;
+  }
+  const RewardModel& model = *fitted;
+  const int threads = Threads(state);
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
+  const RowMatrix q = Resampled(state.range(0), 7);
+  Vector omega, reward;
+  for (auto _ : state) {
+    model.Score(q, &omega, &reward);
+    benchmark::DoNotOptimize(omega.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+  state.counters["threads"] = threads;
+}
+
+// the EVB rff kernel's main product, z = xi A^T with xi (batch x p) and A (p x p), blocked as
+// the kernel blocks it (240-row blocks on TBB): the same flops without the basis and the norms
+void BM_Gemm_EvbShape(benchmark::State& state) {
+  const Eigen::Index p = state.range(2) + 1;  // rff features + the constant
+  const int threads = Threads(state);
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
+  const Eigen::Index n = state.range(0);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g;
+  RowMatrix xi(n, p);
+  for (Eigen::Index i = 0; i < xi.size(); ++i) xi.data()[i] = g(rng);
+  Matrix a(p, p);
+  for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = g(rng);
+  RowMatrix z(n, p);
+  for (auto _ : state) {
+    ForEachBlock(n, kScoreBlockRows, [&](Eigen::Index begin, Eigen::Index len) {
+      z.middleRows(begin, len).noalias() = xi.middleRows(begin, len) * a.transpose();
+    });
+    benchmark::DoNotOptimize(z.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+  state.counters["threads"] = threads;
+  state.counters["flops"] = benchmark::Counter(
+      2.0 * static_cast<double>(n) * static_cast<double>(p * p) * static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate);
+}
+
+void BM_Fit(benchmark::State& state, const Variant& v) {
+  const RowMatrix rows = Resampled(state.range(0), 11);
+  for (auto _ : state) {
+    try {
+      RewardModel m = FitSupportOnly(rows, kObsDim, v.kind, OptionsOf(v), 1);
+      benchmark::DoNotOptimize(&m);
+    } catch (const std::exception& e) {
+      state.SkipWithError(e.what());
+      break;
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+
+void Register() {
+  const std::vector<int64_t> batches =
+      g_smoke ? std::vector<int64_t>{16} : std::vector<int64_t>{1, 16, 256, 4096, 65536};
+  const std::vector<int64_t> threads =
+      g_smoke ? std::vector<int64_t>{1} : std::vector<int64_t>{1, 0};  // 0: all
+  for (const Variant& v : Variants()) {
+    auto* b = benchmark::RegisterBenchmark(("BM_Score_" + v.name).c_str(), BM_Score, v);
+    for (int64_t n : batches)
+      for (int64_t t : threads) b->Args({n, t});
+    b->ArgNames({"rows", "threads"})->UseRealTime()->Unit(benchmark::kMicrosecond);
+  }
+  for (int64_t features : {256, 1024}) {
+    auto* b = benchmark::RegisterBenchmark(("BM_Gemm_EvbShape" + std::to_string(features)).c_str(),
+                                           BM_Gemm_EvbShape);
+    for (int64_t n : batches)
+      for (int64_t t : threads) b->Args({n, t, features});
+    b->ArgNames({"rows", "threads", "features"})->UseRealTime()->Unit(benchmark::kMicrosecond);
+  }
+  for (const Variant& v : Variants()) {
+    auto* b = benchmark::RegisterBenchmark(("BM_Fit_" + v.name).c_str(), BM_Fit, v);
+    for (int64_t n : {2000, 4000, 16000, 64000, 100000})
+      if (n <= v.max_fit_rows && !g_smoke) b->Arg(n);
+    if (g_smoke) b->Arg(2000);
+    b->ArgNames({"rows"})->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(g_smoke ? 1 : 3);
+  }
+}
+
+}  // namespace
+}  // namespace evb
+
+int main(int argc, char** argv) {
+  // --smoke is ours; everything else goes to Google Benchmark
+  std::vector<char*> args;
+  for (int i = 0; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--smoke") == 0)
+      evb::g_smoke = true;
+    else
+      args.push_back(argv[i]);
+  }
+  int n = static_cast<int>(args.size());
+  evb::Register();
+  benchmark::Initialize(&n, args.data());
+  if (benchmark::ReportUnrecognizedArguments(n, args.data())) return 2;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
