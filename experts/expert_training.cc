@@ -132,6 +132,7 @@ std::string ResultJson(const ExpertSettings& s, const ExpertResult& r) {
       .Add("learning_rate", s.learning_rate)
       .AddRaw("anneal", s.anneal ? "true" : "false")
       .Add("reward_scale", s.reward_scale)
+      .Add("init_log_std", s.init_log_std)
       .Add("iterations", static_cast<long long>(r.iterations))
       .Add("steps", static_cast<long long>(r.steps))
       .Add("episodes", static_cast<long long>(r.episodes))
@@ -160,6 +161,8 @@ std::string ExpertSettings::Describe() const {
   for (int h : hidden) s << ' ' << h;
   s << "\nbatch " << batch << "\nlearning_rate " << learning_rate << "\nanneal " << (anneal ? 1 : 0)
     << "\nreward_scale " << reward_scale << "\n";
+  // written only when set, so directories started before the option existed still match
+  if (init_log_std != 0.0) s << "init_log_std " << init_log_std << "\n";
   return s.str();
 }
 
@@ -211,6 +214,7 @@ ExpertResult TrainExpert(const ExpertSettings& settings, const std::string& dir,
   rl::PolicyOptions policy_options = rl::PpoPolicyOptions();
   rl::ValueOptions value_options = rl::PpoValueOptions();
   policy_options.hidden = settings.hidden;
+  policy_options.init_log_std = settings.init_log_std;
   value_options.hidden = settings.hidden;
   rl::Agent agent =
       rl::Agent::Make(env->obs_dim(), env->act_dim(), policy_options, value_options, settings.seed);

@@ -6,12 +6,15 @@ Usage: scripts/plot_expert_curves.py [RESULTS_DIR (default results/experts)]
 Reads RESULTS_DIR/<env>/progress.csv (one row per iteration) and, when the run is finished,
 RESULTS_DIR/<env>/final.json, and the bundled demonstrations' true returns from
 results/environments/fidelity.jsonl (scripts/env_fidelity.sh). Writes RESULTS_DIR/summary.csv
-(one row per environment; a run without final.json is marked partial and reports its last
-iterations' training returns instead of an evaluation) and RESULTS_DIR/curves.png (mean true
-return of the episodes finished in each iteration against env steps, the demonstrations' return
-dashed). Needs Debian's python3-matplotlib.
+(one row per run; a run without a final.json for its last iteration is marked partial and
+reports the mean training return of its last iterations instead of an evaluation) and
+RESULTS_DIR/curves.png (mean true return of the episodes finished in each iteration against env
+steps, the demonstrations' return dashed). Earlier runs kept as RESULTS_DIR/<env>.<tag>/ are drawn
+thinner and get their own summary rows (run = tag; the current run is "main"). Needs Debian's
+python3-matplotlib.
 """
 import csv
+import glob
 import json
 import math
 import os
@@ -52,63 +55,78 @@ def finite(x):
     return x is not None and not math.isnan(x)
 
 
+def run_row(env, run, run_dir, demo, ax, main_run):
+    """Plots one run on ax and returns its summary row (None when it has no data)."""
+    rows = read_progress(os.path.join(run_dir, "progress.csv"))
+    final_path = os.path.join(run_dir, "final.json")
+    final = None
+    if os.path.exists(final_path):
+        with open(final_path) as f:
+            final = json.load(f)
+    steps = [int(r["total_steps"]) for r in rows]
+    returns = [float(r["mean_true_return"]) for r in rows]
+    seconds = sum(float(r["seconds"]) for r in rows)
+    if not rows and final is None:
+        return None
+    status = "final" if final is not None and steps and final["steps"] == steps[-1] else "partial"
+    # the curve: training episodes' mean true return per iteration
+    settings = open(os.path.join(run_dir, "settings.txt")).read().split("\n")
+    algo = [line.split()[1] for line in settings if line.startswith("algo ")][0]
+    pts = [(s, r) for s, r in zip(steps, returns) if finite(r)]
+    label = "%s %s, training episodes (%s)" % (algo, run, status)
+    if pts:
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], lw=1 if main_run else 0.6,
+                alpha=1.0 if main_run else 0.6, label=label)
+    if final is not None:
+        d = final["deterministic"]
+        ax.errorbar([final["steps"]], [d["mean"]], yerr=[d["std"]], fmt="o" if main_run else "x",
+                    color="C3", label="%s %s final eval, mean action (%.0f)" % (algo, run, d["mean"]))
+    # the summary row
+    if status == "final":
+        mean, std = final["deterministic"]["mean"], final["deterministic"]["std"]
+        smean, sstd = final["stochastic"]["mean"], final["stochastic"]["std"]
+        total, secs, sps = final["steps"], final["train_seconds"], final["steps_per_second"]
+    else:
+        last = [r for r in returns[-LAST_ROWS:] if finite(r)]
+        mean = sum(last) / len(last) if last else float("nan")
+        std = math.sqrt(sum((x - mean) ** 2 for x in last) / len(last)) if last else float("nan")
+        smean, sstd = float("nan"), float("nan")
+        total, secs = steps[-1], seconds
+        sps = total / secs if secs > 0 else float("nan")
+    return {
+        "env": env, "run": run, "algo": algo, "status": status, "steps": total,
+        "wall_seconds": "%.1f" % secs, "steps_per_second": "%.0f" % sps,
+        "mean_return": "%.1f" % mean, "std_return": "%.1f" % std,
+        "stochastic_mean_return": "%.1f" % smean, "stochastic_std_return": "%.1f" % sstd,
+        "demo_return": "%.1f" % demo, "ratio": "%.3f" % (mean / demo),
+    }
+
+
 def main():
     results = sys.argv[1] if len(sys.argv) > 1 else os.path.join(ROOT, "results", "experts")
     demos = demo_returns()
     summary = []
-    fig, axes = plt.subplots(1, len(ENVS), figsize=(5 * len(ENVS), 4))
+    fig, axes = plt.subplots(1, len(ENVS), figsize=(6 * len(ENVS), 4.5))
     for ax, env in zip(axes, ENVS):
-        rows = read_progress(os.path.join(results, env, "progress.csv"))
-        final_path = os.path.join(results, env, "final.json")
-        final = None
-        if os.path.exists(final_path):
-            with open(final_path) as f:
-                final = json.load(f)
-        steps = [int(r["total_steps"]) for r in rows]
-        returns = [float(r["mean_true_return"]) for r in rows]
-        seconds = sum(float(r["seconds"]) for r in rows)
-        # the curve: training episodes' mean true return per iteration
-        pts = [(s, r) for s, r in zip(steps, returns) if finite(r)]
-        if pts:
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], lw=1, label="PPO, training episodes")
-        if env in demos:
-            ax.axhline(demos[env], ls="--", color="k", lw=1, label="bundled demos (%.0f)" % demos[env])
-        if final is not None:
-            d = final["deterministic"]
-            ax.errorbar([final["steps"]], [d["mean"]], yerr=[d["std"]], fmt="o", color="C3",
-                        label="final eval, mean action (%.0f)" % d["mean"])
-        status = "final" if final is not None and final["steps"] == (steps[-1] if steps else -1) else "partial"
-        ax.set_title("%s (%s)" % (env, status))
+        demo = demos.get(env, float("nan"))
+        runs = [("main", os.path.join(results, env))]
+        runs += [(os.path.basename(d)[len(env) + 1:], d) for d in sorted(glob.glob(os.path.join(results, env + ".*")))]
+        for run, run_dir in runs:
+            if os.path.isdir(run_dir):
+                row = run_row(env, run, run_dir, demo, ax, run == "main")
+                if row is not None:
+                    summary.append(row)
+        if finite(demo):
+            ax.axhline(demo, ls="--", color="k", lw=1, label="bundled demos (%.0f)" % demo)
+        ax.set_title(env)
         ax.set_xlabel("env steps")
         ax.set_ylabel("mean true return")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="lower right")
-        # the summary row
-        if not rows and final is None:
-            continue
-        demo = demos.get(env, float("nan"))
-        if status == "final":
-            mean, std = final["deterministic"]["mean"], final["deterministic"]["std"]
-            smean, sstd = final["stochastic"]["mean"], final["stochastic"]["std"]
-            algo, total, secs, sps = final["algo"], final["steps"], final["train_seconds"], final["steps_per_second"]
-        else:
-            last = [r for r in returns[-LAST_ROWS:] if finite(r)]
-            mean = sum(last) / len(last) if last else float("nan")
-            std = math.sqrt(sum((x - mean) ** 2 for x in last) / len(last)) if last else float("nan")
-            smean, sstd = float("nan"), float("nan")
-            algo, total, secs = "ppo", steps[-1], seconds
-            sps = total / secs if secs > 0 else float("nan")
-        summary.append({
-            "env": env, "algo": algo, "status": status, "steps": total,
-            "wall_seconds": "%.1f" % secs, "steps_per_second": "%.0f" % sps,
-            "mean_return": "%.1f" % mean, "std_return": "%.1f" % std,
-            "stochastic_mean_return": "%.1f" % smean, "stochastic_std_return": "%.1f" % sstd,
-            "demo_return": "%.1f" % demo, "ratio": "%.3f" % (mean / demo),
-        })
+        ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     fig.savefig(os.path.join(results, "curves.png"), dpi=100)
-    columns = ["env", "algo", "status", "steps", "wall_seconds", "steps_per_second", "mean_return", "std_return",
-               "stochastic_mean_return", "stochastic_std_return", "demo_return", "ratio"]
+    columns = ["env", "run", "algo", "status", "steps", "wall_seconds", "steps_per_second", "mean_return",
+               "std_return", "stochastic_mean_return", "stochastic_std_return", "demo_return", "ratio"]
     tmp = os.path.join(results, "summary.csv.tmp")
     with open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=columns)

@@ -11,12 +11,16 @@
 #   EVB_EXPERT_ENVS         environments in order (default "Hopper Walker2d HalfCheetah")
 #   EVB_EXPERT_STEPS_<ENV>  step budget of one environment (defaults below)
 #   EVB_EXPERT_ARGS         extra train_expert options, the same on every run of a directory
+# Settings per environment (env_args below; docs/experts.md says why): PPO on Walker2d, PPO with
+# initial log-std -0.5 on HalfCheetah, TRPO on Hopper (PPO's first Hopper run, kept in
+# results/experts/Hopper.ppo-v1, fell from about 2300 to 1270 as its policy noise collapsed).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${EVB_BUILD_DIR:-$root/build-experts}
 out=$root/results/experts
 envs=${EVB_EXPERT_ENVS:-"Hopper Walker2d HalfCheetah"}
 declare -A default_steps=([Hopper]=3000000 [Walker2d]=5000000 [HalfCheetah]=5000000)
+declare -A env_args=([Hopper]="--algo trpo" [Walker2d]="--algo ppo" [HalfCheetah]="--algo ppo --init-log-std -0.5")
 mkdir -p "$out"
 cd "$root"
 
@@ -34,7 +38,7 @@ for env in $envs; do
   mkdir -p "$out/$env"
   echo "$(date -u +%FT%TZ) train_experts.sh: $env, budget $steps steps" | tee -a "$out/$env/train.log"
   # shellcheck disable=SC2086
-  "$bin" "$env" --algo ppo --steps "$steps" --seed 1 --threads 1 --out "$out/$env" ${EVB_EXPERT_ARGS:-} \
+  "$bin" "$env" ${env_args[$env]:-} --steps "$steps" --seed 1 --threads 1 --out "$out/$env" ${EVB_EXPERT_ARGS:-} \
     >>"$out/$env/train.log" 2>&1
   echo "$(date -u +%FT%TZ) train_experts.sh: $env done" | tee -a "$out/$env/train.log"
   /usr/bin/python3 "$root/scripts/plot_expert_curves.py" "$out" || true

@@ -167,6 +167,13 @@ TEST_F(ExpertToolsTest, OtherSettingsOnAnExistingDirectoryAreRefused) {
   }
 }
 
+TEST(ExpertSettingsTest, InitialLogStdIsPinnedOnlyWhenSet) {
+  ExpertSettings s = TinySettings(1);
+  EXPECT_EQ(s.Describe().find("init_log_std"), std::string::npos);
+  s.init_log_std = -0.5;
+  EXPECT_NE(s.Describe().find("\ninit_log_std -0.5\n"), std::string::npos) << s.Describe();
+}
+
 TEST_F(ExpertToolsTest, TrainExpertToolRejectsBadArguments) {
   std::string err;
   EXPECT_EQ(RunToolInProcess(RunTrainExpert, {"train_expert"}, &err), 2);
