@@ -61,6 +61,10 @@ int RunRewardClient(int argc, const char* const* argv, std::ostream& out, std::o
             err << "reward_client: error: batch " << k + 1 << " of " << futures.size() << " (rows "
                 << spans[k].first << ".." << spans[k].first + spans[k].second - 1
                 << "): " << client::ScoreStatusName(r.status) << ": " << r.error << "; nothing written\n";
+            if (r.status == client::ScoreStatus::kDeadlineExceeded && client.stats().replies == 0)
+              err << "reward_client: no reply at all from " << client.config().reply_lcm_url
+                  << ": is reward_server running with --lcm-url " << client.config().lcm_url
+                  << "? (reward_status --lcm-url URL checks)\n";
             return ExitCodeFor(r.status);
           }
           result.block(spans[k].first, 0, spans[k].second, 1) = r.omega;
