@@ -3,6 +3,9 @@
 
 Usage: scripts/plot_expert_curves.py [RESULTS_DIR (default results/experts)]
 
+When RESULTS_DIR is results/experts it also rewrites the table between <!-- summary:begin --> and
+<!-- summary:end --> in docs/experts.md from the summary rows.
+
 Reads RESULTS_DIR/<env>/progress.csv (one row per iteration) and, when the run is finished,
 RESULTS_DIR/<env>/final.json, and the bundled demonstrations' true returns from
 results/environments/fidelity.jsonl (scripts/env_fidelity.sh). Writes RESULTS_DIR/summary.csv
@@ -135,6 +138,35 @@ def main():
     os.replace(tmp, os.path.join(results, "summary.csv"))
     for row in summary:
         print(",".join(str(row[c]) for c in columns))
+    if os.path.abspath(results) == os.path.join(ROOT, "results", "experts"):
+        write_doc_table(summary)
+
+
+def write_doc_table(summary):
+    """Rewrites the summary table of docs/experts.md between its markers."""
+    path = os.path.join(ROOT, "docs", "experts.md")
+    if not os.path.exists(path):
+        return
+    text = open(path).read()
+    begin, end = "<!-- summary:begin -->", "<!-- summary:end -->"
+    if begin not in text or end not in text:
+        return
+    lines = ["| env | run | algo | status | env steps | wall s | steps/s | return, mean action (10 ep.) "
+             "| sampled actions | bundled demos | ratio |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in summary:
+        partial = r["status"] == "partial"
+        ret = ("%s +- %s (training, last %d iterations)" % (r["mean_return"], r["std_return"], LAST_ROWS)
+               if partial else "%s +- %s" % (r["mean_return"], r["std_return"]))
+        sampled = "-" if partial else "%s +- %s" % (r["stochastic_mean_return"], r["stochastic_std_return"])
+        lines.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+            r["env"], r["run"], r["algo"], "**partial**" if partial else "final", r["steps"], r["wall_seconds"],
+            r["steps_per_second"], ret, sampled, r["demo_return"], r["ratio"]))
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    with open(path + ".tmp", "w") as f:
+        f.write(head + begin + "\n" + "\n".join(lines) + "\n" + end + tail)
+    os.replace(path + ".tmp", path)
 
 
 if __name__ == "__main__":
