@@ -27,7 +27,7 @@ struct UpdateStats {
   double surrogate_gain = 0.0;  ///< TRPO: surrogate improvement of the accepted step; PPO: decrease of the
                                 ///< joint loss over the update (both on normalised advantages)
   int line_search_steps = 0;    ///< TRPO: backtracking steps taken (-1: no step accepted); PPO: 0
-  double clip_fraction = 0.0;   ///< PPO: fraction of rows clipped in the last epoch; TRPO: 0
+  double clip_fraction = 0.0;   ///< PPO: fraction of rows clipped in the last epoch run; TRPO: 0
 };
 
 /// Batch size and discounting an updater expects the trainer to use.

@@ -93,6 +93,7 @@ PpoUpdater::PpoUpdater(const PpoOptions& options) : options_(options) {
                    "PPO learning_rate must be > 0, got " << options.learning_rate);
   EVB_THROW_UNLESS(options.anneal_updates >= 0,
                    "PPO anneal_updates must be >= 0, got " << options.anneal_updates);
+  EVB_THROW_UNLESS(options.target_kl >= 0, "PPO target_kl must be >= 0 (0: off), got " << options.target_kl);
 }
 
 RolloutSettings PpoUpdater::rollout_settings() const {
@@ -129,11 +130,11 @@ UpdateStats PpoUpdater::Update(Agent& agent, const UpdateBatch& batch, Rng& rng)
   const auto rows = static_cast<size_t>(n);
   const size_t mb = std::min(rows, static_cast<size_t>(options_.minibatch));
   Vector grad;
-  double clip_sum = 0.0;
-  Eigen::Index clip_rows = 0;
+  double last_clip_fraction = 0.0;
   for (int epoch = 0; epoch < options_.epochs; ++epoch) {
     const std::vector<Eigen::Index> order = RandomPermutation(n, rng);
-    const bool last_epoch = epoch + 1 == options_.epochs;
+    double clip_sum = 0.0;
+    Eigen::Index clip_rows = 0;
     for (size_t begin = 0; begin < rows; begin += mb) {
       const size_t end = std::min(rows, begin + mb);
       PpoMinibatch m{GatherRows(batch.z, order, begin, end),
@@ -144,10 +145,8 @@ UpdateStats PpoUpdater::Update(Agent& agent, const UpdateBatch& batch, Rng& rng)
                      GatherEntries(batch.old_log_prob, order, begin, end)};
       double clip_fraction = 0.0;
       PpoLoss(pi, vnet, m, options_, &grad, &clip_fraction);
-      if (last_epoch) {
-        clip_sum += clip_fraction * static_cast<double>(end - begin);
-        clip_rows += static_cast<Eigen::Index>(end - begin);
-      }
+      clip_sum += clip_fraction * static_cast<double>(end - begin);
+      clip_rows += static_cast<Eigen::Index>(end - begin);
       // global norm clip, then the step on [theta_pi, theta_V]
       const double norm = grad.norm();
       if (options_.max_grad_norm > 0 && norm > options_.max_grad_norm) grad *= options_.max_grad_norm / norm;
@@ -155,6 +154,11 @@ UpdateStats PpoUpdater::Update(Agent& agent, const UpdateBatch& batch, Rng& rng)
       pi.SetParams(theta.head(np));
       vnet.SetParams(theta.tail(vnet.num_params()));
     }
+    last_clip_fraction = clip_sum / static_cast<double>(clip_rows);
+    // early stop once the policy is target_kl away from the one that collected the batch
+    if (options_.target_kl > 0 &&
+        GaussianPolicy::Kl(old_mean, old_log_std, pi.Mean(batch.z), pi.log_std()).mean() > options_.target_kl)
+      break;
   }
 
   UpdateStats stats;
@@ -162,7 +166,7 @@ UpdateStats PpoUpdater::Update(Agent& agent, const UpdateBatch& batch, Rng& rng)
   stats.entropy = pi.Entropy();
   stats.value_loss = agent.value.MeanSquaredError(batch.z, batch.returns);
   stats.surrogate_gain = loss_before - PpoLoss(pi, vnet, full, options_);
-  stats.clip_fraction = clip_rows > 0 ? clip_sum / static_cast<double>(clip_rows) : 0.0;
+  stats.clip_fraction = last_clip_fraction;
   ++updates_;
   return stats;
 }

@@ -28,6 +28,7 @@ struct PpoOptions {
   double max_grad_norm = 0.5;   ///< global gradient norm clip (<= 0: none)
   bool clip_value_loss = true;  ///< baselines' clipped value loss
   int anneal_updates = 0;       ///< > 0: learning rate falls linearly to 0 over this many updates
+  double target_kl = 0.0;  ///< > 0: no further epochs once the batch-mean KL to the old policy exceeds this
 };
 
 /// 2 x 64 tanh policy and value networks (the usual PPO MuJoCo architecture).

@@ -68,8 +68,46 @@ TEST(PpoTest, ImprovesThePointMassReturnInAShortRun) {
   EXPECT_EQ(updater.updates(), 8);
 }
 
+TEST(PpoTest, TargetKlStopsTheEpochsOnceThePolicyHasMoved) {
+  // one batch of random advantages for the point-mass agent
+  const Agent start = PointMassAgent(1);
+  UpdateBatch batch;
+  batch.z = RandomRows(256, 2, 11);
+  Rng sample_rng(12);
+  batch.act = start.policy.Sample(batch.z, sample_rng);
+  batch.old_log_prob = start.policy.LogProb(batch.z, batch.act);
+  batch.old_values = start.value.Predict(batch.z);
+  batch.advantages = RandomVector(256, 13);
+  batch.returns = batch.old_values + batch.advantages;
+  const auto update = [&](int epochs, double target_kl) {
+    PpoOptions o;
+    o.epochs = epochs;
+    o.minibatch = 32;
+    o.target_kl = target_kl;
+    PpoUpdater updater(o);
+    Agent agent = start;
+    Rng rng(14);
+    const UpdateStats stats = updater.Update(agent, batch, rng);
+    return std::make_pair(agent, stats);
+  };
+  // a tiny target stops after the first epoch: the same parameters as a one-epoch update
+  const auto [one, one_stats] = update(1, 0.0);
+  const auto [stopped, stopped_stats] = update(10, 1e-12);
+  EXPECT_EQ(stopped.policy.params(), one.policy.params());
+  EXPECT_EQ(stopped.value.net().params(), one.value.net().params());
+  EXPECT_EQ(stopped_stats.clip_fraction, one_stats.clip_fraction);
+  // an unreachable target changes nothing; ten epochs move the policy further than one
+  const auto [ten, ten_stats] = update(10, 0.0);
+  const auto [loose, loose_stats] = update(10, 1e6);
+  EXPECT_EQ(loose.policy.params(), ten.policy.params());
+  EXPECT_GT(ten_stats.kl, one_stats.kl);
+}
+
 TEST(PpoTest, RejectsBadOptions) {
   PpoOptions o;
+  o.target_kl = -0.01;
+  EXPECT_THROW(PpoUpdater{o}, InputError);
+  o = PpoOptions{};
   o.clip = 0.0;
   EXPECT_THROW(PpoUpdater{o}, InputError);
   o = PpoOptions{};
