@@ -111,6 +111,7 @@ std::unique_ptr<rl::PolicyUpdater> MakeUpdater(const ExpertSettings& s) {
   o.anneal_updates = s.anneal ? static_cast<int>(s.iterations()) : 0;
   // the value targets are scaled returns of tens: the clip of 0.2 per update would stall the fit
   o.clip_value_loss = false;
+  o.target_kl = s.target_kl;
   return std::make_unique<rl::PpoUpdater>(o);
 }
 
@@ -133,6 +134,7 @@ std::string ResultJson(const ExpertSettings& s, const ExpertResult& r) {
       .AddRaw("anneal", s.anneal ? "true" : "false")
       .Add("reward_scale", s.reward_scale)
       .Add("init_log_std", s.init_log_std)
+      .Add("target_kl", s.target_kl)
       .Add("iterations", static_cast<long long>(r.iterations))
       .Add("steps", static_cast<long long>(r.steps))
       .Add("episodes", static_cast<long long>(r.episodes))
@@ -163,6 +165,7 @@ std::string ExpertSettings::Describe() const {
     << "\nreward_scale " << reward_scale << "\n";
   // written only when set, so directories started before the option existed still match
   if (init_log_std != 0.0) s << "init_log_std " << init_log_std << "\n";
+  if (target_kl != 0.0) s << "target_kl " << target_kl << "\n";
   return s.str();
 }
 
@@ -174,6 +177,8 @@ void ExpertSettings::Validate() const {
   EVB_THROW_UNLESS(!hidden.empty(), "--hidden needs at least one layer width, e.g. 64,64");
   for (int h : hidden) EVB_THROW_UNLESS(h >= 1, "--hidden widths must be >= 1, got " << h);
   EVB_THROW_UNLESS(learning_rate > 0, "--lr must be > 0, got " << learning_rate);
+  EVB_THROW_UNLESS(target_kl >= 0, "--target-kl must be >= 0 (0: off), got " << target_kl);
+  EVB_THROW_UNLESS(algo == "ppo" || target_kl == 0, "--target-kl applies to PPO only");
   EVB_THROW_UNLESS(reward_scale > 0, "--reward-scale must be > 0, got " << reward_scale);
   EVB_THROW_UNLESS(checkpoint_every >= 1, "--checkpoint-every must be >= 1, got " << checkpoint_every);
   EVB_THROW_UNLESS(eval_episodes >= 1, "--eval-episodes must be >= 1, got " << eval_episodes);

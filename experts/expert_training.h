@@ -21,9 +21,10 @@ struct ExpertSettings {
   double learning_rate = 3e-4;  ///< PPO Adam step size (annealed linearly to 0 over the budget when anneal)
   bool anneal = true;           ///< PPO learning-rate annealing over the budget
   double init_log_std = 0.0;    ///< the policy's initial log standard deviation, every action dimension
-  double reward_scale = 0.1;    ///< the learner sees reward_scale * true reward (the logs show true returns)
-  int checkpoint_every = 5;     ///< iterations between checkpoints
-  int eval_episodes = 10;       ///< final evaluation episodes (deterministic and stochastic each)
+  double target_kl = 0.0;     ///< PPO: > 0 stops an update's epochs once the KL to the old policy exceeds it
+  double reward_scale = 0.1;  ///< the learner sees reward_scale * true reward (the logs show true returns)
+  int checkpoint_every = 5;   ///< iterations between checkpoints
+  int eval_episodes = 10;     ///< final evaluation episodes (deterministic and stochastic each)
 
   /// The settings as "key value" lines (everything but the budget), the text settings.txt holds.
   std::string Describe() const;

@@ -13,7 +13,8 @@ namespace {
 constexpr const char* kUsage =
     "usage: train_expert ENV [--algo ppo|trpo] [--steps N] [--seed S] [--out DIR] [--threads N]\n"
     "                    [--batch N] [--hidden 64,64] [--lr X] [--no-anneal] [--reward-scale X]\n"
-    "                    [--init-log-std X] [--checkpoint-every K] [--eval-episodes E] [--json]\n"
+    "                    [--init-log-std X] [--target-kl X]\n"
+    "                    [--checkpoint-every K] [--eval-episodes E] [--json]\n"
     "trains on ENV's true reward (Hopper, Walker2d, HalfCheetah); DIR (default results/experts/ENV)\n"
     "gets progress.csv, checkpoint, and at the end expert.actor and final.json. Started again with\n"
     "the same DIR it resumes from the checkpoint (the settings must match; --steps may grow).\n";
@@ -63,6 +64,7 @@ int RunTrainExpert(int argc, const char* const* argv, std::ostream& out, std::os
         s.anneal = !args.TakeFlag("no-anneal");
         s.reward_scale = args.TakeDouble("reward-scale", s.reward_scale);
         s.init_log_std = args.TakeDouble("init-log-std", s.init_log_std);
+        s.target_kl = args.TakeDouble("target-kl", s.target_kl);
         s.checkpoint_every = static_cast<int>(args.TakeInt("checkpoint-every", s.checkpoint_every));
         s.eval_episodes = static_cast<int>(args.TakeInt("eval-episodes", s.eval_episodes));
         const std::string dir = args.TakeString("out", "results/experts/" + env);

@@ -12,7 +12,7 @@
 #   EVB_EXPERT_STEPS_<ENV>  step budget of one environment (defaults below)
 #   EVB_EXPERT_ARGS         extra train_expert options, the same on every run of a directory
 # Settings per environment (env_args below; docs/experts.md says why): PPO on Walker2d, PPO with
-# initial log-std -0.5 on HalfCheetah, TRPO on Hopper (PPO's first Hopper run, kept in
+# initial log-std -0.5 and a KL early stop at 0.02 on HalfCheetah, TRPO on Hopper (PPO's first Hopper run, kept in
 # results/experts/Hopper.ppo-v1, fell from about 2300 to 1270 as its policy noise collapsed).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -20,7 +20,7 @@ build_dir=${EVB_BUILD_DIR:-$root/build-experts}
 out=$root/results/experts
 envs=${EVB_EXPERT_ENVS:-"Hopper Walker2d HalfCheetah"}
 declare -A default_steps=([Hopper]=3000000 [Walker2d]=5000000 [HalfCheetah]=5000000)
-declare -A env_args=([Hopper]="--algo trpo" [Walker2d]="--algo ppo" [HalfCheetah]="--algo ppo --init-log-std -0.5")
+declare -A env_args=([Hopper]="--algo trpo" [Walker2d]="--algo ppo" [HalfCheetah]="--algo ppo --init-log-std -0.5 --target-kl 0.02")
 mkdir -p "$out"
 cd "$root"
 

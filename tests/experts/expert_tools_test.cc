@@ -196,6 +196,12 @@ TEST_F(ExpertToolsTest, TrainExpertToolRejectsBadArguments) {
       RunToolInProcess(RunTrainExpert, {"train_expert", "Hopper", "--bogus", "1", "--out", Path("a")}, &err),
       2);
   EXPECT_NE(err.find("bogus"), std::string::npos) << err;
+  EXPECT_EQ(
+      RunToolInProcess(
+          RunTrainExpert,
+          {"train_expert", "Hopper", "--algo", "trpo", "--target-kl", "0.02", "--out", Path("a")}, &err),
+      2);
+  EXPECT_NE(err.find("--target-kl applies to PPO only"), std::string::npos) << err;
   EXPECT_FALSE(fs::exists(Path("a")));
 }
 
