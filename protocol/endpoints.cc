@@ -18,18 +18,21 @@ std::string ResolveLcmUrl(const std::string& flag) {
   return env && *env ? env : kDefaultLcmUrl;
 }
 
-std::string ReplyUrlFor(const std::string& request_url) {
+std::string ReplyUrlFor(const std::string& request_url) { return UrlWithPortOffset(request_url, 1); }
+
+std::string UrlWithPortOffset(const std::string& url, int offset) {
   const std::string scheme = "udpm://";
-  if (request_url.rfind(scheme, 0) != 0) return request_url;
-  const auto colon = request_url.find(':', scheme.size());
-  EVB_THROW_UNLESS(colon != std::string::npos, "udpm URL " << request_url << " has no port");
-  auto end = request_url.find('?', colon);
-  if (end == std::string::npos) end = request_url.size();
-  const std::string port = request_url.substr(colon + 1, end - colon - 1);
+  if (url.rfind(scheme, 0) != 0) return url;
+  const auto colon = url.find(':', scheme.size());
+  EVB_THROW_UNLESS(colon != std::string::npos, "udpm URL " << url << " has no port");
+  auto end = url.find('?', colon);
+  if (end == std::string::npos) end = url.size();
+  const std::string port = url.substr(colon + 1, end - colon - 1);
   char* stop = nullptr;
   const long p = std::strtol(port.c_str(), &stop, 10);
-  EVB_THROW_UNLESS(!port.empty() && *stop == '\0' && p > 0 && p < 65535, "udpm URL " << request_url << " has a bad port");
-  return request_url.substr(0, colon + 1) + std::to_string(p + 1) + request_url.substr(end);
+  EVB_THROW_UNLESS(!port.empty() && *stop == '\0' && p > 0 && p + offset > 0 && p + offset <= 65535,
+                   "udpm URL " << url << " has a bad port (or none left for +" << offset << ")");
+  return url.substr(0, colon + 1) + std::to_string(p + offset) + url.substr(end);
 }
 
 bool ValidClientId(const std::string& id) {

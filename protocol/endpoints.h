@@ -25,6 +25,11 @@ std::string ResolveLcmUrl(const std::string& flag);
 /// port); any other provider unchanged. Throws InputError for a udpm URL without a valid port.
 std::string ReplyUrlFor(const std::string& request_url);
 
+/// A udpm URL with its port plus offset (ReplyUrlFor is offset 1; the rollout workers use 2 and
+/// 3); any other provider unchanged. Throws InputError for a udpm URL without a valid port or
+/// when the shifted port leaves 1-65535.
+std::string UrlWithPortOffset(const std::string& url, int offset);
+
 /// Whether a client id can name a reply channel: 1-40 of [A-Za-z0-9_-].
 bool ValidClientId(const std::string& id);
 

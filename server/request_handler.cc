@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/check.h"
+#include "protocol/lcm_layout.h"
 
 namespace evb::server {
 
@@ -12,35 +13,7 @@ namespace {
 
 using Reply = evblcm::reward_reply;
 
-// walks lcm-gen's big-endian layout of reward_request without allocating
-class LayoutWalker {
- public:
-  LayoutWalker(const uint8_t* data, int64_t size) : data_(data), size_(size) {}
-  bool Skip(int64_t n) {
-    if (n < 0 || n > size_ - pos_) return false;
-    pos_ += n;
-    return true;
-  }
-  bool Int32(int32_t* out) {
-    if (size_ - pos_ < 4) return false;
-    const uint8_t* p = data_ + pos_;
-    *out = static_cast<int32_t>((uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | p[3]);
-    pos_ += 4;
-    return true;
-  }
-  // lcm strings: int32 length including the NUL, then the bytes
-  bool String() {
-    int32_t len = 0;
-    return Int32(&len) && len >= 1 && Skip(len);
-  }
-  bool Doubles(int32_t* count) { return Int32(count) && *count >= 0 && Skip(int64_t{*count} * 8); }
-  int64_t position() const { return pos_; }
-
- private:
-  const uint8_t* data_;
-  int64_t size_;
-  int64_t pos_ = 0;
-};
+using protocol::LcmLayoutWalker;
 
 }  // namespace
 
@@ -62,12 +35,12 @@ std::optional<evblcm::reward_request> DecodeRequest(const void* data, int64_t si
     *error = "not a reward_request (type fingerprint differs: another message type, or not LCM-encoded)";
     return std::nullopt;
   }
-  LayoutWalker w(bytes, size);
+  LcmLayoutWalker w(bytes, size);
   int32_t ignored = 0, obs_len = 0, act_len = 0;
   // hash, request_id, client_id, send_utime, deadline_us, model, rows, obs_dim, act_dim, obs, act
   const bool ok = w.Skip(8) && w.Skip(8) && w.String() && w.Skip(8) && w.Skip(4) && w.String() &&
-                  w.Int32(&ignored) && w.Int32(&ignored) && w.Int32(&ignored) && w.Doubles(&obs_len) &&
-                  w.Doubles(&act_len);
+                  w.Int32(&ignored) && w.Int32(&ignored) && w.Int32(&ignored) && w.Array(8, &obs_len) &&
+                  w.Array(8, &act_len);
   if (!ok) {
     *error = "malformed reward_request: a length field is negative or runs past the " + std::to_string(size) +
              "-byte message";

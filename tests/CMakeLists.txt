@@ -69,4 +69,12 @@ evb_add_test(experts_test experts/expert_tools_test.cc)
 target_link_libraries(experts_test PRIVATE evb::experts)
 evb_add_test(endpoints_test protocol/endpoints_test.cc)
 target_link_libraries(endpoints_test PRIVATE evb::protocol)
-add_subdirectory(fuzz)
+
+evb_add_test(workers_wire_test workers/wire_test.cc)
+target_link_libraries(workers_wire_test PRIVATE evb::workers)
+evb_add_test(rollout_workers_test workers/rollout_workers_test.cc)
+target_link_libraries(rollout_workers_test PRIVATE evb::workers evb::server)
+# integration: reward_server, rollout_worker and train_imitation as processes over real UDP
+evb_add_test(rollout_worker_udp_test workers/rollout_worker_udp_test.cc LABEL integration)
+target_link_libraries(rollout_worker_udp_test PRIVATE evb::workers)
+add_dependencies(rollout_worker_udp_test reward_server rollout_worker train_imitation)

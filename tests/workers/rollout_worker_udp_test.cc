@@ -1,0 +1,148 @@
+// Integration over real UDP multicast (label: integration): reward_server and rollout_worker run
+// as their own processes; the test is the learner (a RolloutPool on the rollout ports). The
+// learned rewards the worker returns must equal RewardModel::Score on the worker's recorded
+// (s_t, executed a_t) rows bit for bit, and train_imitation must run a short training with
+// spawned workers end to end. Skips, saying why, where host-only multicast is not available.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <lcm/lcm-cpp.hpp>
+#include <sstream>
+
+#include "core/model.h"
+#include "io/model_file.h"
+#include "protocol/endpoints.h"
+#include "rl/agent.h"
+#include "sim/locomotion.h"
+#include "tests/support/expert_data.h"
+#include "tests/support/process.h"
+#include "workers/rollout_pool.h"
+#include "workers/server_check.h"
+
+namespace evb::workers {
+namespace {
+
+using testing_support::ChildProcess;
+using namespace std::chrono_literals;
+
+class RolloutWorkerUdpTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    // four ports of this process's own (reward requests, replies, policy updates, batches),
+    // outside the range reward_server_udp_test uses
+    port_ = 56000 + static_cast<int>(::getpid() % 2000) * 4;
+    url_ = "udpm://239.255.76.67:" + std::to_string(port_) + "?ttl=0&recv_buf_size=4194304";
+    {
+      lcm::LCM probe(url_);
+      if (!probe.good())
+        GTEST_SKIP() << "no UDP multicast here (lcm_create failed for " << url_
+                     << "; needs a multicast route, e.g. ip route add 224.0.0.0/4 dev lo)";
+    }
+    dir_ = ::testing::TempDir() + "evb_rollout_udp_" + std::to_string(::getpid()) + "/";
+    ASSERT_EQ(std::system(("rm -rf " + dir_ + " && mkdir -p " + dir_).c_str()), 0);
+    const auto e = testing_support::LoadExpert("Hopper", 1000);
+    model_path_ = dir_ + "hopper.model";
+    testing_support::SaveSmallEvbModel({e.obs, e.act}, model_path_);
+    server_ = std::make_unique<ChildProcess>(
+        std::vector<std::string>{Bin("server/reward_server"), "--model", "hopper=" + model_path_, "--lcm-url",
+                                 url_, "--status-period-ms", "50"},
+        dir_ + "server.log");
+    ASSERT_TRUE(server_->started());
+    ASSERT_NO_THROW(WaitForRewardServer(protocol::ReplyUrlFor(url_), protocol::kDefaultStatusChannel,
+                                        "hopper", 11, 3, 10s))
+        << Log(server_->log_path());
+  }
+  void TearDown() override {
+    if (server_) {
+      server_->Signal(SIGTERM);
+      EXPECT_EQ(server_->Wait(10s), 0) << Log(server_->log_path());
+    }
+  }
+
+  static std::string Bin(const std::string& rel) { return std::string(EVB_BINARY_DIR) + "/" + rel; }
+  static std::string Log(const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  }
+
+  int port_ = 0;
+  std::string url_, dir_, model_path_;
+  std::unique_ptr<ChildProcess> server_;
+};
+
+TEST_F(RolloutWorkerUdpTest, AWorkerProcessReturnsExactlyTheServersRewards) {
+  ChildProcess worker({Bin("workers/rollout_worker"), "--env", "Hopper", "--model", "hopper", "--worker-id",
+                       "0", "--lcm-url", url_, "--threads", "1"},
+                      dir_ + "worker.log");
+  ASSERT_TRUE(worker.started());
+  const RolloutUrls urls = RolloutUrlsFor(url_);
+  auto policy_lcm = std::make_shared<lcm::LCM>(urls.policy_url);
+  auto batch_lcm = std::make_shared<lcm::LCM>(urls.batch_url);
+  PoolConfig config;
+  config.env = "Hopper";
+  config.model = "hopper";
+  config.num_workers = 1;
+  config.total_steps = 700;
+  config.rerequest_interval = 200ms;  // the worker may still be starting: re-requests reach it
+  config.deadline = 30s;
+  RolloutPool pool(policy_lcm, batch_lcm, config);
+  const rl::Agent agent = rl::Agent::Make(11, 3, rl::PolicyOptions{}, rl::ValueOptions{}, 3);
+  const RewardModel model = LoadModel(model_path_);
+  for (int64_t it = 1; it <= 2; ++it) {
+    Collection c;
+    ASSERT_NO_THROW(c = pool.Collect(agent, it)) << Log(worker.log_path());
+    ASSERT_EQ(c.batch.steps(), 700);
+    Vector omega, reward;
+    model.Score(ConcatRows(c.batch.obs, c.batch.env_act), &omega, &reward);
+    for (Eigen::Index i = 0; i < reward.size(); ++i)
+      ASSERT_EQ(c.batch.reward[i], reward[i]) << "iteration " << it << " row " << i;
+    EXPECT_NE(c.batch.reward, c.batch.true_reward);
+    ASSERT_EQ(c.reports.size(), 1u);
+    EXPECT_GT(c.reports[0].env_steps_per_second, 0.0);
+  }
+  worker.Signal(SIGTERM);
+  EXPECT_EQ(worker.Wait(10s), 0) << Log(worker.log_path());
+  const std::string log = Log(worker.log_path());
+  EXPECT_NE(log.find("event=stop signal=15"), std::string::npos) << log;
+  EXPECT_NE(log.find("batches=2"), std::string::npos) << log;
+}
+
+TEST_F(RolloutWorkerUdpTest, TrainImitationSpawnsWorkersAndTrains) {
+  const std::string out = dir_ + "run";
+  ChildProcess learner(
+      {Bin("workers/train_imitation"), "--env", "Hopper", "--model", "hopper", "--workers", "2",
+       "--iterations", "2", "--steps", "300", "--lcm-url", url_, "--out", out, "--rerequest-ms", "300"},
+      dir_ + "learner.log");
+  ASSERT_EQ(learner.Wait(120s), 0) << Log(learner.log_path());
+  const std::string log = Log(learner.log_path());
+  EXPECT_NE(log.find("iter 2  steps 600"), std::string::npos) << log;
+  EXPECT_NE(log.find("train_imitation: done, 2 iterations"), std::string::npos) << log;
+  // one CSV row per iteration after the header, a checkpoint, both workers stopped by SIGTERM
+  std::ifstream csv(out + "/progress.csv");
+  int lines = 0;
+  for (std::string line; std::getline(csv, line);) ++lines;
+  EXPECT_EQ(lines, 3);
+  EXPECT_TRUE(std::ifstream(out + "/checkpoint").good());
+  for (int k = 0; k < 2; ++k) {
+    const std::string wlog = Log(out + "/workers/worker_" + std::to_string(k) + ".log");
+    EXPECT_NE(wlog.find("event=stop signal=15"), std::string::npos) << wlog;
+  }
+}
+
+TEST_F(RolloutWorkerUdpTest, TrainImitationSaysWhenNoServerAnswers) {
+  // a URL nobody serves: the start-up check names the fix
+  const std::string other = "udpm://239.255.76.67:" + std::to_string(port_ + 8000) + "?ttl=0";
+  ChildProcess learner({Bin("workers/train_imitation"), "--env", "Hopper", "--model", "hopper", "--workers",
+                        "1", "--lcm-url", other, "--out", dir_ + "none", "--server-timeout-ms", "300"},
+                       dir_ + "learner_none.log");
+  EXPECT_EQ(learner.Wait(30s), 2);
+  EXPECT_NE(
+      Log(learner.log_path()).find("start reward_server --model hopper=PATH with the same --lcm-url first"),
+      std::string::npos)
+      << Log(learner.log_path());
+}
+
+}  // namespace
+}  // namespace evb::workers
