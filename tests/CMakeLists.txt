@@ -69,6 +69,7 @@ evb_add_test(experts_test experts/expert_tools_test.cc)
 target_link_libraries(experts_test PRIVATE evb::experts)
 evb_add_test(endpoints_test protocol/endpoints_test.cc)
 target_link_libraries(endpoints_test PRIVATE evb::protocol)
+add_subdirectory(fuzz)
 
 evb_add_test(workers_wire_test workers/wire_test.cc)
 target_link_libraries(workers_wire_test PRIVATE evb::workers)
