@@ -6,7 +6,6 @@ option(EVB_WERROR "Treat compiler warnings as errors" OFF)
 option(EVB_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(EVB_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(EVB_FUZZ "Build the fuzz harnesses as libFuzzer binaries (clang; scripts/fuzz.sh)" OFF)
-option(EVB_FUZZ "Build the fuzz harnesses as libFuzzer binaries (clang; scripts/fuzz.sh)" OFF)
 option(EVB_NATIVE "Compile for this machine's CPU (-march=native): 4-5x faster Eigen kernels" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
