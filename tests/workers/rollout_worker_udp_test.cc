@@ -132,10 +132,12 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationSpawnsWorkersAndTrains) {
 }
 
 TEST_F(RolloutWorkerUdpTest, TrainImitationSaysWhenNoServerAnswers) {
-  // a URL nobody serves: the start-up check names the fix
-  const std::string other = "udpm://239.255.76.67:" + std::to_string(port_ + 8000) + "?ttl=0";
+  // the server stopped: the start-up check names the fix
+  server_->Signal(SIGTERM);
+  ASSERT_EQ(server_->Wait(10s), 0) << Log(server_->log_path());
+  server_.reset();
   ChildProcess learner({Bin("workers/train_imitation"), "--env", "Hopper", "--model", "hopper", "--workers",
-                        "1", "--lcm-url", other, "--out", dir_ + "none", "--server-timeout-ms", "300"},
+                        "1", "--lcm-url", url_, "--out", dir_ + "none", "--server-timeout-ms", "300"},
                        dir_ + "learner_none.log");
   EXPECT_EQ(learner.Wait(30s), 2);
   EXPECT_NE(
