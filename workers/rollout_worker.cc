@@ -169,7 +169,8 @@ evblcm::rollout_batch RolloutWorker::Work(const evblcm::policy_update& u) {
   if (u.model != config_.model)
     return answer(Batch::STATUS_BAD_UPDATE,
                   "expects reward model '" + config_.model + "', the learner asked for '" + u.model + "'");
-  if (u.total_steps < u.num_workers || u.reward_deadline_ms <= 0 || u.iteration < 1)
+  if (u.total_steps < u.num_workers || u.total_steps / u.num_workers >= kMaxWorkerSteps ||
+      u.reward_deadline_ms <= 0 || u.iteration < 1)
     return answer(Batch::STATUS_BAD_UPDATE, "bad update: iteration " + std::to_string(u.iteration) + ", " +
                                                 std::to_string(u.total_steps) + " steps over " +
                                                 std::to_string(u.num_workers) + " workers, reward deadline " +

@@ -19,6 +19,9 @@
 
 namespace evb::workers {
 
+/// Most steps one worker collects per update (a larger share is refused as a bad update).
+inline constexpr int kMaxWorkerSteps = 1 << 20;
+
 /// Who a worker is and what it serves.
 struct WorkerConfig {
   int worker_id = 0;  ///< answers updates whose num_workers exceeds it

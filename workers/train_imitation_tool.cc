@@ -15,6 +15,7 @@
 #include "tools/args.h"
 #include "workers/commands.h"
 #include "workers/rollout_pool.h"
+#include "workers/rollout_worker.h"
 #include "workers/server_check.h"
 #include "workers/worker_process.h"
 
@@ -137,7 +138,7 @@ int RunTrainImitation(int argc, const char* const* argv, std::ostream& out, std:
     PoolConfig pool_config;
     pool_config.env = env_name;
     pool_config.model = model;
-    pool_config.num_workers = workers;
+    pool_config.num_workers = static_cast<int>(workers);
     pool_config.total_steps = steps;
     pool_config.seed = seed;
     pool_config.deadline = std::chrono::milliseconds(deadline_ms);
@@ -154,6 +155,17 @@ int RunTrainImitation(int argc, const char* const* argv, std::ostream& out, std:
                                      std::to_string(reward_deadline_ms)},
             dir + "/workers/worker_" + std::to_string(k) + ".log"));
     }
+    // a spawned worker that exits ends the run at once, not at the collection deadline
+    if (!spawned.empty())
+      pool.set_pump([&](std::chrono::milliseconds wait) {
+        batch_lcm->handleTimeout(static_cast<int>(wait.count()));
+        for (size_t k = 0; k < spawned.size(); ++k)
+          if (!spawned[k]->Running())
+            throw RolloutError("rollout_worker " + std::to_string(k) + " (pid " +
+                               std::to_string(spawned[k]->pid()) + ") exited with code " +
+                               std::to_string(spawned[k]->Stop()) + "; see " + dir + "/workers/worker_" +
+                               std::to_string(k) + ".log");
+      });
     out << "train_imitation: " << env_name << ", " << algo << ", model " << model << " on reward_server "
         << status.server_id << ", " << workers << " worker" << (workers > 1 ? "s" : "")
         << (no_spawn ? " (started elsewhere)" : " (spawned)") << ", " << steps
@@ -165,9 +177,6 @@ int RunTrainImitation(int argc, const char* const* argv, std::ostream& out, std:
     int64_t worker_rate_count = 0;
     try {
       while (trainer.iteration() < iterations) {
-        for (auto& p : spawned)
-          EVB_THROW_UNLESS(p->Running(), "rollout_worker pid " << p->pid() << " exited (code " << p->Stop()
-                                                               << "); see " << dir << "/workers/");
         Collection c = pool.Collect(trainer.agent(), trainer.iteration() + 1);
         const rl::IterationStats s = trainer.LearnFromBatch(std::move(c.batch), c.seconds);
         for (const auto& r : c.reports) {

@@ -131,6 +131,17 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationSpawnsWorkersAndTrains) {
   }
 }
 
+TEST_F(RolloutWorkerUdpTest, TrainImitationStopsWhenASpawnedWorkerExits) {
+  // a "worker" that exits at once: the run ends with its exit code, not at the deadline
+  ChildProcess learner({Bin("workers/train_imitation"), "--env", "Hopper", "--model", "hopper", "--workers",
+                        "1", "--lcm-url", url_, "--out", dir_ + "exits", "--worker-bin", "/bin/false"},
+                       dir_ + "learner_exits.log");
+  EXPECT_EQ(learner.Wait(60s), 3) << Log(learner.log_path());
+  EXPECT_NE(Log(learner.log_path()).find("rollout_worker 0 (pid "), std::string::npos)
+      << Log(learner.log_path());
+  EXPECT_NE(Log(learner.log_path()).find(") exited with code 1; see"), std::string::npos);
+}
+
 TEST_F(RolloutWorkerUdpTest, TrainImitationSaysWhenNoServerAnswers) {
   // the server stopped: the start-up check names the fix
   server_->Signal(SIGTERM);
