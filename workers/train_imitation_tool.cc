@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/check.h"
+#include "io/npy.h"
 #include "protocol/endpoints.h"
 #include "rl/ppo.h"
 #include "rl/trainer.h"
@@ -27,14 +28,17 @@ constexpr const char* kUsage =
     "                       [--out DIR] [--spawn-workers | --no-spawn] [--steps N] [--seed S]\n"
     "                       [--lcm-url URL] [--checkpoint-every K] [--deadline-ms MS]\n"
     "                       [--reward-deadline-ms MS] [--rerequest-ms MS] [--server-timeout-ms MS]\n"
-    "                       [--worker-bin PATH]\n"
+    "                       [--worker-bin PATH] [--eval-episodes E]\n"
     "trains a policy for ENV (Hopper, Walker2d, HalfCheetah) on the learned reward of reward_server's\n"
     "model NAME (the server must be running: its status is awaited for --server-timeout-ms, default\n"
     "3000). Each iteration (default 100; TRPO, method.md settings) collects --steps (default: 1024\n"
     "for TRPO, 2048 for PPO) split over N rollout workers; by default N rollout_worker processes are\n"
     "spawned here (logs in DIR/workers/) and stopped at the end; --no-spawn uses workers started\n"
     "elsewhere with --worker-id 0..N-1 and the same --lcm-url. DIR (default results/imitation/ENV)\n"
-    "gets progress.csv and checkpoint; it must not hold a run already.\n";
+    "gets progress.csv and checkpoint, and at the end final.json with the true return of E (default 10)\n"
+    "episodes of the final policy's mean action; DIR must not hold a run already.\n";
+
+constexpr uint64_t kEvalSeedOffset = 1'000'000;  // evaluation resets never reuse training seeds
 
 bool Exists(const std::string& path) {
   struct stat st;
@@ -86,10 +90,12 @@ int RunTrainImitation(int argc, const char* const* argv, std::ostream& out, std:
     const long long rerequest_ms = args.TakeInt("rerequest-ms", 1000);
     const long long server_timeout_ms = args.TakeInt("server-timeout-ms", 3000);
     const std::string worker_bin = args.TakeString("worker-bin", SiblingProgram("rollout_worker"));
+    const long long eval_episodes = args.TakeInt("eval-episodes", 10);
     args.RejectRest("train_imitation");
     EVB_THROW_UNLESS(!(spawn_flag && no_spawn), "--spawn-workers and --no-spawn exclude each other");
     EVB_THROW_UNLESS(workers >= 1 && workers <= 256, "--workers must be in [1, 256], got " << workers);
     EVB_THROW_UNLESS(iterations >= 1, "--iterations must be >= 1, got " << iterations);
+    EVB_THROW_UNLESS(eval_episodes >= 0, "--eval-episodes must be >= 0, got " << eval_episodes);
     EVB_THROW_UNLESS(algo == "trpo" || algo == "ppo", "--algo must be trpo or ppo, got '" << algo << "'");
     EVB_THROW_UNLESS(steps_flag >= 0 && steps_flag <= (1 << 22),
                      "--steps must be in [1, 4194304], got " << steps_flag);
@@ -119,9 +125,9 @@ int RunTrainImitation(int argc, const char* const* argv, std::ostream& out, std:
         WaitForRewardServer(protocol::ReplyUrlFor(url), protocol::kDefaultStatusChannel, model,
                             env->obs_dim(), env->act_dim(), std::chrono::milliseconds(server_timeout_ms));
     const std::string csv = dir + "/progress.csv", checkpoint = dir + "/checkpoint";
-    EVB_THROW_UNLESS(
-        !Exists(csv) && !Exists(checkpoint),
-        dir << " already holds a run (progress.csv or checkpoint); pick another --out or remove it");
+    EVB_THROW_UNLESS(!Exists(csv) && !Exists(checkpoint) && !Exists(dir + "/final.json"),
+                     dir << " already holds a run (progress.csv, checkpoint or final.json); pick another "
+                            "--out or remove it");
     MakeDirs(dir);
     rl::TrainerOptions options;
     options.csv_path = csv;
@@ -195,14 +201,41 @@ int RunTrainImitation(int argc, const char* const* argv, std::ostream& out, std:
     trainer.SaveCheckpoint(checkpoint);
     for (auto& p : spawned) p->Stop();
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double per_worker = worker_rate_sum / static_cast<double>(std::max<int64_t>(1, worker_rate_count));
     const PoolCounters pc = pool.counters();
     out << "train_imitation: done, " << trainer.iteration() << " iterations, " << trainer.total_steps()
         << " steps in " << std::fixed << std::setprecision(1) << wall << " s (" << std::setprecision(0)
         << trainer.total_steps() / std::max(1e-9, wall)
-        << " steps/s overall; per worker through reward_server "
-        << worker_rate_sum / std::max<int64_t>(1, worker_rate_count) << " steps/s); re-requests "
+        << " steps/s overall; per worker through reward_server " << per_worker << " steps/s); re-requests "
         << pc.republished << ", discarded: stale " << pc.stale << ", duplicate " << pc.duplicates
         << ", invalid " << pc.invalid << ", undecodable " << pc.decode_errors << std::endl;
+
+    // the true return of the final policy's mean action, on reset seeds training never used
+    tools::JsonObject summary;
+    summary.Add("env", env_name)
+        .Add("model", model)
+        .Add("algo", algo)
+        .Add("workers", static_cast<int>(workers));
+    summary.Add("iterations", static_cast<long long>(trainer.iteration()))
+        .Add("steps", static_cast<long long>(trainer.total_steps()))
+        .Add("wall_seconds", wall)
+        .Add("worker_steps_per_second", per_worker)
+        .Add("rerequests", static_cast<long long>(pc.republished));
+    if (eval_episodes > 0) {
+      const std::vector<double> returns =
+          rl::EvaluateReturns(*env, trainer.agent(), static_cast<int>(eval_episodes), seed + kEvalSeedOffset);
+      double mean = 0, var = 0;
+      for (double r : returns) mean += r / static_cast<double>(returns.size());
+      for (double r : returns) var += (r - mean) * (r - mean) / static_cast<double>(returns.size());
+      out << "train_imitation: evaluation, " << returns.size()
+          << " episodes with the mean action: true return " << std::setprecision(1) << mean << " +- "
+          << std::sqrt(var) << std::endl;
+      summary.Add("eval_episodes", static_cast<int>(eval_episodes))
+          .Add("eval_true_return_mean", mean)
+          .Add("eval_true_return_std", std::sqrt(var))
+          .Add("eval_true_returns", returns);
+    }
+    WriteFileAtomically(dir + "/final.json", summary.str() + "\n");
     return 0;
   });
 }

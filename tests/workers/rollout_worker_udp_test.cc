@@ -111,10 +111,10 @@ TEST_F(RolloutWorkerUdpTest, AWorkerProcessReturnsExactlyTheServersRewards) {
 
 TEST_F(RolloutWorkerUdpTest, TrainImitationSpawnsWorkersAndTrains) {
   const std::string out = dir_ + "run";
-  ChildProcess learner(
-      {Bin("workers/train_imitation"), "--env", "Hopper", "--model", "hopper", "--workers", "2",
-       "--iterations", "2", "--steps", "300", "--lcm-url", url_, "--out", out, "--rerequest-ms", "300"},
-      dir_ + "learner.log");
+  ChildProcess learner({Bin("workers/train_imitation"), "--env", "Hopper", "--model", "hopper", "--workers",
+                        "2", "--iterations", "2", "--steps", "300", "--eval-episodes", "2", "--lcm-url", url_,
+                        "--out", out, "--rerequest-ms", "300"},
+                       dir_ + "learner.log");
   ASSERT_EQ(learner.Wait(120s), 0) << Log(learner.log_path());
   const std::string log = Log(learner.log_path());
   EXPECT_NE(log.find("iter 2  steps 600"), std::string::npos) << log;
@@ -125,6 +125,11 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationSpawnsWorkersAndTrains) {
   for (std::string line; std::getline(csv, line);) ++lines;
   EXPECT_EQ(lines, 3);
   EXPECT_TRUE(std::ifstream(out + "/checkpoint").good());
+  EXPECT_NE(log.find("train_imitation: evaluation, 2 episodes with the mean action: true return"),
+            std::string::npos)
+      << log;
+  EXPECT_NE(Log(out + "/final.json").find("\"eval_true_return_mean\":"), std::string::npos)
+      << Log(out + "/final.json");
   for (int k = 0; k < 2; ++k) {
     const std::string wlog = Log(out + "/workers/worker_" + std::to_string(k) + ".log");
     EXPECT_NE(wlog.find("event=stop signal=15"), std::string::npos) << wlog;
