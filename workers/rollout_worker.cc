@@ -129,7 +129,17 @@ bool RolloutWorker::RunPending() {
   if (!pending_) return published;
   const evblcm::policy_update update = std::move(*pending_);
   pending_.reset();
-  Batch b = Work(update);
+  Batch b{};
+  try {
+    b = Work(update);
+  } catch (const std::exception& e) {
+    // a bug or an allocation failure: still an answer, never a dead worker
+    b = Answer(update);
+    b.status = Batch::STATUS_BAD_UPDATE;
+    b.error = "worker " + std::to_string(config_.worker_id) + ": internal error: " + e.what();
+    StampStats(rewards_, &b);
+    Log("event=error kind=internal detail=\"" + b.error + "\"");
+  }
   learner_id_ = update.learner_id;
   last_iteration_ = update.iteration;
   last_bytes_ = Encode(b);
@@ -144,14 +154,19 @@ void RolloutWorker::Serve(const std::function<bool()>& should_stop, std::chrono:
   while (!should_stop()) Poll(poll_interval);
 }
 
-evblcm::rollout_batch RolloutWorker::Work(const evblcm::policy_update& u) {
-  const auto start = Clock::now();
+evblcm::rollout_batch RolloutWorker::Answer(const evblcm::policy_update& u) const {
   Batch b{};  // value-initialised: lcm-gen leaves scalars undefined
   b.learner_id = u.learner_id;
   b.iteration = u.iteration;
   b.worker_id = config_.worker_id;
   b.worker_instance = config_.instance_id;
   b.status = Batch::STATUS_OK;
+  return b;
+}
+
+evblcm::rollout_batch RolloutWorker::Work(const evblcm::policy_update& u) {
+  const auto start = Clock::now();
+  Batch b = Answer(u);
   const auto answer = [&](int8_t status, const std::string& why) {
     b.status = status;
     b.error = "worker " + std::to_string(config_.worker_id) + ": " + why;

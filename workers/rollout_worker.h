@@ -89,6 +89,8 @@ class RolloutWorker {
 
  private:
   void OnUpdate(const lcm::ReceiveBuffer* buffer, const std::string& channel);
+  /// An empty STATUS_OK answer to the update (its ids and this worker's).
+  evblcm::rollout_batch Answer(const evblcm::policy_update& update) const;
   /// Collects and scores the update's batch; every failure becomes a status in the message.
   evblcm::rollout_batch Work(const evblcm::policy_update& update);
   void Log(const std::string& line);
