@@ -117,11 +117,11 @@ class RewardServerUdpTest : public ::testing::Test {
   std::string Path(const std::string& what, int c) const { return dir_ + what + std::to_string(c) + ".npy"; }
   static std::string Bin(const std::string& rel) { return std::string(EVB_BINARY_DIR) + "/" + rel; }
 
-  std::unique_ptr<ChildProcess> StartServer(const std::string& log) {
-    auto p = std::make_unique<ChildProcess>(
-        std::vector<std::string>{Bin("server/reward_server"), "--model", "hopper=" + model_path_, "--lcm-url", url_,
-                                 "--status-period-ms", "20"},
-        dir_ + log);
+  std::unique_ptr<ChildProcess> StartServer(const std::string& log, const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> argv{Bin("server/reward_server"), "--model", "hopper=" + model_path_, "--lcm-url", url_,
+                                  "--status-period-ms", "20"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    auto p = std::make_unique<ChildProcess>(argv, dir_ + log);
     EXPECT_TRUE(p->started());
     return p;
   }
@@ -175,9 +175,10 @@ TEST_F(RewardServerUdpTest, SeveralClientProcessesGetExactlyTheOfflineScores) {
 
 TEST_F(RewardServerUdpTest, ClientsRideOutAServerKilledAndRestartedMidRun) {
   StatusWatcher status(reply_url_);
-  auto server = StartServer("server1.log");
+  // the first server holds every request 20 ms for company: 50 requests per client, 2 in flight,
+  // take at least half a second, so the kill lands mid-run however fast the machine
+  auto server = StartServer("server1.log", {"--batch-delay-us", "20000"});
   ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
-  // small batches: 50 requests per client, so the kill lands mid-run
   std::vector<std::unique_ptr<ChildProcess>> clients;
   for (int c = 0; c < kClients; ++c) clients.push_back(StartClient(c, 20));
   evblcm::server_status before;
