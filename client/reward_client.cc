@@ -6,6 +6,7 @@
 #include "core/check.h"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
+#include "protocol/wire_decode.h"
 
 namespace evb::client {
 
@@ -306,14 +307,16 @@ void RewardClient::Finish(int64_t id, ScoreResult result) {
 void RewardClient::OnReply(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/) {
   // inside LCM's C callback: nothing may throw out of here
   try {
-    Reply reply;
-    const int consumed = reply.decode(buffer->data, 0, static_cast<int>(buffer->data_size));
+    // checked before lcm-gen's decode may size an array from a length field
+    std::string problem;
+    const auto decoded = protocol::DecodeReply(buffer->data, buffer->data_size, &problem);
     std::unique_lock<std::mutex> lock(mutex_);
     ++stats_.replies;
-    if (consumed < 0 || static_cast<uint32_t>(consumed) != buffer->data_size) {
+    if (!decoded) {
       ++stats_.malformed_replies;
       return;
     }
+    const Reply& reply = *decoded;
     auto it = pending_.find(reply.request_id);
     if (it == pending_.end() || reply.client_id != config_.client_id) {
       ++stats_.stale_replies;  // a duplicate, or late for a request already finished

@@ -1,3 +1,3 @@
 # evb_protocol: what the server and its clients agree on besides the wire types: default URLs and
-# channels, the reply-port rule, client ids.
-evb_library(protocol SOURCES endpoints.cc DEPS evb::base evb::lcmtypes)
+# channels, the reply-port rule, client ids, and decoders for untrusted bytes.
+evb_library(protocol SOURCES endpoints.cc wire_decode.cc DEPS evb::base evb::lcmtypes)

@@ -48,7 +48,8 @@ std::string MakeClientId(const std::string& prefix) {
   const auto now = static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
   std::mt19937_64 mix(device() ^ (now * 0x9E3779B97F4A7C15ULL) ^ static_cast<uint64_t>(getpid()));
   char tail[32];
-  std::snprintf(tail, sizeof tail, "-%d-%08x", static_cast<int>(getpid()), static_cast<unsigned>(mix() & 0xffffffffu));
+  std::snprintf(tail, sizeof tail, "-%d-%08x", static_cast<int>(getpid()),
+                static_cast<unsigned>(mix() & 0xffffffffu));
   std::string id = prefix.substr(0, static_cast<size_t>(kMaxClientIdLength) - 20) + tail;
   EVB_THROW_UNLESS(ValidClientId(id), "client id prefix '" << prefix << "' may only use [A-Za-z0-9_-]");
   return id;

@@ -5,7 +5,7 @@
 #include <sstream>
 
 #include "core/check.h"
-#include "protocol/lcm_layout.h"
+#include "protocol/checked_decode.h"
 
 namespace evb::server {
 
@@ -17,49 +17,19 @@ using protocol::LcmLayoutWalker;
 
 }  // namespace
 
-std::optional<evblcm::reward_request> DecodeRequest(const void* data, int64_t size, const RequestLimits& limits,
-                                                    std::string* error) {
-  if (size > limits.max_bytes) {
-    *error = "message of " + std::to_string(size) + " bytes exceeds the cap of " + std::to_string(limits.max_bytes);
-    return std::nullopt;
-  }
-  // the type fingerprint first: a message of another type is named as such
-  const auto* bytes = static_cast<const uint8_t*>(data);
-  if (size < 8) {
-    *error = "message of " + std::to_string(size) + " bytes is too short to be a reward_request";
-    return std::nullopt;
-  }
-  uint64_t hash = 0;
-  for (int i = 0; i < 8; ++i) hash = (hash << 8) | bytes[i];
-  if (hash != static_cast<uint64_t>(evblcm::reward_request::getHash())) {
-    *error = "not a reward_request (type fingerprint differs: another message type, or not LCM-encoded)";
-    return std::nullopt;
-  }
-  LcmLayoutWalker w(bytes, size);
-  int32_t ignored = 0, obs_len = 0, act_len = 0;
-  // hash, request_id, client_id, send_utime, deadline_us, model, rows, obs_dim, act_dim, obs, act
-  const bool ok = w.Skip(8) && w.Skip(8) && w.String() && w.Skip(8) && w.Skip(4) && w.String() &&
-                  w.Int32(&ignored) && w.Int32(&ignored) && w.Int32(&ignored) && w.Array(8, &obs_len) &&
-                  w.Array(8, &act_len);
-  if (!ok) {
-    *error = "malformed reward_request: a length field is negative or runs past the " + std::to_string(size) +
-             "-byte message";
-    return std::nullopt;
-  }
-  evblcm::reward_request request;
-  const int consumed = request.decode(data, 0, static_cast<int>(size));
-  if (consumed < 0) {
-    *error = "not a reward_request (type fingerprint or layout mismatch)";
-    return std::nullopt;
-  }
-  if (consumed != size || w.position() != size) {
-    *error = "reward_request decode consumed " + std::to_string(consumed) + " of " + std::to_string(size) + " bytes";
-    return std::nullopt;
-  }
-  return request;
+std::optional<evblcm::reward_request> DecodeRequest(const void* data, int64_t size,
+                                                    const RequestLimits& limits, std::string* error) {
+  // request_id, client_id, send_utime, deadline_us, model, rows, obs_dim, act_dim, obs, act
+  const auto walk = [](LcmLayoutWalker& w) {
+    return w.Skip(8) && w.String() && w.Skip(8) && w.Skip(4) && w.String() && w.Skip(12) && w.Array(8) &&
+           w.Array(8);
+  };
+  return protocol::DecodeChecked<evblcm::reward_request>(data, size, limits.max_bytes, "reward_request", walk,
+                                                         error);
 }
 
-Validation ValidateRequest(const evblcm::reward_request& r, const ModelStore& models, const RequestLimits& limits) {
+Validation ValidateRequest(const evblcm::reward_request& r, const ModelStore& models,
+                           const RequestLimits& limits) {
   Validation v;
   const auto fail = [&](int8_t status, const std::string& why) {
     v.status = status;
@@ -68,21 +38,25 @@ Validation ValidateRequest(const evblcm::reward_request& r, const ModelStore& mo
     return v;
   };
   if (r.rows < 0 || r.obs_dim <= 0 || r.act_dim <= 0)
-    return fail(Reply::STATUS_BAD_REQUEST, "rows " + std::to_string(r.rows) + ", obs_dim " + std::to_string(r.obs_dim) +
-                                               ", act_dim " + std::to_string(r.act_dim) +
-                                               ": rows must be >= 0 and dimensions positive");
+    return fail(Reply::STATUS_BAD_REQUEST,
+                "rows " + std::to_string(r.rows) + ", obs_dim " + std::to_string(r.obs_dim) + ", act_dim " +
+                    std::to_string(r.act_dim) + ": rows must be >= 0 and dimensions positive");
   if (r.rows > limits.max_rows)
     return fail(Reply::STATUS_TOO_LARGE, std::to_string(r.rows) + " rows exceed the server's cap of " +
-                                             std::to_string(limits.max_rows) + " per request; split the batch");
+                                             std::to_string(limits.max_rows) +
+                                             " per request; split the batch");
   if (int64_t{r.obs_dim} + r.act_dim > limits.max_dim)
-    return fail(Reply::STATUS_TOO_LARGE, "obs_dim + act_dim = " + std::to_string(int64_t{r.obs_dim} + r.act_dim) +
-                                             " exceeds the cap of " + std::to_string(limits.max_dim));
+    return fail(Reply::STATUS_TOO_LARGE,
+                "obs_dim + act_dim = " + std::to_string(int64_t{r.obs_dim} + r.act_dim) +
+                    " exceeds the cap of " + std::to_string(limits.max_dim));
   if (int64_t{r.obs_len} != int64_t{r.rows} * r.obs_dim || r.obs.size() != static_cast<size_t>(r.obs_len))
-    return fail(Reply::STATUS_BAD_REQUEST, "obs_len " + std::to_string(r.obs_len) + " is not rows * obs_dim = " +
-                                               std::to_string(int64_t{r.rows} * r.obs_dim));
+    return fail(Reply::STATUS_BAD_REQUEST,
+                "obs_len " + std::to_string(r.obs_len) +
+                    " is not rows * obs_dim = " + std::to_string(int64_t{r.rows} * r.obs_dim));
   if (int64_t{r.act_len} != int64_t{r.rows} * r.act_dim || r.act.size() != static_cast<size_t>(r.act_len))
-    return fail(Reply::STATUS_BAD_REQUEST, "act_len " + std::to_string(r.act_len) + " is not rows * act_dim = " +
-                                               std::to_string(int64_t{r.rows} * r.act_dim));
+    return fail(Reply::STATUS_BAD_REQUEST,
+                "act_len " + std::to_string(r.act_len) +
+                    " is not rows * act_dim = " + std::to_string(int64_t{r.rows} * r.act_dim));
   auto model = models.Find(r.model);
   if (!model) {
     std::string known;
@@ -90,23 +64,26 @@ Validation ValidateRequest(const evblcm::reward_request& r, const ModelStore& mo
     return fail(Reply::STATUS_UNKNOWN_MODEL, "unknown model '" + r.model + "'; this server holds: " + known);
   }
   if (r.obs_dim != model->info().obs_dim || r.act_dim != model->info().act_dim)
-    return fail(Reply::STATUS_BAD_REQUEST, "model '" + r.model + "' takes obs_dim " +
-                                               std::to_string(model->info().obs_dim) + " and act_dim " +
-                                               std::to_string(model->info().act_dim) + ", the request has " +
-                                               std::to_string(r.obs_dim) + " and " + std::to_string(r.act_dim));
+    return fail(Reply::STATUS_BAD_REQUEST,
+                "model '" + r.model + "' takes obs_dim " + std::to_string(model->info().obs_dim) +
+                    " and act_dim " + std::to_string(model->info().act_dim) + ", the request has " +
+                    std::to_string(r.obs_dim) + " and " + std::to_string(r.act_dim));
   for (size_t i = 0; i < r.obs.size(); ++i)
     if (!std::isfinite(r.obs[i]))
-      return fail(Reply::STATUS_BAD_REQUEST, "obs has a non-finite value at row " + std::to_string(i / r.obs_dim) +
-                                                 ", column " + std::to_string(i % r.obs_dim));
+      return fail(Reply::STATUS_BAD_REQUEST, "obs has a non-finite value at row " +
+                                                 std::to_string(i / r.obs_dim) + ", column " +
+                                                 std::to_string(i % r.obs_dim));
   for (size_t i = 0; i < r.act.size(); ++i)
     if (!std::isfinite(r.act[i]))
-      return fail(Reply::STATUS_BAD_REQUEST, "act has a non-finite value at row " + std::to_string(i / r.act_dim) +
-                                                 ", column " + std::to_string(i % r.act_dim));
+      return fail(Reply::STATUS_BAD_REQUEST, "act has a non-finite value at row " +
+                                                 std::to_string(i / r.act_dim) + ", column " +
+                                                 std::to_string(i % r.act_dim));
   v.model = std::move(model);
   return v;
 }
 
-evblcm::reward_reply ErrorReply(const evblcm::reward_request& request, int8_t status, const std::string& error) {
+evblcm::reward_reply ErrorReply(const evblcm::reward_request& request, int8_t status,
+                                const std::string& error) {
   Reply reply;
   reply.request_id = request.request_id;
   reply.client_id = request.client_id;
@@ -141,7 +118,8 @@ std::vector<evblcm::reward_reply> ScoreBatch(const std::vector<const evblcm::rew
                            r->act.size() == static_cast<size_t>(r->rows) * act_dim,
                        "request " << r->request_id << " was not validated against the model");
       rows.block(at, 0, r->rows, obs_dim) = Eigen::Map<const RowMatrix>(r->obs.data(), r->rows, obs_dim);
-      rows.block(at, obs_dim, r->rows, act_dim) = Eigen::Map<const RowMatrix>(r->act.data(), r->rows, act_dim);
+      rows.block(at, obs_dim, r->rows, act_dim) =
+          Eigen::Map<const RowMatrix>(r->act.data(), r->rows, act_dim);
       at += r->rows;
     }
     Vector omega, reward;
@@ -157,7 +135,8 @@ std::vector<evblcm::reward_reply> ScoreBatch(const std::vector<const evblcm::rew
     }
   } catch (const std::exception& e) {
     for (size_t k = 0; k < requests.size(); ++k)
-      replies[k] = ErrorReply(*requests[k], Reply::STATUS_INTERNAL_ERROR, std::string("scoring failed: ") + e.what());
+      replies[k] =
+          ErrorReply(*requests[k], Reply::STATUS_INTERNAL_ERROR, std::string("scoring failed: ") + e.what());
   }
   return replies;
 }

@@ -7,6 +7,7 @@
 #include "core/check.h"
 #include "evblcm/server_status.hpp"
 #include "protocol/endpoints.h"
+#include "protocol/wire_decode.h"
 #include "tools/args.h"
 #include "tools/client_commands.h"
 
@@ -21,12 +22,22 @@ constexpr const char* kUsage =
 
 class Receiver {
  public:
-  void Handle(const lcm::ReceiveBuffer*, const std::string&, const evblcm::server_status* msg) {
-    latest = *msg;
+  // raw bytes, checked before lcm-gen's decode may size an array from a length field
+  void Handle(const lcm::ReceiveBuffer* buffer, const std::string&) {
+    std::string problem;
+    auto s = protocol::DecodeStatus(buffer->data, buffer->data_size, &problem);
+    if (!s) {
+      ++malformed;
+      last_problem = problem;
+      return;
+    }
+    latest = std::move(*s);
     ++received;
   }
   evblcm::server_status latest;
   int received = 0;
+  int malformed = 0;
+  std::string last_problem;
 };
 
 std::string Json(const evblcm::server_status& s) {
@@ -109,6 +120,9 @@ int RunRewardStatus(int argc, const char* const* argv, std::ostream& out, std::o
       if (receiver.received == before) {
         err << "reward_status: no server_status on " << channel << " at " << reply_url << " within "
             << timeout_ms << " ms (is reward_server running with the same --lcm-url and --status-channel?)\n";
+        if (receiver.malformed > 0)
+          err << "reward_status: " << receiver.malformed
+              << " malformed message(s) on that channel; last: " << receiver.last_problem << "\n";
         return 3;
       }
       out << (json ? Json(receiver.latest) + "\n" : Text(receiver.latest)) << std::flush;

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "protocol/lcm_layout.h"
+#include "protocol/checked_decode.h"
 
 namespace evb::workers {
 
@@ -10,45 +10,10 @@ namespace {
 
 using protocol::LcmLayoutWalker;
 
-uint64_t Fingerprint(const uint8_t* bytes) {
-  uint64_t hash = 0;
-  for (int i = 0; i < 8; ++i) hash = (hash << 8) | bytes[i];
-  return hash;
-}
-
-// the checks both decoders share: size cap, fingerprint, walked layout, then lcm-gen's decode
+// the checks every decoder shares (protocol/checked_decode.h), under this module's size cap
 template <typename Message, typename Walk>
-std::optional<Message> Decode(const void* data, int64_t size, const char* type, Walk walk,
-                              std::string* error) {
-  const auto* bytes = static_cast<const uint8_t*>(data);
-  if (size > kMaxMessageBytes) {
-    *error = "message of " + std::to_string(size) + " bytes exceeds the cap of " +
-             std::to_string(kMaxMessageBytes);
-    return std::nullopt;
-  }
-  if (size < 8 || Fingerprint(bytes) != static_cast<uint64_t>(Message::getHash())) {
-    *error = std::string("not a ") + type +
-             " (type fingerprint differs: another message type, or not LCM-encoded)";
-    return std::nullopt;
-  }
-  LcmLayoutWalker w(bytes, size);
-  if (!w.Skip(8) || !walk(w)) {
-    *error = std::string("malformed ") + type + ": a length field is negative or runs past the " +
-             std::to_string(size) + "-byte message";
-    return std::nullopt;
-  }
-  if (w.position() != size) {
-    *error = std::string(type) + " has " + std::to_string(size - w.position()) + " trailing bytes";
-    return std::nullopt;
-  }
-  Message m;
-  const int consumed = m.decode(data, 0, static_cast<int>(size));
-  if (consumed != size) {
-    *error = std::string(type) + " decode consumed " + std::to_string(consumed) + " of " +
-             std::to_string(size) + " bytes";
-    return std::nullopt;
-  }
-  return m;
+std::optional<Message> Decode(const void* data, int64_t size, const char* type, Walk walk, std::string* error) {
+  return protocol::DecodeChecked<Message>(data, size, kMaxMessageBytes, type, walk, error);
 }
 
 bool Finite(const std::vector<double>& v) {

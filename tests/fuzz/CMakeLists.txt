@@ -18,7 +18,7 @@ function(evb_add_fuzz name source corpus)
   evb_set_warnings(${name})
 endfunction()
 
-evb_add_fuzz(request_fuzz request_fuzz.cc request evb::server)
+evb_add_fuzz(request_fuzz request_fuzz.cc request evb::server evb::protocol)
 evb_add_fuzz(model_file_fuzz model_file_fuzz.cc model_file evb::core evb::io)
 
 # the seed corpus generator (run by hand; its output is committed)

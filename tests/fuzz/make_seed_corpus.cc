@@ -6,6 +6,8 @@
 #include "core/fit.h"
 #include "io/model_file.h"
 #include "tests/support/expert_data.h"
+#include "evblcm/reward_reply.hpp"
+#include "evblcm/server_status.hpp"
 #include "tests/support/requests.h"
 int main(int argc, char** argv) {
   if (argc != 2) return 2;
@@ -26,6 +28,25 @@ int main(int argc, char** argv) {
   std::vector<uint8_t> b(static_cast<size_t>(r.getEncodedSize()));
   r.encode(b.data(), 0, static_cast<int>(b.size()));
   write(dir + "request/unknown_model", b);
+  // a reply and a status: the harness runs every decoder on every input
+  evblcm::reward_reply reply{};
+  reply.request_id = 5;
+  reply.client_id = "fuzzer";
+  reply.rows = 2;
+  reply.omega = {0.5, 1.5};
+  reply.reward = {0.9, 0.7};
+  std::vector<uint8_t> rb(static_cast<size_t>(reply.getEncodedSize()));
+  reply.encode(rb.data(), 0, static_cast<int>(rb.size()));
+  write(dir + "request/reply_2_rows", rb);
+  evblcm::server_status status{};
+  status.server_id = "host:1";
+  status.num_models = 1;
+  status.models.resize(1);
+  status.models[0].name = "hopper";
+  status.models[0].estimator = "evb";
+  std::vector<uint8_t> sb(static_cast<size_t>(status.getEncodedSize()));
+  status.encode(sb.data(), 0, static_cast<int>(sb.size()));
+  write(dir + "request/status_1_model", sb);
   evb::FitConfig fit;
   fit.traj_len = 500;
   fit.options.Set("features", "8");

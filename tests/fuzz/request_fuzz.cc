@@ -13,6 +13,7 @@
 #include "core/fit.h"
 #include "evblcm/reward_reply.hpp"
 #include "io/model_file.h"
+#include "protocol/wire_decode.h"
 #include "server/model_store.h"
 #include "server/request_handler.h"
 #include "tests/fuzz/fuzz_target.h"
@@ -59,5 +60,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   } else {
     EVB_DEMAND(!error.empty());
   }
+  // the client's reply decoder and reward_status's status decoder
+  error.clear();
+  if (auto reply = evb::protocol::DecodeReply(data, static_cast<int64_t>(size), &error))
+    EVB_DEMAND(reply->omega.size() == static_cast<size_t>(reply->rows) &&
+               reply->reward.size() == reply->omega.size());
+  else
+    EVB_DEMAND(!error.empty());
+  error.clear();
+  if (auto status = evb::protocol::DecodeStatus(data, static_cast<int64_t>(size), &error))
+    EVB_DEMAND(status->models.size() == static_cast<size_t>(status->num_models));
+  else
+    EVB_DEMAND(!error.empty());
   return 0;
 }

@@ -89,7 +89,7 @@ TEST_F(RequestHandlerTest, MalformedBytesAreRefusedBeforeAllocation) {
   EXPECT_FALSE(DecodeRequest(rbuf.data(), rbuf.size(), limits_, &error));
   EXPECT_NE(error.find("not a reward_request"), std::string::npos) << error;
   EXPECT_FALSE(DecodeRequest(junk.data(), 5, limits_, &error));
-  EXPECT_NE(error.find("too short"), std::string::npos) << error;
+  EXPECT_NE(error.find("not a reward_request"), std::string::npos) << error;
   // a forged obs_len of 2^31 - 1 in a small message: refused, never resized
   evblcm::reward_request forged = Request(0, 1);
   std::vector<uint8_t> fbuf = Encode(forged);
