@@ -3,7 +3,10 @@
 # Hopper expert demonstrations, serve it with reward_server, check that reward_client returns
 # exactly what reward_score computes in process, drive the server with several load-client
 # processes at once (rows/s and latency), print its status and shut it down cleanly.
-# Usage: scripts/run_main.sh [--estimator E] [--clients N] [--seconds S] [reward_fit options]
+# Then trains a Hopper policy for a few TRPO iterations on the served reward with two
+# rollout_worker processes (the true return is recorded for evaluation only).
+# Usage: scripts/run_main.sh [--estimator E] [--clients N] [--seconds S] [--iterations I]
+#        [reward_fit options]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/build.sh"
@@ -14,12 +17,14 @@ mkdir -p "$out"
 estimator=evb
 clients=3
 seconds=5
+iterations=5
 args=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --estimator) estimator=$2; shift 2 ;;
     --clients) clients=$2; shift 2 ;;
     --seconds) seconds=$2; shift 2 ;;
+    --iterations) iterations=$2; shift 2 ;;
     *) args+=("$1"); shift ;;
   esac
 done
@@ -62,6 +67,10 @@ for k in $(seq 1 "$clients"); do
 done
 for p in "${pids[@]}"; do wait "$p"; done
 
+echo "== train_imitation: TRPO on the served reward, 2 rollout_worker processes, $iterations iterations"
+rm -rf "$out/imitation"
+"$build/workers/train_imitation" --env Hopper --model hopper --workers 2 --iterations "$iterations" \
+  --lcm-url "$url" --out "$out/imitation" --eval-episodes 3
 echo "== reward_status"
 "$bin/reward_status" --lcm-url "$url"
 echo "== SIGTERM: the server drains and exits"
@@ -69,4 +78,5 @@ kill -TERM $server
 trap - EXIT
 wait $server
 grep "event=stop" "$out/server.log"
-echo "== wrote $model, $out/hopper.$estimator.scores.npy and .client.npy (columns: Omega, reward)"
+echo "== wrote $model, $out/hopper.$estimator.scores.npy and .client.npy (columns: Omega, reward),"
+echo "   $out/imitation/ (progress.csv, checkpoint, final.json)"
