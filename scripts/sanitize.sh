@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The test suite under sanitizers, each in its own build directory (build-asan, build-tsan):
+#   address,undefined  every test (UBSan reports are fatal)
+#   thread             the concurrent server, client and worker tests
+# Usage: scripts/sanitize.sh [asan|tsan]...   (default: both)
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+kinds=${*:-asan tsan}
+"$root/scripts/install_deps.sh"
+for kind in $kinds; do
+  case "$kind" in
+    asan) san=address,undefined; filter="" ;;
+    tsan) san=thread; filter="RewardServer|RewardClient|Batcher|RolloutWorkers|RoundTrip" ;;
+    *) echo "sanitize.sh: unknown kind $kind (asan or tsan)" >&2; exit 2 ;;
+  esac
+  build=$root/build-$kind
+  cmake -S "$root" -B "$build" -DEVB_SANITIZE="$san" -DEVB_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
+  cmake --build "$build" -j"$(nproc)"
+  echo "== ctest under $san"
+  export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 ASAN_OPTIONS=detect_leaks=1 TSAN_OPTIONS=halt_on_error=1
+  (cd "$build" && if [ -n "$filter" ]; then ctest --output-on-failure -j"$(nproc)" -R "$filter"; \
+   else ctest --output-on-failure -j"$(nproc)"; fi)
+done
