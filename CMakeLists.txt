@@ -34,6 +34,11 @@ endif()
 if(EVB_SANITIZE)
   add_compile_options(-fsanitize=${EVB_SANITIZE} -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=${EVB_SANITIZE})
+  if(EVB_SANITIZE MATCHES "undefined")
+    # lcm-cpp 1.3.1 casts its subscription through void* to a type the object does not have; the
+    # vptr check flags every handler call (and with ASan the call then crashes)
+    add_compile_options(-fno-sanitize=vptr)
+  endif()
 endif()
 
 add_subdirectory(lcmtypes)
