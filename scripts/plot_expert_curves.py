@@ -12,9 +12,9 @@ results/environments/fidelity.jsonl (scripts/env_fidelity.sh). Writes RESULTS_DI
 (one row per run; a run without a final.json for its last iteration is marked partial and
 reports the mean training return of its last iterations instead of an evaluation) and
 RESULTS_DIR/curves.png (mean true return of the episodes finished in each iteration against env
-steps, the demonstrations' return dashed). Earlier runs kept as RESULTS_DIR/<env>.<tag>/ are drawn
-thinner and get their own summary rows (run = tag; the current run is "main"). Needs Debian's
-python3-matplotlib.
+steps, faint, and its running mean over 25 iterations; the demonstrations' return dashed).
+Earlier runs kept as RESULTS_DIR/<env>.<tag>/ are drawn thinner and get their own summary rows
+(run = tag; the current run is "main"). Needs Debian's python3-matplotlib.
 """
 import csv
 import glob
@@ -31,6 +31,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 ENVS = ["Hopper", "Walker2d", "HalfCheetah"]
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LAST_ROWS = 10  # partial runs: mean training return of the last iterations
+SMOOTH = 25  # curves: running mean over this many iterations (the raw values drawn faintly)
 
 
 def demo_returns():
@@ -76,10 +77,12 @@ def run_row(env, run, run_dir, demo, ax, main_run):
     settings = open(os.path.join(run_dir, "settings.txt")).read().split("\n")
     algo = [line.split()[1] for line in settings if line.startswith("algo ")][0]
     pts = [(s, r) for s, r in zip(steps, returns) if finite(r)]
-    label = "%s %s, training episodes (%s)" % (algo, run, status)
+    label = "%s %s, training episodes, %d-iteration mean (%s)" % (algo, run, SMOOTH, status)
     if pts:
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], lw=1 if main_run else 0.6,
-                alpha=1.0 if main_run else 0.6, label=label)
+        xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+        line = ax.plot(xs, ys, lw=0.4, alpha=0.2)[0]
+        smooth = [sum(ys[max(0, i - SMOOTH + 1):i + 1]) / len(ys[max(0, i - SMOOTH + 1):i + 1]) for i in range(len(ys))]
+        ax.plot(xs, smooth, lw=1.4 if main_run else 0.9, color=line.get_color(), label=label)
     if final is not None:
         d = final["deterministic"]
         ax.errorbar([final["steps"]], [d["mean"]], yerr=[d["std"]], fmt="o" if main_run else "x",

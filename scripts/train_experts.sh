@@ -19,7 +19,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${EVB_BUILD_DIR:-$root/build-experts}
 out=$root/results/experts
 envs=${EVB_EXPERT_ENVS:-"Hopper Walker2d HalfCheetah"}
-declare -A default_steps=([Hopper]=3000000 [Walker2d]=5000000 [HalfCheetah]=5000000)
+declare -A default_steps=([Hopper]=8000000 [Walker2d]=5000000 [HalfCheetah]=5000000)
 declare -A env_args=([Hopper]="--algo trpo" [Walker2d]="--algo ppo" [HalfCheetah]="--algo ppo --init-log-std -0.5 --target-kl 0.02")
 mkdir -p "$out"
 cd "$root"
