@@ -63,15 +63,7 @@ std::vector<uint8_t> RewardModel::Serialize() const {
   estimator_->Save(est);
   payload.PutBytes(est.bytes());
 
-  ByteWriter file;
-  for (char c : kMagic) file.Put<uint8_t>(static_cast<uint8_t>(c));
-  file.Put<uint32_t>(kFormatVersion);
-  file.Put<uint32_t>(0);
-  file.Put<uint64_t>(payload.bytes().size());
-  auto& bytes = file.mutable_bytes();
-  bytes.insert(bytes.end(), payload.bytes().begin(), payload.bytes().end());
-  file.Put<uint64_t>(Fnv1a64(bytes.data(), bytes.size()));
-  return file.bytes();
+  return FrameWithChecksum(kMagic, kFormatVersion, payload.bytes());
 }
 
 RewardModel RewardModel::Deserialize(const std::vector<uint8_t>& bytes) {

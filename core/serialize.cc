@@ -136,4 +136,16 @@ uint64_t Fnv1a64(const uint8_t* data, size_t size) {
   return h;
 }
 
+std::vector<uint8_t> FrameWithChecksum(const char (&magic)[8], uint32_t version, const std::vector<uint8_t>& payload) {
+  ByteWriter file;
+  for (char c : magic) file.Put<uint8_t>(static_cast<uint8_t>(c));
+  file.Put<uint32_t>(version);
+  file.Put<uint32_t>(0);
+  file.Put<uint64_t>(payload.size());
+  auto& bytes = file.mutable_bytes();
+  bytes.insert(bytes.end(), payload.begin(), payload.end());
+  file.Put<uint64_t>(Fnv1a64(bytes.data(), bytes.size()));
+  return file.bytes();
+}
+
 }  // namespace evb

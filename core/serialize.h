@@ -78,4 +78,9 @@ class ByteReader {
 /// FNV-1a 64-bit hash, the model file checksum.
 uint64_t Fnv1a64(const uint8_t* data, size_t size);
 
+/// The file frame of model files and RL checkpoints: the 8-byte magic, a uint32 version, a
+/// reserved uint32 zero, the uint64 payload length, the payload, then the FNV-1a 64 checksum of
+/// everything before it.
+std::vector<uint8_t> FrameWithChecksum(const char (&magic)[8], uint32_t version, const std::vector<uint8_t>& payload);
+
 }  // namespace evb
