@@ -53,6 +53,7 @@ add_subdirectory(client)
 add_subdirectory(sim)
 add_subdirectory(experts)
 add_subdirectory(workers)
+add_subdirectory(imitation)
 
 if(EVB_BUILD_TESTS)
   find_package(GTest REQUIRED)

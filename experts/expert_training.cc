@@ -42,58 +42,20 @@ std::string ReadText(const std::string& path) {
   return s.str();
 }
 
-// the log's complete lines (a half line at the end is dropped)
-std::vector<std::string> ReadLines(const std::string& path) {
-  const std::string text = ReadText(path);
-  std::vector<std::string> lines;
-  size_t at = 0;
-  for (size_t nl = text.find('\n'); nl != std::string::npos; nl = text.find('\n', at)) {
-    lines.push_back(text.substr(at, nl - at));
-    at = nl + 1;
-  }
-  return lines;
-}
-
-std::vector<std::string> SplitCsv(const std::string& line) {
-  std::vector<std::string> cells;
-  std::stringstream s(line);
-  for (std::string cell; std::getline(s, cell, ',');) cells.push_back(cell);
-  return cells;
-}
-
-// cuts the log back to the header and the rows of iterations <= iteration (a resumed run redoes
-// the iterations after its checkpoint, which must not appear twice)
+// cuts the log back to the checkpoint's iteration (a resumed run redoes the iterations after it)
 void TrimLog(const std::string& path, int64_t iteration, std::ostream* progress) {
-  if (!std::filesystem::exists(path)) return;
-  const std::vector<std::string> lines = ReadLines(path);
-  if (lines.empty()) return;
-  std::string kept = lines[0] + "\n";
-  size_t dropped = 0;
-  for (size_t i = 1; i < lines.size(); ++i) {
-    const std::vector<std::string> cells = SplitCsv(lines[i]);
-    if (!cells.empty() && std::stoll(cells[0]) <= iteration)
-      kept += lines[i] + "\n";
-    else
-      ++dropped;
-  }
-  if (kept.size() == ReadText(path).size()) return;
-  WriteFileAtomically(path, kept);
-  if (progress != nullptr)
+  const size_t dropped = rl::TrimCsvLog(path, iteration);
+  if (dropped > 0 && progress != nullptr)
     *progress << "cut " << dropped << " log rows after iteration " << iteration
               << " (not in the checkpoint)\n";
 }
 
 // sum of the log's per-iteration seconds
 double LoggedSeconds(const std::string& path) {
-  const std::vector<std::string> lines = ReadLines(path);
-  if (lines.empty()) return 0.0;
-  const std::vector<std::string> header = SplitCsv(lines[0]);
-  size_t column = header.size();
-  for (size_t c = 0; c < header.size(); ++c)
-    if (header[c] == "seconds") column = c;
-  EVB_DEMAND(column < header.size());
+  const rl::CsvTable log = rl::ReadCsvTable(path);
   double total = 0.0;
-  for (size_t i = 1; i < lines.size(); ++i) total += std::stod(SplitCsv(lines[i]).at(column));
+  if (log.header.empty()) return total;
+  for (double s : log.Numbers("seconds")) total += s;
   return total;
 }
 

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "core/check.h"
+#include "io/npy.h"
 
 namespace evb::rl {
 
@@ -26,7 +27,94 @@ std::string Join(const std::vector<std::string>& cells) {
   return line;
 }
 
+std::string ReadWholeFile(const std::string& path, bool* exists) {
+  std::ifstream in(path, std::ios::binary);
+  *exists = static_cast<bool>(in);
+  if (!in) return {};
+  std::ostringstream all;
+  all << in.rdbuf();
+  return all.str();
+}
+
+std::vector<std::string> SplitCells(const std::string& line) {
+  std::vector<std::string> cells;
+  size_t at = 0;
+  for (;;) {
+    const size_t comma = line.find(',', at);
+    cells.push_back(line.substr(at, comma == std::string::npos ? std::string::npos : comma - at));
+    if (comma == std::string::npos) return cells;
+    at = comma + 1;
+  }
+}
+
 }  // namespace
+
+size_t CsvTable::Column(const std::string& name) const {
+  for (size_t c = 0; c < header.size(); ++c)
+    if (header[c] == name) return c;
+  EVB_THROW_UNLESS(false, "the CSV log has no column '" << name << "' (columns: " << Join(header) << ")");
+  return 0;
+}
+
+std::vector<double> CsvTable::Numbers(const std::string& name) const {
+  const size_t c = Column(name);
+  std::vector<double> values;
+  values.reserve(rows.size());
+  for (const auto& row : rows) {
+    EVB_THROW_UNLESS(c < row.size(),
+                     "a CSV row has " << row.size() << " cells, column '" << name << "' is number " << c + 1);
+    const std::string& cell = row[c];
+    if (cell == "nan") {
+      values.push_back(std::nan(""));
+      continue;
+    }
+    double v = 0;
+    const auto res = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+    EVB_THROW_UNLESS(res.ec == std::errc() && res.ptr == cell.data() + cell.size(),
+                     "CSV cell '" << cell << "' in column '" << name << "' is not a number");
+    values.push_back(v);
+  }
+  return values;
+}
+
+CsvTable ReadCsvTable(const std::string& path) {
+  bool exists = false;
+  const std::string text = ReadWholeFile(path, &exists);
+  CsvTable table;
+  size_t at = 0;
+  for (size_t nl = text.find('\n'); nl != std::string::npos; nl = text.find('\n', at)) {
+    std::vector<std::string> cells = SplitCells(text.substr(at, nl - at));
+    if (at == 0)
+      table.header = std::move(cells);
+    else
+      table.rows.push_back(std::move(cells));
+    at = nl + 1;
+  }
+  return table;
+}
+
+size_t TrimCsvLog(const std::string& path, int64_t last) {
+  bool exists = false;
+  const std::string text = ReadWholeFile(path, &exists);
+  if (!exists || text.empty()) return 0;
+  std::string kept;
+  size_t dropped = 0, at = 0;
+  for (size_t nl = text.find('\n'); nl != std::string::npos; nl = text.find('\n', at)) {
+    const std::string line = text.substr(at, nl - at);
+    const std::string first = line.substr(0, line.find(','));
+    int64_t iteration = 0;
+    const auto res = std::from_chars(first.data(), first.data() + first.size(), iteration);
+    const bool is_row = at > 0;
+    at = nl + 1;
+    if (is_row && (res.ec != std::errc() || iteration > last)) {
+      ++dropped;
+      continue;
+    }
+    kept += line + "\n";
+  }
+  if (kept.size() != text.size()) WriteFileAtomically(path, kept);
+  return dropped;
+}
 
 std::string CsvNumber(double value) {
   if (std::isnan(value)) return "nan";

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -34,5 +35,23 @@ class CsvLog {
 
 /// A number as a CSV cell: shortest round-trip text ("nan" for NaN).
 std::string CsvNumber(double value);
+
+/// A CSV log read back: the header and the complete rows (a half line at the end is left out).
+struct CsvTable {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  /// Index of the named column; throws InputError naming the file's columns when it has none.
+  size_t Column(const std::string& name) const;
+  /// The named column's cells as numbers ("nan" is NaN); throws InputError on a cell that is not one.
+  std::vector<double> Numbers(const std::string& name) const;
+};
+
+/// Reads a CsvLog's file (an empty table when the file does not exist).
+CsvTable ReadCsvTable(const std::string& path);
+
+/// Cuts a log back to its header and the rows whose first cell (an iteration number) is <= last,
+/// rewriting the file atomically when anything goes. A resumed run calls it with its checkpoint's
+/// iteration, so the iterations it redoes do not appear twice. Returns how many rows were dropped.
+size_t TrimCsvLog(const std::string& path, int64_t last);
 
 }  // namespace evb::rl

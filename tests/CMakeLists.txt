@@ -81,3 +81,8 @@ target_link_libraries(rollout_worker_udp_test PRIVATE evb::workers)
 add_dependencies(rollout_worker_udp_test reward_server rollout_worker train_imitation)
 evb_add_test(wire_decode_test protocol/wire_decode_test.cc)
 target_link_libraries(wire_decode_test PRIVATE evb::protocol)
+
+# integration: imitate end to end (fit, its own reward_server, a spawned worker, kill and resume)
+evb_add_test(imitate_test imitation/imitate_test.cc LABEL integration)
+target_link_libraries(imitate_test PRIVATE evb::imitation)
+add_dependencies(imitate_test imitate reward_server rollout_worker)

@@ -3,6 +3,7 @@
 # train_imitation are thin mains around the tool functions.
 evb_library(workers
   SOURCES
+  learner_run.cc
   rollout_endpoints.cc
   rollout_pool.cc
   rollout_worker.cc

@@ -2,41 +2,48 @@
 
 #include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstring>
 #include <thread>
 
 #include "core/check.h"
 
-extern char** environ;
-
 namespace evb::workers {
 
 WorkerProcess::WorkerProcess(const std::vector<std::string>& argv, const std::string& log_path) {
   EVB_THROW_UNLESS(!argv.empty(), "no program to start");
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-  posix_spawn_file_actions_adddup2(&actions, 1, 2);
-  // the child starts with the default signal mask, whatever the parent blocks
-  posix_spawnattr_t attr;
-  posix_spawnattr_init(&attr);
-  sigset_t none;
-  sigemptyset(&none);
-  posix_spawnattr_setsigmask(&attr, &none);
-  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
+  // everything the child needs is made before fork: between fork and exec only
+  // async-signal-safe calls
+  EVB_THROW_UNLESS(::access(argv[0].c_str(), X_OK) == 0,
+                   "cannot start " << argv[0] << ": " << std::strerror(errno)
+                                   << " (build it, or give its path with --worker-bin)");
+  const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  EVB_THROW_UNLESS(log_fd >= 0, "cannot open the log " << log_path << ": " << std::strerror(errno));
   std::vector<char*> args;
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
-  const int rc = posix_spawn(&pid_, args[0], &actions, &attr, args.data(), environ);
-  posix_spawnattr_destroy(&attr);
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) pid_ = -1;
-  EVB_THROW_UNLESS(rc == 0, "cannot start " << argv[0] << ": " << std::strerror(rc)
-                                            << " (build it, or give its path with --worker-bin)");
+  const pid_t parent = ::getpid();
+  pid_ = ::fork();
+  if (pid_ == 0) {
+    // the child dies with its parent (a learner killed by SIGKILL leaves no orphans behind),
+    // starts with the default signal mask, and writes to the log
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (::getppid() != parent) ::_exit(127);
+    sigset_t none;
+    sigemptyset(&none);
+    ::sigprocmask(SIG_SETMASK, &none, nullptr);
+    ::dup2(log_fd, 1);
+    ::dup2(log_fd, 2);
+    ::execv(args[0], args.data());
+    ::_exit(127);
+  }
+  const int fork_errno = errno;
+  ::close(log_fd);
+  EVB_THROW_UNLESS(pid_ > 0, "cannot start " << argv[0] << ": fork failed: " << std::strerror(fork_errno));
 }
 
 WorkerProcess::~WorkerProcess() { Stop(); }

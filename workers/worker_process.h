@@ -8,9 +8,10 @@
 
 namespace evb::workers {
 
-/// A rollout_worker (or any) child process started with posix_spawn, its stdout and stderr
-/// appended to a log file. Stop() (also run by the destructor) sends SIGTERM, waits up to the
-/// grace period, then SIGKILLs and reaps it.
+/// A rollout_worker (or any) child process, its stdout and stderr appended to a log file. The
+/// child gets SIGTERM when the parent dies (PR_SET_PDEATHSIG), so a learner killed outright leaves
+/// no workers or servers behind. Stop() (also run by the destructor) sends SIGTERM, waits up to
+/// the grace period, then SIGKILLs and reaps it.
 class WorkerProcess {
  public:
   /// Starts argv[0] (a path) with argv; throws InputError naming the program when it cannot.

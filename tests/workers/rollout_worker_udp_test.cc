@@ -118,15 +118,14 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationSpawnsWorkersAndTrains) {
   ASSERT_EQ(learner.Wait(120s), 0) << Log(learner.log_path());
   const std::string log = Log(learner.log_path());
   EXPECT_NE(log.find("iter 2  steps 600"), std::string::npos) << log;
-  EXPECT_NE(log.find("train_imitation: done, 2 iterations"), std::string::npos) << log;
+  EXPECT_NE(log.find("learner: done, 2 iterations"), std::string::npos) << log;
   // one CSV row per iteration after the header, a checkpoint, both workers stopped by SIGTERM
   std::ifstream csv(out + "/progress.csv");
   int lines = 0;
   for (std::string line; std::getline(csv, line);) ++lines;
   EXPECT_EQ(lines, 3);
   EXPECT_TRUE(std::ifstream(out + "/checkpoint").good());
-  EXPECT_NE(log.find("train_imitation: evaluation, 2 episodes with the mean action: true return"),
-            std::string::npos)
+  EXPECT_NE(log.find("learner: evaluation, 2 episodes with the mean action: true return"), std::string::npos)
       << log;
   EXPECT_NE(Log(out + "/final.json").find("\"eval_true_return_mean\":"), std::string::npos)
       << Log(out + "/final.json");
@@ -134,6 +133,55 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationSpawnsWorkersAndTrains) {
     const std::string wlog = Log(out + "/workers/worker_" + std::to_string(k) + ".log");
     EXPECT_NE(wlog.find("event=stop signal=15"), std::string::npos) << wlog;
   }
+}
+
+TEST_F(RolloutWorkerUdpTest, TrainImitationResumesFromItsCheckpointAndExtendsTheRun) {
+  const std::string out = dir_ + "resume";
+  const std::vector<std::string> base = {Bin("workers/train_imitation"),
+                                         "--env",
+                                         "Hopper",
+                                         "--model",
+                                         "hopper",
+                                         "--workers",
+                                         "1",
+                                         "--steps",
+                                         "200",
+                                         "--eval-episodes",
+                                         "0",
+                                         "--lcm-url",
+                                         url_,
+                                         "--out",
+                                         out,
+                                         "--rerequest-ms",
+                                         "300"};
+  auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> argv = base;
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return argv;
+  };
+  {
+    ChildProcess first(with({"--iterations", "2"}), dir_ + "resume1.log");
+    ASSERT_EQ(first.Wait(120s), 0) << Log(first.log_path());
+  }
+  {
+    // the same directory again without --resume is refused, naming the flag
+    ChildProcess again(with({"--iterations", "2"}), dir_ + "resume2.log");
+    EXPECT_EQ(again.Wait(60s), 2) << Log(again.log_path());
+    EXPECT_NE(Log(again.log_path()).find("already holds a run"), std::string::npos) << Log(again.log_path());
+  }
+  ChildProcess resumed(with({"--iterations", "4", "--resume"}), dir_ + "resume3.log");
+  ASSERT_EQ(resumed.Wait(120s), 0) << Log(resumed.log_path());
+  const std::string log = Log(resumed.log_path());
+  EXPECT_NE(log.find("resuming " + out + " at iteration 2 (400 steps)"), std::string::npos) << log;
+  EXPECT_EQ(log.find("iter 2  steps"), std::string::npos) << log;
+  EXPECT_NE(log.find("iter 4  steps 800"), std::string::npos) << log;
+  // the log holds iterations 1 to 4 once each
+  std::ifstream csv(out + "/progress.csv");
+  std::string line;
+  std::getline(csv, line);
+  std::vector<std::string> firsts;
+  while (std::getline(csv, line)) firsts.push_back(line.substr(0, line.find(',')));
+  EXPECT_EQ(firsts, (std::vector<std::string>{"1", "2", "3", "4"}));
 }
 
 TEST_F(RolloutWorkerUdpTest, TrainImitationStopsWhenASpawnedWorkerExits) {
