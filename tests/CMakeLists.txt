@@ -86,3 +86,7 @@ target_link_libraries(wire_decode_test PRIVATE evb::protocol)
 evb_add_test(imitate_test imitation/imitate_test.cc LABEL integration)
 target_link_libraries(imitate_test PRIVATE evb::imitation)
 add_dependencies(imitate_test imitate reward_server rollout_worker)
+# the results report (scripts/imitation_report.py) on a fixture grid
+add_test(NAME imitation_report_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/imitation/report_test.py
+                                            ${PROJECT_SOURCE_DIR})
+set_tests_properties(imitation_report_test PROPERTIES TIMEOUT 120)

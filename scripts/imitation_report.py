@@ -1,0 +1,286 @@
+#!/usr/bin/python3
+"""The imitation-learning report: tables and figures of docs/results.md from the grid's CSVs.
+
+    /usr/bin/python3 scripts/imitation_report.py [--summary results/imitation/summary.csv]
+        [--runs results/imitation/runs] [--paper-curves data/seed-results]
+        [--doc docs/results.md] [--figures docs/results]
+
+Reads the summary (one row per run, written by scripts/imitation_grid.py) and every run's
+progress.csv, and writes, between the markers of --doc (created with just the generated parts
+when it does not exist):
+  <!-- table -->    per environment and method: final return (mean of the training episodes in
+                    the last 5% of steps) and evaluation return (10 mean-action episodes),
+                    mean +- std over seeds, as a fraction of the expert's return, the seed std as
+                    a fraction of the mean, wall time and steps/s per run, and the paper's number
+  <!-- targets -->  EVB against the targets (>= 90% of the expert, seed std < 10% of the mean)
+  <!-- figures -->  the figure list
+and the PNGs in --figures: learning_curves.png (true return against steps, mean and std band
+over seeds, the paper's curves dashed), final_returns.png (every seed's return, as a fraction of
+the expert's), wall_time.png (wall seconds per run and steps/s, by method).
+"""
+import argparse
+import csv
+import math
+import os
+import re
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+ENVS = ["Hopper", "HalfCheetah", "Walker2d"]
+# the paper's own table (seed code release: mean of the last 50 of 1000 TRPO iterations, 5 seeds)
+PAPER = {
+    ("Hopper", "red"): (2176, 1072), ("HalfCheetah", "red"): (-127, 288), ("Walker2d", "red"): (1277, 626),
+    ("Hopper", "evb-linear"): (2628, 319), ("HalfCheetah", "evb-linear"): (-40, 27),
+    ("Walker2d", "evb-linear"): (3539, 313),
+    ("Hopper", "kde-pca"): (1260, 295), ("Walker2d", "kde-pca"): (444, 120),
+}
+# the paper's learning-curve files for our method names
+PAPER_CURVES = {"red": "red", "evb-linear": "evb_linear", "kde-pca": "pca_kde"}
+PAPER_STEPS_PER_ITERATION = 1024
+EVB_METHODS = ("evb-linear", "evb-rff")
+TARGET_FRACTION, TARGET_STD = 0.90, 0.10
+
+
+def read_summary(path):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    need = ["env", "method", "learner", "seed", "env_steps", "final_return", "eval_return", "expert_return",
+            "wall_seconds"]
+    if rows and any(k not in rows[0] for k in need):
+        sys.exit(f"imitation_report: error: {path} lacks columns {[k for k in need if k not in rows[0]]}")
+    for r in rows:
+        for k in r:
+            if k not in ("env", "method", "learner"):
+                try:
+                    r[k] = float(r[k])
+                except (TypeError, ValueError):
+                    r[k] = float("nan")
+    return rows
+
+
+def method_order(rows):
+    order = []
+    for r in rows:
+        if r["method"] not in order:
+            order.append(r["method"])
+    return order
+
+
+def mean_std(values):
+    v = np.array([x for x in values if not math.isnan(x)], dtype=float)
+    if len(v) == 0:
+        return float("nan"), float("nan"), 0
+    return float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0, len(v)
+
+
+def fmt_ms(m, s, n):
+    if n == 0:
+        return "-"
+    return f"{m:.0f} +- {s:.0f}" + ("" if n >= 5 else f" (n={n})")
+
+
+def pct(x):
+    return "-" if math.isnan(x) else f"{100 * x:.0f}%"
+
+
+def table(rows, envs, methods):
+    lines = ["| env | method | seeds | final return | % expert | seed std / mean | eval return (mean action) "
+             "| % expert | paper (same measure as final) | wall s per run | steps/s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for env in envs:
+        for method in methods:
+            sel = [r for r in rows if r["env"] == env and r["method"] == method]
+            if not sel:
+                continue
+            expert = np.nanmean([r["expert_return"] for r in sel])
+            fm, fs, n = mean_std([r["final_return"] for r in sel])
+            em, es, en = mean_std([r["eval_return"] for r in sel])
+            wm, _, _ = mean_std([r["wall_seconds"] for r in sel])
+            steps = [r.get("steps_per_second", float("nan")) for r in sel]
+            sm, _, _ = mean_std(steps)
+            paper = PAPER.get((env, method))
+            paper_text = "-" if paper is None else f"{paper[0]} +- {paper[1]} ({pct(paper[0] / expert)})"
+            cv = fs / abs(fm) if n > 1 and fm != 0 else float("nan")
+            lines.append(f"| {env} | {method} | {n} | {fmt_ms(fm, fs, n)} | {pct(fm / expert)} | {pct(cv)} | "
+                         f"{fmt_ms(em, es, en)} | {pct(em / expert)} | {paper_text} | {wm:.0f} | "
+                         + ("-" if math.isnan(sm) else f"{sm:.0f}") + " |")
+    return "\n".join(lines)
+
+
+def targets(rows, envs):
+    lines = []
+    for method in EVB_METHODS:
+        for env in envs:
+            sel = [r for r in rows if r["env"] == env and r["method"] == method]
+            if not sel:
+                continue
+            expert = np.nanmean([r["expert_return"] for r in sel])
+            fm, fs, n = mean_std([r["final_return"] for r in sel])
+            frac = fm / expert
+            cv = fs / abs(fm) if fm != 0 else float("nan")
+            ok_frac, ok_std = frac >= TARGET_FRACTION, cv < TARGET_STD
+            verdict = "met" if ok_frac and ok_std else "missed"
+            why = []
+            if not ok_frac:
+                why.append(f"return {pct(frac)} of the expert, {pct(TARGET_FRACTION - frac)} short of 90%")
+            if not ok_std:
+                why.append(f"seed std {pct(cv)} of the mean (target < 10%)")
+            lines.append(f"- {method} on {env} ({n} seeds): {verdict}: {fm:.0f} +- {fs:.0f}, {pct(frac)} of the "
+                         f"expert's {expert:.0f}" + (f"; {'; '.join(why)}" if why else ""))
+    return "\n".join(lines) if lines else "- no EVB runs finished yet"
+
+
+def read_curve(runs, env, method, seed):
+    path = os.path.join(runs, env, method, f"seed{int(seed)}", "progress.csv")
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    steps = np.array([float(r["total_steps"]) for r in rows])
+    ret = np.array([float(r["mean_true_return"]) for r in rows])
+    return steps, ret
+
+
+def smooth(y, window):
+    # running mean over the last `window` finite values (iterations without a finished episode skipped)
+    out = np.full_like(y, np.nan)
+    for i in range(len(y)):
+        w = y[max(0, i - window + 1):i + 1]
+        w = w[~np.isnan(w)]
+        if len(w):
+            out[i] = w.mean()
+    return out
+
+
+def learning_curves(rows, runs, paper_dir, envs, methods, path, window=20):
+    fig, axes = plt.subplots(1, len(envs), figsize=(6 * len(envs), 4.5), squeeze=False)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, env in zip(axes[0], envs):
+        expert = np.nanmean([r["expert_return"] for r in rows if r["env"] == env] or [np.nan])
+        for ci, method in enumerate(methods):
+            color = colors[ci % len(colors)]
+            seeds = sorted({r["seed"] for r in rows if r["env"] == env and r["method"] == method})
+            curves = [c for c in (read_curve(runs, env, method, s) for s in seeds) if c is not None]
+            if curves:
+                grid = np.linspace(0, min(c[0][-1] for c in curves), 200)
+                ys = np.array([np.interp(grid, c[0], smooth(c[1], window)) for c in curves])
+                m, s = np.nanmean(ys, 0), np.nanstd(ys, 0)
+                ax.plot(grid, m, color=color, label=f"{method} (n={len(curves)})")
+                ax.fill_between(grid, m - s, m + s, color=color, alpha=0.2)
+            pf = PAPER_CURVES.get(method)
+            if pf and paper_dir:
+                p = os.path.join(paper_dir, f"{env}-v2.{pf}.npy")
+                if os.path.exists(p):
+                    a = np.load(p)
+                    x = np.arange(1, a.shape[1] + 1) * PAPER_STEPS_PER_ITERATION
+                    ys = np.array([smooth(row, window) for row in a])
+                    ax.plot(x, np.nanmean(ys, 0), color=color, ls="--", lw=1, label=f"{method}, paper")
+        if not math.isnan(expert):
+            ax.axhline(expert, color="k", lw=0.8, ls=":", label="expert demonstrations")
+        ax.set_title(env)
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel("true episodic return")
+        ax.legend(fontsize=7)
+    fig.suptitle(f"Learning curves: mean +- std over seeds (running mean of {window} iterations); dashed: the paper's")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def final_returns(rows, envs, methods, path):
+    fig, axes = plt.subplots(1, len(envs), figsize=(6 * len(envs), 4), squeeze=False)
+    for ax, env in zip(axes[0], envs):
+        for mi, method in enumerate(methods):
+            sel = [r for r in rows if r["env"] == env and r["method"] == method]
+            if not sel:
+                continue
+            frac = [r["final_return"] / r["expert_return"] for r in sel]
+            ax.scatter([mi] * len(frac), frac, s=18)
+            ax.hlines(np.nanmean(frac), mi - 0.3, mi + 0.3, color="k")
+        ax.axhline(TARGET_FRACTION, color="r", lw=0.8, ls=":", label="90% of expert")
+        ax.set_xticks(range(len(methods)))
+        ax.set_xticklabels(methods, rotation=30, ha="right", fontsize=8)
+        ax.set_title(env)
+        ax.set_ylabel("final return / expert return")
+        ax.legend(fontsize=7)
+    fig.suptitle("Final return of every seed (dots) and the mean (bar), as a fraction of the expert's")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def wall_time(rows, envs, methods, path):
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4))
+    width = 0.8 / max(1, len(envs))
+    for ei, env in enumerate(envs):
+        w, s = [], []
+        for method in methods:
+            sel = [r for r in rows if r["env"] == env and r["method"] == method]
+            w.append(mean_std([r["wall_seconds"] for r in sel])[0] if sel else np.nan)
+            s.append(mean_std([r.get("steps_per_second", np.nan) for r in sel])[0] if sel else np.nan)
+        x = np.arange(len(methods)) + ei * width
+        a1.bar(x, w, width, label=env)
+        a2.bar(x, s, width, label=env)
+    for ax, label in ((a1, "wall seconds per run (fit + training)"), (a2, "environment steps per second")):
+        ax.set_xticks(np.arange(len(methods)) + width * (len(envs) - 1) / 2)
+        ax.set_xticklabels(methods, rotation=30, ha="right", fontsize=8)
+        ax.set_ylabel(label)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def replace_block(text, name, body):
+    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+    block = f"{begin}\n{body}\n{end}"
+    if begin in text and end in text:
+        return re.sub(re.escape(begin) + r".*?" + re.escape(end), lambda _: block, text, flags=re.S)
+    return text + ("\n" if text and not text.endswith("\n") else "") + "\n" + block + "\n"
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--summary", default="results/imitation/summary.csv")
+    p.add_argument("--runs", default="results/imitation/runs")
+    p.add_argument("--paper-curves", default="data/seed-results")
+    p.add_argument("--doc", default="docs/results.md")
+    p.add_argument("--figures", default="docs/results")
+    a = p.parse_args()
+    if not os.path.exists(a.summary):
+        sys.exit(f"imitation_report: error: no summary at {a.summary} (run scripts/imitation_grid.py first)")
+    rows = read_summary(a.summary)
+    if not rows:
+        sys.exit(f"imitation_report: error: {a.summary} has no runs yet")
+    envs = [e for e in ENVS if any(r["env"] == e for r in rows)] + \
+        sorted({r["env"] for r in rows} - set(ENVS))
+    methods = method_order(rows)
+    os.makedirs(a.figures, exist_ok=True)
+    figs = {"learning_curves.png": "learning curves (paper Figs. 5-9)",
+            "final_returns.png": "every seed's final return as a fraction of the expert's",
+            "wall_time.png": "wall time per run and steps/s by method"}
+    learning_curves(rows, a.runs, a.paper_curves, envs, methods, os.path.join(a.figures, "learning_curves.png"))
+    final_returns(rows, envs, methods, os.path.join(a.figures, "final_returns.png"))
+    wall_time(rows, envs, methods, os.path.join(a.figures, "wall_time.png"))
+
+    text = open(a.doc).read() if os.path.exists(a.doc) else "# Imitation results\n"
+    rel = os.path.relpath(a.figures, os.path.dirname(os.path.abspath(a.doc)) or ".")
+    text = replace_block(text, "table", table(rows, envs, methods))
+    text = replace_block(text, "targets", targets(rows, envs))
+    text = replace_block(text, "figures", "\n".join(f"![{d}]({rel}/{f})" for f, d in figs.items()))
+    tmp = a.doc + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(text)
+    os.replace(tmp, a.doc)
+    print(f"imitation_report: {len(rows)} runs ({len(envs)} environments, {len(methods)} methods); wrote {a.doc} "
+          f"and {', '.join(os.path.join(a.figures, f) for f in figs)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
