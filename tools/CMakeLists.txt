@@ -18,13 +18,15 @@ endforeach()
 evb_library(client_tools
   SOURCES
   client_options.cc
+  fault_relay.cc
+  fault_relay_tool.cc
   reward_client_tool.cc
   reward_load_tool.cc
   reward_status_tool.cc
   DEPS evb::tools evb::client evb::lcmtypes evb::protocol
 )
 
-foreach(tool reward_client reward_load reward_status)
+foreach(tool reward_client reward_load reward_status fault_relay)
   add_executable(${tool} ${tool}_main.cc)
   target_link_libraries(${tool} PRIVATE evb::client_tools)
   evb_set_warnings(${tool})

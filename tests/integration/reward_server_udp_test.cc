@@ -4,18 +4,17 @@
 // restarted mid-run, and that garbage on the server's port does not stop it. Skips, saying
 // why, where host-only multicast is not available.
 #include <arpa/inet.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 
 #include <atomic>
 #include <cstring>
 #include <fstream>
+#include <lcm/lcm-cpp.hpp>
 #include <mutex>
 #include <random>
 #include <sstream>
-
-#include <gtest/gtest.h>
-#include <lcm/lcm-cpp.hpp>
 
 #include "core/fit.h"
 #include "evblcm/reward_reply.hpp"
@@ -117,21 +116,23 @@ class RewardServerUdpTest : public ::testing::Test {
   std::string Path(const std::string& what, int c) const { return dir_ + what + std::to_string(c) + ".npy"; }
   static std::string Bin(const std::string& rel) { return std::string(EVB_BINARY_DIR) + "/" + rel; }
 
-  std::unique_ptr<ChildProcess> StartServer(const std::string& log, const std::vector<std::string>& extra = {}) {
-    std::vector<std::string> argv{Bin("server/reward_server"), "--model", "hopper=" + model_path_, "--lcm-url", url_,
-                                  "--status-period-ms", "20"};
+  std::unique_ptr<ChildProcess> StartServer(const std::string& log,
+                                            const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> argv{
+        Bin("server/reward_server"), "--model", "hopper=" + model_path_, "--lcm-url", url_,
+        "--status-period-ms",        "20"};
     argv.insert(argv.end(), extra.begin(), extra.end());
     auto p = std::make_unique<ChildProcess>(argv, dir_ + log);
     EXPECT_TRUE(p->started());
     return p;
   }
 
-  std::unique_ptr<ChildProcess> StartClient(int c, int batch_rows) {
+  std::unique_ptr<ChildProcess> StartClient(int c, int batch_rows, const std::string& url = "") {
     return std::make_unique<ChildProcess>(
-        std::vector<std::string>{Bin("tools/reward_client"), "--model", "hopper", "--obs", Path("obs", c), "--act",
-                                 Path("act", c), "--out", Path("out", c), "--batch-rows", std::to_string(batch_rows),
-                                 "--lcm-url", url_, "--max-in-flight", "2", "--retry-ms", "100", "--deadline-ms",
-                                 "30000"},
+        std::vector<std::string>{Bin("tools/reward_client"), "--model", "hopper", "--obs", Path("obs", c),
+                                 "--act", Path("act", c), "--out", Path("out", c), "--batch-rows",
+                                 std::to_string(batch_rows), "--lcm-url", url.empty() ? url_ : url,
+                                 "--max-in-flight", "2", "--retry-ms", "100", "--deadline-ms", "30000"},
         dir_ + "client" + std::to_string(c) + ".log");
   }
 
@@ -147,6 +148,17 @@ class RewardServerUdpTest : public ::testing::Test {
     ASSERT_EQ(got.rows(), 1000);
     for (Eigen::Index i = 0; i < got.rows(); ++i)
       for (int j = 0; j < 2; ++j) ASSERT_EQ(got(i, j), expected_[c](i, j)) << "client " << c << " row " << i;
+  }
+  // the retries the clients' closing lines report ("..., N retries, ..."); -1 when a line is missing
+  static int TotalRetries(const std::vector<std::unique_ptr<ChildProcess>>& clients) {
+    int retries = 0;
+    for (const auto& client : clients) {
+      const std::string log = Log(*client);
+      const auto at = log.find(" retries");
+      if (at == std::string::npos) return -1;
+      retries += std::stoi(log.substr(log.rfind(' ', at - 1) + 1));
+    }
+    return retries;
   }
   void ExpectExactOutputs() {
     for (int c = 0; c < kClients; ++c) ExpectExactOutputsOf(c);
@@ -191,17 +203,64 @@ TEST_F(RewardServerUdpTest, ClientsRideOutAServerKilledAndRestartedMidRun) {
   ExpectExactOutputs();
   // the second server answered part of the run, and the clients had to retry
   evblcm::server_status after;
-  ASSERT_TRUE(status.WaitFor([&](const auto& s) { return s.server_id != before.server_id && s.replies_ok > 0; }, 5s,
-                             &after));
+  ASSERT_TRUE(status.WaitFor(
+      [&](const auto& s) { return s.server_id != before.server_id && s.replies_ok > 0; }, 5s, &after));
   EXPECT_LT(after.replies_ok, 3 * 50);
-  int retries = 0;
-  for (int c = 0; c < kClients; ++c) {
-    const std::string log = Log(*clients[c]);
-    const auto at = log.find(" retries");
+  EXPECT_GT(TotalRetries(clients), 0);
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
+TEST_F(RewardServerUdpTest, ClientsRideOutAPausedServer) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log", {"--batch-delay-us", "20000"});
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
+  std::vector<std::unique_ptr<ChildProcess>> clients;
+  for (int c = 0; c < kClients; ++c) clients.push_back(StartClient(c, 20));
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.requests >= 10; }, 20s)) << Log(*server);
+  // SIGSTOP for a second: the clients time out, resend, and the server answers once it runs again
+  server->Signal(SIGSTOP);
+  std::this_thread::sleep_for(1s);
+  server->Signal(SIGCONT);
+  for (int c = 0; c < kClients; ++c) ASSERT_EQ(clients[c]->Wait(60s), 0) << Log(*clients[c]);
+  ExpectExactOutputs();
+  EXPECT_GT(TotalRetries(clients), 0);
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
+TEST_F(RewardServerUdpTest, ClientsGetExactScoresThroughALossyDuplicatingReorderingRelay) {
+  // the clients talk to the relay's side of the quartet, the server listens on its own pair
+  const int client_port = port_ ^ 2;
+  const std::string client_url =
+      "udpm://239.255.76.67:" + std::to_string(client_port) + "?ttl=0&recv_buf_size=4194304";
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log");
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
+  ChildProcess relay({Bin("tools/fault_relay"), "--client-url", client_url, "--server-url", url_, "--drop",
+                      "0.2", "--duplicate", "0.2", "--delay-ms", "0:20", "--seed", "7"},
+                     dir_ + "relay.log");
+  ASSERT_TRUE(relay.started());
+  std::vector<std::unique_ptr<ChildProcess>> clients;
+  for (int c = 0; c < kClients; ++c) clients.push_back(StartClient(c, 50, client_url));
+  for (int c = 0; c < kClients; ++c) ASSERT_EQ(clients[c]->Wait(60s), 0) << Log(*clients[c]);
+  ExpectExactOutputs();
+  relay.Signal(SIGTERM);
+  ASSERT_EQ(relay.Wait(10s), 0) << Log(relay);
+  // the relay did drop, duplicate and reorder in both directions
+  const std::string log = Log(relay);
+  for (const std::string direction : {"requests", "replies"}) {
+    const auto at = log.find("fault_relay: " + direction + ": received ");
     ASSERT_NE(at, std::string::npos) << log;
-    retries += std::stoi(log.substr(log.rfind(' ', at - 1) + 1));
+    const std::string line = log.substr(at, log.find('\n', at) - at);
+    auto count = [&](const std::string& what) {
+      const auto k = line.find(what + " ");
+      return k == std::string::npos ? -1 : std::stoi(line.substr(k + what.size() + 1));
+    };
+    EXPECT_GT(count("dropped"), 0) << line;
+    EXPECT_GT(count("duplicated"), 0) << line;
+    EXPECT_GT(count("reordered"), 0) << line;
   }
-  EXPECT_GT(retries, 0);
   server->Signal(SIGTERM);
   EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
 }
