@@ -14,8 +14,9 @@ when it does not exist):
                     a fraction of the mean, wall time and steps/s per run, and the paper's number
   <!-- targets -->  EVB against the targets (>= 90% of the expert, seed std < 10% of the mean)
   <!-- figures -->  the figure list
-and the PNGs in --figures: learning_curves.png (true return against steps, mean and std band
-over seeds, the paper's curves dashed), final_returns.png (every seed's return, as a fraction of
+(with --prefix P the blocks are P-table, P-targets and P-figures), and the PNGs in --figures:
+learning_curves.png (true return against steps, mean and std band over seeds, the paper's curves
+dashed), final_returns.png (every seed's return, as a fraction of
 the expert's), wall_time.png (wall seconds per run and steps/s, by method).
 """
 import argparse
@@ -130,7 +131,7 @@ def targets(rows, envs):
                 why.append(f"return {pct(frac)} of the expert, {pct(TARGET_FRACTION - frac)} short of 90%")
             if not ok_std:
                 why.append(f"seed std {pct(cv)} of the mean (target < 10%)")
-            lines.append(f"- {method} on {env} ({n} seeds): {verdict}: {fm:.0f} +- {fs:.0f}, {pct(frac)} of the "
+            lines.append(f"- {method} on {env} ({n} seed{'s' if n != 1 else ''}): {verdict}: {fm:.0f} +- {fs:.0f}, {pct(frac)} of the "
                          f"expert's {expert:.0f}" + (f"; {'; '.join(why)}" if why else ""))
     return "\n".join(lines) if lines else "- no EVB runs finished yet"
 
@@ -251,7 +252,10 @@ def main():
     p.add_argument("--paper-curves", default="data/seed-results")
     p.add_argument("--doc", default="docs/results.md")
     p.add_argument("--figures", default="docs/results")
+    p.add_argument("--prefix", default="", help="block names NAME become PREFIX-NAME (e.g. a tuning grid's "
+                   "blocks beside the reported grid's in one doc)")
     a = p.parse_args()
+    block = (lambda n: f"{a.prefix}-{n}") if a.prefix else (lambda n: n)
     if not os.path.exists(a.summary):
         sys.exit(f"imitation_report: error: no summary at {a.summary} (run scripts/imitation_grid.py first)")
     rows = read_summary(a.summary)
@@ -270,9 +274,9 @@ def main():
 
     text = open(a.doc).read() if os.path.exists(a.doc) else "# Imitation results\n"
     rel = os.path.relpath(a.figures, os.path.dirname(os.path.abspath(a.doc)) or ".")
-    text = replace_block(text, "table", table(rows, envs, methods))
-    text = replace_block(text, "targets", targets(rows, envs))
-    text = replace_block(text, "figures", "\n".join(f"![{d}]({rel}/{f})" for f, d in figs.items()))
+    text = replace_block(text, block("table"), table(rows, envs, methods))
+    text = replace_block(text, block("targets"), targets(rows, envs))
+    text = replace_block(text, block("figures"), "\n".join(f"![{d}]({rel}/{f})" for f, d in figs.items()))
     tmp = a.doc + ".tmp"
     with open(tmp, "w") as f:
         f.write(text)
