@@ -11,6 +11,7 @@ packages=(
   libbenchmark-dev libgtest-dev googletest
   libnanoflann-dev
   python3-numpy python3-sklearn python3-matplotlib
+  iproute2 nftables
 )
 
 missing=()
