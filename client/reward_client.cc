@@ -105,6 +105,10 @@ void RewardClient::Start() {
                    "retry interval must be positive and at most the maximum retry interval");
   EVB_THROW_UNLESS(config_.backoff >= 1.0, "backoff must be >= 1, got " << config_.backoff);
   jitter_state_ = std::hash<std::string>{}(config_.client_id) | 1;
+  if (config_.auth_key) {
+    sealer_ = std::make_unique<protocol::AuthSealer>(*config_.auth_key);
+    verifier_ = std::make_unique<protocol::AuthVerifier>(*config_.auth_key, config_.auth_window);
+  }
   subscription_ =
       reply_lcm_->subscribe(config_.reply_prefix + config_.client_id, &RewardClient::OnReply, this);
   subscription_->setQueueCapacity(0);  // bounded by max_in_flight; LCM's silent drop is worse
@@ -252,6 +256,12 @@ void RewardClient::Resend(const std::vector<uint8_t>& encoded) {
 
 void RewardClient::Publish(const std::vector<uint8_t>& encoded) {
   // a failed publish is a lost request: the retry timer covers it
+  if (sealer_) {
+    const std::vector<uint8_t> sealed =
+        sealer_->Seal(encoded.data(), encoded.size(), protocol::AuthNowMicros());
+    request_lcm_->publish(config_.request_channel, sealed.data(), static_cast<unsigned int>(sealed.size()));
+    return;
+  }
   request_lcm_->publish(config_.request_channel, encoded.data(), static_cast<unsigned int>(encoded.size()));
 }
 
@@ -307,9 +317,19 @@ void RewardClient::Finish(int64_t id, ScoreResult result) {
 void RewardClient::OnReply(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/) {
   // inside LCM's C callback: nothing may throw out of here
   try {
+    // with a key, only a sealed, fresh, first-seen reply is looked at
+    const auto* bytes = static_cast<const uint8_t*>(buffer->data);
+    size_t size = buffer->data_size;
+    if (verifier_ && verifier_->Open(bytes, size, protocol::AuthNowMicros(), &bytes, &size) !=
+                         protocol::AuthError::kNone) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++stats_.replies;
+      ++stats_.auth_rejected;
+      return;
+    }
     // checked before lcm-gen's decode may size an array from a length field
     std::string problem;
-    const auto decoded = protocol::DecodeReply(buffer->data, buffer->data_size, &problem);
+    const auto decoded = protocol::DecodeReply(bytes, size, &problem);
     std::unique_lock<std::mutex> lock(mutex_);
     ++stats_.replies;
     if (!decoded) {

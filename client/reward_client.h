@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "core/types.h"
+#include "protocol/auth.h"
 #include "protocol/endpoints.h"
 
 namespace evb::client {
@@ -72,6 +73,11 @@ struct ClientConfig {
   std::chrono::milliseconds retry_interval{250};
   double backoff = 2.0;
   std::chrono::milliseconds max_retry_interval{4000};
+  /// Optional authentication (docs/security.md): requests are sealed with this key and replies
+  /// must be sealed with it, within auth_window, and not replayed; others are discarded and
+  /// counted. Null: none (the server must not require it either).
+  std::shared_ptr<const protocol::AuthKey> auth_key;
+  std::chrono::milliseconds auth_window{10000};
 };
 
 /// Counters of one client (monotonic).
@@ -83,7 +89,8 @@ struct ClientStats {
   int64_t malformed_replies = 0;  ///< undecodable, or rows not matching the request: discarded
   int64_t overloaded = 0;
   int64_t deadline_exceeded = 0;
-  double rto_ms = 0;  ///< the current retransmission timeout
+  int64_t auth_rejected = 0;  ///< replies not sealed with the key, forged, stale or replayed: discarded
+  double rto_ms = 0;          ///< the current retransmission timeout
 };
 
 /// A client of reward_server: scores batches of state-action rows, synchronously or
@@ -157,6 +164,8 @@ class RewardClient {
 
   ClientConfig config_;
   std::shared_ptr<lcm::LCM> request_lcm_, reply_lcm_;
+  std::unique_ptr<protocol::AuthSealer> sealer_;      // with config_.auth_key
+  std::unique_ptr<protocol::AuthVerifier> verifier_;  // with config_.auth_key
   lcm::Subscription* subscription_ = nullptr;
   std::thread pump_;
   std::atomic<bool> running_{true};

@@ -17,13 +17,13 @@ std::optional<evblcm::reward_reply> DecodeReply(const void* data, int64_t size, 
 
 std::optional<evblcm::server_status> DecodeStatus(const void* data, int64_t size, std::string* error) {
   // utime, server_id, start_utime, stopping, num_models, models (name, estimator, obs_dim,
-  // act_dim, tau, power, loads), 13 int64 counters, 4 int32, 5 doubles
+  // act_dim, tau, power, loads), 13 int64 counters, 4 int32, 5 doubles, auth_rejected, auth_key_id
   const auto walk = [](LcmLayoutWalker& w) {
     int32_t models = 0;
     if (!(w.Skip(8) && w.String() && w.Skip(8) && w.Skip(1) && w.Int32(&models) && models >= 0)) return false;
     for (int32_t m = 0; m < models; ++m)
       if (!(w.String() && w.String() && w.Skip(4 + 4 + 8 + 8 + 4))) return false;
-    return w.Skip(13 * 8 + 4 * 4 + 5 * 8);
+    return w.Skip(13 * 8 + 4 * 4 + 5 * 8) && w.Skip(8) && w.String();
   };
   return DecodeChecked<evblcm::server_status>(data, size, kMaxReplyBytes, "server_status", walk, error);
 }

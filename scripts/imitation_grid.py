@@ -27,6 +27,10 @@ SUMMARY_COLUMNS = ["env", "method", "learner", "seed", "env_steps", "final_retur
 EXTRA_COLUMNS = ["eval_return_std", "tau", "fit_seconds", "train_seconds", "steps_per_second",
                  "bc_epochs", "iterations"]
 RETRIES = 2  # collection failures (exit 3) resumed again per cell
+# the experiments run from a build tree of their own, so rebuilding build/ during a grid never
+# swaps binaries (or wire types) under running cells
+BUILD_EXP = ("cmake -S . -B build-exp -DCMAKE_BUILD_TYPE=Release -DEVB_BUILD_TESTS=OFF -DEVB_BUILD_BENCH=OFF && "
+             "make -C build-exp -j2 imitate reward_server rollout_worker")
 
 
 def load_config(path):
@@ -152,7 +156,8 @@ class Running:
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("config")
-    p.add_argument("--imitate", default="build/imitation/imitate")
+    p.add_argument("--imitate", default="build-exp/imitation/imitate",
+                   help="the imitate program (default: the experiments' own build, " + BUILD_EXP + ")")
     p.add_argument("--parallel", type=int, default=1, help="cells run at once (default 1)")
     p.add_argument("--envs", default="", help="comma-separated subset of the config's environments")
     p.add_argument("--methods", default="", help="comma-separated subset of the config's methods")
@@ -182,7 +187,8 @@ def main():
             print(f"[{state}] " + " ".join(imitate_args(config, a.imitate, env, method, seed)))
         return 0
     if not os.access(a.imitate, os.X_OK):
-        sys.exit(f"imitation_grid: error: {a.imitate} is not an executable (build the project, or pass --imitate)")
+        sys.exit(f"imitation_grid: error: {a.imitate} is not an executable; build it with\n    {BUILD_EXP}\n"
+                 "or pass --imitate")
     if a.parallel < 1:
         sys.exit("imitation_grid: error: --parallel must be >= 1")
 

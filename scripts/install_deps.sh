@@ -9,7 +9,7 @@ packages=(
   liblcm-dev liblcm-bin libglib2.0-dev
   libmujoco-dev
   libbenchmark-dev libgtest-dev googletest
-  libnanoflann-dev
+  libnanoflann-dev libssl-dev
   python3-numpy python3-sklearn python3-matplotlib
   iproute2 nftables
 )

@@ -40,6 +40,10 @@ RewardServer::RewardServer(lcm::LCM& request_lcm, lcm::LCM& reply_lcm, const Mod
       batcher_(config_.batching,
                [this](Reply& reply, const Batcher::Item& item, int) { OnReply(reply, item); }) {
   if (config_.server_id.empty()) config_.server_id = DefaultServerId();
+  if (config_.auth_key) {
+    sealer_ = std::make_unique<protocol::AuthSealer>(*config_.auth_key);
+    verifier_ = std::make_unique<protocol::AuthVerifier>(*config_.auth_key, config_.auth_window);
+  }
 }
 
 RewardServer::~RewardServer() { Stop(); }
@@ -89,6 +93,7 @@ ServerCounters RewardServer::counters() const {
   c.too_large = too_large_;
   c.internal_errors = internal_errors_;
   c.publish_errors = publish_errors_;
+  c.auth_rejected = auth_rejected_;
   return c;
 }
 
@@ -124,6 +129,8 @@ evblcm::server_status RewardServer::Status(bool stopping) const {
   s.too_large = c.too_large;
   s.internal_errors = c.internal_errors;
   s.publish_errors = c.publish_errors;
+  s.auth_rejected = c.auth_rejected;
+  s.auth_key_id = config_.auth_key ? config_.auth_key->IdHex() : "";
   s.queue_depth = batcher_.depth();
   s.in_flight = in_flight_;
   s.max_in_flight = config_.max_in_flight;
@@ -158,7 +165,17 @@ void RewardServer::StatusLoop() {
 
 void RewardServer::PublishReply(Reply& reply) {
   reply.server_utime = NowMicros();
-  if (reply_lcm_.publish(config_.reply_prefix + reply.client_id, &reply) != 0)
+  int rc = 0;
+  if (sealer_) {
+    std::vector<uint8_t> bytes(static_cast<size_t>(reply.getEncodedSize()));
+    reply.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+    const std::vector<uint8_t> sealed = sealer_->Seal(bytes.data(), bytes.size(), protocol::AuthNowMicros());
+    rc = reply_lcm_.publish(config_.reply_prefix + reply.client_id, sealed.data(),
+                            static_cast<unsigned int>(sealed.size()));
+  } else {
+    rc = reply_lcm_.publish(config_.reply_prefix + reply.client_id, &reply);
+  }
+  if (rc != 0)
     LogError("publish", ++publish_errors_,
              "reply to " + reply.client_id + " request " + std::to_string(reply.request_id));
 }
@@ -223,8 +240,19 @@ void RewardServer::OnRequest(const lcm::ReceiveBuffer* buffer, const std::string
   // one try per request: nothing unwinds into LCM's C code
   try {
     ++requests_;
+    const auto* bytes = static_cast<const uint8_t*>(buffer->data);
+    size_t size = buffer->data_size;
+    if (verifier_) {
+      const protocol::AuthError a = verifier_->Open(bytes, size, protocol::AuthNowMicros(), &bytes, &size);
+      if (a != protocol::AuthError::kNone) {
+        LogError("auth", ++auth_rejected_,
+                 std::string("request refused: ") + protocol::AuthErrorName(a) + " (" +
+                     std::to_string(buffer->data_size) + " bytes); no reply");
+        return;
+      }
+    }
     std::string error;
-    auto request = DecodeRequest(buffer->data, buffer->data_size, config_.limits, &error);
+    auto request = DecodeRequest(bytes, static_cast<int64_t>(size), config_.limits, &error);
     if (!request) {
       LogError("decode", ++decode_errors_, error);  // no trustworthy client id: nothing to answer
       return;

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "evblcm/server_status.hpp"
+#include "protocol/auth.h"
 #include "protocol/endpoints.h"
 #include "server/batcher.h"
 #include "server/latency_window.h"
@@ -35,6 +36,11 @@ struct ServerConfig {
   BatchingConfig batching;
   /// Names this server in its status (default: host:pid).
   std::string server_id;
+  /// Optional authentication (docs/security.md): only requests sealed with this key, within
+  /// auth_window of this host's clock and not replayed, are looked at (the others are counted as
+  /// auth_rejected and get no reply); replies are sealed with it. Null: none.
+  std::shared_ptr<const protocol::AuthKey> auth_key;
+  std::chrono::milliseconds auth_window{10000};
 };
 
 /// Counters since start (monotonic), errors by kind.
@@ -52,9 +58,11 @@ struct ServerCounters {
   int64_t too_large = 0;
   int64_t internal_errors = 0;
   int64_t publish_errors = 0;
+  int64_t auth_rejected = 0;  ///< not sealed with the key, forged, stale or replayed: no reply
   /// Requests answered with an error status, or unanswerable (every kind above but overload).
   int64_t errors() const {
-    return decode_errors + client_id_errors + bad_request + unknown_model + too_large + internal_errors;
+    return decode_errors + client_id_errors + bad_request + unknown_model + too_large + internal_errors +
+           auth_rejected;
   }
 };
 
@@ -108,7 +116,9 @@ class RewardServer {
   std::atomic<int64_t> queued_rows_{0};
   std::atomic<int64_t> requests_{0}, replies_ok_{0}, rows_{0}, rejected_{0}, duplicates_{0},
       decode_errors_{0}, client_id_errors_{0}, bad_request_{0}, unknown_model_{0}, too_large_{0},
-      internal_errors_{0}, publish_errors_{0};
+      internal_errors_{0}, publish_errors_{0}, auth_rejected_{0};
+  std::unique_ptr<protocol::AuthSealer> sealer_;      // with config_.auth_key
+  std::unique_ptr<protocol::AuthVerifier> verifier_;  // with config_.auth_key
 };
 
 }  // namespace evb::server

@@ -1,5 +1,7 @@
 #include "tools/client_options.h"
 
+#include "core/check.h"
+
 namespace evb::tools {
 
 client::ClientConfig TakeClientOptions(Args& args, int default_in_flight,
@@ -14,6 +16,11 @@ client::ClientConfig TakeClientOptions(Args& args, int default_in_flight,
   c.deadline = std::chrono::milliseconds(args.TakeInt("deadline-ms", default_deadline.count()));
   c.retry_interval = std::chrono::milliseconds(args.TakeInt("retry-ms", c.retry_interval.count()));
   if (c.max_retry_interval < c.retry_interval) c.max_retry_interval = c.retry_interval;
+  const std::string key_file = args.TakeString("auth-key-file", "");
+  c.auth_window = std::chrono::milliseconds(args.TakeInt("auth-window-ms", c.auth_window.count()));
+  EVB_THROW_UNLESS(c.auth_window.count() > 0, "--auth-window-ms must be positive");
+  if (!key_file.empty())
+    c.auth_key = std::make_shared<const protocol::AuthKey>(protocol::AuthKey::FromFile(key_file));
   return c;
 }
 

@@ -15,6 +15,8 @@ client::ClientConfig TakeClientOptions(Args& args, int default_in_flight,
 inline constexpr const char* kClientOptionsUsage =
     "connection: [--lcm-url URL] [--reply-lcm-url URL] [--request-channel C] [--reply-prefix P]\n"
     "            [--client-id ID] [--max-in-flight N] [--deadline-ms MS] [--retry-ms MS]\n"
+    "            [--auth-key-file PATH] [--auth-window-ms MS] (a server started with the same key;\n"
+    "            docs/security.md)\n"
     "            (--lcm-url defaults to LCM_DEFAULT_URL, else the host-only default; see docs/protocol.md)\n";
 
 /// Exit code for a failed score request: 2 when the input was refused (bad request, unknown

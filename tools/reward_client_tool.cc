@@ -61,10 +61,15 @@ int RunRewardClient(int argc, const char* const* argv, std::ostream& out, std::o
             err << "reward_client: error: batch " << k + 1 << " of " << futures.size() << " (rows "
                 << spans[k].first << ".." << spans[k].first + spans[k].second - 1
                 << "): " << client::ScoreStatusName(r.status) << ": " << r.error << "; nothing written\n";
-            if (r.status == client::ScoreStatus::kDeadlineExceeded && client.stats().replies == 0)
+            if (r.status == client::ScoreStatus::kDeadlineExceeded && client.stats().auth_rejected > 0)
+              err << "reward_client: " << client.stats().auth_rejected
+                  << " replies were refused by authentication: does the server use the same "
+                     "--auth-key-file?\n";
+            else if (r.status == client::ScoreStatus::kDeadlineExceeded && client.stats().replies == 0)
               err << "reward_client: no reply at all from " << client.config().reply_lcm_url
-                  << ": is reward_server running with --lcm-url " << client.config().lcm_url
-                  << "? (reward_status --lcm-url URL checks)\n";
+                  << ": is reward_server running with --lcm-url " << client.config().lcm_url << "?"
+                  << (client.config().auth_key ? " Does it use the same --auth-key-file?" : "")
+                  << " (reward_status --lcm-url URL checks)\n";
             return ExitCodeFor(r.status);
           }
           result.block(spans[k].first, 0, spans[k].second, 1) = r.omega;
@@ -86,8 +91,11 @@ int RunRewardClient(int argc, const char* const* argv, std::ostream& out, std::o
               << std::setprecision(3) << seconds * 1e3 << " ms (" << std::setprecision(4)
               << (seconds > 0 ? obs.rows() / seconds : 0.0) << " rows/s); "
               << attempts - static_cast<int>(futures.size()) << " retries, " << overloaded
-              << " overloaded answers, " << s.stale_replies << " stale replies discarded; wrote " << out_path
-              << "\n";
+              << " overloaded answers, " << s.stale_replies << " stale replies discarded"
+              << (s.auth_rejected > 0
+                      ? ", " + std::to_string(s.auth_rejected) + " replies refused by authentication"
+                      : "")
+              << "; wrote " << out_path << "\n";
         }
         return 0;
       });

@@ -66,7 +66,8 @@ std::string Json(const evblcm::server_status& s) {
                                                       {"unknown_model", s.unknown_model},
                                                       {"too_large", s.too_large},
                                                       {"internal_errors", s.internal_errors},
-                                                      {"publish_errors", s.publish_errors}};
+                                                      {"publish_errors", s.publish_errors},
+                                                      {"auth_rejected", s.auth_rejected}};
   for (const auto& [k, v] : counters) o.Add(k, static_cast<long long>(v));
   o.Add("queue_depth", s.queue_depth).Add("in_flight", s.in_flight).Add("max_in_flight", s.max_in_flight);
   o.Add("latency_window", s.latency_window).Add("latency_p50_us", s.latency_p50_us);
@@ -88,7 +89,9 @@ std::string Text(const evblcm::server_status& s) {
   t << "  rejected_overloaded " << s.rejected_overloaded << ", duplicate_requests " << s.duplicate_requests
     << "; errors: decode " << s.decode_errors << ", client_id " << s.client_id_errors << ", bad_request "
     << s.bad_request << ", unknown_model " << s.unknown_model << ", too_large " << s.too_large
-    << ", internal " << s.internal_errors << ", publish " << s.publish_errors << "\n";
+    << ", internal " << s.internal_errors << ", publish " << s.publish_errors << ", auth " << s.auth_rejected
+    << (s.auth_key_id.empty() ? " (no authentication)" : " (requests sealed with key " + s.auth_key_id + ")")
+    << "\n";
   t << "  queue " << s.queue_depth << ", in flight " << s.in_flight << " / " << s.max_in_flight << "\n";
   t << "  latency over the last " << s.latency_window << " ok replies: p50 " << s.latency_p50_us * 1e-3
     << " ms, p90 " << s.latency_p90_us * 1e-3 << " ms, p99 " << s.latency_p99_us * 1e-3 << " ms, max "

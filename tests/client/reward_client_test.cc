@@ -3,12 +3,12 @@
 // handed out, deadlines and in-flight bounds kept, several caller threads served correctly.
 #include "client/reward_client.h"
 
+#include <gtest/gtest.h>
+
 #include <map>
 #include <mutex>
 #include <random>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
@@ -58,10 +58,23 @@ class FakeServer {
     }
     Reply reply = Answer(*r);
     switch (script_(r->request_id, attempt)) {
-      case Act::kDrop: return;
-      case Act::kReplyTwice: Publish(reply); break;
+      case Act::kDrop:
+        return;
+      case Act::kReplyTwice:
+        Publish(reply);
+        break;
       case Act::kOverloaded:
-        reply = Reply{reply.request_id, reply.client_id, r->send_utime, Reply::STATUS_REJECTED_OVERLOADED, "busy", 0, 0, 0, 0, {}, {}};
+        reply = Reply{reply.request_id,
+                      reply.client_id,
+                      r->send_utime,
+                      Reply::STATUS_REJECTED_OVERLOADED,
+                      "busy",
+                      0,
+                      0,
+                      0,
+                      0,
+                      {},
+                      {}};
         break;
       case Act::kWrongRows:
         reply.rows -= 1;
@@ -69,7 +82,17 @@ class FakeServer {
         reply.reward.pop_back();
         break;
       case Act::kBadRequest:
-        reply = Reply{reply.request_id, reply.client_id, r->send_utime, Reply::STATUS_BAD_REQUEST, "no good", 0, 0, 0, 0, {}, {}};
+        reply = Reply{reply.request_id,
+                      reply.client_id,
+                      r->send_utime,
+                      Reply::STATUS_BAD_REQUEST,
+                      "no good",
+                      0,
+                      0,
+                      0,
+                      0,
+                      {},
+                      {}};
         break;
       case Act::kReplyAfter60ms:
         // from another thread, as a busy server would
@@ -78,7 +101,8 @@ class FakeServer {
           Publish(reply);
         });
         return;
-      case Act::kReply: break;
+      case Act::kReply:
+        break;
     }
     Publish(reply);
   }
@@ -101,11 +125,12 @@ class FakeServer {
 
 class RewardClientTest : public ::testing::Test {
  protected:
-  std::unique_ptr<RewardClient> MakeClient(FakeServer::Script script, int max_in_flight = 8, int max_retry_ms = 40) {
+  std::unique_ptr<RewardClient> MakeClient(FakeServer::Script script, int max_in_flight = 8,
+                                           int max_retry_ms = 40, int retry_ms = 10) {
     fake_ = std::make_unique<FakeServer>(*lcm_, std::move(script));
     ClientConfig config;
     config.client_id = "test-client";
-    config.retry_interval = std::chrono::milliseconds(10);
+    config.retry_interval = std::chrono::milliseconds(retry_ms);
     config.max_retry_interval = std::chrono::milliseconds(max_retry_ms);
     config.deadline = std::chrono::milliseconds(3000);
     config.max_in_flight = max_in_flight;
@@ -136,7 +161,8 @@ class RewardClientTest : public ::testing::Test {
 };
 
 TEST_F(RewardClientTest, ScoresSynchronously) {
-  auto dut = MakeClient([](int64_t, int) { return Act::kReply; });
+  // a first retry only after 2 s: one attempt however loaded the machine
+  auto dut = MakeClient([](int64_t, int) { return Act::kReply; }, 8, 2000, 2000);
   const auto [obs, act] = Rows(1, 5);
   const ScoreResult r = dut->Score("m", obs, act);
   ExpectScoresOf(r, 1, 5);
