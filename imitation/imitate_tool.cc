@@ -18,7 +18,9 @@
 #include "io/model_file.h"
 #include "io/npy.h"
 #include "protocol/endpoints.h"
+#include "rl/behavior_cloning.h"
 #include "rl/ppo.h"
+#include "rl/rollout.h"
 #include "rl/trpo.h"
 #include "sim/fidelity.h"
 #include "sim/locomotion.h"
@@ -44,7 +46,9 @@ constexpr const char* kUsage =
     "quiet port, or --lcm-url), and trains --algo (default trpo, method.md settings) from the learned\n"
     "reward only for at least --env-steps (default 1000000) environment steps with --workers (default\n"
     "2) rollout_worker processes as the server's clients. --bc-epochs E pre-trains the policy by\n"
-    "behaviour cloning on the demonstrations first. DIR (default results/imitation/runs/ENV/LABEL/seedS,\n"
+    "behaviour cloning on the demonstrations first; --env-steps 0 --bc-epochs E is behaviour cloning\n"
+    "alone (no model, no server, no RL), evaluated the same way. DIR (default "
+    "results/imitation/runs/ENV/LABEL/seedS,\n"
     "LABEL defaulting to the estimator) gets run.txt (the settings), model, fit.json, server.log,\n"
     "progress.csv (true return for evaluation only, learned reward, steps/s per iteration), checkpoint\n"
     "and, when finished, final.json. Run it again with the same options to resume after an\n"
@@ -142,7 +146,10 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
     MakeEstimator(s.fit.estimator, s.fit.options);  // unknown estimator or options fail here
     EVB_THROW_UNLESS(s.algo == "trpo" || s.algo == "ppo",
                      "--algo must be trpo or ppo, got '" << s.algo << "'");
-    EVB_THROW_UNLESS(s.env_steps >= 1, "--env-steps must be >= 1, got " << s.env_steps);
+    EVB_THROW_UNLESS(s.env_steps >= 0, "--env-steps must be >= 0, got " << s.env_steps);
+    EVB_THROW_UNLESS(
+        s.env_steps > 0 || s.bc_epochs > 0,
+        "--env-steps 0 (no RL) needs --bc-epochs E: behaviour cloning alone is the only training left");
     EVB_THROW_UNLESS(s.bc_epochs >= 0, "--bc-epochs must be >= 0, got " << s.bc_epochs);
     EVB_THROW_UNLESS(fit_threads >= 0, "--fit-threads must be >= 0, got " << fit_threads);
     EVB_THROW_UNLESS(s.method.find_first_of("/ ,\n") == std::string::npos && !s.method.empty(),
@@ -176,6 +183,52 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
                                 << env->act_dim());
     const sim::FidelityReport replay = sim::MeasureFidelity(s.env, obs, act, s.fit.traj_len);
     const double expert_return = Mean(replay.returns);
+
+    // behaviour cloning alone (--env-steps 0): the baseline without any reward
+    if (s.env_steps == 0) {
+      const auto bc_start = std::chrono::steady_clock::now();
+      rl::Agent agent = s.algo == "trpo"
+                            ? rl::Agent::Make(env->obs_dim(), env->act_dim(), rl::PolicyOptions{},
+                                              rl::ValueOptions{}, s.seed)
+                            : rl::Agent::Make(env->obs_dim(), env->act_dim(), rl::PpoPolicyOptions(),
+                                              rl::PpoValueOptions(), s.seed);
+      rl::BcOptions bc;
+      bc.epochs = s.bc_epochs;
+      bc.seed = s.seed;
+      const std::vector<double> loss = rl::BehaviorClone(agent, obs, act, bc).loss;
+      const double bc_seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - bc_start).count();
+      const std::vector<double> returns =
+          rl::EvaluateReturns(*env, agent, eval_episodes, s.seed + workers::kEvalSeedOffset);
+      double mean = 0, var = 0;
+      for (double r : returns) mean += r / static_cast<double>(returns.size());
+      for (double r : returns) var += (r - mean) * (r - mean) / static_cast<double>(returns.size());
+      tools::JsonObject summary;
+      summary.Add("env", s.env)
+          .Add("method", s.method)
+          .Add("estimator", "none")
+          .Add("learner", "bc")
+          .Add("seed", static_cast<long long>(s.seed))
+          .Add("bc_epochs", s.bc_epochs)
+          .Add("bc_loss", loss)
+          .Add("env_steps", 0LL)
+          .Add("iterations", 0LL)
+          .Add("final_return", std::nan(""))
+          .Add("eval_return", mean)
+          .Add("eval_return_std", std::sqrt(var))
+          .Add("eval_returns", returns)
+          .Add("expert_return", expert_return)
+          .Add("expert_returns", replay.returns)
+          .Add("fit_seconds", 0.0)
+          .Add("train_seconds", bc_seconds)
+          .Add("wall_seconds", bc_seconds);
+      WriteFileAtomically(dir + "/final.json", summary.str() + "\n");
+      out << "imitate: " << s.env << " behaviour cloning alone (" << s.bc_epochs << " epochs, loss "
+          << loss.front() << " -> " << loss.back() << "): evaluation " << std::fixed << std::setprecision(1)
+          << mean << " +- " << std::sqrt(var) << ", expert " << expert_return << "; wrote " << dir
+          << "/final.json" << std::endl;
+      return 0;
+    }
 
     // the support model (fitted once; a resumed run reuses it)
     const std::string model_path = dir + "/model", fit_json = dir + "/fit.json";

@@ -58,12 +58,14 @@ def cell_dir(config, env, method, seed):
 
 
 def imitate_args(config, imitate, env, method, seed):
+    own = config["methods"][method]
     args = [imitate, "--env", env, "--method", method, "--seed", str(seed), "--algo", config["learner"],
-            "--env-steps", str(config["env_steps"]), "--workers", str(config["workers"]),
-            "--out", cell_dir(config, env, method, seed)]
+            "--workers", str(config["workers"]), "--out", cell_dir(config, env, method, seed)]
+    if "--env-steps" not in own:  # a method may set its own budget (e.g. 0: behaviour cloning alone)
+        args += ["--env-steps", str(config["env_steps"])]
     args += config.get("common_args", [])
     args += config.get("env_args", {}).get(env, [])
-    args += config["methods"][method]
+    args += own
     return args
 
 

@@ -23,8 +23,7 @@ namespace evb::workers {
 
 namespace {
 
-constexpr uint64_t kEvalSeedOffset = 1'000'000;  // evaluation resets never reuse training seeds
-constexpr double kTailFraction = 0.05;           // final_return: the last 5% of the steps
+constexpr double kTailFraction = 0.05;  // final_return: the last 5% of the steps
 
 bool Exists(const std::string& path) {
   struct stat st;

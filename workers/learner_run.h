@@ -11,6 +11,9 @@
 
 namespace evb::workers {
 
+/// Evaluation episodes reset with seed + kEvalSeedOffset: seeds training never uses.
+inline constexpr uint64_t kEvalSeedOffset = 1'000'000;
+
 /// One learner run against a running reward_server: what `train_imitation` and `imitate` share.
 struct LearnerRunConfig {
   std::string env;              ///< Hopper, Walker2d or HalfCheetah

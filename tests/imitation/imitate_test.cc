@@ -157,11 +157,38 @@ TEST_F(ImitateTest, BadOptionsAreRefusedNamingTheProblem) {
   EXPECT_EQ(RunInProcess({"--env", "Hopper", "--method", "a/b", "--out", dir_ + "c"}, &err), 2);
   EXPECT_NE(err.find("--method must be a plain label"), std::string::npos) << err;
   EXPECT_EQ(RunInProcess({"--env", "Hopper", "--env-steps", "0", "--out", dir_ + "d"}, &err), 2);
-  EXPECT_NE(err.find("--env-steps must be >= 1"), std::string::npos) << err;
+  EXPECT_NE(err.find("--env-steps 0 (no RL) needs --bc-epochs E"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--env-steps", "-5", "--out", dir_ + "d2"}, &err), 2);
+  EXPECT_NE(err.find("--env-steps must be >= 0"), std::string::npos) << err;
   EXPECT_EQ(RunInProcess({"--env", "Hopper", "--obs", dir_ + "missing.npy", "--out", dir_ + "e"}, &err), 2);
   EXPECT_NE(err.find("missing.npy"), std::string::npos) << err;
   EXPECT_EQ(RunInProcess({"--env", "Hopper", "--tau", "1", "--calibrate", "--out", dir_ + "f"}, &err), 2);
   EXPECT_NE(err.find("--tau and --calibrate exclude each other"), std::string::npos) << err;
+}
+
+TEST_F(ImitateTest, BehaviourCloningAloneIsEvaluatedWithoutAServer) {
+  std::string err;
+  const std::string out = dir_ + "bc";
+  ASSERT_EQ(RunInProcess({"--env", "Hopper", "--method", "bc-only", "--obs",
+                          Data("Hopper-v2.observations.npy"), "--act", Data("Hopper-v2.actions.npy"),
+                          "--env-steps", "0", "--bc-epochs", "2", "--eval-episodes", "2", "--out", out},
+                         &err),
+            0)
+      << err;
+  const std::string final_json = Read(out + "/final.json");
+  EXPECT_NE(final_json.find("\"learner\": \"bc\""), std::string::npos) << final_json;
+  EXPECT_EQ(JsonNumber(final_json, "env_steps"), 0.0);
+  EXPECT_GT(JsonNumber(final_json, "eval_return"), 0.0) << final_json;
+  EXPECT_NEAR(JsonNumber(final_json, "expert_return"), 3779.6, 1.0);
+  EXPECT_FALSE(Exists(out + "/progress.csv"));
+  // deterministic: the same seed gives the same evaluation
+  const std::string again = dir_ + "bc2";
+  ASSERT_EQ(RunInProcess({"--env", "Hopper", "--method", "bc-only", "--obs",
+                          Data("Hopper-v2.observations.npy"), "--act", Data("Hopper-v2.actions.npy"),
+                          "--env-steps", "0", "--bc-epochs", "2", "--eval-episodes", "2", "--out", again},
+                         &err),
+            0);
+  EXPECT_EQ(JsonNumber(Read(again + "/final.json"), "eval_return"), JsonNumber(final_json, "eval_return"));
 }
 
 }  // namespace
