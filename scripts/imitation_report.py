@@ -43,7 +43,7 @@ PAPER = {
 # the paper's learning-curve files for our method names
 PAPER_CURVES = {"red": "red", "evb-linear": "evb_linear", "kde-pca": "pca_kde"}
 PAPER_STEPS_PER_ITERATION = 1024
-EVB_METHODS = ("evb-linear", "evb-rff")
+EVB_METHODS = "evb"  # the target applies to every method whose label starts with this
 TARGET_FRACTION, TARGET_STD = 0.90, 0.10
 
 
@@ -115,7 +115,7 @@ def table(rows, envs, methods):
 
 def targets(rows, envs):
     lines = []
-    for method in EVB_METHODS:
+    for method in [m for m in method_order(rows) if m.startswith(EVB_METHODS)]:
         for env in envs:
             sel = [r for r in rows if r["env"] == env and r["method"] == method]
             if not sel:
