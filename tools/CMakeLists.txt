@@ -22,11 +22,12 @@ evb_library(client_tools
   fault_relay_tool.cc
   reward_client_tool.cc
   reward_load_tool.cc
+  reward_shard_tool.cc
   reward_status_tool.cc
   DEPS evb::tools evb::client evb::lcmtypes evb::protocol
 )
 
-foreach(tool reward_client reward_load reward_status fault_relay)
+foreach(tool reward_client reward_load reward_status reward_shard fault_relay)
   add_executable(${tool} ${tool}_main.cc)
   target_link_libraries(${tool} PRIVATE evb::client_tools)
   evb_set_warnings(${tool})

@@ -10,6 +10,8 @@ namespace evb::tools {
 int RunRewardClient(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
 int RunRewardStatus(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
 int RunRewardLoad(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
+/// Which shard serves which model or client id (exit 0, 2 bad options).
+int RunRewardShard(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
 /// The fault-injecting relay between clients and a server (exit 0 when stopped, 2 bad options).
 int RunFaultRelay(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
 

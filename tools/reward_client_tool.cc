@@ -4,6 +4,7 @@
 #include <future>
 #include <iomanip>
 
+#include "client/sharded_client.h"
 #include "core/check.h"
 #include "core/model.h"
 #include "io/npy.h"
@@ -15,9 +16,12 @@ namespace evb::tools {
 namespace {
 constexpr const char* kUsage =
     "usage: reward_client --model NAME --obs O.npy --act A.npy --out R.npy [--batch-rows N] [--quiet]\n"
+    "                     [--shards URL1,URL2,... [--shard-by model|client]]\n"
     "writes a float64 array (rows, 2): column 0 Omega, column 1 the reward, as reward_score does;\n"
     "every batch must be answered within --deadline-ms (default 60000, enough to ride out a server\n"
-    "restart) or nothing is written. Exit 0 ok, 2 input refused, 3 server not reached in time.\n";
+    "restart) or nothing is written. With --shards, the request goes to the server of NAME's shard\n"
+    "(deploy/README.md, \"Sharding\"; --shard-by model is the default). Exit 0 ok, 2 input refused,\n"
+    "3 server not reached in time.\n";
 }  // namespace
 
 int RunRewardClient(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
@@ -31,6 +35,8 @@ int RunRewardClient(int argc, const char* const* argv, std::ostream& out, std::o
         EVB_THROW_UNLESS(batch_rows > 0 && batch_rows <= (1 << 24),
                          "--batch-rows must be in [1, 16777216], got " << batch_rows);
         const bool quiet = args.TakeFlag("quiet");
+        const std::string shard_urls = args.TakeString("shards", "");
+        const std::string shard_by = args.TakeString("shard-by", "model");
         const client::ClientConfig config = TakeClientOptions(args, 4, std::chrono::milliseconds(60000));
         args.RejectRest("reward_client");
 
@@ -40,7 +46,17 @@ int RunRewardClient(int argc, const char* const* argv, std::ostream& out, std::o
                                                             << act_path << " has " << act.rows());
         RequireFinite(obs, obs_path);
         RequireFinite(act, act_path);
-        client::RewardClient client(config);
+        std::unique_ptr<client::RewardClient> single;
+        std::unique_ptr<client::ShardedRewardClient> sharded;
+        if (shard_urls.empty()) {
+          single = std::make_unique<client::RewardClient>(config);
+        } else {
+          sharded = std::make_unique<client::ShardedRewardClient>(
+              protocol::ShardMap::Parse(shard_urls, shard_by), config);
+          if (!quiet)
+            err << "reward_client: model " << model << " -> shard " << sharded->UrlFor(model) << "\n";
+        }
+        client::RewardClient& client = single ? *single : sharded->For(model);
 
         // every batch in flight up to the client's bound; results gathered in order
         const auto start = std::chrono::steady_clock::now();

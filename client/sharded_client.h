@@ -1,0 +1,36 @@
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "client/reward_client.h"
+#include "protocol/shards.h"
+
+namespace evb::client {
+
+/// Clients of several reward servers, one RewardClient per shard URL (replies on each URL's port
+/// + 1), with requests routed by protocol::ShardMap: by model name, or by this client's id. All
+/// shard clients share one client id (config.client_id, generated when empty), so routing by
+/// client is stable for the process's life.
+///
+/// Threading: as RewardClient; For() is const and safe from any thread.
+class ShardedRewardClient {
+ public:
+  ShardedRewardClient(protocol::ShardMap shards, ClientConfig config);
+  /// The client of the shard that serves `model` for this client.
+  RewardClient& For(const std::string& model) const;
+  /// The URL that serves `model` for this client.
+  const std::string& UrlFor(const std::string& model) const;
+  const protocol::ShardMap& shards() const { return shards_; }
+  const std::string& client_id() const { return client_id_; }
+  /// Shard k's client.
+  RewardClient& shard(size_t k) const { return *clients_.at(k); }
+
+ private:
+  protocol::ShardMap shards_;
+  std::string client_id_;
+  std::vector<std::unique_ptr<RewardClient>> clients_;
+};
+
+}  // namespace evb::client

@@ -1,0 +1,44 @@
+#include "protocol/shards.h"
+
+#include <set>
+
+#include "core/check.h"
+
+namespace evb::protocol {
+
+uint64_t StableHash(const std::string& key) {
+  uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : key) {
+    h ^= c;
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+ShardMap::ShardMap(std::vector<std::string> urls, ShardBy by) : urls_(std::move(urls)), by_(by) {
+  EVB_THROW_UNLESS(!urls_.empty(), "a shard map needs at least one server URL");
+  std::set<std::string> seen;
+  for (const auto& u : urls_) {
+    EVB_THROW_UNLESS(!u.empty(), "an empty shard URL");
+    EVB_THROW_UNLESS(seen.insert(u).second, "the shard URL " << u << " is given twice");
+  }
+}
+
+ShardMap ShardMap::Parse(const std::string& urls, const std::string& by) {
+  EVB_THROW_UNLESS(by == "model" || by == "client", "--shard-by must be model or client, got '" << by << "'");
+  std::vector<std::string> list;
+  size_t at = 0;
+  for (;;) {
+    const size_t comma = urls.find(',', at);
+    list.push_back(urls.substr(at, comma == std::string::npos ? std::string::npos : comma - at));
+    if (comma == std::string::npos) break;
+    at = comma + 1;
+  }
+  return ShardMap(std::move(list), by == "model" ? ShardBy::kModel : ShardBy::kClient);
+}
+
+size_t ShardMap::ShardOf(const std::string& key) const {
+  return static_cast<size_t>(StableHash(key) % urls_.size());
+}
+
+}  // namespace evb::protocol

@@ -1,0 +1,42 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace evb::protocol {
+
+/// How requests are spread over several reward servers (deploy/README.md, "Sharding"): each
+/// shard is a server on its own URL (its own port quartet). By model: shard k holds the models
+/// whose name hashes to k, and a client sends each request to its model's shard. By client: every
+/// shard holds every model, and a client sends everything to the shard its client id hashes to.
+/// The hash is FNV-1a 64 of the name, modulo the shard count: the same on every host, in every
+/// process and run, so servers and clients agree without talking.
+enum class ShardBy : uint8_t { kModel = 0, kClient = 1 };
+
+class ShardMap {
+ public:
+  /// Throws InputError when urls is empty or holds a URL twice.
+  ShardMap(std::vector<std::string> urls, ShardBy by);
+  /// Parses "URL1,URL2,..." (URLs hold no commas) and "model" or "client".
+  static ShardMap Parse(const std::string& urls, const std::string& by);
+
+  size_t size() const { return urls_.size(); }
+  ShardBy by() const { return by_; }
+  const std::vector<std::string>& urls() const { return urls_; }
+  /// The shard index of a key (a model name or a client id).
+  size_t ShardOf(const std::string& key) const;
+  /// The shard a request of this model from this client goes to.
+  size_t ShardFor(const std::string& model, const std::string& client_id) const {
+    return ShardOf(by_ == ShardBy::kModel ? model : client_id);
+  }
+
+ private:
+  std::vector<std::string> urls_;
+  ShardBy by_;
+};
+
+/// FNV-1a, 64 bits.
+uint64_t StableHash(const std::string& key);
+
+}  // namespace evb::protocol
