@@ -159,8 +159,10 @@ def smooth(y, window):
 
 
 def learning_curves(rows, runs, paper_dir, envs, methods, path, window=20):
-    fig, axes = plt.subplots(1, len(envs), figsize=(6 * len(envs), 4.5), squeeze=False)
+    fig, axes = plt.subplots(1, len(envs), figsize=(6 * len(envs) + 3, 4.8), squeeze=False)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    if len(methods) > len(colors):  # one colour per method
+        colors = [plt.get_cmap("tab20")(i % 20) for i in range(len(methods))]
     for ax, env in zip(axes[0], envs):
         expert = np.nanmean([r["expert_return"] for r in rows if r["env"] == env] or [np.nan])
         for ci, method in enumerate(methods):
@@ -186,30 +188,42 @@ def learning_curves(rows, runs, paper_dir, envs, methods, path, window=20):
         ax.set_title(env)
         ax.set_xlabel("environment steps")
         ax.set_ylabel("true episodic return")
-        ax.legend(fontsize=7)
-    fig.suptitle(f"Learning curves: mean +- std over seeds (running mean of {window} iterations); dashed: the paper's")
-    fig.tight_layout()
+    handles, labels = [], []
+    for ax in axes[0]:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, loc="center right", fontsize=7)
+    fig.suptitle(f"True return: mean +- std over seeds, running mean of {window} iterations\n"
+                 "dashed: the paper's own curves (same method, 1024 steps per iteration)", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1 - 2.6 / (6 * len(envs) + 3), 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
 def final_returns(rows, envs, methods, path):
-    fig, axes = plt.subplots(1, len(envs), figsize=(6 * len(envs), 4), squeeze=False)
+    fig, axes = plt.subplots(1, len(envs), figsize=(max(6, 0.6 * len(methods)) * len(envs), 4.2), squeeze=False)
     for ax, env in zip(axes[0], envs):
         for mi, method in enumerate(methods):
             sel = [r for r in rows if r["env"] == env and r["method"] == method]
             if not sel:
                 continue
-            frac = [r["final_return"] / r["expert_return"] for r in sel]
-            ax.scatter([mi] * len(frac), frac, s=18)
-            ax.hlines(np.nanmean(frac), mi - 0.3, mi + 0.3, color="k")
+            frac = np.array([r["final_return"] / r["expert_return"] for r in sel])
+            ev = np.array([r["eval_return"] / r["expert_return"] for r in sel])
+            ax.scatter([mi] * len(frac), frac, s=18, color="C0", label="final return" if mi == 0 else None)
+            ax.scatter([mi + 0.15] * len(ev), ev, s=18, facecolors="none", edgecolors="C1",
+                       label="evaluation (mean action)" if mi == 0 else None)
+            if np.any(~np.isnan(frac)):
+                ax.hlines(np.nanmean(frac), mi - 0.3, mi + 0.3, color="k")
         ax.axhline(TARGET_FRACTION, color="r", lw=0.8, ls=":", label="90% of expert")
         ax.set_xticks(range(len(methods)))
         ax.set_xticklabels(methods, rotation=30, ha="right", fontsize=8)
         ax.set_title(env)
         ax.set_ylabel("final return / expert return")
         ax.legend(fontsize=7)
-    fig.suptitle("Final return of every seed (dots) and the mean (bar), as a fraction of the expert's")
+    fig.suptitle("Every seed's final return (filled; bar: mean) and evaluation return (hollow), as a fraction of "
+                 "the expert's", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
