@@ -39,7 +39,7 @@ constexpr const char* kUsage =
     "               [--obs O.npy --act A.npy] [--traj-len T] [--algo trpo|ppo] [--env-steps N]\n"
     "               [--steps-per-iteration S] [--seed S] [--workers N] [--bc-epochs E] [--out DIR]\n"
     "               [--lcm-url URL] [--server-bin PATH] [--worker-bin PATH] [--eval-episodes E]\n"
-    "               [--checkpoint-every K] [--fit-threads N]\n"
+    "               [--checkpoint-every K] [--fit-threads N] [--auth-key-file PATH]\n"
     "one imitation-learning run: fits the support model (reward_fit's estimators and options; default\n"
     "evb, tau by reward_fit's default rule) on the expert demonstrations (default: the bundled four\n"
     "trajectories, data/ENV-v2.{observations,actions}.npy), starts a reward_server holding it (on a\n"
@@ -142,6 +142,7 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
     const int eval_episodes = static_cast<int>(args.TakeInt("eval-episodes", 10));
     const int checkpoint_every = static_cast<int>(args.TakeInt("checkpoint-every", 10));
     const long long fit_threads = args.TakeInt("fit-threads", 0);
+    const std::string auth_key_file = args.TakeString("auth-key-file", "");  // server and workers
     s.fit.options = args.TakeRestAsEstimatorOptions();
     MakeEstimator(s.fit.estimator, s.fit.options);  // unknown estimator or options fail here
     EVB_THROW_UNLESS(s.algo == "trpo" || s.algo == "ppo",
@@ -268,7 +269,7 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
     const std::string model_name = "imitate_" + s.method;
     out << "imitate: starting reward_server on " << url << " (log " << dir << "/server.log)" << std::endl;
     ServerProcess server(server_bin, model_name, model_path, url, env->obs_dim(), env->act_dim(),
-                         dir + "/server.log");
+                         dir + "/server.log", std::chrono::milliseconds(30000), auth_key_file);
 
     // the learner
     workers::LearnerRunConfig c;
@@ -284,6 +285,7 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
     c.worker_bin = worker_bin;
     c.eval_episodes = eval_episodes;
     c.resume = true;
+    c.auth_key_file = auth_key_file;
     const int per_iteration =
         s.steps_per_iteration > 0
             ? s.steps_per_iteration

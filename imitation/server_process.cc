@@ -55,10 +55,14 @@ std::string PickQuietUrl(uint64_t salt, std::chrono::milliseconds listen) {
 
 ServerProcess::ServerProcess(const std::string& server_bin, const std::string& model_name,
                              const std::string& model_path, const std::string& url, int obs_dim, int act_dim,
-                             const std::string& log_path, std::chrono::milliseconds timeout) {
-  process_ = std::make_unique<workers::WorkerProcess>(
-      std::vector<std::string>{server_bin, "--model", model_name + "=" + model_path, "--lcm-url", url},
-      log_path);
+                             const std::string& log_path, std::chrono::milliseconds timeout,
+                             const std::string& auth_key_file) {
+  std::vector<std::string> argv{server_bin, "--model", model_name + "=" + model_path, "--lcm-url", url};
+  if (!auth_key_file.empty()) {
+    argv.push_back("--auth-key-file");
+    argv.push_back(auth_key_file);
+  }
+  process_ = std::make_unique<workers::WorkerProcess>(argv, log_path);
   try {
     const evblcm::server_status status = workers::WaitForRewardServer(
         protocol::ReplyUrlFor(url), protocol::kDefaultStatusChannel, model_name, obs_dim, act_dim, timeout);

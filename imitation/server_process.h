@@ -22,7 +22,8 @@ class ServerProcess {
  public:
   ServerProcess(const std::string& server_bin, const std::string& model_name, const std::string& model_path,
                 const std::string& url, int obs_dim, int act_dim, const std::string& log_path,
-                std::chrono::milliseconds timeout = std::chrono::milliseconds(30000));
+                std::chrono::milliseconds timeout = std::chrono::milliseconds(30000),
+                const std::string& auth_key_file = "");
   /// The server's exit code (0 after a clean drain).
   int Stop() { return process_->Stop(); }
   bool Running() { return process_->Running(); }

@@ -178,12 +178,27 @@ LearnerRunResult RunLearner(const LearnerRunConfig& config, std::ostream& out, s
   std::vector<std::unique_ptr<WorkerProcess>> spawned;
   if (config.spawn_workers) {
     MakeDirs(dir + "/workers");
-    for (int k = 0; k < config.workers; ++k)
-      spawned.push_back(std::make_unique<WorkerProcess>(
-          std::vector<std::string>{config.worker_bin, "--env", config.env, "--model", config.model,
-                                   "--worker-id", std::to_string(k), "--lcm-url", config.url, "--threads",
-                                   "1", "--deadline-ms", std::to_string(config.reward_deadline.count())},
-          dir + "/workers/worker_" + std::to_string(k) + ".log"));
+    for (int k = 0; k < config.workers; ++k) {
+      std::vector<std::string> argv{config.worker_bin,
+                                    "--env",
+                                    config.env,
+                                    "--model",
+                                    config.model,
+                                    "--worker-id",
+                                    std::to_string(k),
+                                    "--lcm-url",
+                                    config.url,
+                                    "--threads",
+                                    "1",
+                                    "--deadline-ms",
+                                    std::to_string(config.reward_deadline.count())};
+      if (!config.auth_key_file.empty()) {
+        argv.push_back("--auth-key-file");
+        argv.push_back(config.auth_key_file);
+      }
+      spawned.push_back(
+          std::make_unique<WorkerProcess>(argv, dir + "/workers/worker_" + std::to_string(k) + ".log"));
+    }
   }
   // a spawned worker that exits ends the run at once, not at the collection deadline
   if (!spawned.empty())

@@ -19,7 +19,7 @@ constexpr const char* kUsage =
     "                       [--out DIR] [--resume] [--spawn-workers | --no-spawn] [--steps N] [--seed S]\n"
     "                       [--lcm-url URL] [--checkpoint-every K] [--deadline-ms MS]\n"
     "                       [--reward-deadline-ms MS] [--rerequest-ms MS] [--server-timeout-ms MS]\n"
-    "                       [--worker-bin PATH] [--eval-episodes E]\n"
+    "                       [--worker-bin PATH] [--eval-episodes E] [--auth-key-file PATH]\n"
     "trains a policy for ENV (Hopper, Walker2d, HalfCheetah) on the learned reward of reward_server's\n"
     "model NAME (the server must be running: its status is awaited for --server-timeout-ms, default\n"
     "3000). Each iteration (default 100; TRPO, method.md settings) collects --steps (default: 1024\n"
@@ -56,6 +56,7 @@ int RunTrainImitation(int argc, const char* const* argv, std::ostream& out, std:
     c.server_timeout = std::chrono::milliseconds(args.TakeInt("server-timeout-ms", 3000));
     c.worker_bin = args.TakeString("worker-bin", SiblingProgram("rollout_worker"));
     c.eval_episodes = static_cast<int>(args.TakeInt("eval-episodes", 10));
+    c.auth_key_file = args.TakeString("auth-key-file", "");  // for the spawned workers (docs/security.md)
     args.RejectRest("train_imitation");
     EVB_THROW_UNLESS(!(spawn_flag && no_spawn), "--spawn-workers and --no-spawn exclude each other");
 
