@@ -74,7 +74,9 @@ ip netns exec "${hosts[0]}" "$BUILD/server/reward_server" "${args0[@]}" --lcm-ur
 pids+=($!)
 ip netns exec "${hosts[1]}" "$BUILD/server/reward_server" "${args1[@]}" --lcm-url "$url1" > "$work/s1.log" 2>&1 &
 pids+=($!)
-sleep 0.7
+for k in 0 1; do  # both servers up before the clients start
+  for _ in $(seq 1 100); do grep -q "event=start" "$work/s$k.log" && break; sleep 0.1; done
+done
 
 # every worker host scores every model through the shard map
 clients=()
@@ -98,7 +100,8 @@ done
 for k in 0 1; do kill -TERM "${pids[$k]}"; done
 wait "${pids[0]}" "${pids[1]}" 2> /dev/null
 pids=()
-# each server: 8 requests (4000 rows / 500) per model it holds per worker host, none unknown
+# each server: 8 requests (4000 rows / 500) per model it holds per worker host, none for a model
+# it does not hold
 for k in 0 1; do
   stop=$(grep "event=stop" "$work/s$k.log")
   count=$([ $k = 0 ] && echo $count0 || echo $count1)
@@ -106,7 +109,8 @@ for k in 0 1; do
   got=$(sed -n 's/.* replies_ok=\([0-9]*\).*/\1/p' <<< "$stop")
   unknown=$(sed -n 's/.* unknown_model=\([0-9]*\).*/\1/p' <<< "$stop")
   echo "server $k ($count models): replies_ok $got, unknown_model $unknown"
-  [ "$got" = "$want" ] || { echo "FAIL: server $k answered $got requests, expected $want"; status=1; }
+  # at least one reply per request sent to it (a retry of a slow request may be answered again)
+  [ -n "$got" ] && [ "$got" -ge "$want" ] || { echo "FAIL: server $k answered ${got:-?} requests, expected $want"; status=1; }
   [ "$unknown" = 0 ] || { echo "FAIL: server $k got requests for models it does not hold"; status=1; }
 done
 [ $status = 0 ] && echo "PASS: 2 shards on 2 server hosts, 2 worker hosts x 4 models, every request answered by its shard, all exact"
