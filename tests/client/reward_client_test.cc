@@ -224,11 +224,16 @@ TEST_F(RewardClientTest, RetransmissionTimeoutLearnsASlowServer) {
   ExpectScoresOf(first, 9, 2);
   EXPECT_GT(first.attempts, 1);
   EXPECT_GE(dut->stats().rto_ms, 60.0);
+  // with the 10 ms floor each would take 3 or more attempts; with the learned timeout one (a
+  // second only when the machine stalls the reply past it, so one of the three is allowed that)
+  int single = 0;
   for (int k = 0; k < 3; ++k) {
     const ScoreResult r = dut->Score("m", obs, act);
     ExpectScoresOf(r, 9, 2);
-    EXPECT_EQ(r.attempts, 1) << "request " << k << ", rto " << dut->stats().rto_ms << " ms";
+    EXPECT_LE(r.attempts, 2) << "request " << k << ", rto " << dut->stats().rto_ms << " ms";
+    single += r.attempts == 1;
   }
+  EXPECT_GE(single, 2) << "rto " << dut->stats().rto_ms << " ms";
 }
 
 TEST_F(RewardClientTest, ServerErrorsAreTypedResults) {

@@ -38,10 +38,12 @@ class AuthServerTest : public ::testing::Test {
     return s;
   }
   std::unique_ptr<client::RewardClient> MakeClient(std::shared_ptr<const protocol::AuthKey> key,
-                                                   std::chrono::milliseconds deadline = 10s) {
+                                                   std::chrono::milliseconds deadline = 10s,
+                                                   std::chrono::milliseconds retry = 50ms) {
     client::ClientConfig c;
     c.deadline = deadline;
-    c.retry_interval = 50ms;
+    c.retry_interval = retry;
+    c.max_retry_interval = std::max(retry, c.max_retry_interval);
     c.auth_key = std::move(key);
     return std::make_unique<client::RewardClient>(request_lcm_, reply_lcm_, c);
   }
@@ -122,7 +124,7 @@ class ScriptedServer {
     running_ = false;
     pump_.join();
   }
-  int answered = 0;
+  std::atomic<int> answered{0};
 
  private:
   void Handle(const lcm::ReceiveBuffer* rbuf, const std::string&) {
@@ -163,7 +165,7 @@ class ScriptedServer {
 TEST_F(AuthServerTest, AClientKeepsOnlyTheReplySealedWithItsKey) {
   const auto model = models_.Find("hopper");
   ScriptedServer scripted(request_lcm_, reply_lcm_, *model, *key_a_, *key_b_);
-  auto client = MakeClient(key_a_);
+  auto client = MakeClient(key_a_, 10s, 3s);  // no resend however loaded the machine
   const auto r = client->Score("hopper", obs_.topRows(50), act_.topRows(50));
   ASSERT_TRUE(r.ok()) << r.error;
   Vector omega, reward;
@@ -173,6 +175,7 @@ TEST_F(AuthServerTest, AClientKeepsOnlyTheReplySealedWithItsKey) {
   // the clear, other-key and forged copies came before the good one, the replay after it
   std::this_thread::sleep_for(50ms);
   const client::ClientStats st = client->stats();
+  EXPECT_EQ(scripted.answered.load(), 1);
   EXPECT_EQ(st.auth_rejected, 4) << "clear, other key, forged, replayed";
   EXPECT_EQ(st.malformed_replies, 0);
 }
