@@ -10,3 +10,10 @@ if(EVB_BUILD_TESTS)
   add_test(NAME kernels_bench_smoke COMMAND kernels_bench --smoke --benchmark_min_time=0.001)
   set_tests_properties(kernels_bench_smoke PROPERTIES LABELS bench TIMEOUT 300)
 endif()
+
+# the peers (NumPy / scikit-learn) on tiny inputs: each checks its answer against a direct formula
+if(EVB_BUILD_TESTS)
+  add_test(NAME peers_smoke COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/bench/peers/peers.py all --rows 500
+                                    --batches 1,8 --repeats 1 --data ${PROJECT_SOURCE_DIR}/data)
+  set_tests_properties(peers_smoke PROPERTIES LABELS bench TIMEOUT 300)
+endif()
