@@ -3,7 +3,8 @@ find_package(benchmark REQUIRED)
 
 add_executable(kernels_bench kernels_bench.cc)
 target_link_libraries(kernels_bench PRIVATE evb::core evb::io benchmark::benchmark TBB::tbb)
-target_compile_definitions(kernels_bench PRIVATE EVB_BENCH_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+target_compile_definitions(kernels_bench PRIVATE EVB_BENCH_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+                                                 EVB_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
 evb_set_warnings(kernels_bench)
 
 if(EVB_BUILD_TESTS)
@@ -16,4 +17,13 @@ if(EVB_BUILD_TESTS)
   add_test(NAME peers_smoke COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/bench/peers/peers.py all --rows 500
                                     --batches 1,8 --repeats 1 --data ${PROJECT_SOURCE_DIR}/data)
   set_tests_properties(peers_smoke PROPERTIES LABELS bench TIMEOUT 300)
+endif()
+
+# bench/run.sh --smoke: kernels, peers and the report end to end on tiny inputs
+if(EVB_BUILD_TESTS)
+  add_test(NAME bench_report_smoke COMMAND bash ${PROJECT_SOURCE_DIR}/bench/run.sh --smoke --build ${PROJECT_BINARY_DIR}
+                                           --out ${PROJECT_BINARY_DIR}/bench_smoke)
+  set_tests_properties(bench_report_smoke PROPERTIES LABELS bench TIMEOUT 600
+                       ENVIRONMENT RESULTS_MD=${PROJECT_BINARY_DIR}/bench_smoke/RESULTS.md
+                       PASS_REGULAR_EXPRESSION "bench/report: [0-9]+ kernel results, [0-9]+ peer results")
 endif()

@@ -75,6 +75,7 @@ const std::vector<Variant>& Variants() {
       {"Ntk_Inducing500", "ntk", {{"inducing", "500"}}, 64000},
       {"Kde_Cv", "kde", {}, 16000},
       {"Kde_Pca5", "kde", {{"pca", "5"}}, 16000},
+      {"Kde_Pca5Scott", "kde", {{"pca", "5"}, {"bandwidth", "scott"}}, 16000},  // the sklearn peer's bandwidth
       {"Red", "red", {}, 16000},
   };
   return v;
@@ -210,6 +211,8 @@ int main(int argc, char** argv) {
   }
   int n = static_cast<int>(args.size());
   evb::Register();
+  benchmark::AddCustomContext("evb_build_type", EVB_BUILD_TYPE);  // ours, not the library's
+  benchmark::AddCustomContext("evb_smoke", evb::g_smoke ? "1" : "0");
   benchmark::Initialize(&n, args.data());
   if (benchmark::ReportUnrecognizedArguments(n, args.data())) return 2;
   benchmark::RunSpecifiedBenchmarks();

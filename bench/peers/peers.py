@@ -27,6 +27,7 @@ script sets them to match the project's thread count).
 """
 import argparse
 import json
+import os
 import sys
 import time
 
@@ -192,8 +193,9 @@ def main():
             for b in batches:
                 q = queries(z, b, rng)
                 s = best_of(fn, q, a.repeats)
-                print(json.dumps({"peer": name, "batch": b, "fit_rows": len(z), "seconds": s,
-                                  "rows_per_s": b / s}), flush=True)
+                threads = int(os.environ.get("OPENBLAS_NUM_THREADS", os.environ.get("OMP_NUM_THREADS", "0")))
+                print(json.dumps({"peer": name, "batch": b, "threads": threads, "fit_rows": len(z),
+                                  "seconds": s, "rows_per_s": b / s}), flush=True)
     return 0
 
 
