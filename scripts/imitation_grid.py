@@ -252,7 +252,9 @@ def main():
             n = write_summary(config, everything)
             if durations:
                 left = len(pending) + len(running)
-                eta = left * (sum(durations) / len(durations)) / a.parallel
+                # cells without RL (BC alone) take seconds: they would make the ETA far too short
+                long_cells = [d for d in durations if d >= 30] or durations
+                eta = left * (sum(long_cells) / len(long_cells)) / a.parallel
                 print(f"    summary: {n} runs in {config['summary']}; {left} cells left, ETA "
                       f"{eta / 3600:.1f} h", flush=True)
         if time.time() - last_report >= a.progress_seconds:
