@@ -107,7 +107,7 @@ def table(rows, envs, methods):
             paper = PAPER.get((env, method))
             paper_text = "-" if paper is None else f"{paper[0]} +- {paper[1]} ({pct(paper[0] / expert)})"
             cv = fs / abs(fm) if n > 1 and fm != 0 else float("nan")
-            lines.append(f"| {env} | {method} | {n} | {fmt_ms(fm, fs, n)} | {pct(fm / expert)} | {pct(cv)} | "
+            lines.append(f"| {env} | {method} | {len(sel)} | {fmt_ms(fm, fs, n)} | {pct(fm / expert)} | {pct(cv)} | "
                          f"{fmt_ms(em, es, en)} | {pct(em / expert)} | {paper_text} | {wm:.0f} | "
                          + ("-" if math.isnan(sm) else f"{sm:.0f}") + " |")
     return "\n".join(lines)
@@ -124,8 +124,10 @@ def targets(rows, envs):
             fm, fs, n = mean_std([r["final_return"] for r in sel])
             frac = fm / expert
             cv = fs / abs(fm) if fm != 0 else float("nan")
-            ok_frac, ok_std = frac >= TARGET_FRACTION, cv < TARGET_STD
+            ok_frac, ok_std = frac >= TARGET_FRACTION, (cv < TARGET_STD) if n > 1 else True
             verdict = "met" if ok_frac and ok_std else "missed"
+            if n < 2:
+                verdict += " so far (one seed: the seed std is not known yet)"
             why = []
             if not ok_frac:
                 why.append(f"return {pct(frac)} of the expert, {pct(TARGET_FRACTION - frac)} short of 90%")
