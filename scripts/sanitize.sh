@@ -17,7 +17,9 @@ for kind in $kinds; do
   cmake -S "$root" -B "$build" -DEVB_SANITIZE="$san" -DEVB_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
   cmake --build "$build" -j"$(nproc)"
   echo "== ctest under $san"
-  export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 ASAN_OPTIONS=detect_leaks=1 TSAN_OPTIONS=halt_on_error=1
+  # TSan: suppressions for oneTBB, LCM and GLib internals (uninstrumented libraries; tests/tsan.supp)
+  export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 ASAN_OPTIONS=detect_leaks=1 \
+    TSAN_OPTIONS="halt_on_error=1 suppressions=$root/tests/tsan.supp"
   (cd "$build" && if [ -n "$filter" ]; then ctest --output-on-failure -j"$(nproc)" -R "$filter"; \
    else ctest --output-on-failure -j"$(nproc)"; fi)
 done
