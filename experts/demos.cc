@@ -5,6 +5,7 @@
 
 #include "core/check.h"
 #include "io/npy.h"
+#include "rl/rollout.h"
 #include "sim/locomotion.h"
 #include "tools/args.h"
 
@@ -95,7 +96,7 @@ std::string WriteDemos(const std::string& prefix, const DemoOptions& options, co
   WriteNpy(prefix + ".actions.npy", act);
   // the sidecar: per-trajectory returns, lengths, reset seeds
   double mean = 0, std = 0;
-  MeanStd(returns, &mean, &std);
+  rl::MeanStd(returns, &mean, &std);
   tools::JsonObject json;
   json.Add("env", options.env)
       .Add("actor", actor_path)
@@ -114,16 +115,6 @@ std::string WriteDemos(const std::string& prefix, const DemoOptions& options, co
   const std::string text = json.str() + "\n";
   WriteFileAtomically(prefix + ".json", text);
   return text;
-}
-
-void MeanStd(const std::vector<double>& values, double* mean, double* std) {
-  *mean = 0.0;
-  *std = 0.0;
-  if (values.empty()) return;
-  for (double v : values) *mean += v;
-  *mean /= static_cast<double>(values.size());
-  for (double v : values) *std += (v - *mean) * (v - *mean);
-  *std = std::sqrt(*std / static_cast<double>(values.size()));
 }
 
 }  // namespace evb::experts

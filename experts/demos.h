@@ -55,7 +55,5 @@ DemoSet CollectDemos(const DemoOptions& options, const rl::Agent& agent);
 std::string WriteDemos(const std::string& prefix, const DemoOptions& options, const std::string& actor_path,
                        const DemoSet& demos);
 
-/// The mean and population standard deviation of values (0, 0 when empty).
-void MeanStd(const std::vector<double>& values, double* mean, double* std);
 
 }  // namespace evb::experts

@@ -155,7 +155,7 @@ ReturnSummary EvaluatePolicy(const std::string& env_name, const rl::Agent& agent
     r.returns.push_back(ep.true_return);
     r.lengths.push_back(ep.length);
   }
-  MeanStd(r.returns, &r.mean, &r.std);
+  rl::MeanStd(r.returns, &r.mean, &r.std);
   return r;
 }
 

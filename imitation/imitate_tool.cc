@@ -77,12 +77,6 @@ std::string FindProgram(const std::string& name, const std::string& build_dir) {
   return Exists(in_tree) ? in_tree : sibling;
 }
 
-double Mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return v.empty() ? std::nan("") : s / static_cast<double>(v.size());
-}
-
 struct Settings {
   std::string env, method, algo, obs_path, act_path;
   FitConfig fit;
@@ -183,7 +177,8 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
                                 << " wide; " << s.env << " needs " << env->obs_dim() << " + "
                                 << env->act_dim());
     const sim::FidelityReport replay = sim::MeasureFidelity(s.env, obs, act, s.fit.traj_len);
-    const double expert_return = Mean(replay.returns);
+    double expert_return = 0, expert_std = 0;
+    rl::MeanStd(replay.returns, &expert_return, &expert_std);
 
     // behaviour cloning alone (--env-steps 0): the baseline without any reward
     if (s.env_steps == 0) {
@@ -201,9 +196,8 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
           std::chrono::duration<double>(std::chrono::steady_clock::now() - bc_start).count();
       const std::vector<double> returns =
           rl::EvaluateReturns(*env, agent, eval_episodes, s.seed + workers::kEvalSeedOffset);
-      double mean = 0, var = 0;
-      for (double r : returns) mean += r / static_cast<double>(returns.size());
-      for (double r : returns) var += (r - mean) * (r - mean) / static_cast<double>(returns.size());
+      double mean = 0, sd = 0;
+      rl::MeanStd(returns, &mean, &sd);
       tools::JsonObject summary;
       summary.Add("env", s.env)
           .Add("method", s.method)
@@ -216,7 +210,7 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
           .Add("iterations", 0LL)
           .Add("final_return", std::nan(""))
           .Add("eval_return", mean)
-          .Add("eval_return_std", std::sqrt(var))
+          .Add("eval_return_std", sd)
           .Add("eval_returns", returns)
           .Add("expert_return", expert_return)
           .Add("expert_returns", replay.returns)
@@ -226,8 +220,8 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
       WriteFileAtomically(dir + "/final.json", summary.str() + "\n");
       out << "imitate: " << s.env << " behaviour cloning alone (" << s.bc_epochs << " epochs, loss "
           << loss.front() << " -> " << loss.back() << "): evaluation " << std::fixed << std::setprecision(1)
-          << mean << " +- " << std::sqrt(var) << ", expert " << expert_return << "; wrote " << dir
-          << "/final.json" << std::endl;
+          << mean << " +- " << sd << ", expert " << expert_return << "; wrote " << dir << "/final.json"
+          << std::endl;
       return 0;
     }
 

@@ -1,5 +1,6 @@
 #include "rl/rollout.h"
 
+#include <cmath>
 #include <utility>
 
 #include "core/check.h"
@@ -144,6 +145,16 @@ std::vector<double> EvaluateReturns(sim::Environment& env, const Agent& agent, i
     returns.push_back(total);
   }
   return returns;
+}
+
+void MeanStd(const std::vector<double>& values, double* mean, double* std) {
+  *mean = 0.0;
+  *std = 0.0;
+  if (values.empty()) return;
+  for (double v : values) *mean += v;
+  *mean /= static_cast<double>(values.size());
+  for (double v : values) *std += (v - *mean) * (v - *mean);
+  *std = std::sqrt(*std / static_cast<double>(values.size()));
 }
 
 }  // namespace evb::rl

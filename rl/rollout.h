@@ -102,4 +102,7 @@ RolloutBatch ConcatenateBatches(const std::vector<RolloutBatch>& parts);
 /// reset with seed + i (the evaluation protocol of method.md: true environment return).
 std::vector<double> EvaluateReturns(sim::Environment& env, const Agent& agent, int episodes, uint64_t seed);
 
+/// The mean and population standard deviation of values (0, 0 when empty).
+void MeanStd(const std::vector<double>& values, double* mean, double* std);
+
 }  // namespace evb::rl

@@ -263,15 +263,10 @@ LearnerRunResult RunLearner(const LearnerRunConfig& config, std::ostream& out, s
   if (config.eval_episodes > 0) {
     result.eval_returns =
         rl::EvaluateReturns(*env, trainer.agent(), config.eval_episodes, config.seed + kEvalSeedOffset);
-    double mean = 0, var = 0;
-    for (double r : result.eval_returns) mean += r / static_cast<double>(result.eval_returns.size());
-    for (double r : result.eval_returns)
-      var += (r - mean) * (r - mean) / static_cast<double>(result.eval_returns.size());
-    result.eval_mean = mean;
-    result.eval_std = std::sqrt(var);
+    rl::MeanStd(result.eval_returns, &result.eval_mean, &result.eval_std);
     out << "learner: evaluation, " << result.eval_returns.size()
-        << " episodes with the mean action: true return " << std::setprecision(1) << mean << " +- "
-        << result.eval_std << std::endl;
+        << " episodes with the mean action: true return " << std::setprecision(1) << result.eval_mean
+        << " +- " << result.eval_std << std::endl;
   }
   return result;
 }
