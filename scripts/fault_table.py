@@ -23,6 +23,8 @@ import time
 
 import numpy as np
 
+from doc_blocks import update_doc_block
+
 # name, relay settings (None: clients talk to the server directly), server fault
 SCENARIOS = [
     ("no faults", None, None),
@@ -145,14 +147,7 @@ def main():
     table = "\n".join(["| scenario | requests sent (clients x batches) | answered | retries | rejected (overloaded) "
                        "| lost | rows answered wrongly | injected by the relay |",
                        "|---|---|---|---|---|---|---|---|"] + rows)
-    text = open(a.doc).read()
-    begin, end = "<!-- faults:begin -->", "<!-- faults:end -->"
-    block = f"{begin}\n{table}\n{end}"
-    text = re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda _: block, text, flags=re.S) \
-        if begin in text else text + "\n" + block + "\n"
-    with open(a.doc + ".tmp", "w") as f:
-        f.write(text)
-    os.replace(a.doc + ".tmp", a.doc)
+    update_doc_block(a.doc, "faults", table)
     print(f"fault_table: wrote the table to {a.doc}")
     return 0
 

@@ -23,7 +23,6 @@ import argparse
 import csv
 import math
 import os
-import re
 import sys
 
 import matplotlib
@@ -31,6 +30,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from doc_blocks import replace_block, write_atomically  # noqa: E402
 
 ENVS = ["Hopper", "HalfCheetah", "Walker2d"]
 # the paper's own table (seed code release: mean of the last 50 of 1000 TRPO iterations, 5 seeds)
@@ -253,14 +253,6 @@ def wall_time(rows, envs, methods, path):
     plt.close(fig)
 
 
-def replace_block(text, name, body):
-    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
-    block = f"{begin}\n{body}\n{end}"
-    if begin in text and end in text:
-        return re.sub(re.escape(begin) + r".*?" + re.escape(end), lambda _: block, text, flags=re.S)
-    return text + ("\n" if text and not text.endswith("\n") else "") + "\n" + block + "\n"
-
-
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--summary", default="results/imitation/summary.csv")
@@ -293,10 +285,7 @@ def main():
     text = replace_block(text, block("table"), table(rows, envs, methods))
     text = replace_block(text, block("targets"), targets(rows, envs))
     text = replace_block(text, block("figures"), "\n".join(f"![{d}]({rel}/{f})" for f, d in figs.items()))
-    tmp = a.doc + ".tmp"
-    with open(tmp, "w") as f:
-        f.write(text)
-    os.replace(tmp, a.doc)
+    write_atomically(a.doc, text)
     print(f"imitation_report: {len(rows)} runs ({len(envs)} environments, {len(methods)} methods); wrote {a.doc} "
           f"and {', '.join(os.path.join(a.figures, f) for f in figs)}")
     return 0

@@ -22,6 +22,8 @@ import tempfile
 import threading
 import time
 
+from doc_blocks import update_doc_block
+
 PORT = 47200
 
 
@@ -116,14 +118,7 @@ def main():
         f"counters at the end: {st.get('requests', '?')} requests, {st.get('replies_ok', '?')} answered OK, "
         f"{st.get('rejected_overloaded', '?')} rejected as overloaded; the overload clients counted {ok} OK replies.")
     print(table)
-    text = open(a.doc).read()
-    begin, end = "<!-- overload:begin -->", "<!-- overload:end -->"
-    block = f"{begin}\n{table}\n{end}"
-    text = re.sub(re.escape(begin) + ".*?" + re.escape(end), lambda _: block, text, flags=re.S) \
-        if begin in text else text + "\n" + block + "\n"
-    with open(a.doc + ".tmp", "w") as f:
-        f.write(text)
-    os.replace(a.doc + ".tmp", a.doc)
+    update_doc_block(a.doc, "overload", table)
     print(f"overload_test: wrote the table to {a.doc}")
     return 0
 
