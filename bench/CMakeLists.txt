@@ -7,6 +7,11 @@ target_compile_definitions(kernels_bench PRIVATE EVB_BENCH_DATA_DIR="${PROJECT_S
                                                  EVB_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
 evb_set_warnings(kernels_bench)
 
+# rollout throughput with rewards from reward_server against rewards scored in process
+add_executable(rollout_bench rollout_bench.cc)
+target_link_libraries(rollout_bench PRIVATE evb::experts evb::client_tools)
+evb_set_warnings(rollout_bench)
+
 if(EVB_BUILD_TESTS)
   add_test(NAME kernels_bench_smoke COMMAND kernels_bench --smoke --benchmark_min_time=0.001)
   set_tests_properties(kernels_bench_smoke PROPERTIES LABELS bench TIMEOUT 300)

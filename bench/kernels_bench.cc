@@ -75,7 +75,14 @@ const std::vector<Variant>& Variants() {
       {"Ntk_Inducing500", "ntk", {{"inducing", "500"}}, 64000},
       {"Kde_Cv", "kde", {}, 16000},
       {"Kde_Pca5", "kde", {{"pca", "5"}}, 16000},
-      {"Kde_Pca5Scott", "kde", {{"pca", "5"}, {"bandwidth", "scott"}}, 16000},  // the sklearn peer's bandwidth
+      {"Kde_Pca5Scott",
+       "kde",
+       {{"pca", "5"}, {"bandwidth", "scott"}},
+       16000},  // the sklearn peer's bandwidth
+      {"Kde_Pca5ScottKdTree",
+       "kde",
+       {{"pca", "5"}, {"bandwidth", "scott"}, {"kde-method", "kdtree"}, {"tol", "1e-8"}},
+       16000},
       {"Red", "red", {}, 16000},
   };
   return v;
@@ -156,6 +163,26 @@ void BM_Gemm_EvbShape(benchmark::State& state) {
       benchmark::Counter::kIsRate);
 }
 
+// the machine's memory bandwidth: a sum over a 256 MB array (bytes/s; for the brute-force bounds
+// of KDE and the forest in bench/report.py)
+void BM_Limit_MemoryRead(benchmark::State& state) {
+  const int threads = Threads(state);
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
+  const Eigen::Index n = g_smoke ? (1 << 16) : (Eigen::Index{1} << 25);  // doubles
+  Vector a = Vector::LinSpaced(n, 0.0, 1.0);
+  constexpr Eigen::Index kChunk = 1 << 16;
+  std::vector<double> partial(static_cast<size_t>((n + kChunk - 1) / kChunk));
+  for (auto _ : state) {
+    ForEachBlock(n, kChunk, [&](Eigen::Index begin, Eigen::Index len) {
+      partial[static_cast<size_t>(begin / kChunk)] = a.segment(begin, len).sum();
+    });
+    benchmark::DoNotOptimize(partial.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetBytesProcessed(state.iterations() * n * static_cast<int64_t>(sizeof(double)));
+  state.counters["threads"] = threads;
+}
+
 void BM_Fit(benchmark::State& state, const Variant& v) {
   const RowMatrix rows = Resampled(state.range(0), 11);
   for (auto _ : state) {
@@ -187,6 +214,11 @@ void Register() {
     for (int64_t n : batches)
       for (int64_t t : threads) b->Args({n, t, features});
     b->ArgNames({"rows", "threads", "features"})->UseRealTime()->Unit(benchmark::kMicrosecond);
+  }
+  {
+    auto* b = benchmark::RegisterBenchmark("BM_Limit_MemoryRead", BM_Limit_MemoryRead);
+    for (int64_t t : threads) b->Args({0, t});
+    b->ArgNames({"rows", "threads"})->UseRealTime()->Unit(benchmark::kMillisecond);
   }
   for (const Variant& v : Variants()) {
     auto* b = benchmark::RegisterBenchmark(("BM_Fit_" + v.name).c_str(), BM_Fit, v);

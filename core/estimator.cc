@@ -95,8 +95,9 @@ void SupportEstimator::Score(RowsRef rows, Eigen::Ref<Vector> omega) const {
   // rows share its batch (the server coalesces requests freely and reward_client must return
   // exactly what reward_score does)
   const Eigen::Index block = block_rows();
+  const Eigen::Index tile = score_tile_rows();
   ForEachBlock(rows.rows(), block, [&](Eigen::Index begin, Eigen::Index len) {
-    const Eigen::Index padded_len = std::min(block, (len + kScoreTileRows - 1) / kScoreTileRows * kScoreTileRows);
+    const Eigen::Index padded_len = std::min(block, (len + tile - 1) / tile * tile);
     if (len == padded_len) {
       ScoreBlock(rows.middleRows(begin, len), omega.segment(begin, len));
       return;

@@ -97,6 +97,9 @@ class SupportEstimator {
 
   /// Rows per parallel block (a block is one GEMM-sized unit of work; see kScoreBlockRows).
   virtual Eigen::Index block_rows() const { return kScoreBlockRows; }
+  /// A partial block is padded to a multiple of this many rows (kScoreTileRows: GEMM-based kernels,
+  /// whose rounding depends on the block's shape). 1 for kernels that score each row on its own.
+  virtual Eigen::Index score_tile_rows() const { return kScoreTileRows; }
 
  protected:
   /// Scores one block; must be thread-safe (const, no shared scratch).

@@ -15,6 +15,7 @@
 #include "core/registry.h"
 #include "imitation/commands.h"
 #include "imitation/server_process.h"
+#include "io/child_process.h"
 #include "io/model_file.h"
 #include "io/npy.h"
 #include "protocol/endpoints.h"
@@ -27,7 +28,6 @@
 #include "tools/args.h"
 #include "workers/learner_run.h"
 #include "workers/rollout_pool.h"
-#include "workers/worker_process.h"
 
 namespace evb::imitation {
 
@@ -70,7 +70,7 @@ std::string ReadText(const std::string& path) {
 
 // a program next to this one, or in the build tree's sibling directory (build/server/reward_server)
 std::string FindProgram(const std::string& name, const std::string& build_dir) {
-  const std::string sibling = workers::SiblingProgram(name);
+  const std::string sibling = SiblingProgram(name);
   if (Exists(sibling)) return sibling;
   const std::string dir = sibling.substr(0, sibling.rfind('/'));
   const std::string in_tree = dir + "/../" + build_dir + "/" + name;

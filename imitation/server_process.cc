@@ -62,7 +62,7 @@ ServerProcess::ServerProcess(const std::string& server_bin, const std::string& m
     argv.push_back("--auth-key-file");
     argv.push_back(auth_key_file);
   }
-  process_ = std::make_unique<workers::WorkerProcess>(argv, log_path);
+  process_ = std::make_unique<ChildProcess>(argv, log_path);
   try {
     const evblcm::server_status status = workers::WaitForRewardServer(
         protocol::ReplyUrlFor(url), protocol::kDefaultStatusChannel, model_name, obs_dim, act_dim, timeout);

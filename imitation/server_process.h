@@ -4,7 +4,7 @@
 #include <memory>
 #include <string>
 
-#include "workers/worker_process.h"
+#include "io/child_process.h"
 
 namespace evb::imitation {
 
@@ -30,7 +30,7 @@ class ServerProcess {
   const std::string& server_id() const { return server_id_; }
 
  private:
-  std::unique_ptr<workers::WorkerProcess> process_;
+  std::unique_ptr<ChildProcess> process_;
   std::string server_id_;
 };
 

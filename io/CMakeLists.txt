@@ -1,2 +1,2 @@
-# evb_io: .npy arrays and model files on disk.
-evb_library(io SOURCES npy.cc model_file.cc DEPS evb::core)
+# evb_io: .npy arrays and model files on disk, and child processes.
+evb_library(io SOURCES npy.cc model_file.cc child_process.cc DEPS evb::core)

@@ -11,7 +11,6 @@ evb_library(workers
   server_check.cc
   train_imitation_tool.cc
   wire.cc
-  worker_process.cc
   DEPS evb::rl evb::sim evb::client evb::client_tools evb::tools evb::lcmtypes evb::protocol
 )
 

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/check.h"
+#include "io/child_process.h"
 #include "protocol/endpoints.h"
 #include "rl/csv_log.h"
 #include "rl/ppo.h"
@@ -17,7 +18,6 @@
 #include "sim/locomotion.h"
 #include "workers/rollout_pool.h"
 #include "workers/server_check.h"
-#include "workers/worker_process.h"
 
 namespace evb::workers {
 
@@ -175,7 +175,7 @@ LearnerRunResult RunLearner(const LearnerRunConfig& config, std::ostream& out, s
   pool_config.reward_deadline = config.reward_deadline;
   pool_config.rerequest_interval = config.rerequest;
   RolloutPool pool(policy_lcm, batch_lcm, pool_config, &err);
-  std::vector<std::unique_ptr<WorkerProcess>> spawned;
+  std::vector<std::unique_ptr<ChildProcess>> spawned;
   if (config.spawn_workers) {
     MakeDirs(dir + "/workers");
     for (int k = 0; k < config.workers; ++k) {
@@ -197,7 +197,7 @@ LearnerRunResult RunLearner(const LearnerRunConfig& config, std::ostream& out, s
         argv.push_back(config.auth_key_file);
       }
       spawned.push_back(
-          std::make_unique<WorkerProcess>(argv, dir + "/workers/worker_" + std::to_string(k) + ".log"));
+          std::make_unique<ChildProcess>(argv, dir + "/workers/worker_" + std::to_string(k) + ".log"));
     }
   }
   // a spawned worker that exits ends the run at once, not at the collection deadline

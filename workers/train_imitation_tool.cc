@@ -3,13 +3,13 @@
 #include <cmath>
 
 #include "core/check.h"
+#include "io/child_process.h"
 #include "io/npy.h"
 #include "protocol/endpoints.h"
 #include "tools/args.h"
 #include "workers/commands.h"
 #include "workers/learner_run.h"
 #include "workers/rollout_pool.h"
-#include "workers/worker_process.h"
 
 namespace evb::workers {
 

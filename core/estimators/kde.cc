@@ -1,16 +1,18 @@
 #include "core/estimators/kde.h"
 
-#include <algorithm>
-#include <cerrno>
-#include <cmath>
-#include <cstdlib>
-#include <limits>
-#include <numbers>
-#include <sstream>
-
-#include <nanoflann.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <bit>
+#include <cerrno>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <limits>
+#include <nanoflann.hpp>
+#include <numbers>
+#include <sstream>
 
 #include "core/check.h"
 #include "core/registry.h"
@@ -31,8 +33,89 @@ constexpr size_t kLeafSize = 16;
 
 double LogTwoPi() { return std::log(2.0 * std::numbers::pi); }
 
+// e^x for x in [kMinExponent, 0], relative error below 1e-14 (measured 9e-15 over the range):
+// x = n ln 2 + r with |r| <= ln2 / 2 (Cody-Waite, two-part ln 2), e^r by its degree-11 Taylor
+// polynomial (remainder < 2e-16), 2^n added into the exponent bits. No branches and no calls, so
+// the compiler vectorises the brute path's loop with it (std::exp there is a scalar call).
+inline double KernelExp(double x) {
+  constexpr double kShifter = 0x1.8p52;  // x log2(e) + kShifter rounds to an integer in the low bits
+  const double t = x * std::numbers::log2e + kShifter;
+  const double n = t - kShifter;
+  const double r = (x - n * 0x1.62e42fefa39efp-1) - n * 0x1.abc9e3b39803fp-56;
+  double p = 1.0 / 39916800.0;
+  p = p * r + 1.0 / 3628800.0;
+  p = p * r + 1.0 / 362880.0;
+  p = p * r + 1.0 / 40320.0;
+  p = p * r + 1.0 / 5040.0;
+  p = p * r + 1.0 / 720.0;
+  p = p * r + 1.0 / 120.0;
+  p = p * r + 1.0 / 24.0;
+  p = p * r + 1.0 / 6.0;
+  p = p * r + 0.5;
+  p = p * r + 1.0;
+  p = p * r + 1.0;
+  // n >= -1010 here, so 2^n p stays normal
+  return std::bit_cast<double>(std::bit_cast<int64_t>(p) + (std::bit_cast<int64_t>(t) << 52));
+}
+
 // r^2 with exp(-r^2 / 2) = tol
 double RadiusSquared(double tol) { return 2.0 * std::log(1.0 / tol); }
+
+// terms[i] = exp(max(c |u - ref_i|^2, kMinExponent)) over the columns of ref (N x K,
+// column-major): one sweep, K known at compile time so the distance stays in registers
+template <int K>
+void BruteTermsFixed(const Matrix& ref, const double* u, double c, double* terms) {
+  const Eigen::Index n = ref.rows();
+  const double* col[K];
+  double x[K];
+  for (int j = 0; j < K; ++j) col[j] = ref.col(j).data(), x[j] = u[j];
+  for (Eigen::Index i = 0; i < n; ++i) {
+    double d2 = 0.0;
+    for (int j = 0; j < K; ++j) {
+      const double t = col[j][i] - x[j];
+      d2 += t * t;
+    }
+    terms[i] = KernelExp(std::max(c * d2, kMinExponent));
+  }
+}
+
+// the same for any K: one sweep per coordinate, then the exp
+void BruteTermsAny(const Matrix& ref, const double* u, double c, double* terms) {
+  const Eigen::Index n = ref.rows();
+  for (Eigen::Index i = 0; i < n; ++i) terms[i] = 0.0;
+  for (Eigen::Index j = 0; j < ref.cols(); ++j) {
+    const double* rj = ref.col(j).data();
+    const double xj = u[j];
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double t = rj[i] - xj;
+      terms[i] += t * t;
+    }
+  }
+  for (Eigen::Index i = 0; i < n; ++i) terms[i] = KernelExp(std::max(c * terms[i], kMinExponent));
+}
+
+void BruteTerms(const Matrix& ref, const double* u, double c, double* terms) {
+  switch (ref.cols()) {
+    case 1:
+      return BruteTermsFixed<1>(ref, u, c, terms);
+    case 2:
+      return BruteTermsFixed<2>(ref, u, c, terms);
+    case 3:
+      return BruteTermsFixed<3>(ref, u, c, terms);
+    case 4:
+      return BruteTermsFixed<4>(ref, u, c, terms);
+    case 5:
+      return BruteTermsFixed<5>(ref, u, c, terms);
+    case 6:
+      return BruteTermsFixed<6>(ref, u, c, terms);
+    case 7:
+      return BruteTermsFixed<7>(ref, u, c, terms);
+    case 8:
+      return BruteTermsFixed<8>(ref, u, c, terms);
+    default:
+      return BruteTermsAny(ref, u, c, terms);
+  }
+}
 
 std::string FormatList(const Vector& v) {
   std::ostringstream s;
@@ -48,19 +131,26 @@ std::string FormatList(const Vector& v) {
 
 std::string KdeMethodName(KdeMethod method) {
   switch (method) {
-    case KdeMethod::kAuto: return "auto";
-    case KdeMethod::kKdTree: return "kdtree";
-    case KdeMethod::kBrute: return "brute";
-    case KdeMethod::kExact: return "exact";
+    case KdeMethod::kAuto:
+      return "auto";
+    case KdeMethod::kKdTree:
+      return "kdtree";
+    case KdeMethod::kBrute:
+      return "brute";
+    case KdeMethod::kExact:
+      return "exact";
   }
   return "?";
 }
 
 std::string KdeOptions::BandwidthName() const {
   switch (bandwidth) {
-    case KdeBandwidth::kScott: return "scott";
-    case KdeBandwidth::kSilverman: return "silverman";
-    case KdeBandwidth::kCv: return "cv";
+    case KdeBandwidth::kScott:
+      return "scott";
+    case KdeBandwidth::kSilverman:
+      return "silverman";
+    case KdeBandwidth::kCv:
+      return "cv";
     case KdeBandwidth::kFixed: {
       std::ostringstream s;
       s.precision(17);
@@ -101,14 +191,13 @@ KdeOptions KdeOptions::Parse(const EstimatorOptions& options) {
     errno = 0;
     const double h = std::strtod(s, &end);
     EVB_THROW_UNLESS(end != s && *end == '\0' && errno == 0 && std::isfinite(h) && h > 0.0,
-                     "--bandwidth expects scott, silverman, cv or a positive number, got '" << bw
-                                                                                          << "'");
+                     "--bandwidth expects scott, silverman, cv or a positive number, got '" << bw << "'");
     out.bandwidth = KdeBandwidth::kFixed;
     out.fixed_bandwidth = h;
   }
 
-  const std::string method = options.GetChoice("kde-method", KdeMethodName(out.method),
-                                               {"auto", "kdtree", "brute", "exact"});
+  const std::string method =
+      options.GetChoice("kde-method", KdeMethodName(out.method), {"auto", "kdtree", "brute", "exact"});
   out.method = method == "kdtree"  ? KdeMethod::kKdTree
                : method == "brute" ? KdeMethod::kBrute
                : method == "exact" ? KdeMethod::kExact
@@ -189,16 +278,15 @@ std::unique_ptr<Kde::Tree> Kde::BuildTree(const RowMatrix& scaled) {
 
 namespace {
 // [lo, hi): the rows of the fold holding expert row `row` (empty without folds)
-std::pair<Eigen::Index, Eigen::Index> FoldOf(const Kde::Pass& pass, Eigen::Index row,
-                                             Eigen::Index n) {
+std::pair<Eigen::Index, Eigen::Index> FoldOf(const Kde::Pass& pass, Eigen::Index row, Eigen::Index n) {
   if (pass.fold <= 0) return {0, 0};
   const Eigen::Index lo = (row / pass.fold) * pass.fold;
   return {lo, std::min(lo + pass.fold, n)};
 }
 }  // namespace
 
-void Kde::SumsFor(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tree* tree,
-                  RowsRef queries, const Pass& pass, Eigen::Ref<Vector> sums) {
+void Kde::SumsFor(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tree* tree, RowsRef queries,
+                  const Pass& pass, Eigen::Ref<Vector> sums) {
   const Eigen::Index n = scaled_ref.rows();
   const Eigen::Index k = scaled_ref.cols();
   const Eigen::Index b = queries.rows();
@@ -211,16 +299,33 @@ void Kde::SumsFor(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tr
       const nanoflann::SearchParams params(32, 0.0f, false);
       for (Eigen::Index q = 0; q < b; ++q) {
         const auto [lo, hi] = FoldOf(pass, pass.offset + q, n);
-        Tree::KernelSum acc{pass.radius2, pass.inv_m2, static_cast<uint32_t>(lo),
-                            static_cast<uint32_t>(hi)};
+        Tree::KernelSum acc{pass.radius2, pass.inv_m2, static_cast<uint32_t>(lo), static_cast<uint32_t>(hi)};
         tree->index->findNeighbors(acc, queries.row(q).data(), params);
         sums[q] = acc.sum * inv_n;
       }
       return;
     }
     case KdeMethod::kBrute: {
-      // squared distances |q|^2 + |u_i|^2 - 2 q.u_i by one GEMM per reference chunk, then exp
-      // (exponent floored at kMinExponent: no subnormal terms, which are slow and below any tol)
+      if (pass.fold == 0) {
+        // every query against every reference row by direct differences, the reference rows
+        // innermost (a column-major copy, so each loop is one vectorised sweep over N values),
+        // the polynomial exp in place, then Eigen's vectorised sum:
+        //   sum_i exp(max(-|u_q - u_i|^2 / (2 m^2), kMinExponent))
+        Matrix local;
+        if (pass.ref_cols == nullptr) local = scaled_ref;
+        const Matrix& ref = pass.ref_cols != nullptr ? *pass.ref_cols : local;
+        EVB_DEMAND(ref.rows() == n && ref.cols() == k);
+        Vector terms(n);
+        const double c = -0.5 * pass.inv_m2;
+        for (Eigen::Index q = 0; q < b; ++q) {
+          BruteTerms(ref, queries.row(q).data(), c, terms.data());
+          sums[q] = terms.sum() * inv_n;
+        }
+        return;
+      }
+      // fit-time sums with a fold left out: squared distances |q|^2 + |u_i|^2 - 2 q.u_i by one GEMM per
+      // reference chunk, then exp (exponent floored at kMinExponent: no subnormal terms, which are slow and
+      // below any tol)
       const Vector qn = queries.rowwise().squaredNorm();
       sums.setZero();
       Matrix d2;
@@ -258,7 +363,8 @@ void Kde::SumsFor(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tr
       }
       return;
     }
-    case KdeMethod::kAuto: break;
+    case KdeMethod::kAuto:
+      break;
   }
   EVB_DEMAND(false && "kde: unresolved kernel-sum method");
 }
@@ -325,6 +431,7 @@ void Kde::Reset() {
   cv_multiplier_ = 1.0;
   cv_scores_.clear();
   scaled_.resize(0, 0);
+  scaled_cols_.resize(0, 0);
   ref_sum_ = 0.0;
   ref_row_ = -1;
   method_used_ = KdeMethod::kAuto;
@@ -342,8 +449,7 @@ void Kde::BuildCaches() {
   projection_ = basis_ * inv.asDiagonal();
   shift_ = projection_.transpose() * center_;
   // log of (2 pi)^(-k/2) / prod_j h_j
-  log_norm_ = -0.5 * static_cast<double>(bandwidth_.size()) * LogTwoPi() -
-              bandwidth_.array().log().sum();
+  log_norm_ = -0.5 * static_cast<double>(bandwidth_.size()) * LogTwoPi() - bandwidth_.array().log().sum();
 }
 
 RowMatrix Kde::ScaledProject(RowsRef rows) const {
@@ -356,16 +462,14 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
   const Eigen::Index n = rows.rows();
   const Eigen::Index d = rows.cols();
   EVB_THROW_UNLESS(d >= 1, "kde: the expert rows have no columns");
-  EVB_THROW_UNLESS(n >= kMinRows,
-                   "kde needs at least " << kMinRows << " expert rows, got " << n);
+  EVB_THROW_UNLESS(n >= kMinRows, "kde needs at least " << kMinRows << " expert rows, got " << n);
   EVB_THROW_UNLESS(n < (int64_t{1} << 31), "kde supports at most 2^31 - 1 expert rows, got " << n);
   EVB_THROW_UNLESS(rows.allFinite(), "kde: the expert rows contain NaN or infinite values");
-  EVB_THROW_UNLESS(options_.pca <= d, "--pca " << options_.pca << " exceeds the row dimension "
-                                               << d << "; give at most " << d
-                                               << " (or 0 for no projection)");
+  EVB_THROW_UNLESS(options_.pca <= d, "--pca " << options_.pca << " exceeds the row dimension " << d
+                                               << "; give at most " << d << " (or 0 for no projection)");
   EVB_THROW_UNLESS(options_.bandwidth != KdeBandwidth::kCv || options_.cv_block < n,
-                   "--cv-block " << options_.cv_block << " leaves no rows outside the fold for "
-                                 << n << " expert rows; give at most " << n - 1
+                   "--cv-block " << options_.cv_block << " leaves no rows outside the fold for " << n
+                                 << " expert rows; give at most " << n - 1
                                  << " (a trajectory length; 1 = leave-one-out)");
   Reset();
   const bool project = options_.pca > 0 || options_.pca_variance > 0.0;
@@ -426,8 +530,7 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
                                << " or give a fixed --bandwidth");
     }
   }
-  whiten_scale_ = options_.whiten ? Vector(component_variance_.head(k).cwiseSqrt())
-                                  : Vector(Vector::Ones(k));
+  whiten_scale_ = options_.whiten ? Vector(component_variance_.head(k).cwiseSqrt()) : Vector(Vector::Ones(k));
 
   // projected rows z and their sample std (sigma of Scott's and Silverman's rules)
   const RowMatrix z = (centered * basis_) * whiten_scale_.cwiseInverse().asDiagonal();
@@ -436,12 +539,18 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
   const double kd = static_cast<double>(k);
   const Vector scott = projected_std_ * std::pow(nd, -1.0 / (kd + 4.0));
   switch (options_.bandwidth) {
-    case KdeBandwidth::kFixed: bandwidth_ = Vector::Constant(k, options_.fixed_bandwidth); break;
-    case KdeBandwidth::kScott: bandwidth_ = scott; break;
+    case KdeBandwidth::kFixed:
+      bandwidth_ = Vector::Constant(k, options_.fixed_bandwidth);
+      break;
+    case KdeBandwidth::kScott:
+      bandwidth_ = scott;
+      break;
     case KdeBandwidth::kSilverman:
       bandwidth_ = projected_std_ * std::pow(4.0 / ((kd + 2.0) * nd), 1.0 / (kd + 4.0));
       break;
-    case KdeBandwidth::kCv: bandwidth_ = scott; break;
+    case KdeBandwidth::kCv:
+      bandwidth_ = scott;
+      break;
   }
   const double radius2 = RadiusSquared(options_.tol);
 
@@ -465,8 +574,8 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
       Pass pass;
       pass.inv_m2 = 1.0 / (m * m);
       pass.radius2 = -2.0 * std::min(log_floor, std::log(options_.tol)) * m * m;
-      pass.method = Resolve(options_.method,
-                            wants_tree ? NeighbourFraction(u0, *tree0, pass.radius2) : 1.0, k);
+      pass.method =
+          Resolve(options_.method, wants_tree ? NeighbourFraction(u0, *tree0, pass.radius2) : 1.0, k);
       pass.fold = fold;
       const Vector s = SumsAtRows(u0, norms0, tree0.get(), pass);
       double loglik = 0.0;
@@ -488,6 +597,7 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
   // scaled rows u = z / h, their norms, the tree and the path
   BuildCaches();
   scaled_ = ScaledProject(rows);
+  scaled_cols_ = scaled_;
   norms_ = scaled_.rowwise().squaredNorm();
   if (wants_tree) {
     tree_ = BuildTree(scaled_);
@@ -512,6 +622,7 @@ Kde::Pass Kde::ScoringPass(KdeMethod method) const {
   Pass pass;
   pass.radius2 = RadiusSquared(options_.tol);
   pass.method = method == KdeMethod::kAuto ? method_used_ : method;
+  pass.ref_cols = &scaled_cols_;
   return pass;
 }
 
@@ -527,9 +638,8 @@ void Kde::ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const {
 
 Vector Kde::KernelSums(RowsRef rows, KdeMethod method) const {
   EVB_THROW_UNLESS(dim_ > 0, "kde: KernelSums before Fit or Load");
-  EVB_THROW_UNLESS(rows.cols() == dim_, "kde: rows have " << rows.cols()
-                                                          << " columns but the model expects "
-                                                          << dim_);
+  EVB_THROW_UNLESS(rows.cols() == dim_,
+                   "kde: rows have " << rows.cols() << " columns but the model expects " << dim_);
   const Pass pass = ScoringPass(method);
   EVB_THROW_UNLESS(pass.method != KdeMethod::kKdTree || tree_ != nullptr,
                    "kde: the KD-tree path needs a model whose scoring path is the KD-tree "
@@ -538,38 +648,33 @@ Vector Kde::KernelSums(RowsRef rows, KdeMethod method) const {
   Vector sums(rows.rows());
   for (Eigen::Index begin = 0; begin < u.rows(); begin += kFitBlockRows) {
     const Eigen::Index len = std::min(kFitBlockRows, u.rows() - begin);
-    SumsFor(scaled_, norms_, tree_.get(), u.middleRows(begin, len), pass,
-            sums.segment(begin, len));
+    SumsFor(scaled_, norms_, tree_.get(), u.middleRows(begin, len), pass, sums.segment(begin, len));
   }
   return sums;
 }
 
 RowMatrix Kde::Project(RowsRef rows) const {
   EVB_THROW_UNLESS(dim_ > 0, "kde: Project before Fit or Load");
-  EVB_THROW_UNLESS(rows.cols() == dim_, "kde: rows have " << rows.cols()
-                                                          << " columns but the model expects "
-                                                          << dim_);
+  EVB_THROW_UNLESS(rows.cols() == dim_,
+                   "kde: rows have " << rows.cols() << " columns but the model expects " << dim_);
   RowMatrix z = rows * basis_;
   z.rowwise() -= (basis_.transpose() * center_).transpose();
   return z * whiten_scale_.cwiseInverse().asDiagonal();
 }
 
-Vector Kde::Density(RowsRef rows) const {
-  return KernelSums(rows, KdeMethod::kAuto) * std::exp(log_norm_);
-}
+Vector Kde::Density(RowsRef rows) const { return KernelSums(rows, KdeMethod::kAuto) * std::exp(log_norm_); }
 
 Vector Kde::DensityAtProjected(RowsRef z) const {
   EVB_THROW_UNLESS(dim_ > 0, "kde: DensityAtProjected before Fit or Load");
-  EVB_THROW_UNLESS(z.cols() == components(), "kde: projected points have "
-                                                 << z.cols() << " columns but the model keeps "
-                                                 << components() << " components");
+  EVB_THROW_UNLESS(z.cols() == components(), "kde: projected points have " << z.cols()
+                                                                           << " columns but the model keeps "
+                                                                           << components() << " components");
   const RowMatrix u = z * bandwidth_.cwiseInverse().asDiagonal();
   Vector sums(u.rows());
   const Pass pass = ScoringPass(KdeMethod::kAuto);
   for (Eigen::Index begin = 0; begin < u.rows(); begin += kFitBlockRows) {
     const Eigen::Index len = std::min(kFitBlockRows, u.rows() - begin);
-    SumsFor(scaled_, norms_, tree_.get(), u.middleRows(begin, len), pass,
-            sums.segment(begin, len));
+    SumsFor(scaled_, norms_, tree_.get(), u.middleRows(begin, len), pass, sums.segment(begin, len));
   }
   return sums * std::exp(log_norm_);
 }
@@ -604,12 +709,11 @@ double Kde::explained_variance() const {
 double Kde::log_f_ref() const { return std::log(ref_sum_) + log_norm_; }
 double Kde::radius() const { return std::sqrt(RadiusSquared(options_.tol)); }
 double Kde::error_bound() const { return method_used_ == KdeMethod::kKdTree ? options_.tol : 0.0; }
-double Kde::omega_max() const {
-  return std::max(0.0, std::log(ref_sum_) - std::log(options_.tol));
-}
+double Kde::omega_max() const { return std::max(0.0, std::log(ref_sum_) - std::log(options_.tol)); }
 
 int64_t Kde::cache_bytes() const {
-  const auto doubles = scaled_.size() + norms_.size() + projection_.size() + shift_.size();
+  const auto doubles =
+      scaled_.size() + scaled_cols_.size() + norms_.size() + projection_.size() + shift_.size();
   return static_cast<int64_t>(doubles * sizeof(double)) + (tree_ ? tree_->bytes : 0);
 }
 
@@ -653,9 +757,7 @@ Description Kde::Describe() const {
   return d;
 }
 
-std::unique_ptr<SupportEstimator> Kde::CloneUnfitted() const {
-  return std::make_unique<Kde>(options_);
-}
+std::unique_ptr<SupportEstimator> Kde::CloneUnfitted() const { return std::make_unique<Kde>(options_); }
 
 // ---------------------------------------------------------------------------------------------
 // payload
@@ -696,8 +798,8 @@ bool Positive(const Vector& v) { return v.allFinite() && (v.array() > 0.0).all()
 
 void Kde::Load(ByteReader& in) {
   const auto version = in.Get<uint32_t>();
-  Expect(version == kPayloadVersion, "version " + std::to_string(version) + ", expected " +
-                                         std::to_string(kPayloadVersion));
+  Expect(version == kPayloadVersion,
+         "version " + std::to_string(version) + ", expected " + std::to_string(kPayloadVersion));
   KdeOptions o;
   o.pca = in.Get<int32_t>();
   o.pca_variance = in.Get<double>();
@@ -741,8 +843,7 @@ void Kde::Load(ByteReader& in) {
   Expect(center.size() == d && center.allFinite(), "centre size does not match the dimension");
   Expect(basis.rows() == d && k >= 1 && k <= d && basis.allFinite(), "bad projection basis size");
   Expect(whiten_scale.size() == k && Positive(whiten_scale), "bad whitening scales");
-  Expect(component_variance.size() == d && component_variance.allFinite(),
-         "bad component variances");
+  Expect(component_variance.size() == d && component_variance.allFinite(), "bad component variances");
   Expect(projected_std.size() == k && projected_std.allFinite(), "bad projected std");
   Expect(bandwidth_v.size() == k && Positive(bandwidth_v), "bad bandwidths");
   Expect(std::isfinite(cv_multiplier) && cv_multiplier > 0.0, "bad CV multiplier");
@@ -775,16 +876,18 @@ void Kde::Load(ByteReader& in) {
   // rebuild the projection, norms and KD-tree (nanoflann internals are never serialised)
   BuildCaches();
   norms_ = scaled_.rowwise().squaredNorm();
+  scaled_cols_ = scaled_;
   if (method_used_ == KdeMethod::kKdTree) tree_ = BuildTree(scaled_);
 
   // the stored reference sum must be what the stored rows give at the reference row
   Vector check(1);
-  SumsFor(scaled_, norms_, tree_.get(), scaled_.middleRows(ref_row_, 1),
-          ScoringPass(KdeMethod::kAuto), check);
+  SumsFor(scaled_, norms_, tree_.get(), scaled_.middleRows(ref_row_, 1), ScoringPass(KdeMethod::kAuto),
+          check);
   if (!(std::abs(check[0] - ref_sum_) <= 1e-9 * ref_sum_)) {
     Reset();
-    throw FormatError("corrupt kde payload: the stored reference kernel sum does not match the "
-                      "stored rows");
+    throw FormatError(
+        "corrupt kde payload: the stored reference kernel sum does not match the "
+        "stored rows");
   }
 }
 

@@ -24,7 +24,9 @@ enum class KdeBandwidth : int32_t {
 enum class KdeMethod : int32_t {
   kAuto = 0,    ///< kKdTree if few rows are in range (Kde::kKdTreeMaxWork), else kBrute
   kKdTree = 1,  ///< nanoflann radius search, kernel sum truncated at radius r (error <= tol)
-  kBrute = 2,   ///< blocked GEMM for the squared distances, then exp and row sums (no truncation)
+  kBrute = 2,   ///< every term, no truncation: scoring by direct differences in vectorised loops
+                ///< (a polynomial exp, relative error < 1e-14); fit-time sums with a fold left
+                ///< out by a blocked GEMM for the squared distances
   kExact = 3,   ///< direct double loop without truncation (reference for tests)
 };
 
@@ -191,6 +193,9 @@ class Kde : public SupportEstimator {
 
   /// Rows per parallel scoring block.
   Eigen::Index block_rows() const override { return kScoreBlockRows; }
+  /// 1: every scoring path sums each query row on its own (no GEMM), so no padding is needed for
+  /// a row's score to be the same whatever rows share its batch.
+  Eigen::Index score_tile_rows() const override { return 1; }
 
   /// One kernel-sum pass: kernel exp(-0.5 * inv_m2 * |u - u_i|^2), truncation radius2 (KD-tree
   /// path), the path, and for cross-validation the folds: with fold > 0, query q is expert row
@@ -201,6 +206,7 @@ class Kde : public SupportEstimator {
     KdeMethod method = KdeMethod::kExact;  ///< resolved path (never kAuto)
     Eigen::Index fold = 0;                 ///< CV fold length (0: no fold left out)
     Eigen::Index offset = 0;               ///< expert row index of the first query
+    const Matrix* ref_cols = nullptr;      ///< the reference rows column-major (null: copied per call)
   };
 
  protected:
@@ -211,8 +217,8 @@ class Kde : public SupportEstimator {
 
   // kernel sums of scaled queries against scaled_ref (parallel over fixed blocks at the rows:
   // deterministic)
-  static void SumsFor(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tree* tree,
-                      RowsRef queries, const Pass& pass, Eigen::Ref<Vector> sums);
+  static void SumsFor(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tree* tree, RowsRef queries,
+                      const Pass& pass, Eigen::Ref<Vector> sums);
   static Vector SumsAtRows(const RowMatrix& scaled_ref, const Vector& ref_norms, const Tree* tree,
                            const Pass& pass);
   static double NeighbourFraction(const RowMatrix& scaled_ref, const Tree& tree, double radius2);
@@ -237,6 +243,7 @@ class Kde : public SupportEstimator {
   double cv_multiplier_ = 1.0;
   std::vector<double> cv_scores_;
   RowMatrix scaled_;
+  Matrix scaled_cols_;  // the same, column-major: the brute path's layout
   double ref_sum_ = 0.0;
   int ref_row_ = -1;
   KdeMethod method_used_ = KdeMethod::kAuto;

@@ -9,6 +9,7 @@
 #include <sys/socket.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
@@ -263,6 +264,78 @@ TEST_F(RewardServerUdpTest, ClientsGetExactScoresThroughALossyDuplicatingReorder
   }
   server->Signal(SIGTERM);
   EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
+// a number after "key": in reward_load's one-line JSON; NaN when the key is missing
+double JsonNumber(const std::string& json, const std::string& key) {
+  const auto at = json.find("\"" + key + "\": ");
+  if (at == std::string::npos) return std::nan("");
+  return std::stod(json.substr(at + key.size() + 4));
+}
+
+TEST_F(RewardServerUdpTest, RewardLoadSpawnsClientProcessesAndAccountsForEveryRequest) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log");
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
+  const std::vector<std::string> common{Bin("tools/reward_load"),
+                                        "--model",
+                                        "hopper",
+                                        "--obs",
+                                        Path("obs", 0),
+                                        "--act",
+                                        Path("act", 0),
+                                        "--batch-rows",
+                                        "32",
+                                        "--lcm-url",
+                                        url_,
+                                        "--seconds",
+                                        "1",
+                                        "--warmup-ms",
+                                        "100",
+                                        "--json",
+                                        "--self",
+                                        Bin("tools/reward_load")};
+  // closed loop: 3 processes x 2 in flight
+  std::vector<std::string> closed = common;
+  closed.insert(closed.end(), {"--processes", "3", "--concurrency", "2"});
+  ChildProcess load(closed, dir_ + "load_closed.log");
+  ASSERT_EQ(load.Wait(60s), 0) << Log(load);
+  const std::string j = Log(load);
+  EXPECT_EQ(JsonNumber(j, "processes"), 3) << j;
+  const double requests = JsonNumber(j, "requests");
+  EXPECT_GT(requests, 0) << j;
+  EXPECT_EQ(JsonNumber(j, "rows"), 32 * requests) << j;
+  EXPECT_EQ(JsonNumber(j, "lost"), 0) << j;
+  EXPECT_EQ(JsonNumber(j, "failures"), 0) << j;
+  EXPECT_LE(JsonNumber(j, "queue_p50_ms") + JsonNumber(j, "compute_p50_ms"), JsonNumber(j, "latency_max_ms"))
+      << j;
+  // every counted request was answered by this server (warm-up requests come on top)
+  evblcm::server_status s;
+  ASSERT_TRUE(status.WaitFor([&](const auto& st) { return st.replies_ok >= requests; }, 10s, &s))
+      << "server answered fewer than the " << requests << " requests counted";
+  // open loop at 40 requests/s over 2 processes: the schedule is never exceeded
+  std::vector<std::string> open = common;
+  open.insert(open.end(), {"--processes", "2", "--concurrency", "2", "--rate", "40"});
+  ChildProcess paced(open, dir_ + "load_open.log");
+  ASSERT_EQ(paced.Wait(60s), 0) << Log(paced);
+  const std::string p = Log(paced);
+  EXPECT_EQ(JsonNumber(p, "offered_requests_per_s"), 40) << p;
+  EXPECT_EQ(JsonNumber(p, "open_loop"), 1) << p;
+  EXPECT_LE(JsonNumber(p, "requests"), 40 * 1 + 2) << p;  // 1 s counted, one slot of slack per process
+  EXPECT_GT(JsonNumber(p, "requests"), 0) << p;
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
+TEST_F(RewardServerUdpTest, RewardLoadRefusesBadOptionsByName) {
+  for (const auto& [option, value] : std::vector<std::pair<std::string, std::string>>{
+           {"--processes", "0"}, {"--processes", "65"}, {"--rate", "-1"}, {"--concurrency", "0"}}) {
+    ChildProcess load({Bin("tools/reward_load"), "--model", "hopper", "--obs", Path("obs", 0), "--act",
+                       Path("act", 0), "--lcm-url", url_, option, value},
+                      dir_ + "load_bad.log");
+    EXPECT_EQ(load.Wait(30s), 2) << option << " " << value;
+    EXPECT_NE(Log(load).find(option), std::string::npos) << Log(load);
+  }
 }
 
 TEST_F(RewardServerUdpTest, GarbageOnTheServersPortDoesNotStopIt) {

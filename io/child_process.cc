@@ -1,4 +1,4 @@
-#include "workers/worker_process.h"
+#include "io/child_process.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -12,15 +12,15 @@
 
 #include "core/check.h"
 
-namespace evb::workers {
+namespace evb {
 
-WorkerProcess::WorkerProcess(const std::vector<std::string>& argv, const std::string& log_path) {
+ChildProcess::ChildProcess(const std::vector<std::string>& argv, const std::string& log_path) {
   EVB_THROW_UNLESS(!argv.empty(), "no program to start");
   // everything the child needs is made before fork: between fork and exec only
   // async-signal-safe calls
-  EVB_THROW_UNLESS(::access(argv[0].c_str(), X_OK) == 0,
-                   "cannot start " << argv[0] << ": " << std::strerror(errno)
-                                   << " (build it, or give its path with --worker-bin)");
+  EVB_THROW_UNLESS(::access(argv[0].c_str(), X_OK) == 0, "cannot start " << argv[0] << ": "
+                                                                         << std::strerror(errno)
+                                                                         << " (build it, or give its path)");
   const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   EVB_THROW_UNLESS(log_fd >= 0, "cannot open the log " << log_path << ": " << std::strerror(errno));
   std::vector<char*> args;
@@ -46,9 +46,9 @@ WorkerProcess::WorkerProcess(const std::vector<std::string>& argv, const std::st
   EVB_THROW_UNLESS(pid_ > 0, "cannot start " << argv[0] << ": fork failed: " << std::strerror(fork_errno));
 }
 
-WorkerProcess::~WorkerProcess() { Stop(); }
+ChildProcess::~ChildProcess() { Stop(); }
 
-bool WorkerProcess::Running() {
+bool ChildProcess::Running() {
   if (pid_ <= 0 || reaped_) return false;
   int status = 0;
   if (::waitpid(pid_, &status, WNOHANG) == pid_) {
@@ -58,7 +58,19 @@ bool WorkerProcess::Running() {
   return !reaped_;
 }
 
-int WorkerProcess::Stop(std::chrono::milliseconds grace) {
+int ChildProcess::Wait() {
+  if (pid_ <= 0 || reaped_) return exit_code_;
+  int status = 0;
+  pid_t got;
+  do {
+    got = ::waitpid(pid_, &status, 0);
+  } while (got < 0 && errno == EINTR);
+  reaped_ = true;
+  if (got == pid_) exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return exit_code_;
+}
+
+int ChildProcess::Stop(std::chrono::milliseconds grace) {
   if (!Running()) return exit_code_;
   // politely, then not
   ::kill(pid_, SIGTERM);
@@ -81,4 +93,4 @@ std::string SiblingProgram(const std::string& name) {
   return slash == std::string::npos ? name : self.substr(0, slash + 1) + name;
 }
 
-}  // namespace evb::workers
+}  // namespace evb
