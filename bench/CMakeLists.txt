@@ -24,11 +24,12 @@ if(EVB_BUILD_TESTS)
   set_tests_properties(peers_smoke PROPERTIES LABELS bench TIMEOUT 300)
 endif()
 
-# bench/run.sh --smoke: kernels, peers and the report end to end on tiny inputs
+# bench/run.sh --smoke: kernels, peers, the server end to end (bench/e2e.py, real UDP multicast)
+# and the report, on tiny inputs
 if(EVB_BUILD_TESTS)
   add_test(NAME bench_report_smoke COMMAND bash ${PROJECT_SOURCE_DIR}/bench/run.sh --smoke --build ${PROJECT_BINARY_DIR}
                                            --out ${PROJECT_BINARY_DIR}/bench_smoke)
   set_tests_properties(bench_report_smoke PROPERTIES LABELS bench TIMEOUT 600
-                       ENVIRONMENT RESULTS_MD=${PROJECT_BINARY_DIR}/bench_smoke/RESULTS.md
-                       PASS_REGULAR_EXPRESSION "bench/report: [0-9]+ kernel results, [0-9]+ peer results")
+                       ENVIRONMENT "RESULTS_MD=${PROJECT_BINARY_DIR}/bench_smoke/RESULTS.md;FIGURES=${PROJECT_BINARY_DIR}/bench_smoke/figures"
+                       PASS_REGULAR_EXPRESSION "bench/report: [0-9]+ kernel results, [0-9]+ peer results, [1-9][0-9]* end-to-end records")
 endif()

@@ -1,13 +1,18 @@
 #!/usr/bin/python3
-"""bench/RESULTS.md from kernels_bench's JSON and the peers' JSON lines (bench/run.sh runs both).
+"""bench/RESULTS.md from the outputs of bench/run.sh: kernels_bench's JSON (scoring, GEMM and
+memory limits; fitting times), the peers' JSON lines and bench/e2e.py's JSON lines.
 
-    /usr/bin/python3 bench/report.py --kernels K.json --peers P1.jsonl [P2.jsonl ...] --out RESULTS.md
-        [--figures DIR]
+    /usr/bin/python3 bench/report.py --kernels K.json [--fits F.json] --peers P1.jsonl [P2.jsonl ...]
+        [--e2e E.jsonl] --out RESULTS.md [--figures DIR] [--analysis bench/analysis.md]
 
-Tables: each project kernel against its peer at every batch size and thread count both were
-run at (rows/s, ratio project / peer); the EVB rff kernel as a fraction of the dense GEMM of its
-main product at the same shape and threads; and a throughput-against-batch plot (PNG).
-Medians of repetitions when kernels_bench ran with --benchmark_repetitions.
+Sections: the targets of issue 6 with the measured value and the verdict (by how much a missed
+one is short); every kernel's rows/s against batch size and threads; each kernel against its
+peer; EVB against the dense GEMM of its main product; KDE and the forest against a brute-force
+pass at memory bandwidth; fitting time against N; the server end to end (throughput against
+batch and clients beside in-process scoring, latency split, latency against load, memory,
+losses); rollout throughput with server and local rewards; then the hand-written analysis
+(--analysis) verbatim. Medians of repetitions where kernels_bench ran with repetitions. PNGs go
+to --figures and are linked from the report.
 """
 import argparse
 import json
@@ -24,98 +29,362 @@ import matplotlib.pyplot as plt  # noqa: E402
 PAIRS = [
     ("BM_Score_Evb_Rff256", ("sieve_rff256_numpy",), "EVB rff 256: NumPy"),
     ("BM_Score_Kde_Pca5Scott", ("kde_pca5_sklearn",), "KDE on 5 PCs, Scott: scikit-learn KernelDensity"),
-    ("BM_Score_Ij_Trees100", ("forest_predict_sklearn", "forest_ij_numpy"), "IJ forest, 100 trees: sklearn trees + IJ in NumPy"),
+    ("BM_Score_Ij_Trees100", ("forest_predict_sklearn", "forest_ij_numpy"),
+     "IJ forest, 100 trees: sklearn trees + IJ in NumPy"),
+    ("BM_Score_Ij_Trees100", ("forest_ij_numpy",), "IJ forest, 100 trees: the IJ formula alone in NumPy"),
     ("BM_Score_Red", ("red_numpy",), "RED networks: NumPy"),
 ]
+# what a brute-force pass reads per query row (bytes), for the memory-bandwidth bounds
+FIT_ROWS, KDE_COMPONENTS, FOREST_TREES = 4000, 5, 100
+BRUTE_BYTES = {
+    "BM_Score_Kde_Pca5Scott": (FIT_ROWS * KDE_COMPONENTS * 8, "every projected expert row (4000 x 5 doubles)"),
+    "BM_Score_Kde_Pca5ScottKdTree": (FIT_ROWS * KDE_COMPONENTS * 8, "every projected expert row (4000 x 5 doubles)"),
+    "BM_Score_Ij_Trees100": (FIT_ROWS * FOREST_TREES * 8,
+                             "the in-bag count matrix forestci's formula contracts per row (4000 x 100 doubles)"),
+}
 
 
-def load_kernels(path, cores):
+def parse_name(name):
+    """'BM_X/rows:16/threads:0/real_time' -> ('BM_X', {'rows': 16, 'threads': 0})."""
+    parts = name.split("/")
+    args = {}
+    for p in parts[1:]:
+        m = re.match(r"(\w+):(\d+)$", p)
+        if m:
+            args[m.group(1)] = int(m.group(2))
+    return parts[0], args
+
+
+def load_bench(path, cores):
+    """{(name, rows, threads): result dict} from a Google Benchmark JSON (medians if aggregated)."""
     with open(path) as f:
         data = json.load(f)
     runs = {}
     for b in data["benchmarks"]:
         if b.get("run_type") == "aggregate" and b.get("aggregate_name") != "median":
             continue
-        m = re.match(r"(BM_\w+)/rows:(\d+)/threads:(\d+)", b["name"])
-        if not m or "items_per_second" not in b:
+        if b.get("error_occurred"):
             continue
-        threads = int(m.group(3)) or cores
-        runs[(m.group(1), int(m.group(2)), threads)] = b["items_per_second"]
+        base, args = parse_name(b.get("run_name", b["name"]))
+        threads = args.get("threads", 0) or cores
+        runs[(base, args.get("rows", 0), threads)] = b
     return runs, data.get("context", {})
 
 
-def load_peers(paths, cores):
-    runs = {}
+def load_jsonl(paths):
+    out = []
     for path in paths:
         with open(path) as f:
-            for line in f:
-                if line.strip():
-                    r = json.loads(line)
-                    runs[(r["peer"], r["batch"], r.get("threads") or cores)] = r["rows_per_s"]
-    return runs
+            out += [json.loads(line) for line in f if line.strip()]
+    return out
+
+
+def fmt(x):
+    return f"{x:.3g}" if x is not None else "-"
+
+
+def verdict(value, target, higher_is_better=True, unit=""):
+    if value is None:
+        return "not measured"
+    ok = value >= target if higher_is_better else value <= target
+    if ok:
+        return "**met**"
+    if higher_is_better:
+        return f"**missed** by {target - value:.3g}{unit} ({100 * value / target:.0f}% of the target)"
+    return f"**missed** by {value - target:.3g}{unit} ({value / target:.1f}x the bound)"
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--kernels", required=True)
+    p.add_argument("--fits", default=None)
     p.add_argument("--peers", nargs="+", required=True)
+    p.add_argument("--e2e", default=None)
     p.add_argument("--out", required=True)
     p.add_argument("--figures", default=None)
+    p.add_argument("--analysis", default=None)
     a = p.parse_args()
     cores = os.cpu_count() or 1
-    kernels, context = load_kernels(a.kernels, cores)
-    peers = load_peers(a.peers, cores)
+    kernels, context = load_bench(a.kernels, cores)
     if not kernels:
         sys.exit(f"bench/report: error: no kernel results in {a.kernels}")
+    fits = load_bench(a.fits, cores)[0] if a.fits else {}
+    peer_rows = load_jsonl(a.peers)
+    peers = {(r["peer"], r["batch"], r.get("threads") or cores): r["rows_per_s"] for r in peer_rows}
+    e2e = load_jsonl([a.e2e]) if a.e2e else []
+    figs = a.figures
+    if figs:
+        os.makedirs(figs, exist_ok=True)
+    link = (lambda f: os.path.relpath(os.path.join(figs, f), os.path.dirname(os.path.abspath(a.out)))) if figs else None
+
+    def rate(name, rows, threads):
+        r = kernels.get((name, rows, threads))
+        return r.get("items_per_second") if r else None
+
+    def peer_rate(names, batch, threads):
+        parts = [peers.get((n, batch, threads)) for n in names]
+        if any(x is None for x in parts):
+            return None
+        return 1.0 / sum(1.0 / x for x in parts)  # sequential stages: times add
+
+    bandwidth = {t: kernels[("BM_Limit_MemoryRead", 0, t)]["bytes_per_second"]
+                 for t in {1, cores} if ("BM_Limit_MemoryRead", 0, t) in kernels}
+    smoke = context.get("evb_smoke") == "1"
     lines = ["# Benchmark results", "",
-             f"Generated by `bench/report.py` from `bench/run.sh` output. Machine: {context.get('num_cpus', cores)} "
-             f"cores at {context.get('mhz_per_cpu', '?')} MHz; the project built {context.get('evb_build_type', '?')}; "
-             f"run {context.get('date', '?')}."
-             + (" **Smoke run (tiny inputs and budgets): the numbers mean nothing.**"
-                if context.get("evb_smoke") == "1" else ""), "",
-             "## Project kernels against their peers", "",
-             "| kernel | peer | batch | threads | project rows/s | peer rows/s | project / peer |",
-             "|---|---|---|---|---|---|---|"]
+             "Generated by `bench/report.py` from the output of `bench/run.sh` (kernels, peers, end to end). "
+             f"Machine: {context.get('num_cpus', cores)} cores at {context.get('mhz_per_cpu', '?')} MHz "
+             f"({context.get('host_name', '?')}); the project built {context.get('evb_build_type', '?')}; "
+             f"run {context.get('date', '?')}. Rates are rows per second; kernel rates are medians of "
+             "repetitions; \"threads all\" is every core."
+             + (" **Smoke run (tiny inputs and budgets): the numbers mean nothing.**" if smoke else ""), ""]
+
+    # ---- targets
+    big = 4096
+    t_evb_gemm = t_evb_np = t_kde = t_ij = None
+    r_evb, g_evb = rate("BM_Score_Evb_Rff256", big, cores), rate("BM_Gemm_EvbShape256", big, cores)
+    if r_evb and g_evb:
+        t_evb_gemm = r_evb / g_evb
+    pe = peer_rate(("sieve_rff256_numpy",), big, cores)
+    if r_evb and pe:
+        t_evb_np = r_evb / pe
+    rk, pk = rate("BM_Score_Kde_Pca5Scott", big, cores), peer_rate(("kde_pca5_sklearn",), big, cores)
+    if rk and pk:
+        t_kde = rk / pk
+    ri, pi = rate("BM_Score_Ij_Trees100", big, cores), peer_rate(("forest_ij_numpy",), big, cores)
+    if ri and pi:
+        t_ij = ri / pi
+    closed = [r for r in e2e if r.get("kind") == "closed"]
+    inproc = {}
+    for r in e2e:
+        if r.get("kind") == "inprocess":
+            inproc[r["batch_rows"]] = max(inproc.get(r["batch_rows"], 0), r["rows_per_s"])
+    eff8 = [(r["batch_rows"], r["rows_per_s"] / inproc[r["batch_rows"]]) for r in closed
+            if r["processes"] == 8 and r["batch_rows"] >= 256 and inproc.get(r["batch_rows"])]
+    half = [r for r in e2e if r.get("kind") == "open" and abs(r["load_fraction"] - 0.5) < 1e-9]
+    lost = sum(r.get("lost", 0) + r.get("failures", 0) for r in e2e if r.get("kind") in ("closed", "open"))
+    sent = sum(r.get("requests", 0) for r in e2e if r.get("kind") in ("closed", "open"))
+    lines += ["## Targets (issue 6)", "", "| target | measured | verdict |", "|---|---|---|"]
+    lines.append(f"| EVB rff 256, batch 4096, all threads: >= 70% of the same-shape GEMM | "
+                 f"{fmt(100 * t_evb_gemm) + '%' if t_evb_gemm else '-'} | "
+                 f"{verdict(100 * t_evb_gemm if t_evb_gemm else None, 70, unit=' points')} |")
+    lines.append(f"| EVB rff 256, batch 4096: >= 30x NumPy | {fmt(t_evb_np) + 'x' if t_evb_np else '-'} | "
+                 f"{verdict(t_evb_np, 30, unit='x')} |")
+    lines.append(f"| KDE on 5 PCs of 4000 rows, batch 4096: >= 50x scikit-learn at equal accuracy | "
+                 f"{fmt(t_kde) + 'x' if t_kde else '-'} | {verdict(t_kde, 50, unit='x')} |")
+    lines.append(f"| IJ forest, batch 4096: >= 20x the forestci formula in NumPy on the same trees' predictions | "
+                 f"{fmt(t_ij) + 'x' if t_ij else '-'} | {verdict(t_ij, 20, unit='x')} |")
+    for b, e in sorted(eff8):
+        lines.append(f"| server, 8 clients, batch {b}: >= 80% of in-process throughput | {100 * e:.0f}% | "
+                     f"{verdict(100 * e, 80, unit=' points')} |")
+    if not eff8:
+        lines.append("| server, 8 clients, batches of 256+: >= 80% of in-process throughput | - | not measured |")
+    for r in half:
+        lines.append(f"| {r['batch_rows']}-row requests at half the saturating load ({r['offered_requests_per_s']:.0f} "
+                     f"requests/s from {r['processes']} processes): p99 < 2 ms | {r['latency_p99_ms']:.2f} ms | "
+                     f"{verdict(r['latency_p99_ms'], 2.0, higher_is_better=False, unit=' ms')} |")
+    if not half:
+        lines.append("| 64-row requests at half the saturating load: p99 < 2 ms | - | not measured |")
+    if e2e:
+        lines.append(f"| nothing lost (every server run above) | {lost} of {sent} requests lost or failed | "
+                     f"{'**met**' if lost == 0 else '**missed**'} |")
+    lines.append("")
+
+    # ---- every kernel
+    names = sorted({k[0] for k in kernels if k[0].startswith("BM_Score_")})
+    batches = sorted({k[1] for k in kernels if k[0].startswith("BM_Score_")})
+    for threads in sorted({1, cores}):
+        lines += [f"## Scoring kernels, rows/s, {threads} thread{'s' if threads > 1 else ''}", "",
+                  "| kernel | " + " | ".join(f"batch {b}" for b in batches) + " |",
+                  "|---|" + "---|" * len(batches)]
+        for n in names:
+            lines.append(f"| `{n}` | " + " | ".join(fmt(rate(n, b, threads)) for b in batches) + " |")
+        lines.append("")
+
+    # ---- peers
+    lines += ["## Project kernels against their peers", "",
+              "| kernel | peer | batch | threads | project rows/s | peer rows/s | project / peer |",
+              "|---|---|---|---|---|---|---|"]
     series = {}
     for kernel, peer_names, label in PAIRS:
-        for (name, batch, threads), rate in sorted(kernels.items()):
+        for (name, batch, threads), _ in sorted(kernels.items()):
             if name != kernel:
                 continue
-            parts = [peers.get((pn, batch, threads)) for pn in peer_names]
-            if any(x is None for x in parts):
+            pr, kr = peer_rate(peer_names, batch, threads), rate(name, batch, threads)
+            if pr is None or kr is None:
                 continue
-            peer_rate = 1.0 / sum(1.0 / x for x in parts)  # sequential stages: times add
-            lines.append(f"| `{kernel}` | {label.split(': ')[1]} | {batch} | {threads} | {rate:.3g} | {peer_rate:.3g} | "
-                         f"{rate / peer_rate:.1f}x |")
-            series.setdefault((label, threads), []).append((batch, rate, peer_rate))
-    lines += ["", "## EVB rff 256 against the dense GEMM of its main product", "",
-              "| batch | threads | kernel rows/s | GEMM rows/s | fraction of the GEMM |", "|---|---|---|---|---|"]
-    for (name, batch, threads), rate in sorted(kernels.items()):
-        if name == "BM_Score_Evb_Rff256":
-            gemm = kernels.get(("BM_Gemm_EvbShape256", batch, threads))
-            if gemm:
-                lines.append(f"| {batch} | {threads} | {rate:.3g} | {gemm:.3g} | {100 * rate / gemm:.0f}% |")
-    text = "\n".join(lines) + "\n"
-    with open(a.out + ".tmp", "w") as f:
-        f.write(text)
-    os.replace(a.out + ".tmp", a.out)
-    if a.figures and series:
-        os.makedirs(a.figures, exist_ok=True)
-        fig, ax = plt.subplots(figsize=(7, 4.5))
+            lines.append(f"| `{kernel}` | {label.split(': ')[1]} | {batch} | {threads} | {kr:.3g} | {pr:.3g} | "
+                         f"{kr / pr:.1f}x |")
+            series.setdefault((label, threads), []).append((batch, kr, pr))
+    lines += ["", "Peers: `bench/peers/peers.py` (each checks its answer against a direct formula before it is "
+              "timed). The KDE peer is scikit-learn's `KernelDensity` (kd_tree, rtol 1e-8); the project's "
+              "`Kde_Pca5Scott` scores by the exact sum (no truncation; relative error of its exp < 1e-14), "
+              "so it is at least as accurate. The forest peer's trees are scikit-learn's; its IJ formula "
+              "is timed on their predictions, and the project's rate includes its own tree walks.", ""]
+    if figs and series:
+        fig, ax = plt.subplots(figsize=(7.5, 4.8))
         for (label, threads), pts in sorted(series.items()):
             pts.sort()
-            line, = ax.plot([x[0] for x in pts], [x[1] for x in pts], marker="o", label=f"{label} ({threads} thr): project")
+            line, = ax.plot([x[0] for x in pts], [x[1] for x in pts], marker="o",
+                            label=f"{label.split(':')[0]} ({threads} thr): project")
             ax.plot([x[0] for x in pts], [x[2] for x in pts], marker="x", ls="--", color=line.get_color(),
-                    label=f"peer")
+                    label=f"{label.split(': ')[1]}")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("batch rows")
         ax.set_ylabel("rows/s")
-        ax.legend(fontsize=6)
+        ax.set_title("Scoring throughput against batch size: project (solid) and peer (dashed)")
+        ax.legend(fontsize=5.5, ncol=2)
         fig.tight_layout()
-        fig.savefig(os.path.join(a.figures, "throughput_vs_batch.png"), dpi=110)
+        fig.savefig(os.path.join(figs, "throughput_vs_batch.png"), dpi=110)
         plt.close(fig)
-    print(f"bench/report: {len(kernels)} kernel results, {len(peers)} peer results; wrote {a.out}")
+        lines += [f"![throughput against batch]({link('throughput_vs_batch.png')})", ""]
+
+    # ---- limits
+    lines += ["## EVB rff 256 against the dense GEMM of its main product", "",
+              "| batch | threads | kernel rows/s | GEMM rows/s | fraction of the GEMM |", "|---|---|---|---|---|"]
+    for (name, batch, threads), _ in sorted(kernels.items()):
+        if name == "BM_Score_Evb_Rff256":
+            g, k = rate("BM_Gemm_EvbShape256", batch, threads), rate(name, batch, threads)
+            if g and k:
+                lines.append(f"| {batch} | {threads} | {k:.3g} | {g:.3g} | {100 * k / g:.0f}% |")
+    lines.append("")
+    if bandwidth:
+        lines += ["## KDE and the forest against a brute-force pass at memory bandwidth", "",
+                  "Memory bandwidth (`BM_Limit_MemoryRead`, a sum over 256 MB): " +
+                  ", ".join(f"{bw / 1e9:.1f} GB/s at {t} thread{'s' if t > 1 else ''}" for t, bw in
+                            sorted(bandwidth.items())) +
+                  ". The bound is the rows/s of a pass that reads, for every query row, what a brute-force "
+                  "method reads, at that bandwidth; above 100% the kernel does better than streaming it.", "",
+                  "| kernel | a brute-force pass reads per row | batch | threads | kernel rows/s | bound rows/s | "
+                  "kernel / bound |", "|---|---|---|---|---|---|---|"]
+        for name, (nbytes, what) in BRUTE_BYTES.items():
+            for t, bw in sorted(bandwidth.items()):
+                k = rate(name, big, t)
+                if k:
+                    bound = bw / nbytes
+                    lines.append(f"| `{name}` | {what} | {big} | {t} | {k:.3g} | {bound:.3g} | {100 * k / bound:.0f}% |")
+        lines.append("")
+
+    # ---- fits
+    if fits:
+        fit_names = sorted({k[0] for k in fits})
+        ns = sorted({k[1] for k in fits})
+        lines += ["## Fitting time (seconds) against expert rows N", "",
+                  "| estimator | " + " | ".join(f"N={n}" for n in ns) + " |", "|---|" + "---|" * len(ns)]
+        for n_ in fit_names:
+            cells = []
+            for n in ns:
+                r = next((v for (nm, rows, _), v in fits.items() if nm == n_ and rows == n), None)
+                cells.append(fmt(r["real_time"] / 1e3) if r and r.get("time_unit") == "ms" else
+                             fmt(r["real_time"]) if r else "-")
+            lines.append(f"| `{n_}` | " + " | ".join(cells) + " |")
+        lines += ["", "Resampled Hopper expert rows with noise (`kernels_bench`); all threads. Exact NTK stops at "
+                  "4000 rows (N^3), KDE and RED at 16000.", ""]
+
+    # ---- end to end
+    if closed:
+        lines += ["## Through the server (closed loop)", "",
+                  "`reward_load --processes W --concurrency 2` against one `reward_server` holding the EVB rff "
+                  "model; in-process: the same batches scored in one process (the better of 1 and all threads). "
+                  "Latency is first send to accepted reply; queue and compute are the server's own figures, "
+                  "transport the rest.", "",
+                  "| W | batch | rows/s | requests/s | in-process rows/s | server / in-process | p50 ms | p90 ms | "
+                  "p99 ms | max ms | queue p50 | compute p50 | transport p50 | transport p99 | retries | "
+                  "overloaded | lost | server RSS MB |", "|" + "---|" * 18]
+        for r in sorted(closed, key=lambda r: (r["batch_rows"], r["processes"])):
+            ip = inproc.get(r["batch_rows"])
+            ratio = f"{100 * r['rows_per_s'] / ip:.0f}%" if ip else "-"
+            lines.append(f"| {r['processes']} | {r['batch_rows']} | {r['rows_per_s']:.3g} | {r['requests_per_s']:.3g} | "
+                         f"{fmt(ip)} | {ratio} | ")
+            lines[-1] += (f"{r['latency_p50_ms']:.2f} | {r['latency_p90_ms']:.2f} | {r['latency_p99_ms']:.2f} | "
+                          f"{r['latency_max_ms']:.1f} | {r['queue_p50_ms']:.3f} | {r['compute_p50_ms']:.3f} | "
+                          f"{r['transport_p50_ms']:.3f} | {r['transport_p99_ms']:.2f} | {r['retries']} | "
+                          f"{r['overloaded']} | {r['lost'] + r['failures']} | {r.get('server_rss_peak_mb', 0):.0f} |")
+        lines.append("")
+        if figs:
+            fig, ax = plt.subplots(figsize=(7, 4.5))
+            for w in sorted({r["processes"] for r in closed}):
+                pts = sorted((r["batch_rows"], r["rows_per_s"]) for r in closed if r["processes"] == w)
+                ax.plot([x[0] for x in pts], [x[1] for x in pts], marker="o", label=f"server, {w} clients")
+            pts = sorted(inproc.items())
+            ax.plot([x[0] for x in pts], [x[1] for x in pts], "k--", marker="x", label="in process")
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("batch rows")
+            ax.set_ylabel("rows/s")
+            ax.set_title("Server throughput against batch size and clients")
+            ax.legend(fontsize=7)
+            fig.tight_layout()
+            fig.savefig(os.path.join(figs, "server_throughput.png"), dpi=110)
+            plt.close(fig)
+            lines += [f"![server throughput]({link('server_throughput.png')})", ""]
+    opened = sorted([r for r in e2e if r.get("kind") == "open"], key=lambda r: r["load_fraction"])
+    if opened:
+        r0 = opened[0]
+        lines += ["## Latency against load (open loop)", "",
+                  f"{r0['batch_rows']}-row requests from {r0['processes']} processes (4 in flight each) on a fixed "
+                  f"schedule at fractions of the closed-loop saturation ({r0['saturation_requests_per_s']:.0f} "
+                  "requests/s with 2 in flight each).", "",
+                  "| load | offered requests/s | achieved | p50 ms | p90 ms | p99 ms | max ms | queue p99 | "
+                  "compute p99 | transport p99 | late sends | overloaded | lost |", "|" + "---|" * 13]
+        for r in opened:
+            lines.append(f"| {r['load_fraction']:.2f} | {r['offered_requests_per_s']:.0f} | {r['requests_per_s']:.0f} | "
+                         f"{r['latency_p50_ms']:.2f} | {r['latency_p90_ms']:.2f} | {r['latency_p99_ms']:.2f} | "
+                         f"{r['latency_max_ms']:.1f} | {r['queue_p99_ms']:.2f} | {r['compute_p99_ms']:.2f} | "
+                         f"{r['transport_p99_ms']:.2f} | {r['late']} | {r['overloaded']} | {r['lost'] + r['failures']} |")
+        lines.append("")
+        if figs:
+            fig, ax = plt.subplots(figsize=(7, 4.5))
+            x = [r["offered_requests_per_s"] for r in opened]
+            for key, style in [("latency_p50_ms", "o-"), ("latency_p90_ms", "s-"), ("latency_p99_ms", "^-"),
+                               ("transport_p99_ms", "x--"), ("compute_p99_ms", "d--")]:
+                ax.plot(x, [r[key] for r in opened], style, label=key.replace("_ms", "").replace("_", " "))
+            ax.axhline(2.0, color="grey", lw=0.8, ls=":", label="2 ms")
+            ax.set_yscale("log")
+            ax.set_xlabel("offered requests/s")
+            ax.set_ylabel("ms")
+            ax.set_title(f"Latency against load, {r0['batch_rows']}-row requests")
+            ax.legend(fontsize=7)
+            fig.tight_layout()
+            fig.savefig(os.path.join(figs, "latency_vs_load.png"), dpi=110)
+            plt.close(fig)
+            lines += [f"![latency against load]({link('latency_vs_load.png')})", ""]
+    rollout = [r for r in e2e if r.get("kind") == "rollout"]
+    if rollout:
+        lines += ["## Rollout throughput: rewards from the server against rewards computed locally", "",
+                  f"`rollout_bench`: {rollout[0]['steps_per_round']} Hopper steps a round with the "
+                  f"{rollout[0]['actor']} policy, then the learned reward of every row; {rollout[0]['rounds']} rounds "
+                  "a mode, the modes alternating on the same seeds.", "",
+                  "| rewards | env steps/s | median round | collecting only | reward ms / round | collect ms / round |",
+                  "|---|---|---|---|---|---|"]
+        for r in rollout:
+            lines.append(f"| {r['mode']} | {r['env_steps_per_s']:.0f} | {r['median_round_steps_per_s']:.0f} | "
+                         f"{r['collect_steps_per_s']:.0f} | {r['score_ms_per_round']:.1f} | "
+                         f"{r['collect_ms_per_round']:.0f} |")
+        by = {r["mode"]: r for r in rollout}
+        if "local" in by and "server" in by:
+            lines += ["", f"With the server's rewards a worker runs at "
+                      f"{100 * by['server']['env_steps_per_s'] / by['local']['env_steps_per_s']:.0f}% of its "
+                      "speed with local rewards."]
+        lines.append("")
+    server = [r for r in e2e if r.get("kind") == "server"]
+    if server:
+        s = server[0]
+        lines += ["## The server after the run", "",
+                  f"{s['requests']} requests, {s['replies_ok']} answered OK, {s['rows']} rows in {s['batches']} "
+                  f"batches (mean {s['mean_batch_rows']:.0f} rows), {s['rejected_overloaded']} rejected as overloaded, "
+                  f"{s['duplicate_requests']} duplicates ignored, {s['decode_errors'] + s['bad_request'] + s['internal_errors']} "
+                  f"errors; peak resident memory {s['rss_peak_mb']:.0f} MB.", ""]
+
+    if a.analysis and os.path.exists(a.analysis):
+        with open(a.analysis) as f:
+            lines += [f.read().rstrip(), ""]
+    text = "\n".join(lines) + "\n"
+    with open(a.out + ".tmp", "w") as f:
+        f.write(text)
+    os.replace(a.out + ".tmp", a.out)
+    print(f"bench/report: {len(kernels)} kernel results, {len(peers)} peer results, {len(e2e)} end-to-end "
+          f"records; wrote {a.out}")
     return 0
 
 

@@ -1,9 +1,10 @@
 #!/bin/bash
-# The benchmark run behind bench/RESULTS.md: kernels (Google Benchmark), the NumPy/scikit-learn
-# peers at 1 and all threads, then the report. Run it on a quiet machine (stop long jobs first:
-# the imitation grid resumes afterwards).
+# The benchmark run behind bench/RESULTS.md: every scoring kernel with its GEMM and memory limits
+# (Google Benchmark, medians of 3), fitting times, the NumPy/scikit-learn peers at 1 and all
+# threads, the server end to end (bench/e2e.py), then the report. Run it on a quiet machine (stop
+# long jobs first: the imitation grid resumes afterwards). About 30-40 minutes on 2 cores.
 #
-#   bench/run.sh [--smoke] [--out DIR]      (default DIR: results/bench)
+#   bench/run.sh [--smoke] [--out DIR] [--build DIR]     (default DIR: results/bench, build)
 #
 # --smoke: tiny inputs and time budgets (ctest bench_report_smoke); the numbers mean nothing.
 set -euo pipefail
@@ -19,21 +20,32 @@ while [ $# -gt 0 ]; do
 done
 mkdir -p "$out"
 cores=$(nproc)
-filter='BM_Score_(Evb_Rff256|Kde_Pca5Scott|Ij_Trees100|Red)|BM_Gemm_EvbShape256'
 if [ $smoke = 1 ]; then
   kb_args=(--smoke --benchmark_min_time=0.001)
+  score_filter='BM_Score_(Evb_Rff256|Kde_Pca5Scott|Ij_Trees100|Red)/|BM_Gemm_EvbShape256|BM_Limit'
+  fit_filter='BM_Fit_Evb_Rff256'
   peer_args=(--rows 500 --batches 1,16 --repeats 1)
+  e2e_args=(--smoke)
 else
   kb_args=(--benchmark_repetitions=3 --benchmark_report_aggregates_only=true)
+  score_filter='BM_Score_|BM_Gemm_|BM_Limit_'
+  fit_filter='BM_Fit_'
   peer_args=(--batches 1,16,256,4096,65536 --repeats 5)
+  e2e_args=()
 fi
 echo "== kernels ($cores cores)"
-"$build/bench/kernels_bench" "${kb_args[@]}" --benchmark_filter="$filter" --benchmark_format=json \
+"$build/bench/kernels_bench" "${kb_args[@]}" --benchmark_filter="$score_filter" --benchmark_format=json \
   --benchmark_out="$out/kernels.json" > /dev/null
+echo "== fitting times"
+"$build/bench/kernels_bench" $([ $smoke = 1 ] && echo --smoke) --benchmark_filter="$fit_filter" \
+  --benchmark_format=json --benchmark_out="$out/fits.json" > /dev/null
 for t in 1 "$cores"; do
   echo "== peers, $t thread(s)"
   OPENBLAS_NUM_THREADS=$t OMP_NUM_THREADS=$t /usr/bin/python3 "$root/bench/peers/peers.py" all \
     --data "$root/data" "${peer_args[@]}" > "$out/peers_t$t.jsonl"
 done
-/usr/bin/python3 "$root/bench/report.py" --kernels "$out/kernels.json" --peers "$out"/peers_t*.jsonl \
-  --out "${RESULTS_MD:-$root/bench/RESULTS.md}" --figures "$out"
+echo "== end to end"
+/usr/bin/python3 "$root/bench/e2e.py" --build "$build" --out "$out" "${e2e_args[@]}"
+/usr/bin/python3 "$root/bench/report.py" --kernels "$out/kernels.json" --fits "$out/fits.json" \
+  --peers "$out"/peers_t*.jsonl --e2e "$out/e2e.jsonl" --out "${RESULTS_MD:-$root/bench/RESULTS.md}" \
+  --figures "${FIGURES:-$root/bench/figures}" --analysis "$root/bench/analysis.md"
