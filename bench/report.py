@@ -110,7 +110,10 @@ def main():
         sys.exit(f"bench/report: error: no kernel results in {a.kernels}")
     fits = load_bench(a.fits, cores)[0] if a.fits else {}
     peer_rows = load_jsonl(a.peers)
-    peers = {(r["peer"], r["batch"], r.get("threads") or cores): r["rows_per_s"] for r in peer_rows}
+    # a peer run on OpenBLAS is its own peer ("name@openblas"); without a suffix: NumPy's reference BLAS
+    peers = {(r["peer"] + ("@openblas" if r.get("blas") == "openblas" else ""), r["batch"],
+              r.get("threads") or cores): r["rows_per_s"] for r in peer_rows}
+    blas_variants = sorted({"@openblas" if r.get("blas") == "openblas" else "" for r in peer_rows})
     e2e = load_jsonl([a.e2e]) if a.e2e else []
     figs = a.figures
     if figs:
@@ -121,11 +124,16 @@ def main():
         r = kernels.get((name, rows, threads))
         return r.get("items_per_second") if r else None
 
-    def peer_rate(names, batch, threads):
-        parts = [peers.get((n, batch, threads)) for n in names]
-        if any(x is None for x in parts):
-            return None
-        return 1.0 / sum(1.0 / x for x in parts)  # sequential stages: times add
+    def peer_rate(names, batch, threads, suffix=None):
+        """The peer's rows/s (stages in sequence: times add); suffix None: the fastest BLAS variant."""
+        best = None
+        for sfx in (blas_variants if suffix is None else [suffix]):
+            parts = [peers.get((n + sfx, batch, threads)) for n in names]
+            if any(x is None for x in parts):
+                continue
+            r = 1.0 / sum(1.0 / x for x in parts)
+            best = r if best is None else max(best, r)
+        return best
 
     bandwidth = {t: kernels[("BM_Limit_MemoryRead", 0, t)]["bytes_per_second"]
                  for t in {1, cores} if ("BM_Limit_MemoryRead", 0, t) in kernels}
@@ -205,18 +213,22 @@ def main():
               "| kernel | peer | batch | threads | project rows/s | peer rows/s | project / peer |",
               "|---|---|---|---|---|---|---|"]
     series = {}
-    for kernel, peer_names, label in PAIRS:
-        for (name, batch, threads), _ in sorted(kernels.items()):
-            if name != kernel:
-                continue
-            pr, kr = peer_rate(peer_names, batch, threads), rate(name, batch, threads)
-            if pr is None or kr is None:
-                continue
-            lines.append(f"| `{kernel}` | {label.split(': ')[1]} | {batch} | {threads} | {kr:.3g} | {pr:.3g} | "
-                         f"{kr / pr:.1f}x |")
-            series.setdefault((label, threads), []).append((batch, kr, pr))
+    for kernel, peer_names, base_label in PAIRS:
+        for sfx in blas_variants:
+            label = base_label + (" (OpenBLAS)" if sfx else " (reference BLAS)")
+            for (name, batch, threads), _ in sorted(kernels.items()):
+                if name != kernel:
+                    continue
+                pr, kr = peer_rate(peer_names, batch, threads, sfx), rate(name, batch, threads)
+                if pr is None or kr is None:
+                    continue
+                lines.append(f"| `{kernel}` | {label.split(': ')[1]} | {batch} | {threads} | {kr:.3g} | {pr:.3g} | "
+                             f"{kr / pr:.1f}x |")
+                series.setdefault((label, threads), []).append((batch, kr, pr))
     lines += ["", "Peers: `bench/peers/peers.py` (each checks its answer against a direct formula before it is "
-              "timed). The KDE peer is scikit-learn's `KernelDensity` (kd_tree, rtol 1e-8); the project's "
+              "timed) and records the BLAS NumPy called: Debian's default is the reference (netlib) BLAS; "
+              "OpenBLAS (Debian's libopenblas0-pthread), what NumPy from PyPI ships, is measured as a peer of "
+              "its own where the run has it, and the targets take the faster of the two. The KDE peer is scikit-learn's `KernelDensity` (kd_tree, rtol 1e-8); the project's "
               "`Kde_Pca5Scott` scores by the exact sum (no truncation; relative error of its exp < 1e-14), "
               "so it is at least as accurate. The forest peer's trees are scikit-learn's; its IJ formula "
               "is timed on their predictions, and the project's rate includes its own tree walks.", ""]

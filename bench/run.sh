@@ -39,13 +39,20 @@ echo "== kernels ($cores cores)"
 echo "== fitting times"
 "$build/bench/kernels_bench" $([ $smoke = 1 ] && echo --smoke) --benchmark_filter="$fit_filter" \
   --benchmark_format=json --benchmark_out="$out/fits.json" > /dev/null
-for t in 1 "$cores"; do
-  echo "== peers, $t thread(s)"
-  OPENBLAS_NUM_THREADS=$t OMP_NUM_THREADS=$t /usr/bin/python3 "$root/bench/peers/peers.py" all \
-    --data "$root/data" "${peer_args[@]}" > "$out/peers_t$t.jsonl"
+# NumPy's BLAS chosen by the loader path, whatever Debian's alternative points to: the reference
+# BLAS (libblas3) and, when installed, OpenBLAS (libopenblas0-pthread; what NumPy from PyPI ships)
+libdir=/usr/lib/x86_64-linux-gnu
+rm -f "$out"/peers_*.jsonl
+for blas in blas openblas-pthread; do
+  [ -e "$libdir/$blas/libblas.so.3" ] || { echo "== peers: no $libdir/$blas/libblas.so.3, skipped"; continue; }
+  for t in 1 "$cores"; do
+    echo "== peers ($blas), $t thread(s)"
+    LD_LIBRARY_PATH=$libdir/$blas OPENBLAS_NUM_THREADS=$t OMP_NUM_THREADS=$t /usr/bin/python3 \
+      "$root/bench/peers/peers.py" all --data "$root/data" "${peer_args[@]}" > "$out/peers_${blas}_t$t.jsonl"
+  done
 done
 echo "== end to end"
 /usr/bin/python3 "$root/bench/e2e.py" --build "$build" --out "$out" "${e2e_args[@]}"
 /usr/bin/python3 "$root/bench/report.py" --kernels "$out/kernels.json" --fits "$out/fits.json" \
-  --peers "$out"/peers_t*.jsonl --e2e "$out/e2e.jsonl" --out "${RESULTS_MD:-$root/bench/RESULTS.md}" \
+  --peers "$out"/peers_*.jsonl --e2e "$out/e2e.jsonl" --out "${RESULTS_MD:-$root/bench/RESULTS.md}" \
   --figures "${FIGURES:-$root/bench/figures}" --analysis "$root/bench/analysis.md"

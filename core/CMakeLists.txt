@@ -22,6 +22,7 @@ evb_library(core
   estimators/sieve_basis.cc
   DEPS evb::base evb::nn Eigen3::Eigen TBB::tbb
 )
-# the KDE's brute path clamps exponents before its polynomial exp; without trapping math (no FP
-# exceptions are used anywhere) GCC turns the clamp into a vector max and vectorises the loop
-set_source_files_properties(estimators/kde.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+# the loops around core/fast_math.h's FastExp (KDE's clamped exponents) and FastCos (the rff
+# basis's quadrant choice) have selections; without trapping math (no FP exceptions are used
+# anywhere) GCC turns them into vector max and blends and vectorises the loops
+set_source_files_properties(estimators/kde.cc estimators/sieve_basis.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-math)

@@ -40,8 +40,8 @@ double EstimatorOptions::GetDouble(const std::string& key, double fallback, doub
   const double v = std::strtod(s, &end);
   EVB_THROW_UNLESS(end != s && *end == '\0' && errno == 0 && std::isfinite(v),
                    "--" << key << " expects a number, got '" << it->second << "'");
-  EVB_THROW_UNLESS(v >= min_value && v <= max_value, "--" << key << " " << v << " is out of range ["
-                                                           << min_value << ", " << max_value << "]");
+  EVB_THROW_UNLESS(v >= min_value && v <= max_value,
+                   "--" << key << " " << v << " is out of range [" << min_value << ", " << max_value << "]");
   return v;
 }
 
@@ -56,8 +56,8 @@ int64_t EstimatorOptions::GetInt(const std::string& key, int64_t fallback, int64
   const long long v = std::strtoll(s, &end, 10);
   EVB_THROW_UNLESS(end != s && *end == '\0' && errno == 0,
                    "--" << key << " expects an integer, got '" << it->second << "'");
-  EVB_THROW_UNLESS(v >= min_value && v <= max_value, "--" << key << " " << v << " is out of range ["
-                                                           << min_value << ", " << max_value << "]");
+  EVB_THROW_UNLESS(v >= min_value && v <= max_value,
+                   "--" << key << " " << v << " is out of range [" << min_value << ", " << max_value << "]");
   return v;
 }
 
@@ -83,12 +83,16 @@ void EstimatorOptions::RejectUnused(const std::string& estimator) const {
                                                 << " (see docs/estimators.md)");
 }
 
+static_assert(kScoreTileRows % Eigen::internal::gebp_traits<double, double>::mr == 0 &&
+                  kScoreBlockRows % kScoreTileRows == 0,
+              "the scoring tile must be a whole number of Eigen's GEMM register tiles (core/estimator.h)");
+
 void SupportEstimator::Score(RowsRef rows, Eigen::Ref<Vector> omega) const {
   EVB_THROW_UNLESS(dim() > 0, "estimator " << kind() << " is not fitted");
-  EVB_THROW_UNLESS(rows.cols() == dim(), "rows have " << rows.cols() << " columns but the "
-                                                      << kind() << " model expects " << dim());
-  EVB_THROW_UNLESS(omega.size() == rows.rows(), "omega has " << omega.size() << " entries for "
-                                                             << rows.rows() << " rows");
+  EVB_THROW_UNLESS(rows.cols() == dim(), "rows have " << rows.cols() << " columns but the " << kind()
+                                                      << " model expects " << dim());
+  EVB_THROW_UNLESS(omega.size() == rows.rows(),
+                   "omega has " << omega.size() << " entries for " << rows.rows() << " rows");
   // blocks in parallel: each block is its own GEMM, writing a disjoint slice of omega. A
   // partial block is padded (with copies of its first row) to a multiple of the tile size, so
   // every row goes through kernels of the same shapes: a row's score is bit-identical whatever

@@ -24,8 +24,7 @@ using Description = std::vector<std::pair<std::string, DescValue>>;
 class EstimatorOptions {
  public:
   EstimatorOptions() = default;
-  EstimatorOptions(std::initializer_list<std::pair<const std::string, std::string>> init)
-      : values_(init) {}
+  EstimatorOptions(std::initializer_list<std::pair<const std::string, std::string>> init) : values_(init) {}
 
   void Set(const std::string& key, const std::string& value) { values_[key] = value; }
   bool Has(const std::string& key) const { return values_.count(key) > 0; }
@@ -51,12 +50,13 @@ class EstimatorOptions {
 
 /// Rows per scoring block. Blocks are scored in kernels of fixed shapes, so a row's score never
 /// depends on the rows batched with it: a full block has kScoreBlockRows rows, and a partial one
-/// is padded to a multiple of kScoreTileRows. Both are multiples of every GEMM register tile
-/// height Eigen uses for doubles (4, 8, 12, 16, 24 rows): rows that fall in a kernel's remainder
-/// are summed in another order, which changed the last bits at 256
-/// (tests/core/row_independence_test.cc).
+/// is padded to a multiple of kScoreTileRows. Both are multiples of the register tile height of
+/// Eigen's GEMM kernel for doubles in this build (12 rows with AVX2 or SSE: 3 packets; checked in
+/// core/estimator.cc): rows that fall in a kernel's remainder are summed in another order, which
+/// changed the last bits at 256 rows and with a tile of 4 (tests/core/row_independence_test.cc).
+/// The tile was 48 until 2026-12-15; 12 pads a single row 4x less (batch-1 and 64-row latency).
 inline constexpr Eigen::Index kScoreBlockRows = 240;
-inline constexpr Eigen::Index kScoreTileRows = 48;
+inline constexpr Eigen::Index kScoreTileRows = 12;
 
 /// The one interface behind which every support estimator of the paper sits.
 ///

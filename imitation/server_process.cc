@@ -11,7 +11,7 @@ namespace evb::imitation {
 
 namespace {
 
-constexpr int kPortLow = 30000, kPortSlots = 8000;  // ports 30000 .. 61996, quartets
+constexpr int kPortLow = 30000, kPortSlots = 8000;  // ports 30000 .. 61996, quartets (tests stay below)
 constexpr int kAttempts = 20;
 
 struct Counter {

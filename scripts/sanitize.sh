@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The test suite under sanitizers, each in its own build directory (build-asan, build-tsan):
 #   address,undefined  every test (UBSan reports are fatal)
-#   thread             the concurrent server, client and worker tests
+#   thread             the concurrent server, client, relay, auth and worker tests, with oneTBB
+#                      capped at one thread (tests/support/tsan_serial_tbb.cc: Debian's TBB is not
+#                      instrumented, so its joins are invisible to TSan)
 # Usage: scripts/sanitize.sh [asan|tsan]...   (default: both)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -10,7 +12,7 @@ kinds=${*:-asan tsan}
 for kind in $kinds; do
   case "$kind" in
     asan) san=address,undefined; filter="" ;;
-    tsan) san=thread; filter="RewardServer|RewardClient|Batcher|RolloutWorkers|RoundTrip" ;;
+    tsan) san=thread; filter="RewardServer|RewardClient|ShardedClient|Batcher|RolloutWorker|RoundTrip|FaultRelay|Auth" ;;
     *) echo "sanitize.sh: unknown kind $kind (asan or tsan)" >&2; exit 2 ;;
   esac
   build=$root/build-$kind

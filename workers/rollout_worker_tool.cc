@@ -1,7 +1,12 @@
 // rollout_worker: a rollout worker serving a learner's policy updates over LCM.
 #include <signal.h>
+#include <unistd.h>
 
-#include <ctime>
+#include <atomic>
+#include <condition_variable>
+#include <cstdlib>
+#include <mutex>
+#include <thread>
 
 #include "core/check.h"
 #include "protocol/endpoints.h"
@@ -19,7 +24,9 @@ constexpr const char* kUsage =
     "serves a learner (train_imitation): for each policy update it collects its share of the steps in ENV\n"
     "(Hopper, Walker2d, HalfCheetah), gets the learned rewards from reward_server's model NAME and\n"
     "publishes the batch. Policy updates arrive on the reward URL's udpm port + 2, batches go out on\n"
-    "port + 3 (docs/workers.md). Runs until SIGTERM or SIGINT, then exits 0.\n";
+    "port + 3 (docs/workers.md). Runs until SIGTERM or SIGINT, then exits 0 (a batch in progress is\n"
+    "abandoned if it is not done within 2 s).\n";
+constexpr std::chrono::milliseconds kStopGrace{2000};
 }  // namespace
 
 int RunRolloutWorker(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
@@ -56,15 +63,42 @@ int RunRolloutWorker(int argc, const char* const* argv, std::ostream& out, std::
         << " model=" << config.model << " instance=" << worker.config().instance_id
         << " reward_url=" << client_config.lcm_url << " policy_url=" << urls.policy_url
         << " batch_url=" << urls.batch_url << " client_id=" << rewards.client_id() << std::endl;
-    int signal_seen = 0;
-    worker.Serve([&] {
-      timespec zero{0, 0};
-      const int sig = sigtimedwait(&signals, nullptr, &zero);
-      if (sig > 0) signal_seen = sig;
-      return sig > 0;
+    // a watcher takes SIGTERM / SIGINT: the worker stops between updates, and a batch still in
+    // progress after kStopGrace (e.g. waiting out a reward deadline of a server that is gone) is
+    // abandoned: a worker holds nothing that a learner cannot ask for again
+    std::atomic<int> signal_seen{0};
+    std::mutex mutex;
+    std::condition_variable stopped_cv;
+    bool stopped = false;
+    std::thread watcher([&] {
+      int sig = 0;
+      sigwait(&signals, &sig);
+      signal_seen = sig;
+      std::unique_lock<std::mutex> lock(mutex);
+      if (stopped_cv.wait_for(lock, kStopGrace, [&] { return stopped; })) return;
+      err << "rollout_worker " << config.worker_id << ": event=stop signal=" << sig
+          << " abandoned=batch_in_progress (still busy " << kStopGrace.count() << " ms after the signal)"
+          << std::endl;
+      std::_Exit(0);
     });
+    const auto finish_watcher = [&] {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        stopped = true;
+      }
+      stopped_cv.notify_all();
+      if (signal_seen == 0) ::kill(::getpid(), SIGTERM);  // wakes the watcher's sigwait
+      watcher.join();
+    };
+    try {
+      worker.Serve([&] { return signal_seen != 0; });
+    } catch (...) {
+      finish_watcher();
+      throw;
+    }
+    finish_watcher();
     const WorkerCounters c = worker.counters();
-    err << "rollout_worker " << config.worker_id << ": event=stop signal=" << signal_seen
+    err << "rollout_worker " << config.worker_id << ": event=stop signal=" << signal_seen.load()
         << " updates=" << c.updates << " batches=" << c.batches << " failed=" << c.failed
         << " resends=" << c.resends << " not_for_me=" << c.not_for_me << " stale=" << c.stale
         << " decode_errors=" << c.decode_errors << std::endl;

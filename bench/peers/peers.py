@@ -51,6 +51,19 @@ def queries(z, n, rng):
     return z[idx] + 0.1 * rng.standard_normal((n, z.shape[1]))
 
 
+def blas_in_use():
+    """The BLAS library NumPy calls: 'openblas', 'reference' (netlib), or the library's file name."""
+    np.ones((64, 64)) @ np.ones((64, 64))  # make sure it is loaded
+    with open("/proc/self/maps") as f:
+        paths = {line.split()[-1] for line in f if "blas" in line.lower() and "/" in line}
+    names = sorted(os.path.basename(os.path.realpath(p)) for p in paths)
+    if any("openblas" in n for n in names):
+        return "openblas"
+    if any(n.startswith("libblas") for n in names):
+        return "reference"
+    return ",".join(names) or "unknown"
+
+
 def best_of(fn, q, repeats):
     best = float("inf")
     for _ in range(repeats):
@@ -178,6 +191,7 @@ def main():
     p.add_argument("--repeats", type=int, default=5)
     a = p.parse_args()
     batches = [int(b) for b in a.batches.split(",")]
+    blas = blas_in_use()
     for peer in (["sieve", "kde", "forest", "red"] if a.peer == "all" else [a.peer]):
         z, rng = workload(a.data, a.rows)
         if peer == "forest":
@@ -194,7 +208,7 @@ def main():
                 q = queries(z, b, rng)
                 s = best_of(fn, q, a.repeats)
                 threads = int(os.environ.get("OPENBLAS_NUM_THREADS", os.environ.get("OMP_NUM_THREADS", "0")))
-                print(json.dumps({"peer": name, "batch": b, "threads": threads, "fit_rows": len(z),
+                print(json.dumps({"peer": name, "batch": b, "threads": threads, "fit_rows": len(z), "blas": blas,
                                   "seconds": s, "rows_per_s": b / s}), flush=True)
     return 0
 

@@ -4,7 +4,6 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <bit>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
@@ -15,6 +14,7 @@
 #include <sstream>
 
 #include "core/check.h"
+#include "core/fast_math.h"
 #include "core/registry.h"
 
 namespace evb {
@@ -27,36 +27,11 @@ constexpr Eigen::Index kFitBlockRows = 256;
 // reference rows per GEMM chunk of the brute path (keeps the distance block in cache)
 constexpr Eigen::Index kBruteChunk = 512;
 // exponents below this are clamped (exp(-700) ~ 1e-304 is normal; exp(-709.4) is subnormal)
-constexpr double kMinExponent = -700.0;
+constexpr double kMinExponent = kFastExpMin;
 // nanoflann leaf size (not tuned; nanoflann defaults to 10)
 constexpr size_t kLeafSize = 16;
 
 double LogTwoPi() { return std::log(2.0 * std::numbers::pi); }
-
-// e^x for x in [kMinExponent, 0], relative error below 1e-14 (measured 9e-15 over the range):
-// x = n ln 2 + r with |r| <= ln2 / 2 (Cody-Waite, two-part ln 2), e^r by its degree-11 Taylor
-// polynomial (remainder < 2e-16), 2^n added into the exponent bits. No branches and no calls, so
-// the compiler vectorises the brute path's loop with it (std::exp there is a scalar call).
-inline double KernelExp(double x) {
-  constexpr double kShifter = 0x1.8p52;  // x log2(e) + kShifter rounds to an integer in the low bits
-  const double t = x * std::numbers::log2e + kShifter;
-  const double n = t - kShifter;
-  const double r = (x - n * 0x1.62e42fefa39efp-1) - n * 0x1.abc9e3b39803fp-56;
-  double p = 1.0 / 39916800.0;
-  p = p * r + 1.0 / 3628800.0;
-  p = p * r + 1.0 / 362880.0;
-  p = p * r + 1.0 / 40320.0;
-  p = p * r + 1.0 / 5040.0;
-  p = p * r + 1.0 / 720.0;
-  p = p * r + 1.0 / 120.0;
-  p = p * r + 1.0 / 24.0;
-  p = p * r + 1.0 / 6.0;
-  p = p * r + 0.5;
-  p = p * r + 1.0;
-  p = p * r + 1.0;
-  // n >= -1010 here, so 2^n p stays normal
-  return std::bit_cast<double>(std::bit_cast<int64_t>(p) + (std::bit_cast<int64_t>(t) << 52));
-}
 
 // r^2 with exp(-r^2 / 2) = tol
 double RadiusSquared(double tol) { return 2.0 * std::log(1.0 / tol); }
@@ -75,7 +50,7 @@ void BruteTermsFixed(const Matrix& ref, const double* u, double c, double* terms
       const double t = col[j][i] - x[j];
       d2 += t * t;
     }
-    terms[i] = KernelExp(std::max(c * d2, kMinExponent));
+    terms[i] = FastExp(std::max(c * d2, kMinExponent));
   }
 }
 
@@ -91,7 +66,7 @@ void BruteTermsAny(const Matrix& ref, const double* u, double c, double* terms) 
       terms[i] += t * t;
     }
   }
-  for (Eigen::Index i = 0; i < n; ++i) terms[i] = KernelExp(std::max(c * terms[i], kMinExponent));
+  for (Eigen::Index i = 0; i < n; ++i) terms[i] = FastExp(std::max(c * terms[i], kMinExponent));
 }
 
 void BruteTerms(const Matrix& ref, const double* u, double c, double* terms) {

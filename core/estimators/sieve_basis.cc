@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/check.h"
+#include "core/fast_math.h"
 
 namespace evb {
 
@@ -21,11 +22,16 @@ SieveBasisKind ParseSieveBasis(const std::string& name) {
 
 std::string SieveBasisName(SieveBasisKind kind) {
   switch (kind) {
-    case SieveBasisKind::kLinear: return "linear";
-    case SieveBasisKind::kPoly2: return "poly2";
-    case SieveBasisKind::kRff: return "rff";
-    case SieveBasisKind::kRelu: return "relu";
-    case SieveBasisKind::kPaperLinear: return "paper-linear";
+    case SieveBasisKind::kLinear:
+      return "linear";
+    case SieveBasisKind::kPoly2:
+      return "poly2";
+    case SieveBasisKind::kRff:
+      return "rff";
+    case SieveBasisKind::kRelu:
+      return "relu";
+    case SieveBasisKind::kPaperLinear:
+      return "paper-linear";
   }
   return "?";
 }
@@ -43,8 +49,7 @@ double MedianPairwiseDistance(RowsRef rows, int max_rows, uint64_t seed) {
   std::vector<double> d;
   d.reserve(idx.size() * (idx.size() - 1) / 2);
   for (size_t i = 0; i < idx.size(); ++i)
-    for (size_t j = i + 1; j < idx.size(); ++j)
-      d.push_back((rows.row(idx[i]) - rows.row(idx[j])).norm());
+    for (size_t j = i + 1; j < idx.size(); ++j) d.push_back((rows.row(idx[i]) - rows.row(idx[j])).norm());
   auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
   std::nth_element(d.begin(), mid, d.end());
   return *mid;
@@ -71,16 +76,18 @@ SieveBasis SieveBasis::Fit(SieveBasisKind kind, RowsRef rows, int features, doub
       break;
     case SieveBasisKind::kRff:
     case SieveBasisKind::kRelu: {
-      EVB_THROW_UNLESS(features >= 1, "--features must be >= 1 for basis " << SieveBasisName(kind)
-                                                                           << ", got " << features);
+      EVB_THROW_UNLESS(features >= 1,
+                       "--features must be >= 1 for basis " << SieveBasisName(kind) << ", got " << features);
       b.output_dim_ = features + 1;
       b.weights_t_.resize(d, features);
       b.offsets_.resize(features);
       if (kind == SieveBasisKind::kRff) {
         // rff: W ~ N(0, 1/l^2) with l from the median heuristic, b ~ U[0, 2pi)
-        b.lengthscale_ = lengthscale > 0 ? lengthscale : MedianPairwiseDistance(rows, 1000, seed ^ 0x9e3779b97f4a7c15ull);
+        b.lengthscale_ =
+            lengthscale > 0 ? lengthscale : MedianPairwiseDistance(rows, 1000, seed ^ 0x9e3779b97f4a7c15ull);
         EVB_THROW_UNLESS(b.lengthscale_ > 0, "rff length scale is 0: the rows are all equal");
-        for (Eigen::Index i = 0; i < b.weights_t_.size(); ++i) b.weights_t_.data()[i] = normal(rng) / b.lengthscale_;
+        for (Eigen::Index i = 0; i < b.weights_t_.size(); ++i)
+          b.weights_t_.data()[i] = normal(rng) / b.lengthscale_;
         std::uniform_real_distribution<double> phase(0.0, 2.0 * std::numbers::pi);
         for (int j = 0; j < features; ++j) b.offsets_[j] = phase(rng);
       } else {
@@ -123,7 +130,21 @@ void SieveBasis::Apply(RowsRef x, RowMatrix* out) const {
       // one GEMM for the projections, then the cosine features
       xi.rightCols(features).noalias() = x * weights_t_;
       const double s = std::sqrt(2.0 / static_cast<double>(features));
-      xi.rightCols(features) = ((xi.rightCols(features).rowwise() + offsets_).array().cos() * s).matrix();
+      // cos(projection + offset) in one vectorised sweep per row (FastCos; Eigen's double cos is
+      // a scalar call per element), std::cos for the rare arguments beyond FastCos's range
+      auto args = xi.rightCols(features);
+      args.rowwise() += offsets_;
+      const bool beyond = (args.array().abs() > kFastCosMaxArg).any() || !args.allFinite();
+      for (Eigen::Index r = 0; r < n; ++r) {
+        double* a = args.row(r).data();
+        for (Eigen::Index f = 0; f < features; ++f) a[f] = FastCos(a[f]) * s;
+      }
+      if (beyond) {  // rows with such arguments again with std::cos (which gives NaN for inf, as before)
+        const RowMatrix again = (x * weights_t_).rowwise() + offsets_;
+        for (Eigen::Index r = 0; r < n; ++r)
+          if ((again.row(r).array().abs() > kFastCosMaxArg).any() || !again.row(r).allFinite())
+            args.row(r) = again.row(r).array().cos() * s;
+      }
       return;
     }
     case SieveBasisKind::kRelu: {
@@ -161,9 +182,15 @@ SieveBasis SieveBasis::Load(ByteReader& in) {
   if (d <= 0 || d > 100000) throw FormatError("corrupt: sieve basis input dimension " + std::to_string(d));
   int expected = 0;
   switch (b.kind_) {
-    case SieveBasisKind::kLinear: expected = d + 1; break;
-    case SieveBasisKind::kPoly2: expected = 1 + d + d * (d + 1) / 2; break;
-    case SieveBasisKind::kPaperLinear: expected = d; break;
+    case SieveBasisKind::kLinear:
+      expected = d + 1;
+      break;
+    case SieveBasisKind::kPoly2:
+      expected = 1 + d + d * (d + 1) / 2;
+      break;
+    case SieveBasisKind::kPaperLinear:
+      expected = d;
+      break;
     case SieveBasisKind::kRff:
     case SieveBasisKind::kRelu:
       expected = static_cast<int>(b.offsets_.size()) + 1;

@@ -1,9 +1,9 @@
 // A row's score must not depend on which other rows share its batch: the server coalesces
 // requests into batches of any composition, and reward_client must return exactly what
 // reward_score does. Checked bit for bit for every estimator.
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "core/fit.h"
 #include "tests/support/expert_data.h"
@@ -29,8 +29,8 @@ TEST_P(RowIndependenceTest, ScoresAreBitIdenticalForAnySplit) {
   EstimatorOptions options;
   for (const auto& [k, v] : GetParam().options) options.Set(k, v);
   const RowMatrix rows = ConcatRows(e.obs, e.act);
-  const RewardModel model = FitSupportOnly(rows.topRows(600), static_cast<int>(e.obs.cols()), GetParam().kind,
-                                           options, 7);
+  const RewardModel model =
+      FitSupportOnly(rows.topRows(600), static_cast<int>(e.obs.cols()), GetParam().kind, options, 7);
   // score rows far from and near the expert: held-out rows with some actions perturbed
   RowMatrix query = rows.bottomRows(400);
   std::mt19937_64 rng(3);
@@ -48,8 +48,10 @@ TEST_P(RowIndependenceTest, ScoresAreBitIdenticalForAnySplit) {
       Vector omega, reward;
       model.Score(query.middleRows(begin, len), &omega, &reward);
       for (Eigen::Index i = 0; i < len; ++i) {
-        ASSERT_EQ(omega[i], all_omega[begin + i]) << GetParam().kind << " chunk " << chunk << " row " << begin + i;
-        ASSERT_EQ(reward[i], all_reward[begin + i]) << GetParam().kind << " chunk " << chunk << " row " << begin + i;
+        ASSERT_EQ(omega[i], all_omega[begin + i])
+            << GetParam().kind << " chunk " << chunk << " row " << begin + i;
+        ASSERT_EQ(reward[i], all_reward[begin + i])
+            << GetParam().kind << " chunk " << chunk << " row " << begin + i;
       }
     }
   }
@@ -57,11 +59,15 @@ TEST_P(RowIndependenceTest, ScoresAreBitIdenticalForAnySplit) {
 
 INSTANTIATE_TEST_SUITE_P(
     AllEstimators, RowIndependenceTest,
-    ::testing::Values(Case{"evb", {{"features", "64"}}}, Case{"evb", {{"basis", "paper-linear"}}},
-                      Case{"ij", {{"trees", "20"}}}, Case{"ntk", {}}, Case{"ntk", {{"inducing", "100"}}},
-                      Case{"kde", {}}, Case{"red", {{"epochs", "2"}}},
-                      Case{"evb", {{"features", "64"}}, "HalfCheetah"}, Case{"ij", {{"trees", "20"}}, "Walker2d"}),
-    [](const ::testing::TestParamInfo<Case>& p) { return std::string(p.param.kind) + std::to_string(p.index); });
+    ::testing::Values(Case{"evb", {{"features", "64"}}}, Case{"evb", {}},
+                      Case{"evb", {{"basis", "paper-linear"}}}, Case{"evb", {{"basis", "poly2"}}},
+                      Case{"evb", {{"features", "512"}}}, Case{"ij", {{"trees", "20"}}}, Case{"ij", {}},
+                      Case{"ntk", {}}, Case{"ntk", {{"inducing", "100"}}}, Case{"kde", {}},
+                      Case{"red", {{"epochs", "2"}}}, Case{"evb", {{"features", "64"}}, "HalfCheetah"},
+                      Case{"ij", {{"trees", "20"}}, "Walker2d"}),
+    [](const ::testing::TestParamInfo<Case>& p) {
+      return std::string(p.param.kind) + std::to_string(p.index);
+    });
 
 }  // namespace
 }  // namespace evb

@@ -81,8 +81,10 @@ class StatusWatcher {
 class RewardServerUdpTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    // a port pair of this process's own, so parallel test runs never hear each other
-    port_ = 20000 + static_cast<int>(::getpid() % 9000) * 4 + next_port_offset_++ * 2 % 4;
+    // a port pair of this process's own, so parallel test runs never hear each other; below
+    // 30000, where imitate's servers and workers never are (imitation/server_process.cc), so a
+    // running experiment grid is not heard either
+    port_ = 20000 + static_cast<int>(::getpid() % 2000) * 4 + next_port_offset_++ * 2 % 4;
     url_ = "udpm://239.255.76.67:" + std::to_string(port_) + "?ttl=0&recv_buf_size=4194304";
     reply_url_ = protocol::ReplyUrlFor(url_);
     {

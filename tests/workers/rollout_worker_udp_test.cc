@@ -29,8 +29,9 @@ class RolloutWorkerUdpTest : public ::testing::Test {
  protected:
   void SetUp() override {
     // four ports of this process's own (reward requests, replies, policy updates, batches),
-    // outside the range reward_server_udp_test uses
-    port_ = 56000 + static_cast<int>(::getpid() % 2000) * 4;
+    // outside the ranges of reward_server_udp_test (20000-27999) and of imitate's runs (30000 and
+    // up: a running experiment grid once answered this test's policy updates)
+    port_ = 12000 + static_cast<int>(::getpid() % 2000) * 4;
     url_ = "udpm://239.255.76.67:" + std::to_string(port_) + "?ttl=0&recv_buf_size=4194304";
     {
       lcm::LCM probe(url_);

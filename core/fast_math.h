@@ -1,0 +1,75 @@
+#pragma once
+
+// Branch-free exp and cos for doubles that the compiler vectorises inside plain loops (Eigen 3.4
+// has no vectorised double cos, and std::exp / std::cos are scalar calls). Accuracy: FastExp has a
+// relative error below 1e-14 on [kFastExpMin, 0]; FastCos an absolute error below 1e-15 for
+// |x| <= kFastCosMaxArg (tests/core/fast_math_test.cc measures both). Loops that use them should be
+// compiled with -fno-trapping-math, so that GCC if-converts the selections into vector blends.
+#include <bit>
+#include <cstdint>
+#include <numbers>
+
+namespace evb {
+
+/// Smallest argument of FastExp (exp(-700) ~ 1e-304 is still a normal double).
+inline constexpr double kFastExpMin = -700.0;
+
+/// e^x for x in [kFastExpMin, 0]: x = n ln 2 + r with |r| <= ln 2 / 2 (Cody-Waite with a two-part
+/// ln 2), e^r by its degree-11 Taylor polynomial (remainder < 2e-16), 2^n added to the exponent bits.
+inline double FastExp(double x) {
+  constexpr double kShifter = 0x1.8p52;  // x log2(e) + kShifter rounds to an integer in the low bits
+  const double t = x * std::numbers::log2e + kShifter;
+  const double n = t - kShifter;
+  const double r = (x - n * 0x1.62e42fefa39efp-1) - n * 0x1.abc9e3b39803fp-56;
+  double p = 1.0 / 39916800.0;
+  p = p * r + 1.0 / 3628800.0;
+  p = p * r + 1.0 / 362880.0;
+  p = p * r + 1.0 / 40320.0;
+  p = p * r + 1.0 / 5040.0;
+  p = p * r + 1.0 / 720.0;
+  p = p * r + 1.0 / 120.0;
+  p = p * r + 1.0 / 24.0;
+  p = p * r + 1.0 / 6.0;
+  p = p * r + 0.5;
+  p = p * r + 1.0;
+  p = p * r + 1.0;
+  // n >= -1010 here, so 2^n p stays normal
+  return std::bit_cast<double>(std::bit_cast<int64_t>(p) + (std::bit_cast<int64_t>(t) << 52));
+}
+
+/// Largest |x| for which FastCos keeps its accuracy (callers fall back to std::cos beyond it).
+inline constexpr double kFastCosMaxArg = 1e5;
+
+/// cos(x) for |x| <= kFastCosMaxArg: x = q pi/2 + r with |r| <= pi/4 (Cody-Waite with a three-part
+/// pi/2, exact products for |q| < 2^20), then the minimax polynomials of fdlibm's __kernel_sin and
+/// __kernel_cos on r, chosen and signed by q mod 4.
+inline double FastCos(double x) {
+  constexpr double kShifter = 0x1.8p52;
+  const double t = x * (2.0 / std::numbers::pi) + kShifter;
+  const double q = t - kShifter;
+  const int64_t quadrant = std::bit_cast<int64_t>(t);  // low bits: q mod 4 (the offset 2^51 is 0 mod 4)
+  const double r = ((x - q * 1.57079632673412561417e+00) - q * 6.07710050630396597660e-11) -
+                   q * 2.02226624871116645580e-21;
+  const double z = r * r;
+  const double sin_r =
+      r + r * z *
+              (-1.66666666666666324348e-01 +
+               z * (8.33333333332248946124e-03 +
+                    z * (-1.98412698298579493134e-04 +
+                         z * (2.75573137070700676789e-06 +
+                              z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))));
+  const double cos_r =
+      1.0 - 0.5 * z +
+      z * z *
+          (4.16666666666666019037e-02 +
+           z * (-1.38888888888741095749e-03 +
+                z * (2.48015872894767294178e-05 +
+                     z * (-2.75573143513906633035e-07 +
+                          z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));
+  // cos(q pi/2 + r) = cos r, -sin r, -cos r, sin r for q = 0, 1, 2, 3 (mod 4)
+  const double v = (quadrant & 1) ? sin_r : cos_r;
+  const int64_t flip = ((quadrant + 1) & 2) << 62;  // negative for q mod 4 in {1, 2}
+  return std::bit_cast<double>(std::bit_cast<int64_t>(v) ^ flip);
+}
+
+}  // namespace evb

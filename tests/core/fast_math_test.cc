@@ -1,0 +1,49 @@
+// FastExp and FastCos (core/fast_math.h) against the C library on dense grids and random points
+// of their ranges, with the bounds the header promises.
+#include "core/fast_math.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace evb {
+namespace {
+
+TEST(FastMathTest, ExpIsWithin1e14RelativeOverItsRange) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(kFastExpMin, 0.0);
+  double worst = 0.0;
+  for (int i = 0; i <= 200000; ++i) {
+    const double x = i < 100001 ? kFastExpMin * i / 100000.0 : u(rng);
+    const double e = std::exp(x);
+    worst = std::max(worst, std::abs(FastExp(x) - e) / e);
+  }
+  EXPECT_LT(worst, 1e-14);
+  EXPECT_EQ(FastExp(0.0), 1.0);
+  EXPECT_GT(FastExp(kFastExpMin), 0.0);
+  EXPECT_TRUE(std::isnormal(FastExp(kFastExpMin)));
+}
+
+TEST(FastMathTest, CosIsWithin1e15AbsoluteOverItsRange) {
+  std::mt19937_64 rng(6);
+  double worst_small = 0.0, worst_large = 0.0;
+  // the range the rff basis sees (|x| up to a few tens), densely, and the rest of the range
+  std::uniform_real_distribution<double> small(-60.0, 60.0), large(-kFastCosMaxArg, kFastCosMaxArg);
+  for (int i = 0; i < 200000; ++i) {
+    const double a = small(rng), b = large(rng);
+    worst_small = std::max(worst_small, std::abs(FastCos(a) - std::cos(a)));
+    worst_large = std::max(worst_large, std::abs(FastCos(b) - std::cos(b)));
+  }
+  EXPECT_LT(worst_small, 1e-15);
+  EXPECT_LT(worst_large, 1e-15);
+  // the quadrant boundaries and signs
+  for (int k = -8; k <= 8; ++k) {
+    const double x = k * std::numbers::pi / 4.0;
+    EXPECT_NEAR(FastCos(x), std::cos(x), 1e-15) << "k=" << k;
+  }
+  EXPECT_EQ(FastCos(0.0), 1.0);
+}
+
+}  // namespace
+}  // namespace evb
