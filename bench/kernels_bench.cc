@@ -70,7 +70,9 @@ const std::vector<Variant>& Variants() {
       {"Evb_Rff1024", "evb", {{"features", "1024"}}, 100000},
       {"Evb_Poly2", "evb", {{"basis", "poly2"}}, 100000},
       {"Evb_PaperLinear", "evb", {{"basis", "paper-linear"}}, 100000},
+      {"Ij_Trees30", "ij", {{"trees", "30"}}, 64000},
       {"Ij_Trees100", "ij", {}, 64000},
+      {"Ij_Trees300", "ij", {{"trees", "300"}}, 16000},
       {"Ntk_Exact", "ntk", {}, 4000},
       {"Ntk_Inducing500", "ntk", {{"inducing", "500"}}, 64000},
       {"Kde_Cv", "kde", {}, 16000},
@@ -222,7 +224,7 @@ void Register() {
   }
   for (const Variant& v : Variants()) {
     auto* b = benchmark::RegisterBenchmark(("BM_Fit_" + v.name).c_str(), BM_Fit, v);
-    for (int64_t n : {2000, 4000, 16000, 64000, 100000})
+    for (int64_t n : {1000, 4000, 16000, 64000, 100000})
       if (n <= v.max_fit_rows && !g_smoke) b->Arg(n);
     if (g_smoke) b->Arg(2000);
     b->ArgNames({"rows"})->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(g_smoke ? 1 : 3);

@@ -96,7 +96,7 @@ def verdict(value, target, higher_is_better=True, unit=""):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--kernels", required=True)
+    p.add_argument("--kernels", nargs="+", required=True, help="kernels_bench JSON files (merged)")
     p.add_argument("--fits", default=None)
     p.add_argument("--peers", nargs="+", required=True)
     p.add_argument("--e2e", default=None)
@@ -105,11 +105,15 @@ def main():
     p.add_argument("--analysis", default=None)
     a = p.parse_args()
     cores = os.cpu_count() or 1
-    kernels, context = load_bench(a.kernels, cores)
+    kernels, context = {}, {}
+    for path in a.kernels:
+        k, c = load_bench(path, cores)
+        kernels.update(k)
+        context = context or c
     if not kernels:
         sys.exit(f"bench/report: error: no kernel results in {a.kernels}")
     fits = load_bench(a.fits, cores)[0] if a.fits else {}
-    peer_rows = load_jsonl(a.peers)
+    peer_rows = [r for r in load_jsonl(a.peers) if r.get("blas") != "mixed"]  # not a clean peer
     # a peer run on OpenBLAS is its own peer ("name@openblas"); without a suffix: NumPy's reference BLAS
     peers = {(r["peer"] + ("@openblas" if r.get("blas") == "openblas" else ""), r["batch"],
               r.get("threads") or cores): r["rows_per_s"] for r in peer_rows}

@@ -39,15 +39,18 @@ echo "== kernels ($cores cores)"
 echo "== fitting times"
 "$build/bench/kernels_bench" $([ $smoke = 1 ] && echo --smoke) --benchmark_filter="$fit_filter" \
   --benchmark_format=json --benchmark_out="$out/fits.json" > /dev/null
-# NumPy's BLAS chosen by the loader path, whatever Debian's alternative points to: the reference
-# BLAS (libblas3) and, when installed, OpenBLAS (libopenblas0-pthread; what NumPy from PyPI ships)
+# NumPy's BLAS and LAPACK chosen by the loader path, whatever Debian's alternatives point to: the
+# reference ones (libblas3, liblapack3) and, when installed, OpenBLAS (libopenblas0-pthread; what
+# NumPy from PyPI ships). peers.py records what was loaded ("mixed" if both: not a clean peer).
 libdir=/usr/lib/x86_64-linux-gnu
 rm -f "$out"/peers_*.jsonl
 for blas in blas openblas-pthread; do
   [ -e "$libdir/$blas/libblas.so.3" ] || { echo "== peers: no $libdir/$blas/libblas.so.3, skipped"; continue; }
+  path=$libdir/$blas
+  [ $blas = blas ] && path=$libdir/blas:$libdir/lapack
   for t in 1 "$cores"; do
     echo "== peers ($blas), $t thread(s)"
-    LD_LIBRARY_PATH=$libdir/$blas OPENBLAS_NUM_THREADS=$t OMP_NUM_THREADS=$t /usr/bin/python3 \
+    LD_LIBRARY_PATH=$path OPENBLAS_NUM_THREADS=$t OMP_NUM_THREADS=$t /usr/bin/python3 \
       "$root/bench/peers/peers.py" all --data "$root/data" "${peer_args[@]}" > "$out/peers_${blas}_t$t.jsonl"
   done
 done

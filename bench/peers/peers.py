@@ -56,12 +56,15 @@ def blas_in_use():
     np.ones((64, 64)) @ np.ones((64, 64))  # make sure it is loaded
     with open("/proc/self/maps") as f:
         paths = {line.split()[-1] for line in f if "blas" in line.lower() and "/" in line}
-    names = sorted(os.path.basename(os.path.realpath(p)) for p in paths)
-    if any("openblas" in n for n in names):
+    openblas = any("openblas" in p for p in paths)
+    reference = any(os.path.basename(os.path.dirname(os.path.realpath(p))) in ("blas", "lapack") for p in paths)
+    if openblas and reference:
+        return "mixed"  # e.g. reference BLAS with OpenBLAS's LAPACK: which one computes is unclear
+    if openblas:
         return "openblas"
-    if any(n.startswith("libblas") for n in names):
+    if reference:
         return "reference"
-    return ",".join(names) or "unknown"
+    return ",".join(sorted(os.path.basename(p) for p in paths)) or "unknown"
 
 
 def best_of(fn, q, repeats):
