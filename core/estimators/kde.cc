@@ -348,6 +348,7 @@ Vector Kde::SumsAtRows(const RowMatrix& scaled_ref, const Vector& ref_norms, con
                        const Pass& pass) {
   const Eigen::Index n = scaled_ref.rows();
   Vector sums(n);
+  const Matrix cols = scaled_ref;  // the brute path's layout, once for every block
   const Eigen::Index blocks = (n + kFitBlockRows - 1) / kFitBlockRows;
   tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, blocks, 1),
                     [&](const tbb::blocked_range<Eigen::Index>& r) {
@@ -356,6 +357,7 @@ Vector Kde::SumsAtRows(const RowMatrix& scaled_ref, const Vector& ref_norms, con
                         const Eigen::Index len = std::min(kFitBlockRows, n - begin);
                         Pass p = pass;
                         p.offset = begin;
+                        p.ref_cols = &cols;
                         SumsFor(scaled_ref, ref_norms, tree, scaled_ref.middleRows(begin, len), p,
                                 sums.segment(begin, len));
                       }
