@@ -3,6 +3,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <ostream>
 #include <sstream>
@@ -25,6 +26,7 @@ namespace {
 
 constexpr int kCollectRetries = 3;                 // environment errors tolerated per iteration
 constexpr uint64_t kEvalSeedOffset = 1'000'000;    // evaluation resets never reuse training seeds
+constexpr uint64_t kSelectSeedOffset = 2'000'000;  // nor do the selection evaluations reuse either
 constexpr uint64_t kSeedMix = 0x9E3779B97F4A7C15;  // golden-ratio increment (splitmix64)
 
 // splitmix64 finaliser: independent collection streams per (seed, iteration)
@@ -77,13 +79,15 @@ std::unique_ptr<rl::PolicyUpdater> MakeUpdater(const ExpertSettings& s) {
   return std::make_unique<rl::PpoUpdater>(o);
 }
 
+std::string ReturnsJson(const ReturnSummary& rs) {
+  std::vector<double> lengths(rs.lengths.begin(), rs.lengths.end());
+  tools::JsonObject j;
+  j.Add("mean", rs.mean).Add("std", rs.std).Add("returns", rs.returns).Add("lengths", lengths);
+  return j.str();
+}
+
 std::string ResultJson(const ExpertSettings& s, const ExpertResult& r) {
-  auto returns = [](const ReturnSummary& rs) {
-    std::vector<double> lengths(rs.lengths.begin(), rs.lengths.end());
-    tools::JsonObject j;
-    j.Add("mean", rs.mean).Add("std", rs.std).Add("returns", rs.returns).Add("lengths", lengths);
-    return j.str();
-  };
+  const auto returns = ReturnsJson;
   std::vector<double> hidden(s.hidden.begin(), s.hidden.end());
   tools::JsonObject json;
   json.Add("env", s.env)
@@ -106,8 +110,92 @@ std::string ResultJson(const ExpertSettings& s, const ExpertResult& r) {
       .Add("eval_seed", static_cast<long long>(s.seed + kEvalSeedOffset))
       .AddRaw("deterministic", returns(r.deterministic))
       .AddRaw("stochastic", returns(r.stochastic));
+  if (s.select_every > 0) {
+    tools::JsonObject sel;
+    sel.Add("every", s.select_every)
+        .Add("episodes", s.select_episodes)
+        .Add("seed", static_cast<long long>(s.seed + kSelectSeedOffset))
+        .AddRaw("chosen", r.selected ? "true" : "false")
+        .Add("iteration", static_cast<long long>(r.selected_iteration))
+        .Add("selection_mean", r.selection_mean);
+    json.AddRaw("selection", sel.str());
+    if (r.selected) {
+      tools::JsonObject last;
+      last.Add("iteration", static_cast<long long>(r.iterations))
+          .AddRaw("deterministic", returns(r.last_deterministic))
+          .AddRaw("stochastic", returns(r.last_stochastic));
+      json.AddRaw("last", last.str());
+    }
+  }
   return json.str() + "\n";
 }
+
+// The selection record of a run directory: selection.csv's rows (cut back to the checkpoint on
+// resume) and the best of them, whose policy is best.actor.
+class Selection {
+ public:
+  Selection(const ExpertSettings& s, const RunFiles& files, int64_t checkpoint_iteration)
+      : settings_(s), files_(files) {
+    rl::TrimCsvLog(files.selection_csv, checkpoint_iteration);
+    const rl::CsvTable table = rl::ReadCsvTable(files.selection_csv);
+    if (!table.header.empty()) {
+      const std::vector<double> iterations = table.Numbers("iteration");
+      const std::vector<double> means = table.Numbers("mean");
+      for (size_t i = 0; i < means.size(); ++i) {
+        last_iteration_ = static_cast<int64_t>(iterations[i]);
+        if (means[i] > best_mean_) best_mean_ = means[i], best_iteration_ = last_iteration_;
+      }
+    }
+    // with no row on record any best.actor is left from a kill before its row: the next evaluation redoes it
+    if (best_iteration_ < 0) std::filesystem::remove(files.best_actor);
+  }
+
+  // true when the trainer stands at a selection iteration not yet evaluated (also right after a
+  // resume that was killed between the checkpoint and the evaluation)
+  bool Due(int64_t iteration) const {
+    return settings_.select_every > 0 && iteration > 0 && iteration % settings_.select_every == 0 &&
+           iteration > last_iteration_;
+  }
+
+  // evaluates the mean action on the selection seeds; a new best is written (actor, then its JSON)
+  // before the row, so a kill in between only makes the resumed run evaluate this iteration again
+  void Evaluate(const rl::Trainer& trainer, std::ostream* progress) {
+    rl::Rng unused(0);  // mean actions draw nothing
+    const ReturnSummary r = EvaluatePolicy(settings_.env, trainer.agent(), settings_.select_episodes,
+                                           settings_.seed + kSelectSeedOffset, true, unused);
+    const int64_t iteration = trainer.iteration();
+    if (r.mean > best_mean_) {
+      best_mean_ = r.mean;
+      best_iteration_ = iteration;
+      SaveActorFile(files_.best_actor, trainer.agent());
+      tools::JsonObject j;
+      j.Add("iteration", static_cast<long long>(iteration))
+          .Add("steps", static_cast<long long>(trainer.total_steps()))
+          .AddRaw("selection", ReturnsJson(r));
+      WriteFileAtomically(files_.best_json, j.str() + "\n");
+    }
+    rl::CsvLog log(files_.selection_csv,
+                   {"iteration", "steps", "mean", "std", "best_iteration", "best_mean"});
+    log.Append({std::to_string(iteration), std::to_string(trainer.total_steps()), rl::CsvNumber(r.mean),
+                rl::CsvNumber(r.std), std::to_string(best_iteration_), rl::CsvNumber(best_mean_)});
+    last_iteration_ = iteration;
+    if (progress != nullptr)
+      *progress << "selection at iteration " << iteration << ": mean action " << r.mean << " +- " << r.std
+                << " over " << settings_.select_episodes << " episodes (best " << best_mean_
+                << " at iteration " << best_iteration_ << ")\n";
+  }
+
+  bool has_best() const { return best_iteration_ >= 0; }
+  int64_t best_iteration() const { return best_iteration_; }
+  double best_mean() const { return best_mean_; }
+
+ private:
+  const ExpertSettings& settings_;
+  const RunFiles& files_;
+  int64_t last_iteration_ = 0;
+  int64_t best_iteration_ = -1;
+  double best_mean_ = -std::numeric_limits<double>::infinity();
+};
 
 }  // namespace
 
@@ -117,7 +205,11 @@ RunFiles::RunFiles(const std::string& d)
       checkpoint(d + "/checkpoint"),
       csv(d + "/progress.csv"),
       actor(d + "/expert.actor"),
-      final_json(d + "/final.json") {}
+      final_json(d + "/final.json"),
+      selection_csv(d + "/selection.csv"),
+      best_actor(d + "/best.actor"),
+      best_json(d + "/best.json"),
+      last_actor(d + "/last.actor") {}
 
 std::string ExpertSettings::Describe() const {
   std::ostringstream s;
@@ -128,6 +220,9 @@ std::string ExpertSettings::Describe() const {
   // written only when set, so directories started before the option existed still match
   if (init_log_std != 0.0) s << "init_log_std " << init_log_std << "\n";
   if (target_kl != 0.0) s << "target_kl " << target_kl << "\n";
+  // selection changes what becomes the expert, so a directory keeps it
+  if (select_every > 0)
+    s << "select_every " << select_every << "\nselect_episodes " << select_episodes << "\n";
   return s.str();
 }
 
@@ -144,6 +239,8 @@ void ExpertSettings::Validate() const {
   EVB_THROW_UNLESS(reward_scale > 0, "--reward-scale must be > 0, got " << reward_scale);
   EVB_THROW_UNLESS(checkpoint_every >= 1, "--checkpoint-every must be >= 1, got " << checkpoint_every);
   EVB_THROW_UNLESS(eval_episodes >= 1, "--eval-episodes must be >= 1, got " << eval_episodes);
+  EVB_THROW_UNLESS(select_every >= 0, "--select-every must be >= 0 (0: off), got " << select_every);
+  EVB_THROW_UNLESS(select_episodes >= 1, "--select-episodes must be >= 1, got " << select_episodes);
 }
 
 ReturnSummary EvaluatePolicy(const std::string& env_name, const rl::Agent& agent, int episodes, uint64_t seed,
@@ -211,6 +308,8 @@ ExpertResult TrainExpert(const ExpertSettings& settings, const std::string& dir,
   // the loop: collect on a stream fixed by (seed, iteration), scale the reward, update, checkpoint
   rl::RolloutCollector collector(*env);
   const double scale = settings.reward_scale;
+  Selection selection(settings, files, trainer.iteration());
+  if (selection.Due(trainer.iteration())) selection.Evaluate(trainer, progress);
   while (trainer.iteration() < total_iterations) {
     rl::Rng rng(MixSeed(settings.seed, static_cast<uint64_t>(trainer.iteration())));
     const auto start = std::chrono::steady_clock::now();
@@ -231,8 +330,12 @@ ExpertResult TrainExpert(const ExpertSettings& settings, const std::string& dir,
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const rl::IterationStats s = trainer.LearnFromBatch(std::move(batch), collect_seconds);
     if (progress != nullptr) *progress << rl::Trainer::ProgressLine(s) << '\n' << std::flush;
-    if (trainer.iteration() % settings.checkpoint_every == 0 || trainer.iteration() == total_iterations)
+    // a selection iteration is checkpointed first, so best.actor never comes from past the checkpoint
+    const bool select = selection.Due(trainer.iteration());
+    if (select || trainer.iteration() % settings.checkpoint_every == 0 ||
+        trainer.iteration() == total_iterations)
       trainer.SaveCheckpoint(files.checkpoint);
+    if (select) selection.Evaluate(trainer, progress);
   }
 
   // final evaluation: mean action and sampled actions, on seeds training never used
@@ -242,21 +345,40 @@ ExpertResult TrainExpert(const ExpertSettings& settings, const std::string& dir,
   result.train_seconds = LoggedSeconds(files.csv);
   result.steps_per_second =
       result.train_seconds > 0 ? static_cast<double>(result.steps) / result.train_seconds : 0;
-  rl::Rng eval_rng(settings.seed + kEvalSeedOffset);
   const uint64_t eval_seed = settings.seed + kEvalSeedOffset;
-  result.deterministic =
-      EvaluatePolicy(settings.env, trainer.agent(), settings.eval_episodes, eval_seed, true, eval_rng);
-  result.stochastic =
-      EvaluatePolicy(settings.env, trainer.agent(), settings.eval_episodes, eval_seed, false, eval_rng);
+  auto evaluate = [&](const rl::Agent& policy, ReturnSummary* deterministic, ReturnSummary* stochastic) {
+    rl::Rng eval_rng(eval_seed);
+    *deterministic = EvaluatePolicy(settings.env, policy, settings.eval_episodes, eval_seed, true, eval_rng);
+    *stochastic = EvaluatePolicy(settings.env, policy, settings.eval_episodes, eval_seed, false, eval_rng);
+  };
+  result.selected = selection.has_best();
+  if (result.selected) {
+    // the chosen policy and the last one, both on the held-out seeds
+    const rl::Agent best = LoadActorFile(files.best_actor);
+    result.selected_iteration = selection.best_iteration();
+    result.selection_mean = selection.best_mean();
+    evaluate(best, &result.deterministic, &result.stochastic);
+    evaluate(trainer.agent(), &result.last_deterministic, &result.last_stochastic);
+    SaveActorFile(files.last_actor, trainer.agent());
+    SaveActorFile(files.actor, best);
+  } else {
+    result.selected_iteration = result.iterations;
+    evaluate(trainer.agent(), &result.deterministic, &result.stochastic);
+    SaveActorFile(files.actor, trainer.agent());
+  }
 
-  // the actor first, then final.json, which marks the run finished
-  SaveActorFile(files.actor, trainer.agent());
+  // the actors first, then final.json, which marks the run finished
   WriteFileAtomically(files.final_json, ResultJson(settings, result));
-  if (progress != nullptr)
+  if (progress != nullptr) {
     *progress << "final: " << settings.env << " " << result.steps << " steps, deterministic return "
               << result.deterministic.mean << " +- " << result.deterministic.std << ", stochastic "
-              << result.stochastic.mean << " +- " << result.stochastic.std << "; wrote " << files.actor
-              << " and " << files.final_json << "\n";
+              << result.stochastic.mean << " +- " << result.stochastic.std;
+    if (result.selected)
+      *progress << " (the policy of iteration " << result.selected_iteration
+                << ", chosen by selection; the last policy: " << result.last_deterministic.mean << " +- "
+                << result.last_deterministic.std << ")";
+    *progress << "; wrote " << files.actor << " and " << files.final_json << "\n";
+  }
   return result;
 }
 

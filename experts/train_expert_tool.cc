@@ -14,10 +14,13 @@ constexpr const char* kUsage =
     "usage: train_expert ENV [--algo ppo|trpo] [--steps N] [--seed S] [--out DIR] [--threads N]\n"
     "                    [--batch N] [--hidden 64,64] [--lr X] [--no-anneal] [--reward-scale X]\n"
     "                    [--init-log-std X] [--target-kl X]\n"
-    "                    [--checkpoint-every K] [--eval-episodes E] [--json]\n"
+    "                    [--checkpoint-every K] [--eval-episodes E] [--select-every K]\n"
+    "                    [--select-episodes E] [--json]\n"
     "trains on ENV's true reward (Hopper, Walker2d, HalfCheetah); DIR (default results/experts/ENV)\n"
     "gets progress.csv, checkpoint, and at the end expert.actor and final.json. Started again with\n"
-    "the same DIR it resumes from the checkpoint (the settings must match; --steps may grow).\n";
+    "the same DIR it resumes from the checkpoint (the settings must match; --steps may grow).\n"
+    "--select-every K evaluates the mean action every K iterations on seeds of its own and makes the\n"
+    "best of those policies the expert (the last one is kept as last.actor).\n";
 
 std::vector<int> ParseWidths(const std::string& text) {
   std::vector<int> widths;
@@ -67,6 +70,8 @@ int RunTrainExpert(int argc, const char* const* argv, std::ostream& out, std::os
         s.target_kl = args.TakeDouble("target-kl", s.target_kl);
         s.checkpoint_every = static_cast<int>(args.TakeInt("checkpoint-every", s.checkpoint_every));
         s.eval_episodes = static_cast<int>(args.TakeInt("eval-episodes", s.eval_episodes));
+        s.select_every = static_cast<int>(args.TakeInt("select-every", s.select_every));
+        s.select_episodes = static_cast<int>(args.TakeInt("select-episodes", s.select_episodes));
         const std::string dir = args.TakeString("out", "results/experts/" + env);
         const bool json = args.TakeFlag("json");
         const std::shared_ptr<void> threads = args.TakeThreadLimit();
@@ -83,7 +88,9 @@ int RunTrainExpert(int argc, const char* const* argv, std::ostream& out, std::os
               .Add("deterministic_mean", r.deterministic.mean)
               .Add("deterministic_std", r.deterministic.std)
               .Add("stochastic_mean", r.stochastic.mean)
-              .Add("stochastic_std", r.stochastic.std);
+              .Add("stochastic_std", r.stochastic.std)
+              .AddRaw("selected", r.selected ? "true" : "false")
+              .Add("selected_iteration", static_cast<long long>(r.selected_iteration));
           out << j.str() << "\n";
         }
         return 0;

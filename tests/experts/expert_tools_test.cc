@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -14,6 +15,7 @@
 #include "experts/demos.h"
 #include "experts/expert_training.h"
 #include "io/npy.h"
+#include "rl/csv_log.h"
 #include "rl/ppo.h"
 #include "sim/locomotion.h"
 
@@ -165,6 +167,103 @@ TEST_F(ExpertToolsTest, OtherSettingsOnAnExistingDirectoryAreRefused) {
     EXPECT_NE(std::string(e.what()).find("holds a run with other settings"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("learning_rate 0.001"), std::string::npos) << e.what();
   }
+}
+
+// a tiny run that evaluates its mean action after every iteration and keeps the best
+ExpertSettings SelectingSettings(int iterations) {
+  ExpertSettings s = TinySettings(iterations);
+  s.select_every = 1;
+  s.select_episodes = 2;
+  return s;
+}
+
+TEST_F(ExpertToolsTest, SelectionKeepsTheBestEvaluatedPolicyAsTheExpert) {
+  const RunFiles files(Path("run"));
+  std::ostringstream progress;
+  const ExpertResult r = TrainExpert(SelectingSettings(4), files.dir, &progress);
+  ASSERT_TRUE(r.selected) << progress.str();
+  const rl::CsvTable table = rl::ReadCsvTable(files.selection_csv);
+  ASSERT_EQ(table.rows.size(), 4u);
+  const std::vector<double> iterations = table.Numbers("iteration"), means = table.Numbers("mean");
+  size_t best = 0;
+  for (size_t i = 0; i < means.size(); ++i) {
+    EXPECT_EQ(iterations[i], static_cast<double>(i + 1));
+    if (means[i] > means[best]) best = i;
+  }
+  EXPECT_EQ(r.selected_iteration, static_cast<int64_t>(best + 1));
+  EXPECT_EQ(r.selection_mean, means[best]);
+  // expert.actor is that policy: on the selection seeds it scores the best row again
+  const rl::Agent expert = LoadActorFile(files.actor);
+  rl::Rng unused(0);
+  const ReturnSummary on_selection = EvaluatePolicy("Hopper", expert, 2, 1 + 2'000'000, true, unused);
+  EXPECT_NEAR(on_selection.mean, means[best], 1e-9 * std::abs(means[best]));
+  // the reported evaluation is the expert's on the held-out seeds, the last policy's is kept beside it
+  const ReturnSummary held_out = EvaluatePolicy("Hopper", expert, 2, 1 + 1'000'000, true, unused);
+  EXPECT_NEAR(held_out.mean, r.deterministic.mean, 1e-9 * std::abs(held_out.mean));
+  const rl::Agent last = LoadActorFile(files.last_actor);
+  const ReturnSummary last_held_out = EvaluatePolicy("Hopper", last, 2, 1 + 1'000'000, true, unused);
+  EXPECT_NEAR(last_held_out.mean, r.last_deterministic.mean, 1e-9 * std::abs(last_held_out.mean));
+  const std::string final_json = ReadText(files.final_json);
+  EXPECT_NE(final_json.find("\"selection\": {\"every\": 1"), std::string::npos) << final_json;
+  EXPECT_NE(final_json.find("\"iteration\": " + std::to_string(best + 1)), std::string::npos) << final_json;
+  EXPECT_NE(final_json.find("\"last\": {\"iteration\": 4"), std::string::npos) << final_json;
+  EXPECT_NE(ReadText(files.best_json).find("\"iteration\": " + std::to_string(best + 1)), std::string::npos);
+  EXPECT_NE(progress.str().find("selection at iteration 4"), std::string::npos) << progress.str();
+  EXPECT_NE(files.actor, files.last_actor);
+}
+
+TEST_F(ExpertToolsTest, SelectionResumesWithoutRepeatingOrLosingAnEvaluation) {
+  // a run stopped after 2 iterations and killed (as it were) after its iteration-2 checkpoint but
+  // before that evaluation's row, then resumed to 4; beside it the same run straight through
+  // (no learning-rate schedule, so that the 2-iteration budget trains as the first half of the 4)
+  auto settings = [](int iterations) {
+    ExpertSettings s = SelectingSettings(iterations);
+    s.anneal = false;
+    return s;
+  };
+  const RunFiles straight(Path("straight")), resumed(Path("resumed"));
+  TrainExpert(settings(4), straight.dir, nullptr);
+  TrainExpert(settings(2), resumed.dir, nullptr);
+  std::vector<std::string> lines = Lines(resumed.selection_csv);
+  ASSERT_EQ(lines.size(), 3u);
+  const std::string row2 = lines[2];
+  {
+    std::ofstream csv(resumed.selection_csv, std::ios::trunc);
+    csv << lines[0] << "\n" << lines[1] << "\n";
+  }
+  fs::remove(resumed.final_json);
+  std::ostringstream progress;
+  const ExpertResult b = TrainExpert(settings(4), resumed.dir, &progress);
+  EXPECT_TRUE(b.resumed);
+  EXPECT_NE(progress.str().find("selection at iteration 2"), std::string::npos) << progress.str();
+  // the missing evaluation is redone on the checkpointed policy (the same row), then 3 and 4 follow;
+  // the iterations before the checkpoint match the straight run (after it they need not: a resumed
+  // collector starts a new episode where the straight run went on with the one in progress)
+  lines = Lines(resumed.selection_csv);
+  ASSERT_EQ(lines.size(), 5u);
+  EXPECT_EQ(lines[2], row2);
+  const std::vector<std::string> straight_lines = Lines(straight.selection_csv);
+  EXPECT_EQ(lines[1], straight_lines[1]);
+  EXPECT_EQ(lines[2], straight_lines[2]);
+  for (int i = 1; i <= 4; ++i) EXPECT_EQ(lines[i].rfind(std::to_string(i) + ",", 0), 0u) << lines[i];
+  // the choice is the best row, and expert.actor is that policy
+  const rl::CsvTable table = rl::ReadCsvTable(resumed.selection_csv);
+  const std::vector<double> means = table.Numbers("mean");
+  const size_t best = static_cast<size_t>(std::max_element(means.begin(), means.end()) - means.begin());
+  EXPECT_EQ(b.selected_iteration, static_cast<int64_t>(best + 1));
+  rl::Rng unused(0);
+  const ReturnSummary on_selection =
+      EvaluatePolicy("Hopper", LoadActorFile(resumed.actor), 2, 1 + 2'000'000, true, unused);
+  EXPECT_NEAR(on_selection.mean, means[best], 1e-9 * std::abs(means[best]));
+}
+
+TEST(ExpertSettingsTest, SelectionIsPinnedOnlyWhenOn) {
+  ExpertSettings s = TinySettings(1);
+  EXPECT_EQ(s.Describe().find("select"), std::string::npos);
+  s.select_every = 20;
+  EXPECT_NE(s.Describe().find("\nselect_every 20\nselect_episodes 10\n"), std::string::npos) << s.Describe();
+  s.select_every = -1;
+  EXPECT_THROW(s.Validate(), InputError);
 }
 
 TEST(ExpertSettingsTest, InitialLogStdIsPinnedOnlyWhenSet) {
