@@ -16,6 +16,8 @@ for kind in $kinds; do
     *) echo "sanitize.sh: unknown kind $kind (asan or tsan)" >&2; exit 2 ;;
   esac
   build=$root/build-$kind
+  start=$SECONDS
+  echo "== sanitize.sh: building $build ($san)"
   cmake -S "$root" -B "$build" -DEVB_SANITIZE="$san" -DEVB_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
   cmake --build "$build" -j"$(nproc)"
   echo "== ctest under $san"
@@ -24,4 +26,5 @@ for kind in $kinds; do
     TSAN_OPTIONS="halt_on_error=1 suppressions=$root/tests/tsan.supp"
   (cd "$build" && if [ -n "$filter" ]; then ctest --output-on-failure -j"$(nproc)" -R "$filter"; \
    else ctest --output-on-failure -j"$(nproc)"; fi)
+  echo "== sanitize.sh: $kind passed ($((SECONDS - start)) s with the build)"
 done

@@ -174,6 +174,10 @@ LearnerRunResult RunLearner(const LearnerRunConfig& config, std::ostream& out, s
   pool_config.deadline = config.deadline;
   pool_config.reward_deadline = config.reward_deadline;
   pool_config.rerequest_interval = config.rerequest;
+  // the workers get the same key file: it seals the rollout traffic as well as the reward traffic
+  if (!config.auth_key_file.empty())
+    pool_config.auth_key =
+        std::make_shared<const protocol::AuthKey>(protocol::AuthKey::FromFile(config.auth_key_file));
   RolloutPool pool(policy_lcm, batch_lcm, pool_config, &err);
   std::vector<std::unique_ptr<ChildProcess>> spawned;
   if (config.spawn_workers) {
@@ -255,7 +259,8 @@ LearnerRunResult RunLearner(const LearnerRunConfig& config, std::ostream& out, s
       << " steps/s over the logged iterations; per worker through reward_server "
       << result.worker_steps_per_second << " steps/s); re-requests " << pc.republished
       << ", discarded: stale " << pc.stale << ", duplicate " << pc.duplicates << ", invalid " << pc.invalid
-      << ", undecodable " << pc.decode_errors << std::endl;
+      << ", undecodable " << pc.decode_errors << ", refused by authentication " << pc.auth_rejected
+      << std::endl;
   out << "learner: training return over the last 5% of steps " << std::setprecision(1) << result.final_return
       << " (" << result.final_return_episodes << " episodes)" << std::endl;
 

@@ -32,8 +32,9 @@ struct LearnerRunConfig {
   std::chrono::milliseconds rerequest{1000};         ///< re-publication of a missing worker's update
   std::chrono::milliseconds server_timeout{3000};    ///< waiting for the server's status at start
   std::string worker_bin;                            ///< the rollout_worker program to spawn
-  std::string auth_key_file;  ///< handed to spawned workers (--auth-key-file) when not empty
-  int eval_episodes = 10;     ///< episodes of the final policy's mean action (0: none)
+  std::string
+      auth_key_file;       ///< seals the rollout traffic and is handed to spawned workers (--auth-key-file)
+  int eval_episodes = 10;  ///< episodes of the final policy's mean action (0: none)
   /// Continue from dir's checkpoint when there is one (its log is cut back to the checkpoint).
   /// Without it, a dir that already holds a run is refused.
   bool resume = false;

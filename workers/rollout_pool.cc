@@ -40,6 +40,10 @@ RolloutPool::RolloutPool(std::shared_ptr<lcm::LCM> policy_lcm, std::shared_ptr<l
                        config_.reward_deadline.count() > 0,
                    "the pool's deadlines and re-request interval must be positive");
   if (config_.learner_id.empty()) config_.learner_id = protocol::MakeClientId("learner");
+  if (config_.auth_key) {
+    sealer_ = std::make_unique<protocol::AuthSealer>(*config_.auth_key);
+    verifier_ = std::make_unique<protocol::AuthVerifier>(*config_.auth_key, config_.auth_window);
+  }
   subscription_ = batch_lcm_->subscribe(config_.batch_channel, &RolloutPool::OnBatch, this);
   subscription_->setQueueCapacity(0);  // bounded by the workers; LCM's silent drop costs a re-request
   pump_ = [lcm = batch_lcm_](std::chrono::milliseconds wait) {
@@ -72,15 +76,33 @@ void RolloutPool::Publish(int attempt, const std::vector<int32_t>& missing) {
   u.num_missing = static_cast<int32_t>(missing.size());
   u.actor = actor_;
   u.actor_len = static_cast<int32_t>(actor_.size());
-  policy_lcm_->publish(config_.policy_channel, &u);
+  if (sealer_) {
+    // sealed at each publication: a re-request is a new envelope, not a replay
+    const std::vector<uint8_t> encoded = Encode(u);
+    const std::vector<uint8_t> sealed =
+        sealer_->Seal(encoded.data(), encoded.size(), protocol::AuthNowMicros());
+    policy_lcm_->publish(config_.policy_channel, sealed.data(), static_cast<unsigned>(sealed.size()));
+  } else {
+    policy_lcm_->publish(config_.policy_channel, &u);
+  }
   ++(attempt == 0 ? counters_.published : counters_.republished);
 }
 
 void RolloutPool::OnBatch(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/) {
   // inside LCM's C callback: nothing may throw out of here
   try {
+    const uint8_t* bytes = static_cast<const uint8_t*>(buffer->data);
+    size_t size = buffer->data_size;
+    if (verifier_) {
+      const protocol::AuthError auth = verifier_->Open(bytes, size, protocol::AuthNowMicros(), &bytes, &size);
+      if (auth != protocol::AuthError::kNone) {
+        ++counters_.auth_rejected;
+        Log(std::string("event=discard kind=auth detail=") + protocol::AuthErrorName(auth));
+        return;
+      }
+    }
     std::string error;
-    auto msg = DecodeRolloutBatch(buffer->data, buffer->data_size, &error);
+    auto msg = DecodeRolloutBatch(bytes, static_cast<int64_t>(size), &error);
     if (!msg) {
       ++counters_.decode_errors;
       Log("event=discard kind=decode detail=\"" + error + "\"");
@@ -193,7 +215,12 @@ Collection RolloutPool::Collect(const rl::Agent& agent, int64_t iteration) {
                          " re-requests (are " + std::to_string(config_.num_workers) +
                          " rollout_worker processes running with worker ids 0-" +
                          std::to_string(config_.num_workers - 1) + " and the same --lcm-url?)" +
-                         (last_invalid_.empty() ? "" : "; last invalid batch: " + last_invalid_));
+                         (last_invalid_.empty() ? "" : "; last invalid batch: " + last_invalid_) +
+                         (counters_.auth_rejected == 0
+                              ? ""
+                              : "; " + std::to_string(counters_.auth_rejected) +
+                                    " batches so far were refused by authentication (do the workers use "
+                                    "the same --auth-key-file?)"));
     }
     if (now >= next_request) {
       Publish(++attempt, missing);

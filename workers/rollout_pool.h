@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "evblcm/rollout_batch.hpp"
+#include "protocol/auth.h"
 #include "rl/agent.h"
 #include "rl/rollout.h"
 #include "workers/rollout_endpoints.h"
@@ -45,6 +46,11 @@ struct PoolConfig {
   std::chrono::milliseconds rerequest_interval{1000};
   std::string policy_channel = kDefaultPolicyChannel;
   std::string batch_channel = kDefaultBatchChannel;
+  /// Optional authentication (docs/security.md): policy updates are sealed with this key and only
+  /// batches sealed with it, within auth_window and not replayed, are looked at (the others are
+  /// counted as auth_rejected). Null: none. The workers must hold the same key.
+  std::shared_ptr<const protocol::AuthKey> auth_key;
+  std::chrono::milliseconds auth_window{10000};
 };
 
 /// Counters of a pool (monotonic).
@@ -59,6 +65,7 @@ struct PoolCounters {
   int64_t invalid = 0;         ///< shapes or values that do not check (BatchFromWire): discarded
   int64_t decode_errors = 0;   ///< not a valid rollout_batch: discarded
   int64_t shared_ids = 0;      ///< a batch from a second process claiming a worker id already answered
+  int64_t auth_rejected = 0;   ///< with a key: batches not sealed with it, forged, stale or replayed
 };
 
 /// How one worker's batch went, from its message.
@@ -125,6 +132,8 @@ class RolloutPool {
   lcm::Subscription* subscription_ = nullptr;
   Pump pump_;
   PoolCounters counters_;
+  std::unique_ptr<protocol::AuthSealer> sealer_;      // with config_.auth_key
+  std::unique_ptr<protocol::AuthVerifier> verifier_;  // with config_.auth_key
 
   // the iteration being collected
   int64_t iteration_ = 0;

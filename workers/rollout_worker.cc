@@ -56,6 +56,10 @@ RolloutWorker::RolloutWorker(std::shared_ptr<lcm::LCM> policy_lcm, std::shared_p
                    "reward_chunk_rows must be positive, got " << config_.reward_chunk_rows);
   EVB_THROW_UNLESS(config_.env_attempts >= 1, "env_attempts must be positive, got " << config_.env_attempts);
   if (config_.instance_id.empty()) config_.instance_id = protocol::MakeClientId("worker");
+  if (config_.auth_key) {
+    sealer_ = std::make_unique<protocol::AuthSealer>(*config_.auth_key);
+    verifier_ = std::make_unique<protocol::AuthVerifier>(*config_.auth_key, config_.auth_window);
+  }
   subscription_ = policy_lcm_->subscribe(config_.policy_channel, &RolloutWorker::OnUpdate, this);
 }
 
@@ -70,8 +74,18 @@ void RolloutWorker::Log(const std::string& line) {
 void RolloutWorker::OnUpdate(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/) {
   // inside LCM's C callback: nothing may throw out of here
   try {
+    const uint8_t* bytes = static_cast<const uint8_t*>(buffer->data);
+    size_t size = buffer->data_size;
+    if (verifier_) {
+      const protocol::AuthError auth = verifier_->Open(bytes, size, protocol::AuthNowMicros(), &bytes, &size);
+      if (auth != protocol::AuthError::kNone) {
+        ++counters_.auth_rejected;
+        Log(std::string("event=error kind=auth detail=") + protocol::AuthErrorName(auth));
+        return;
+      }
+    }
     std::string error;
-    auto update = DecodePolicyUpdate(buffer->data, buffer->data_size, &error);
+    auto update = DecodePolicyUpdate(bytes, static_cast<int64_t>(size), &error);
     if (!update) {
       ++counters_.decode_errors;
       Log("event=error kind=decode detail=\"" + error + "\"");
@@ -119,7 +133,7 @@ bool RolloutWorker::RunPending() {
   bool published = false;
   // a resend is moot when the same learner has already moved on
   if (resend_requested_ && !(pending_ && last_batch_ && pending_->learner_id == last_batch_->learner_id)) {
-    batch_lcm_->publish(config_.batch_channel, last_bytes_.data(), static_cast<unsigned>(last_bytes_.size()));
+    PublishLastBatch();
     ++counters_.resends;
     Log("event=resend learner=" + last_batch_->learner_id +
         " iteration=" + std::to_string(last_batch_->iteration));
@@ -143,11 +157,22 @@ bool RolloutWorker::RunPending() {
   learner_id_ = update.learner_id;
   last_iteration_ = update.iteration;
   last_bytes_ = Encode(b);
-  batch_lcm_->publish(config_.batch_channel, last_bytes_.data(), static_cast<unsigned>(last_bytes_.size()));
+  PublishLastBatch();
   ++counters_.batches;
   if (b.status != Batch::STATUS_OK) ++counters_.failed;
   last_batch_ = std::move(b);
   return true;
+}
+
+void RolloutWorker::PublishLastBatch() {
+  if (!sealer_) {
+    batch_lcm_->publish(config_.batch_channel, last_bytes_.data(), static_cast<unsigned>(last_bytes_.size()));
+    return;
+  }
+  // a resend is sealed again: the learner would drop the same envelope twice as a replay
+  const std::vector<uint8_t> sealed =
+      sealer_->Seal(last_bytes_.data(), last_bytes_.size(), protocol::AuthNowMicros());
+  batch_lcm_->publish(config_.batch_channel, sealed.data(), static_cast<unsigned>(sealed.size()));
 }
 
 void RolloutWorker::Serve(const std::function<bool()>& should_stop, std::chrono::milliseconds poll_interval) {

@@ -13,6 +13,7 @@
 #include "client/reward_client.h"
 #include "evblcm/policy_update.hpp"
 #include "evblcm/rollout_batch.hpp"
+#include "protocol/auth.h"
 #include "rl/rollout.h"
 #include "sim/environment.h"
 #include "workers/rollout_endpoints.h"
@@ -33,6 +34,11 @@ struct WorkerConfig {
   int reward_chunk_rows = 4096;  ///< rows per reward_server request (sent concurrently)
   int env_attempts = 3;          ///< collections tried when the environment fails (MuJoCo warnings)
   std::string instance_id;       ///< empty: protocol::MakeClientId("worker")
+  /// Optional authentication (docs/security.md): only policy updates sealed with this key, within
+  /// auth_window and not replayed, are looked at (the others are counted as auth_rejected);
+  /// batches are sealed with it, afresh at every publication. Null: none.
+  std::shared_ptr<const protocol::AuthKey> auth_key;
+  std::chrono::milliseconds auth_window{10000};
 };
 
 /// Counters of one worker (monotonic).
@@ -44,6 +50,7 @@ struct WorkerCounters {
   int64_t batches = 0;        ///< batches collected and published (any status)
   int64_t failed = 0;         ///< of those, with a status other than OK
   int64_t resends = 0;        ///< cached batches published again on a re-request
+  int64_t auth_rejected = 0;  ///< with a key: updates not sealed with it, forged, stale or replayed
 };
 
 /// A rollout worker: one environment, one RewardClient. On a new (learner_id, iteration) policy
@@ -94,6 +101,8 @@ class RolloutWorker {
   /// Collects and scores the update's batch; every failure becomes a status in the message.
   evblcm::rollout_batch Work(const evblcm::policy_update& update);
   void Log(const std::string& line);
+  /// Publishes last_bytes_, sealed now when there is a key.
+  void PublishLastBatch();
 
   std::shared_ptr<lcm::LCM> policy_lcm_, batch_lcm_;
   client::RewardClient& rewards_;
@@ -108,8 +117,10 @@ class RolloutWorker {
   std::string learner_id_;                        ///< the learner the collector's episode belongs to
   int64_t last_iteration_ = 0;                    ///< the newest iteration answered for learner_id_
   std::optional<evblcm::rollout_batch> last_batch_;
-  std::vector<uint8_t> last_bytes_;
+  std::vector<uint8_t> last_bytes_;  ///< the encoded last batch (unsealed)
   WorkerCounters counters_;
+  std::unique_ptr<protocol::AuthSealer> sealer_;      // with config_.auth_key
+  std::unique_ptr<protocol::AuthVerifier> verifier_;  // with config_.auth_key
 };
 
 }  // namespace evb::workers

@@ -44,6 +44,9 @@ int RunRolloutWorker(int argc, const char* const* argv, std::ostream& out, std::
     const std::shared_ptr<void> threads = args.TakeThreadLimit();
     args.RejectRest("rollout_worker");
     client_config.lcm_url = protocol::ResolveLcmUrl(client_config.lcm_url);
+    // one key for the reward traffic and the rollout traffic
+    config.auth_key = client_config.auth_key;
+    config.auth_window = client_config.auth_window;
     const RolloutUrls urls = RolloutUrlsFor(client_config.lcm_url);
 
     // signals stay pending (blocked in every thread) and are polled between updates
@@ -101,7 +104,7 @@ int RunRolloutWorker(int argc, const char* const* argv, std::ostream& out, std::
     err << "rollout_worker " << config.worker_id << ": event=stop signal=" << signal_seen.load()
         << " updates=" << c.updates << " batches=" << c.batches << " failed=" << c.failed
         << " resends=" << c.resends << " not_for_me=" << c.not_for_me << " stale=" << c.stale
-        << " decode_errors=" << c.decode_errors << std::endl;
+        << " decode_errors=" << c.decode_errors << " auth_rejected=" << c.auth_rejected << std::endl;
     return 0;
   });
 }

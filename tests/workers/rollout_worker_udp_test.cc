@@ -4,10 +4,12 @@
 // (s_t, executed a_t) rows bit for bit, and train_imitation must run a short training with
 // spawned workers end to end. Skips, saying why, where host-only multicast is not available.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
 #include <sstream>
+#include <thread>
 
 #include "core/model.h"
 #include "io/model_file.h"
@@ -134,6 +136,93 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationSpawnsWorkersAndTrains) {
     const std::string wlog = Log(out + "/workers/worker_" + std::to_string(k) + ".log");
     EXPECT_NE(wlog.find("event=stop signal=15"), std::string::npos) << wlog;
   }
+}
+
+TEST_F(RolloutWorkerUdpTest, TrainImitationWithAKeySealsRewardAndRolloutTraffic) {
+  // the fixture's server has no key: replaced by one that has
+  server_->Signal(SIGTERM);
+  ASSERT_EQ(server_->Wait(10s), 0) << Log(server_->log_path());
+  const std::string key_file = dir_ + "shared.key";
+  {
+    std::ofstream key(key_file);
+    key << "a-shared-key-of-at-least-32-bytes-for-the-test\n";
+  }
+  ASSERT_EQ(::chmod(key_file.c_str(), 0600), 0);
+  server_ = std::make_unique<ChildProcess>(
+      std::vector<std::string>{Bin("server/reward_server"), "--model", "hopper=" + model_path_, "--lcm-url",
+                               url_, "--status-period-ms", "50", "--auth-key-file", key_file},
+      dir_ + "server_keyed.log");
+  ASSERT_TRUE(server_->started());
+  const std::string out = dir_ + "run_keyed";
+  ChildProcess learner({Bin("workers/train_imitation"),
+                        "--env",
+                        "Hopper",
+                        "--model",
+                        "hopper",
+                        "--workers",
+                        "2",
+                        "--iterations",
+                        "2",
+                        "--steps",
+                        "300",
+                        "--eval-episodes",
+                        "0",
+                        "--lcm-url",
+                        url_,
+                        "--out",
+                        out,
+                        "--rerequest-ms",
+                        "300",
+                        "--auth-key-file",
+                        key_file},
+                       dir_ + "learner_keyed.log");
+  ASSERT_EQ(learner.Wait(120s), 0) << Log(learner.log_path()) << Log(server_->log_path());
+  const std::string log = Log(learner.log_path());
+  EXPECT_NE(log.find("learner: done, 2 iterations"), std::string::npos) << log;
+  EXPECT_NE(log.find("refused by authentication 0"), std::string::npos) << log;
+  for (int k = 0; k < 2; ++k) {
+    const std::string wlog = Log(out + "/workers/worker_" + std::to_string(k) + ".log");
+    EXPECT_NE(wlog.find("batches=2"), std::string::npos) << wlog;
+    EXPECT_NE(wlog.find("auth_rejected=0"), std::string::npos) << wlog;
+  }
+  // a worker without the key hears the keyed learner's updates and refuses them (they do not decode)
+  ChildProcess keyless({Bin("workers/rollout_worker"), "--env", "Hopper", "--model", "hopper", "--worker-id",
+                        "0", "--lcm-url", url_, "--threads", "1"},
+                       dir_ + "keyless_worker.log");
+  ASSERT_TRUE(keyless.started());
+  std::this_thread::sleep_for(500ms);
+  const std::string out2 = dir_ + "run_keyed_2";
+  ChildProcess learner2({Bin("workers/train_imitation"),
+                         "--env",
+                         "Hopper",
+                         "--model",
+                         "hopper",
+                         "--workers",
+                         "1",
+                         "--iterations",
+                         "1",
+                         "--steps",
+                         "100",
+                         "--eval-episodes",
+                         "0",
+                         "--lcm-url",
+                         url_,
+                         "--out",
+                         out2,
+                         "--no-spawn",
+                         "--deadline-ms",
+                         "1500",
+                         "--rerequest-ms",
+                         "300",
+                         "--auth-key-file",
+                         key_file},
+                        dir_ + "learner_keyed_2.log");
+  EXPECT_NE(learner2.Wait(60s), 0) << Log(learner2.log_path());
+  keyless.Signal(SIGTERM);
+  EXPECT_EQ(keyless.Wait(10s), 0);
+  const std::string klog = Log(keyless.log_path());
+  EXPECT_NE(klog.find("batches=0"), std::string::npos) << klog;
+  EXPECT_EQ(klog.find("decode_errors=0"), std::string::npos) << klog;
 }
 
 TEST_F(RolloutWorkerUdpTest, TrainImitationResumesFromItsCheckpointAndExtendsTheRun) {

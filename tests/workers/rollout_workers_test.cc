@@ -104,9 +104,11 @@ class RolloutWorkersTest : public ::testing::Test {
 
   std::unique_ptr<RolloutWorker> MakeWorker(int id, std::shared_ptr<lcm::LCM> policy,
                                             std::shared_ptr<lcm::LCM> batch,
-                                            client::RewardClient* client = nullptr) {
+                                            client::RewardClient* client = nullptr,
+                                            std::shared_ptr<const protocol::AuthKey> key = nullptr) {
     WorkerConfig c;
     c.worker_id = id;
+    c.auth_key = std::move(key);
     c.env = "Hopper";
     c.model = "hopper";
     c.reward_chunk_rows = 64;  // several requests per batch
@@ -361,6 +363,85 @@ TEST_F(RolloutWorkersTest, UpdatesTheWorkerCannotServeAndMissingWorkersAreErrors
     EXPECT_NE(std::string(e.what()).find("no batch from worker 1 for iteration 1"), std::string::npos)
         << e.what();
   }
+}
+
+TEST_F(RolloutWorkersTest, WithAKeyOnlySealedRolloutTrafficIsUsed) {
+  const auto key = std::make_shared<const protocol::AuthKey>(
+      protocol::AuthKey::FromBytes("rollout-key-rollout-key-rollout-key!"));
+  const protocol::AuthKey other_key = protocol::AuthKey::FromBytes("another-key-another-key-another-key");
+  auto bus = std::make_shared<lcm::LCM>("memq://");
+  auto wire0 = std::make_shared<lcm::LCM>("memq://"), wire1 = std::make_shared<lcm::LCM>("memq://");
+  // worker 0's batch arrives behind an unsealed copy, one sealed with another key, a forged one, and
+  // is then replayed; worker 1's first batch is lost, so its batch comes as a resend
+  int seen0 = 0, seen1 = 0;
+  Forwarder meddler(wire0, bus, [&](const std::vector<uint8_t>& sealed) {
+    if (++seen0 > 1) return std::vector<std::vector<uint8_t>>{sealed};
+    const uint8_t* inner = nullptr;
+    size_t inner_size = 0;
+    protocol::AuthVerifier opener(*key, std::chrono::milliseconds(10000));
+    EXPECT_EQ(opener.Open(sealed.data(), sealed.size(), protocol::AuthNowMicros(), &inner, &inner_size),
+              protocol::AuthError::kNone);
+    std::vector<std::vector<uint8_t>> out;
+    out.emplace_back(inner, inner + inner_size);
+    out.push_back(protocol::Seal(other_key, inner, inner_size, protocol::AuthNowMicros(), 1));
+    std::vector<uint8_t> forged = sealed;
+    forged[protocol::kAuthHeaderBytes + 40] ^= 1;  // a byte of the batch, HMAC left as it was
+    out.push_back(forged);
+    out.push_back(sealed);
+    out.push_back(sealed);
+    return out;
+  });
+  Forwarder lossy(wire1, bus, [&](const std::vector<uint8_t>& bytes) {
+    return ++seen1 == 1 ? std::vector<std::vector<uint8_t>>{} : std::vector<std::vector<uint8_t>>{bytes};
+  });
+  auto w0 = MakeWorker(0, bus, wire0, nullptr, key), w1 = MakeWorker(1, bus, wire1, nullptr, key);
+  // policy updates the workers must not act on: unsealed, and sealed with another key
+  evblcm::policy_update u{};
+  u.learner_id = "mallory";
+  u.iteration = 1;
+  u.env = "Hopper";
+  u.model = "hopper";
+  u.num_workers = 2;
+  u.total_steps = 100;
+  u.reward_deadline_ms = 1000;
+  bus->publish(kDefaultPolicyChannel, &u);
+  const std::vector<uint8_t> encoded = Encode(u);
+  const std::vector<uint8_t> other =
+      protocol::Seal(other_key, encoded.data(), encoded.size(), protocol::AuthNowMicros(), 2);
+  bus->publish(kDefaultPolicyChannel, other.data(), static_cast<unsigned>(other.size()));
+  while (bus->handleTimeout(0) > 0) {
+  }
+  EXPECT_FALSE(w0->RunPending());
+  EXPECT_EQ(w0->counters().auth_rejected, 2);
+  EXPECT_EQ(w0->counters().updates, 0);
+
+  PoolConfig config = Config(2, 300);
+  config.auth_key = key;
+  RolloutPool pool(bus, bus, config, &log_);
+  pool.set_pump([&, inner = PumpOf(bus, {w0.get(), w1.get()}, &meddler)](std::chrono::milliseconds wait) {
+    inner(wait);
+    lossy.Drain();
+  });
+  const Collection c = pool.Collect(agent_, 1);
+  ExpectSameRows(c.batch, CleanBatch());  // sealing changes nothing in the rows
+  const PoolCounters k = pool.counters();
+  EXPECT_EQ(k.auth_rejected, 4);  // unsealed, other key, forged, replayed
+  EXPECT_EQ(k.accepted, 2);
+  EXPECT_EQ(k.duplicates, 0);  // the replay never got as far as the duplicate check
+  EXPECT_GE(w1->counters().resends, 1);
+  EXPECT_EQ(w0->counters().auth_rejected, 2);  // the sealed updates were all taken
+  EXPECT_NE(log_.str().find("kind=auth"), std::string::npos) << log_.str();
+  // a pool without the key gets nothing: keyed workers refuse its unsealed updates
+  auto bus2 = std::make_shared<lcm::LCM>("memq://");
+  auto w2 = MakeWorker(0, bus2, bus2, nullptr, key);
+  PoolConfig keyless = Config(1, 50);
+  keyless.learner_id = "learner-keyless";
+  keyless.deadline = 300ms;
+  RolloutPool unkeyed(bus2, bus2, keyless);
+  unkeyed.set_pump(PumpOf(bus2, {w2.get()}));
+  EXPECT_THROW(unkeyed.Collect(agent_, 1), RolloutError);
+  EXPECT_GE(w2->counters().auth_rejected, 1);
+  EXPECT_EQ(w2->counters().batches, 0);
 }
 
 }  // namespace
