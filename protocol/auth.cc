@@ -169,4 +169,9 @@ int64_t AuthNowMicros() {
       .count();
 }
 
+AuthError OpenIfKeyed(AuthVerifier* verifier, const uint8_t** bytes, size_t* size) {
+  if (verifier == nullptr) return AuthError::kNone;
+  return verifier->Open(*bytes, *size, AuthNowMicros(), bytes, size);
+}
+
 }  // namespace evb::protocol

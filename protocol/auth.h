@@ -81,6 +81,11 @@ class AuthVerifier {
   std::deque<std::pair<int64_t, std::string>> expiry_;  // (send time, mac) in arrival order
 };
 
+/// With a verifier, opens the envelope in *bytes / *size in place at the current time (AuthNowMicros)
+/// and returns why it was refused, or kNone; without one (authentication off) leaves them and
+/// returns kNone.
+AuthError OpenIfKeyed(AuthVerifier* verifier, const uint8_t** bytes, size_t* size);
+
 /// Seals with a key and a per-process random nonce sequence; thread-safe.
 class AuthSealer {
  public:

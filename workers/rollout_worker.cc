@@ -76,13 +76,11 @@ void RolloutWorker::OnUpdate(const lcm::ReceiveBuffer* buffer, const std::string
   try {
     const uint8_t* bytes = static_cast<const uint8_t*>(buffer->data);
     size_t size = buffer->data_size;
-    if (verifier_) {
-      const protocol::AuthError auth = verifier_->Open(bytes, size, protocol::AuthNowMicros(), &bytes, &size);
-      if (auth != protocol::AuthError::kNone) {
-        ++counters_.auth_rejected;
-        Log(std::string("event=error kind=auth detail=") + protocol::AuthErrorName(auth));
-        return;
-      }
+    if (const protocol::AuthError auth = protocol::OpenIfKeyed(verifier_.get(), &bytes, &size);
+        auth != protocol::AuthError::kNone) {
+      ++counters_.auth_rejected;
+      Log(std::string("event=error kind=auth detail=") + protocol::AuthErrorName(auth));
+      return;
     }
     std::string error;
     auto update = DecodePolicyUpdate(bytes, static_cast<int64_t>(size), &error);

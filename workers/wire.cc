@@ -12,7 +12,8 @@ using protocol::LcmLayoutWalker;
 
 // the checks every decoder shares (protocol/checked_decode.h), under this module's size cap
 template <typename Message, typename Walk>
-std::optional<Message> Decode(const void* data, int64_t size, const char* type, Walk walk, std::string* error) {
+std::optional<Message> Decode(const void* data, int64_t size, const char* type, Walk walk,
+                              std::string* error) {
   return protocol::DecodeChecked<Message>(data, size, kMaxMessageBytes, type, walk, error);
 }
 

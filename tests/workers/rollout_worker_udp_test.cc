@@ -63,6 +63,31 @@ class RolloutWorkerUdpTest : public ::testing::Test {
   }
 
   static std::string Bin(const std::string& rel) { return std::string(EVB_BINARY_DIR) + "/" + rel; }
+  // a short train_imitation run on the fixture's server, evaluation off, and extra options
+  std::vector<std::string> LearnerArgs(const std::string& out, int workers, int iterations, int steps,
+                                       const std::vector<std::string>& extra) const {
+    std::vector<std::string> argv = {Bin("workers/train_imitation"),
+                                     "--env",
+                                     "Hopper",
+                                     "--model",
+                                     "hopper",
+                                     "--workers",
+                                     std::to_string(workers),
+                                     "--iterations",
+                                     std::to_string(iterations),
+                                     "--steps",
+                                     std::to_string(steps),
+                                     "--eval-episodes",
+                                     "0",
+                                     "--lcm-url",
+                                     url_,
+                                     "--out",
+                                     out,
+                                     "--rerequest-ms",
+                                     "300"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return argv;
+  }
   static std::string Log(const std::string& path) {
     std::ifstream in(path);
     std::stringstream s;
@@ -154,27 +179,7 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationWithAKeySealsRewardAndRolloutTraffic)
       dir_ + "server_keyed.log");
   ASSERT_TRUE(server_->started());
   const std::string out = dir_ + "run_keyed";
-  ChildProcess learner({Bin("workers/train_imitation"),
-                        "--env",
-                        "Hopper",
-                        "--model",
-                        "hopper",
-                        "--workers",
-                        "2",
-                        "--iterations",
-                        "2",
-                        "--steps",
-                        "300",
-                        "--eval-episodes",
-                        "0",
-                        "--lcm-url",
-                        url_,
-                        "--out",
-                        out,
-                        "--rerequest-ms",
-                        "300",
-                        "--auth-key-file",
-                        key_file},
+  ChildProcess learner(LearnerArgs(out, 2, 2, 300, {"--auth-key-file", key_file}),
                        dir_ + "learner_keyed.log");
   ASSERT_EQ(learner.Wait(120s), 0) << Log(learner.log_path()) << Log(server_->log_path());
   const std::string log = Log(learner.log_path());
@@ -192,31 +197,9 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationWithAKeySealsRewardAndRolloutTraffic)
   ASSERT_TRUE(keyless.started());
   std::this_thread::sleep_for(500ms);
   const std::string out2 = dir_ + "run_keyed_2";
-  ChildProcess learner2({Bin("workers/train_imitation"),
-                         "--env",
-                         "Hopper",
-                         "--model",
-                         "hopper",
-                         "--workers",
-                         "1",
-                         "--iterations",
-                         "1",
-                         "--steps",
-                         "100",
-                         "--eval-episodes",
-                         "0",
-                         "--lcm-url",
-                         url_,
-                         "--out",
-                         out2,
-                         "--no-spawn",
-                         "--deadline-ms",
-                         "1500",
-                         "--rerequest-ms",
-                         "300",
-                         "--auth-key-file",
-                         key_file},
-                        dir_ + "learner_keyed_2.log");
+  ChildProcess learner2(
+      LearnerArgs(out2, 1, 1, 100, {"--no-spawn", "--deadline-ms", "1500", "--auth-key-file", key_file}),
+      dir_ + "learner_keyed_2.log");
   EXPECT_NE(learner2.Wait(60s), 0) << Log(learner2.log_path());
   keyless.Signal(SIGTERM);
   EXPECT_EQ(keyless.Wait(10s), 0);

@@ -73,6 +73,19 @@ class Forwarder {
   Filter filter_;
 };
 
+// a policy update for iteration 1 of a Hopper learner, 100 steps, without an actor
+evblcm::policy_update HandMadeUpdate(const std::string& learner_id, int num_workers) {
+  evblcm::policy_update u{};
+  u.learner_id = learner_id;
+  u.iteration = 1;
+  u.env = "Hopper";
+  u.model = "hopper";
+  u.num_workers = num_workers;
+  u.total_steps = 100;
+  u.reward_deadline_ms = 1000;
+  return u;
+}
+
 class RolloutWorkersTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -266,14 +279,7 @@ TEST_F(RolloutWorkersTest, MalformedMessagesDoNotCrashEitherSide) {
   pool.set_pump(PumpOf(bus, {w0.get()}));
   // junk on both channels: bytes, nothing, the other type, a truncated update, a lying length
   const char junk[] = "not an lcm message";
-  evblcm::policy_update u{};
-  u.learner_id = "learner-test";
-  u.iteration = 1;
-  u.env = "Hopper";
-  u.model = "hopper";
-  u.num_workers = 1;
-  u.total_steps = 100;
-  u.reward_deadline_ms = 1000;
+  evblcm::policy_update u = HandMadeUpdate("learner-test", 1);
   u.actor = {1, 2, 3};
   u.actor_len = 3;
   std::vector<uint8_t> truncated = Encode(u);
@@ -396,14 +402,7 @@ TEST_F(RolloutWorkersTest, WithAKeyOnlySealedRolloutTrafficIsUsed) {
   });
   auto w0 = MakeWorker(0, bus, wire0, nullptr, key), w1 = MakeWorker(1, bus, wire1, nullptr, key);
   // policy updates the workers must not act on: unsealed, and sealed with another key
-  evblcm::policy_update u{};
-  u.learner_id = "mallory";
-  u.iteration = 1;
-  u.env = "Hopper";
-  u.model = "hopper";
-  u.num_workers = 2;
-  u.total_steps = 100;
-  u.reward_deadline_ms = 1000;
+  const evblcm::policy_update u = HandMadeUpdate("mallory", 2);
   bus->publish(kDefaultPolicyChannel, &u);
   const std::vector<uint8_t> encoded = Encode(u);
   const std::vector<uint8_t> other =
