@@ -82,30 +82,27 @@ std::vector<Batch> MakeBatches(const RowMatrix& obs, const RowMatrix& act, int r
 struct Outcome {
   RowMatrix samples;  // n x 3
   double seconds = 0;
-  int64_t scheduled = 0;  // requests the offered schedule called for in the counted window
-  int64_t late = 0;       // of the counted sends, those that went out behind their schedule
+  int64_t late = 0;  // of the counted sends, those that went out behind their schedule
   int64_t retries = 0, overloaded = 0, lost = 0, failed = 0;
   std::string first_failure;
 };
 
 // the counters travel from a child to its parent as one .npy row next to the samples
-constexpr int kCounterColumns = 7;
+constexpr int kCounterColumns = 6;
 RowMatrix CountersRow(const Outcome& o) {
   RowMatrix c(1, kCounterColumns);
-  c << o.seconds, static_cast<double>(o.scheduled), static_cast<double>(o.late),
-      static_cast<double>(o.retries), static_cast<double>(o.overloaded), static_cast<double>(o.lost),
-      static_cast<double>(o.failed);
+  c << o.seconds, static_cast<double>(o.late), static_cast<double>(o.retries),
+      static_cast<double>(o.overloaded), static_cast<double>(o.lost), static_cast<double>(o.failed);
   return c;
 }
 void AddCounters(const RowMatrix& c, Outcome* o) {
   EVB_THROW_UNLESS(c.rows() == 1 && c.cols() == kCounterColumns, "a load process wrote a malformed report");
   o->seconds = std::max(o->seconds, c(0, 0));
-  o->scheduled += static_cast<int64_t>(c(0, 1));
-  o->late += static_cast<int64_t>(c(0, 2));
-  o->retries += static_cast<int64_t>(c(0, 3));
-  o->overloaded += static_cast<int64_t>(c(0, 4));
-  o->lost += static_cast<int64_t>(c(0, 5));
-  o->failed += static_cast<int64_t>(c(0, 6));
+  o->late += static_cast<int64_t>(c(0, 1));
+  o->retries += static_cast<int64_t>(c(0, 2));
+  o->overloaded += static_cast<int64_t>(c(0, 3));
+  o->lost += static_cast<int64_t>(c(0, 4));
+  o->failed += static_cast<int64_t>(c(0, 5));
 }
 
 struct Settings {
@@ -185,8 +182,6 @@ Outcome RunThreads(const Settings& s, const std::vector<Batch>& pool, const Rewa
   }
   for (auto& t : threads) t.join();
   out.seconds = std::chrono::duration<double>(Clock::now() - counted_from).count();
-  out.scheduled =
-      s.rate > 0 ? static_cast<int64_t>(s.rate * s.seconds) : static_cast<int64_t>(samples.size());
   out.late = late, out.retries = retries, out.overloaded = overloaded, out.lost = lost, out.failed = failed;
   out.samples.resize(static_cast<Eigen::Index>(samples.size()), 3);
   for (size_t i = 0; i < samples.size(); ++i)
