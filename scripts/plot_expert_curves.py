@@ -12,7 +12,9 @@ results/environments/fidelity.jsonl (scripts/env_fidelity.sh). Writes RESULTS_DI
 (one row per run; a run without a final.json for its last iteration is marked partial and
 reports the mean training return of its last iterations instead of an evaluation) and
 RESULTS_DIR/curves.png (mean true return of the episodes finished in each iteration against env
-steps, faint, and its running mean over 25 iterations; the demonstrations' return dashed).
+steps, faint, and its running mean over 25 iterations; the demonstrations' return dashed; each
+expert's evaluation at the steps its policy comes from, and for a main run with model selection
+its selection evaluations as dots).
 Earlier runs kept as RESULTS_DIR/<env>.<tag>/ are drawn thinner and get their own summary rows
 (run = tag; the current run is "main"). Needs Debian's python3-matplotlib.
 """
@@ -83,10 +85,20 @@ def run_row(env, run, run_dir, demo, ax, main_run):
         line = ax.plot(xs, ys, lw=0.4, alpha=0.2)[0]
         smooth = [sum(ys[max(0, i - SMOOTH + 1):i + 1]) / len(ys[max(0, i - SMOOTH + 1):i + 1]) for i in range(len(ys))]
         ax.plot(xs, smooth, lw=1.4 if main_run else 0.9, color=line.get_color(), label=label)
+    # the expert's evaluation, drawn where its policy comes from (the chosen iteration under selection)
+    at = final["steps"] if final is not None else None
+    best_path = os.path.join(run_dir, "best.json")
+    if final is not None and final.get("selection", {}).get("chosen") and os.path.exists(best_path):
+        with open(best_path) as f:
+            at = json.load(f)["steps"]
+        if main_run:  # the selection evaluations of the expert's run
+            sel = read_progress(os.path.join(run_dir, "selection.csv"))
+            ax.plot([int(r["steps"]) for r in sel], [float(r["mean"]) for r in sel], "k.", ms=3,
+                    label="%s %s selection evaluations, mean action" % (algo, run))
     if final is not None:
         d = final["deterministic"]
-        ax.errorbar([final["steps"]], [d["mean"]], yerr=[d["std"]], fmt="o" if main_run else "x",
-                    color="C3", label="%s %s final eval, mean action (%.0f)" % (algo, run, d["mean"]))
+        ax.errorbar([at], [d["mean"]], yerr=[d["std"]], fmt="o" if main_run else "x",
+                    color="C3", label="%s %s expert eval, mean action (%.0f)" % (algo, run, d["mean"]))
     # the summary row
     if status == "final":
         mean, std = final["deterministic"]["mean"], final["deterministic"]["std"]
@@ -99,8 +111,11 @@ def run_row(env, run, run_dir, demo, ax, main_run):
         smean, sstd = float("nan"), float("nan")
         total, secs = steps[-1], seconds
         sps = total / secs if secs > 0 else float("nan")
+    # with model selection (train_expert --select-every) the expert is the chosen iteration's policy
+    sel = (final or {}).get("selection", {})
+    chosen = "%d" % sel["iteration"] if status == "final" and sel.get("chosen") else ""
     return {
-        "env": env, "run": run, "algo": algo, "status": status, "steps": total,
+        "env": env, "run": run, "algo": algo, "status": status, "steps": total, "chosen_iteration": chosen,
         "wall_seconds": "%.1f" % secs, "steps_per_second": "%.0f" % sps,
         "mean_return": "%.1f" % mean, "std_return": "%.1f" % std,
         "stochastic_mean_return": "%.1f" % smean, "stochastic_std_return": "%.1f" % sstd,
@@ -112,7 +127,7 @@ def main():
     results = sys.argv[1] if len(sys.argv) > 1 else os.path.join(ROOT, "results", "experts")
     demos = demo_returns()
     summary = []
-    fig, axes = plt.subplots(1, len(ENVS), figsize=(6 * len(ENVS), 4.5))
+    fig, axes = plt.subplots(1, len(ENVS), figsize=(6 * len(ENVS), 7))
     for ax, env in zip(axes, ENVS):
         demo = demos.get(env, float("nan"))
         runs = [("main", os.path.join(results, env))]
@@ -128,10 +143,10 @@ def main():
         ax.set_xlabel("env steps")
         ax.set_ylabel("mean true return")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="lower right")
+        ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     fig.tight_layout()
     fig.savefig(os.path.join(results, "curves.png"), dpi=100)
-    columns = ["env", "run", "algo", "status", "steps", "wall_seconds", "steps_per_second", "mean_return",
+    columns = ["env", "run", "algo", "status", "steps", "chosen_iteration", "wall_seconds", "steps_per_second", "mean_return",
                "std_return", "stochastic_mean_return", "stochastic_std_return", "demo_return", "ratio"]
     tmp = os.path.join(results, "summary.csv.tmp")
     with open(tmp, "w", newline="") as f:
@@ -154,16 +169,17 @@ def write_doc_table(summary):
     begin, end = "<!-- summary:begin -->", "<!-- summary:end -->"
     if begin not in text or end not in text:
         return
-    lines = ["| env | run | algo | status | env steps | wall s | steps/s | return, mean action (10 ep.) "
-             "| sampled actions | bundled demos | ratio |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| env | run | algo | status | env steps | chosen iteration | wall s | steps/s "
+             "| return, mean action (10 ep.) | sampled actions | bundled demos | ratio |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary:
         partial = r["status"] == "partial"
         ret = ("%s +- %s (training, last %d iterations)" % (r["mean_return"], r["std_return"], LAST_ROWS)
                if partial else "%s +- %s" % (r["mean_return"], r["std_return"]))
         sampled = "-" if partial else "%s +- %s" % (r["stochastic_mean_return"], r["stochastic_std_return"])
-        lines.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
-            r["env"], r["run"], r["algo"], "**partial**" if partial else "final", r["steps"], r["wall_seconds"],
+        lines.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+            r["env"], r["run"], r["algo"], "**partial**" if partial else "final", r["steps"],
+            r["chosen_iteration"] or "last", r["wall_seconds"],
             r["steps_per_second"], ret, sampled, r["demo_return"], r["ratio"]))
     head, rest = text.split(begin, 1)
     _, tail = rest.split(end, 1)

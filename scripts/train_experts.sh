@@ -11,16 +11,20 @@
 #   EVB_EXPERT_ENVS         environments in order (default "Hopper Walker2d HalfCheetah")
 #   EVB_EXPERT_STEPS_<ENV>  step budget of one environment (defaults below)
 #   EVB_EXPERT_ARGS         extra train_expert options, the same on every run of a directory
-# Settings per environment (env_args below; docs/experts.md says why): PPO on Walker2d, PPO with
-# initial log-std -0.5 and a KL early stop at 0.02 on HalfCheetah, TRPO on Hopper (PPO's first Hopper run, kept in
-# results/experts/Hopper.ppo-v1, fell from about 2300 to 1270 as its policy noise collapsed).
+# Settings per environment (env_args and env_seed below; docs/experts.md says why): PPO on Walker2d,
+# PPO with initial log-std -0.5 and a KL early stop at 0.02 on HalfCheetah, and the same on Hopper
+# with model selection (--select-every 20: the best mean-action evaluation becomes the expert),
+# seed 4 of the seeds 1, 4, 5 tried that way. Earlier Hopper runs are kept beside it
+# (results/experts/Hopper.*: PPO without the KL stop, TRPO, and other seeds).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${EVB_BUILD_DIR:-$root/build-experts}
 out=$root/results/experts
 envs=${EVB_EXPERT_ENVS:-"Hopper Walker2d HalfCheetah"}
-declare -A default_steps=([Hopper]=8000000 [Walker2d]=5000000 [HalfCheetah]=5000000)
-declare -A env_args=([Hopper]="--algo trpo" [Walker2d]="--algo ppo" [HalfCheetah]="--algo ppo --init-log-std -0.5 --target-kl 0.02")
+declare -A default_steps=([Hopper]=4000000 [Walker2d]=5000000 [HalfCheetah]=5000000)
+declare -A env_args=([Hopper]="--algo ppo --init-log-std -0.5 --target-kl 0.02 --select-every 20"
+                     [Walker2d]="--algo ppo" [HalfCheetah]="--algo ppo --init-log-std -0.5 --target-kl 0.02")
+declare -A env_seed=([Hopper]=4 [Walker2d]=1 [HalfCheetah]=1)
 mkdir -p "$out"
 cd "$root"
 
@@ -38,7 +42,7 @@ for env in $envs; do
   mkdir -p "$out/$env"
   echo "$(date -u +%FT%TZ) train_experts.sh: $env, budget $steps steps" | tee -a "$out/$env/train.log"
   # shellcheck disable=SC2086
-  "$bin" "$env" ${env_args[$env]:-} --steps "$steps" --seed 1 --threads 1 --out "$out/$env" ${EVB_EXPERT_ARGS:-} \
+  "$bin" "$env" ${env_args[$env]:-} --steps "$steps" --seed "${env_seed[$env]:-1}" --threads 1 --out "$out/$env" ${EVB_EXPERT_ARGS:-} \
     >>"$out/$env/train.log" 2>&1
   echo "$(date -u +%FT%TZ) train_experts.sh: $env done" | tee -a "$out/$env/train.log"
   /usr/bin/python3 "$root/scripts/plot_expert_curves.py" "$out" || true
