@@ -20,6 +20,17 @@ for kind in $kinds; do
   echo "== sanitize.sh: building $build ($san)"
   cmake -S "$root" -B "$build" -DEVB_SANITIZE="$san" -DEVB_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
   cmake --build "$build" -j"$(nproc)"
+  # GCC 12's TSan runtime cannot run with more than 28 bits of mmap randomisation (newer kernels'
+  # default is 32): it dies at start-up with "unexpected memory mapping" before any test runs.
+  # That is the machine, not the code: say so and skip the stage rather than fail it.
+  if [ "$kind" = tsan ]; then
+    probe_out=$("$build/tests/auth_test" --gtest_list_tests 2>&1) || true
+    if grep -q "unexpected memory mapping" <<<"$probe_out"; then
+      echo "== sanitize.sh: tsan SKIPPED: this kernel's mmap randomisation ($(cat /proc/sys/vm/mmap_rnd_bits 2>/dev/null) bits)" \
+           "is too high for GCC's TSan runtime; 'sysctl vm.mmap_rnd_bits=28' (root) lets it run"
+      continue
+    fi
+  fi
   echo "== ctest under $san"
   # TSan: suppressions for oneTBB, LCM and GLib internals (uninstrumented libraries; tests/tsan.supp)
   export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 ASAN_OPTIONS=detect_leaks=1 \
