@@ -87,7 +87,6 @@ std::string ReturnsJson(const ReturnSummary& rs) {
 }
 
 std::string ResultJson(const ExpertSettings& s, const ExpertResult& r) {
-  const auto returns = ReturnsJson;
   std::vector<double> hidden(s.hidden.begin(), s.hidden.end());
   tools::JsonObject json;
   json.Add("env", s.env)
@@ -108,8 +107,8 @@ std::string ResultJson(const ExpertSettings& s, const ExpertResult& r) {
       .Add("steps_per_second", r.steps_per_second)
       .Add("eval_episodes", s.eval_episodes)
       .Add("eval_seed", static_cast<long long>(s.seed + kEvalSeedOffset))
-      .AddRaw("deterministic", returns(r.deterministic))
-      .AddRaw("stochastic", returns(r.stochastic));
+      .AddRaw("deterministic", ReturnsJson(r.deterministic))
+      .AddRaw("stochastic", ReturnsJson(r.stochastic));
   if (s.select_every > 0) {
     tools::JsonObject sel;
     sel.Add("every", s.select_every)
@@ -122,8 +121,8 @@ std::string ResultJson(const ExpertSettings& s, const ExpertResult& r) {
     if (r.selected) {
       tools::JsonObject last;
       last.Add("iteration", static_cast<long long>(r.iterations))
-          .AddRaw("deterministic", returns(r.last_deterministic))
-          .AddRaw("stochastic", returns(r.last_stochastic));
+          .AddRaw("deterministic", ReturnsJson(r.last_deterministic))
+          .AddRaw("stochastic", ReturnsJson(r.last_stochastic));
       json.AddRaw("last", last.str());
     }
   }

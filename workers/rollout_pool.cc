@@ -76,15 +76,8 @@ void RolloutPool::Publish(int attempt, const std::vector<int32_t>& missing) {
   u.num_missing = static_cast<int32_t>(missing.size());
   u.actor = actor_;
   u.actor_len = static_cast<int32_t>(actor_.size());
-  if (sealer_) {
-    // sealed at each publication: a re-request is a new envelope, not a replay
-    const std::vector<uint8_t> encoded = Encode(u);
-    const std::vector<uint8_t> sealed =
-        sealer_->Seal(encoded.data(), encoded.size(), protocol::AuthNowMicros());
-    policy_lcm_->publish(config_.policy_channel, sealed.data(), static_cast<unsigned>(sealed.size()));
-  } else {
-    policy_lcm_->publish(config_.policy_channel, &u);
-  }
+  PublishEncoded(*policy_lcm_, config_.policy_channel, Encode(u),
+                 sealer_.get());  // a re-request: sealed anew
   ++(attempt == 0 ? counters_.published : counters_.republished);
 }
 

@@ -131,7 +131,7 @@ bool RolloutWorker::RunPending() {
   bool published = false;
   // a resend is moot when the same learner has already moved on
   if (resend_requested_ && !(pending_ && last_batch_ && pending_->learner_id == last_batch_->learner_id)) {
-    PublishLastBatch();
+    PublishEncoded(*batch_lcm_, config_.batch_channel, last_bytes_, sealer_.get());
     ++counters_.resends;
     Log("event=resend learner=" + last_batch_->learner_id +
         " iteration=" + std::to_string(last_batch_->iteration));
@@ -155,22 +155,11 @@ bool RolloutWorker::RunPending() {
   learner_id_ = update.learner_id;
   last_iteration_ = update.iteration;
   last_bytes_ = Encode(b);
-  PublishLastBatch();
+  PublishEncoded(*batch_lcm_, config_.batch_channel, last_bytes_, sealer_.get());
   ++counters_.batches;
   if (b.status != Batch::STATUS_OK) ++counters_.failed;
   last_batch_ = std::move(b);
   return true;
-}
-
-void RolloutWorker::PublishLastBatch() {
-  if (!sealer_) {
-    batch_lcm_->publish(config_.batch_channel, last_bytes_.data(), static_cast<unsigned>(last_bytes_.size()));
-    return;
-  }
-  // a resend is sealed again: the learner would drop the same envelope twice as a replay
-  const std::vector<uint8_t> sealed =
-      sealer_->Seal(last_bytes_.data(), last_bytes_.size(), protocol::AuthNowMicros());
-  batch_lcm_->publish(config_.batch_channel, sealed.data(), static_cast<unsigned>(sealed.size()));
 }
 
 void RolloutWorker::Serve(const std::function<bool()>& should_stop, std::chrono::milliseconds poll_interval) {

@@ -101,8 +101,6 @@ class RolloutWorker {
   /// Collects and scores the update's batch; every failure becomes a status in the message.
   evblcm::rollout_batch Work(const evblcm::policy_update& update);
   void Log(const std::string& line);
-  /// Publishes last_bytes_, sealed now when there is a key.
-  void PublishLastBatch();
 
   std::shared_ptr<lcm::LCM> policy_lcm_, batch_lcm_;
   client::RewardClient& rewards_;

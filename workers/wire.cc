@@ -148,4 +148,14 @@ std::optional<rl::RolloutBatch> BatchFromWire(const evblcm::rollout_batch& m, in
   return b;
 }
 
+void PublishEncoded(lcm::LCM& lcm, const std::string& channel, const std::vector<uint8_t>& encoded,
+                    protocol::AuthSealer* sealer) {
+  if (sealer == nullptr) {
+    lcm.publish(channel, encoded.data(), static_cast<unsigned>(encoded.size()));
+    return;
+  }
+  const std::vector<uint8_t> sealed = sealer->Seal(encoded.data(), encoded.size(), protocol::AuthNowMicros());
+  lcm.publish(channel, sealed.data(), static_cast<unsigned>(sealed.size()));
+}
+
 }  // namespace evb::workers

@@ -1,12 +1,14 @@
 #pragma once
 
 #include <cstdint>
+#include <lcm/lcm-cpp.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "evblcm/policy_update.hpp"
 #include "evblcm/rollout_batch.hpp"
+#include "protocol/auth.h"
 #include "rl/rollout.h"
 
 namespace evb::workers {
@@ -28,6 +30,11 @@ std::vector<uint8_t> Encode(const Message& message) {
   message.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
   return bytes;
 }
+
+/// Publishes an encoded message on channel: as it is, or with a sealer sealed now in the
+/// authentication envelope (protocol/auth.h), so every publication, a resend too, is a new one.
+void PublishEncoded(lcm::LCM& lcm, const std::string& channel, const std::vector<uint8_t>& encoded,
+                    protocol::AuthSealer* sealer);
 
 /// Fills the batch fields of msg (steps, dims, every array and its size field) from batch; the
 /// ids, status and statistics are left as they are.

@@ -64,7 +64,7 @@ class RolloutWorkerUdpTest : public ::testing::Test {
 
   static std::string Bin(const std::string& rel) { return std::string(EVB_BINARY_DIR) + "/" + rel; }
   // a short train_imitation run on the fixture's server, evaluation off, and extra options
-  std::vector<std::string> LearnerArgs(const std::string& out, int workers, int iterations, int steps,
+  std::vector<std::string> LearnerArgs(const std::string& out, int workers, int steps,
                                        const std::vector<std::string>& extra) const {
     std::vector<std::string> argv = {Bin("workers/train_imitation"),
                                      "--env",
@@ -73,8 +73,6 @@ class RolloutWorkerUdpTest : public ::testing::Test {
                                      "hopper",
                                      "--workers",
                                      std::to_string(workers),
-                                     "--iterations",
-                                     std::to_string(iterations),
                                      "--steps",
                                      std::to_string(steps),
                                      "--eval-episodes",
@@ -179,7 +177,7 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationWithAKeySealsRewardAndRolloutTraffic)
       dir_ + "server_keyed.log");
   ASSERT_TRUE(server_->started());
   const std::string out = dir_ + "run_keyed";
-  ChildProcess learner(LearnerArgs(out, 2, 2, 300, {"--auth-key-file", key_file}),
+  ChildProcess learner(LearnerArgs(out, 2, 300, {"--iterations", "2", "--auth-key-file", key_file}),
                        dir_ + "learner_keyed.log");
   ASSERT_EQ(learner.Wait(120s), 0) << Log(learner.log_path()) << Log(server_->log_path());
   const std::string log = Log(learner.log_path());
@@ -198,7 +196,8 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationWithAKeySealsRewardAndRolloutTraffic)
   std::this_thread::sleep_for(500ms);
   const std::string out2 = dir_ + "run_keyed_2";
   ChildProcess learner2(
-      LearnerArgs(out2, 1, 1, 100, {"--no-spawn", "--deadline-ms", "1500", "--auth-key-file", key_file}),
+      LearnerArgs(out2, 1, 100,
+                  {"--iterations", "1", "--no-spawn", "--deadline-ms", "1500", "--auth-key-file", key_file}),
       dir_ + "learner_keyed_2.log");
   EXPECT_NE(learner2.Wait(60s), 0) << Log(learner2.log_path());
   keyless.Signal(SIGTERM);
@@ -210,28 +209,7 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationWithAKeySealsRewardAndRolloutTraffic)
 
 TEST_F(RolloutWorkerUdpTest, TrainImitationResumesFromItsCheckpointAndExtendsTheRun) {
   const std::string out = dir_ + "resume";
-  const std::vector<std::string> base = {Bin("workers/train_imitation"),
-                                         "--env",
-                                         "Hopper",
-                                         "--model",
-                                         "hopper",
-                                         "--workers",
-                                         "1",
-                                         "--steps",
-                                         "200",
-                                         "--eval-episodes",
-                                         "0",
-                                         "--lcm-url",
-                                         url_,
-                                         "--out",
-                                         out,
-                                         "--rerequest-ms",
-                                         "300"};
-  auto with = [&](std::vector<std::string> extra) {
-    std::vector<std::string> argv = base;
-    argv.insert(argv.end(), extra.begin(), extra.end());
-    return argv;
-  };
+  auto with = [&](const std::vector<std::string>& extra) { return LearnerArgs(out, 1, 200, extra); };
   {
     ChildProcess first(with({"--iterations", "2"}), dir_ + "resume1.log");
     ASSERT_EQ(first.Wait(120s), 0) << Log(first.log_path());
