@@ -317,11 +317,10 @@ void RewardClient::Finish(int64_t id, ScoreResult result) {
 void RewardClient::OnReply(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/) {
   // inside LCM's C callback: nothing may throw out of here
   try {
-    // with a key, only a sealed, fresh, first-seen reply is looked at
+    // with a key, only a sealed, fresh, first-seen reply is looked at; without one, no sealed reply
     const auto* bytes = static_cast<const uint8_t*>(buffer->data);
     size_t size = buffer->data_size;
-    if (verifier_ && verifier_->Open(bytes, size, protocol::AuthNowMicros(), &bytes, &size) !=
-                         protocol::AuthError::kNone) {
+    if (protocol::OpenIfKeyed(verifier_.get(), &bytes, &size) != protocol::AuthError::kNone) {
       std::lock_guard<std::mutex> lock(mutex_);
       ++stats_.replies;
       ++stats_.auth_rejected;

@@ -96,6 +96,8 @@ const char* AuthErrorName(AuthError error) {
       return "stale";
     case AuthError::kReplayed:
       return "replayed";
+    case AuthError::kNoKey:
+      return "sealed_but_no_key";
   }
   return "unknown";
 }
@@ -121,8 +123,7 @@ AuthVerifier::AuthVerifier(AuthKey key, std::chrono::milliseconds window)
 
 AuthError AuthVerifier::Open(const uint8_t* bytes, size_t size, int64_t now_us, const uint8_t** message,
                              size_t* message_size) {
-  if (size < kAuthHeaderBytes + kAuthMacBytes || std::memcmp(bytes, kMagic, 4) != 0 || bytes[4] != kVersion)
-    return AuthError::kNotSealed;
+  if (!LooksSealed(bytes, size)) return AuthError::kNotSealed;
   if (std::memcmp(bytes + 5, key_.id().data(), 8) != 0) return AuthError::kOtherKey;
   const size_t body = size - kAuthMacBytes;
   const auto mac = key_.Mac(bytes, body);
@@ -169,8 +170,13 @@ int64_t AuthNowMicros() {
       .count();
 }
 
+bool LooksSealed(const uint8_t* bytes, size_t size) {
+  return size >= kAuthHeaderBytes + kAuthMacBytes && std::memcmp(bytes, kMagic, 4) == 0 &&
+         bytes[4] == kVersion;
+}
+
 AuthError OpenIfKeyed(AuthVerifier* verifier, const uint8_t** bytes, size_t* size) {
-  if (verifier == nullptr) return AuthError::kNone;
+  if (verifier == nullptr) return LooksSealed(*bytes, *size) ? AuthError::kNoKey : AuthError::kNone;
   return verifier->Open(*bytes, *size, AuthNowMicros(), bytes, size);
 }
 

@@ -51,6 +51,7 @@ enum class AuthError : uint8_t {
   kForged,     ///< the HMAC does not check
   kStale,      ///< send time outside the replay window
   kReplayed,   ///< seen before within the window
+  kNoKey,      ///< sealed, but the receiver has no key (it was started without --auth-key-file)
 };
 const char* AuthErrorName(AuthError error);
 
@@ -81,9 +82,14 @@ class AuthVerifier {
   std::deque<std::pair<int64_t, std::string>> expiry_;  // (send time, mac) in arrival order
 };
 
+/// True when bytes start like an envelope (magic, version, room for header and HMAC). An
+/// LCM-encoded message starts with its type's 8-byte fingerprint instead.
+bool LooksSealed(const uint8_t* bytes, size_t size);
+
 /// With a verifier, opens the envelope in *bytes / *size in place at the current time (AuthNowMicros)
-/// and returns why it was refused, or kNone; without one (authentication off) leaves them and
-/// returns kNone.
+/// and returns why it was refused, or kNone. Without one (authentication off) leaves them and
+/// returns kNone, or kNoKey for an envelope: a keyed sender talking to a receiver that has no key,
+/// which is named as such instead of surfacing as an undecodable message.
 AuthError OpenIfKeyed(AuthVerifier* verifier, const uint8_t** bytes, size_t* size);
 
 /// Seals with a key and a per-process random nonce sequence; thread-safe.

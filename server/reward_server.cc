@@ -242,14 +242,15 @@ void RewardServer::OnRequest(const lcm::ReceiveBuffer* buffer, const std::string
     ++requests_;
     const auto* bytes = static_cast<const uint8_t*>(buffer->data);
     size_t size = buffer->data_size;
-    if (verifier_) {
-      const protocol::AuthError a = verifier_->Open(bytes, size, protocol::AuthNowMicros(), &bytes, &size);
-      if (a != protocol::AuthError::kNone) {
-        LogError("auth", ++auth_rejected_,
-                 std::string("request refused: ") + protocol::AuthErrorName(a) + " (" +
-                     std::to_string(buffer->data_size) + " bytes); no reply");
-        return;
-      }
+    if (const protocol::AuthError a = protocol::OpenIfKeyed(verifier_.get(), &bytes, &size);
+        a != protocol::AuthError::kNone) {
+      LogError("auth", ++auth_rejected_,
+               std::string("request refused: ") + protocol::AuthErrorName(a) + " (" +
+                   std::to_string(buffer->data_size) + " bytes); no reply" +
+                   (a == protocol::AuthError::kNoKey
+                        ? " (the client has a key; start reward_server with the same --auth-key-file)"
+                        : ""));
+      return;
     }
     std::string error;
     auto request = DecodeRequest(bytes, static_cast<int64_t>(size), config_.limits, &error);

@@ -89,7 +89,10 @@ void RolloutPool::OnBatch(const lcm::ReceiveBuffer* buffer, const std::string& /
     if (const protocol::AuthError auth = protocol::OpenIfKeyed(verifier_.get(), &bytes, &size);
         auth != protocol::AuthError::kNone) {
       ++counters_.auth_rejected;
-      Log(std::string("event=discard kind=auth detail=") + protocol::AuthErrorName(auth));
+      Log(std::string("event=discard kind=auth detail=") + protocol::AuthErrorName(auth) +
+          (auth == protocol::AuthError::kNoKey ? " hint=\"the workers seal their batches: give the learner "
+                                                 "the same --auth-key-file\""
+                                               : ""));
       return;
     }
     std::string error;
@@ -200,18 +203,19 @@ Collection RolloutPool::Collect(const rl::Agent& agent, int64_t iteration) {
     if (now >= give_up) {
       std::string ids;
       for (int32_t k : missing) ids += (ids.empty() ? "" : ", ") + std::to_string(k);
+      std::string refused;
+      if (counters_.auth_rejected > 0)
+        refused = "; " + std::to_string(counters_.auth_rejected) +
+                  " batches so far were refused by authentication" +
+                  (verifier_ ? " (do the workers use the same --auth-key-file?)"
+                             : " (the workers seal theirs: give the learner their --auth-key-file)");
       throw RolloutError("no batch from worker" + std::string(missing.size() > 1 ? "s " : " ") + ids +
                          " for iteration " + std::to_string(iteration) + " within " +
                          std::to_string(config_.deadline.count()) + " ms after " + std::to_string(attempt) +
                          " re-requests (are " + std::to_string(config_.num_workers) +
                          " rollout_worker processes running with worker ids 0-" +
                          std::to_string(config_.num_workers - 1) + " and the same --lcm-url?)" +
-                         (last_invalid_.empty() ? "" : "; last invalid batch: " + last_invalid_) +
-                         (counters_.auth_rejected == 0
-                              ? ""
-                              : "; " + std::to_string(counters_.auth_rejected) +
-                                    " batches so far were refused by authentication (do the workers use "
-                                    "the same --auth-key-file?)"));
+                         (last_invalid_.empty() ? "" : "; last invalid batch: " + last_invalid_) + refused);
     }
     if (now >= next_request) {
       Publish(++attempt, missing);

@@ -79,7 +79,10 @@ void RolloutWorker::OnUpdate(const lcm::ReceiveBuffer* buffer, const std::string
     if (const protocol::AuthError auth = protocol::OpenIfKeyed(verifier_.get(), &bytes, &size);
         auth != protocol::AuthError::kNone) {
       ++counters_.auth_rejected;
-      Log(std::string("event=error kind=auth detail=") + protocol::AuthErrorName(auth));
+      Log(std::string("event=error kind=auth detail=") + protocol::AuthErrorName(auth) +
+          (auth == protocol::AuthError::kNoKey ? " hint=\"the learner seals its updates: give rollout_worker "
+                                                 "the same --auth-key-file\""
+                                               : ""));
       return;
     }
     std::string error;

@@ -9,6 +9,11 @@
 #include <string>
 
 #include "core/check.h"
+#include "evblcm/policy_update.hpp"
+#include "evblcm/reward_reply.hpp"
+#include "evblcm/reward_request.hpp"
+#include "evblcm/rollout_batch.hpp"
+#include "evblcm/server_status.hpp"
 
 namespace evb::protocol {
 namespace {
@@ -98,6 +103,47 @@ TEST(AuthTest, TheReplayMemoryHoldsOnlyTheWindow) {
   // an old copy comes back after the window: stale, not accepted
   const auto old = Seal(key, m.data(), m.size(), kNow, 0);
   EXPECT_EQ(OpenWith(v, old, kNow + 10'000'000, nullptr), AuthError::kStale);
+}
+
+template <typename T>
+std::vector<uint8_t> Encoded() {
+  T message{};
+  std::vector<uint8_t> bytes(static_cast<size_t>(message.getEncodedSize()));
+  EXPECT_EQ(message.encode(bytes.data(), 0, static_cast<int>(bytes.size())), static_cast<int>(bytes.size()));
+  return bytes;
+}
+
+TEST(AuthTest, AReceiverWithoutAKeyNamesAnEnvelopeAndPassesEverythingElse) {
+  const auto m = Message();
+  const auto sealed = Seal(AuthKey::FromBytes(kKeyA), m.data(), m.size(), kNow, 3);
+  const uint8_t* bytes = sealed.data();
+  size_t size = sealed.size();
+  EXPECT_EQ(OpenIfKeyed(nullptr, &bytes, &size), AuthError::kNoKey);
+  EXPECT_STREQ(AuthErrorName(AuthError::kNoKey), "sealed_but_no_key");
+  // a truncated envelope is not one: it goes on to the decoder, which refuses it
+  bytes = sealed.data();
+  size = kAuthHeaderBytes + kAuthMacBytes - 1;
+  EXPECT_EQ(OpenIfKeyed(nullptr, &bytes, &size), AuthError::kNone);
+  EXPECT_EQ(bytes, sealed.data());
+  // every LCM message of the project starts with its fingerprint, never like an envelope
+  for (const auto& plain :
+       {Encoded<evblcm::reward_request>(), Encoded<evblcm::reward_reply>(), Encoded<evblcm::policy_update>(),
+        Encoded<evblcm::rollout_batch>(), Encoded<evblcm::server_status>(), m}) {
+    bytes = plain.data();
+    size = plain.size();
+    EXPECT_FALSE(LooksSealed(bytes, size));
+    EXPECT_EQ(OpenIfKeyed(nullptr, &bytes, &size), AuthError::kNone);
+    EXPECT_EQ(bytes, plain.data());  // left as it was
+    EXPECT_EQ(size, plain.size());
+  }
+  // with a key, the same envelope opens as usual
+  // (OpenIfKeyed reads the wall clock: sealed now)
+  AuthVerifier v(AuthKey::FromBytes(kKeyA), std::chrono::milliseconds(10000));
+  const auto fresh = Seal(AuthKey::FromBytes(kKeyA), m.data(), m.size(), AuthNowMicros(), 4);
+  bytes = fresh.data();
+  size = fresh.size();
+  ASSERT_EQ(OpenIfKeyed(&v, &bytes, &size), AuthError::kNone);
+  EXPECT_EQ(std::vector<uint8_t>(bytes, bytes + size), m);
 }
 
 TEST(AuthTest, KeyFilesMustBeLongAndPrivate) {

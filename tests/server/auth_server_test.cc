@@ -103,6 +103,21 @@ TEST_F(AuthServerTest, SealedRequestsAreAnsweredExactlyAndTheRestAreRefusedAndCo
   server->Stop();
 }
 
+TEST_F(AuthServerTest, AServerWithoutAKeyRefusesSealedRequestsAsSuch) {
+  auto server = StartServer(nullptr);
+  auto keyed = MakeClient(key_a_, 300ms);
+  const auto r = keyed->Score("hopper", obs_.topRows(10), act_.topRows(10));
+  EXPECT_EQ(r.status, client::ScoreStatus::kDeadlineExceeded);
+  const ServerCounters c = server->counters();
+  EXPECT_GE(c.auth_rejected, 1);  // named as a key problem,
+  EXPECT_EQ(c.decode_errors, 0);  // not as bytes it cannot read
+  EXPECT_EQ(c.replies_ok, 0);
+  // a client without a key is served as before
+  auto plain = MakeClient(nullptr);
+  EXPECT_TRUE(plain->Score("hopper", obs_.topRows(10), act_.topRows(10)).ok());
+  server->Stop();
+}
+
 // a scripted server: opens each sealed request, and answers it first in the clear, then sealed with
 // another key, then forged, and last properly sealed (twice: the copy is a replay)
 class ScriptedServer {

@@ -188,7 +188,7 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationWithAKeySealsRewardAndRolloutTraffic)
     EXPECT_NE(wlog.find("batches=2"), std::string::npos) << wlog;
     EXPECT_NE(wlog.find("auth_rejected=0"), std::string::npos) << wlog;
   }
-  // a worker without the key hears the keyed learner's updates and refuses them (they do not decode)
+  // a worker without the key hears the keyed learner's updates and refuses them, naming the key
   ChildProcess keyless({Bin("workers/rollout_worker"), "--env", "Hopper", "--model", "hopper", "--worker-id",
                         "0", "--lcm-url", url_, "--threads", "1"},
                        dir_ + "keyless_worker.log");
@@ -204,7 +204,9 @@ TEST_F(RolloutWorkerUdpTest, TrainImitationWithAKeySealsRewardAndRolloutTraffic)
   EXPECT_EQ(keyless.Wait(10s), 0);
   const std::string klog = Log(keyless.log_path());
   EXPECT_NE(klog.find("batches=0"), std::string::npos) << klog;
-  EXPECT_EQ(klog.find("decode_errors=0"), std::string::npos) << klog;
+  EXPECT_NE(klog.find("decode_errors=0"), std::string::npos) << klog;  // not "undecodable"
+  EXPECT_EQ(klog.find("auth_rejected=0"), std::string::npos) << klog;
+  EXPECT_NE(klog.find("sealed_but_no_key"), std::string::npos) << klog;
 }
 
 TEST_F(RolloutWorkerUdpTest, TrainImitationResumesFromItsCheckpointAndExtendsTheRun) {

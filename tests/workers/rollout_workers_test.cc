@@ -443,5 +443,45 @@ TEST_F(RolloutWorkersTest, WithAKeyOnlySealedRolloutTrafficIsUsed) {
   EXPECT_EQ(w2->counters().batches, 0);
 }
 
+TEST_F(RolloutWorkersTest, ASideWithoutTheKeyNamesTheMissingKey) {
+  const auto key = std::make_shared<const protocol::AuthKey>(
+      protocol::AuthKey::FromBytes("rollout-key-rollout-key-rollout-key!"));
+  // a worker started without the key, a keyed learner: the sealed updates are refused as such
+  auto bus = std::make_shared<lcm::LCM>("memq://");
+  auto plain_worker = MakeWorker(0, bus, bus);
+  PoolConfig keyed = Config(1, 50);
+  keyed.auth_key = key;
+  keyed.deadline = 300ms;
+  RolloutPool pool(bus, bus, keyed);
+  pool.set_pump(PumpOf(bus, {plain_worker.get()}));
+  EXPECT_THROW(pool.Collect(agent_, 1), RolloutError);
+  EXPECT_GE(plain_worker->counters().auth_rejected, 1);
+  EXPECT_EQ(plain_worker->counters().decode_errors, 0);  // not "undecodable"
+  EXPECT_EQ(plain_worker->counters().batches, 0);
+  EXPECT_NE(log_.str().find("detail=sealed_but_no_key"), std::string::npos) << log_.str();
+
+  // a learner started without the key, keyed workers (their batches sealed on the way here)
+  auto bus2 = std::make_shared<lcm::LCM>("memq://"), wire = std::make_shared<lcm::LCM>("memq://");
+  Forwarder sealer(wire, bus2, [&](const std::vector<uint8_t>& bytes) {
+    return std::vector<std::vector<uint8_t>>{
+        protocol::Seal(*key, bytes.data(), bytes.size(), protocol::AuthNowMicros(), 9)};
+  });
+  auto w = MakeWorker(0, bus2, wire);
+  PoolConfig plain = Config(1, 50);
+  plain.learner_id = "learner-plain";
+  plain.deadline = 300ms;
+  RolloutPool unkeyed(bus2, bus2, plain);
+  unkeyed.set_pump(PumpOf(bus2, {w.get()}, &sealer));
+  try {
+    unkeyed.Collect(agent_, 1);
+    FAIL() << "a sealed batch was used by a learner without the key";
+  } catch (const RolloutError& e) {
+    EXPECT_NE(std::string(e.what()).find("give the learner their --auth-key-file"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_GE(unkeyed.counters().auth_rejected, 1);
+  EXPECT_EQ(unkeyed.counters().decode_errors, 0);
+}
+
 }  // namespace
 }  // namespace evb::workers
