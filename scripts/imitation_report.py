@@ -15,8 +15,9 @@ when it does not exist):
   <!-- targets -->  EVB against the targets (>= 90% of the expert, seed std < 10% of the mean)
   <!-- figures -->  the figure list
 (with --prefix P the blocks are P-table, P-targets and P-figures), and the PNGs in --figures:
-learning_curves.png (true return against steps, mean and std band over seeds, the paper's curves
-dashed), final_returns.png (every seed's return, as a fraction of
+learning_curves.png (true return against steps, mean and std band over seeds, one row for the
+methods trained from scratch with the paper's curves dashed, one for those with BC pre-training
+with BC alone's evaluation as a line), final_returns.png (every seed's return, as a fraction of
 the expert's), wall_time.png (wall seconds per run and steps/s, by method).
 """
 import argparse
@@ -160,46 +161,76 @@ def smooth(y, window):
     return out
 
 
+def curve_groups(methods):
+    """The learning-curve rows: methods trained from scratch (the paper's protocol) and methods with
+    behaviour-cloning pre-training ("-bc"); methods without RL (bc-only) draw no curve."""
+    scratch = [m for m in methods if not m.endswith("-bc") and m != "bc-only"]
+    cloned = [m for m in methods if m.endswith("-bc")]
+    return [(title, ms) for title, ms in [("from scratch (the paper's protocol)", scratch),
+                                          ("with behaviour-cloning pre-training", cloned)] if ms]
+
+
+def estimator_colors(methods):
+    """One colour per estimator (the label without "-bc"), the same in every row."""
+    bases = []
+    for m in methods:
+        b = m[:-3] if m.endswith("-bc") else m
+        if b not in bases:
+            bases.append(b)
+    palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    if len(bases) > len(palette):
+        palette = [plt.get_cmap("tab20")(i % 20) for i in range(len(bases))]
+    return {m: palette[bases.index(m[:-3] if m.endswith("-bc") else m) % len(palette)] for m in methods}
+
+
 def learning_curves(rows, runs, paper_dir, envs, methods, path, window=20):
-    fig, axes = plt.subplots(1, len(envs), figsize=(6 * len(envs) + 3, 4.8), squeeze=False)
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    if len(methods) > len(colors):  # one colour per method
-        colors = [plt.get_cmap("tab20")(i % 20) for i in range(len(methods))]
-    for ax, env in zip(axes[0], envs):
-        expert = np.nanmean([r["expert_return"] for r in rows if r["env"] == env] or [np.nan])
-        for ci, method in enumerate(methods):
-            color = colors[ci % len(colors)]
-            seeds = sorted({r["seed"] for r in rows if r["env"] == env and r["method"] == method})
-            curves = [c for c in (read_curve(runs, env, method, s) for s in seeds) if c is not None]
-            if curves:
-                grid = np.linspace(0, min(c[0][-1] for c in curves), 200)
-                ys = np.array([np.interp(grid, c[0], smooth(c[1], window)) for c in curves])
-                m, s = np.nanmean(ys, 0), np.nanstd(ys, 0)
-                ax.plot(grid, m, color=color, label=f"{method} (n={len(curves)})")
-                ax.fill_between(grid, m - s, m + s, color=color, alpha=0.2)
-            pf = PAPER_CURVES.get(method)
-            if pf and paper_dir:
-                p = os.path.join(paper_dir, f"{env}-v2.{pf}.npy")
-                if os.path.exists(p):
-                    a = np.load(p)
-                    x = np.arange(1, a.shape[1] + 1) * PAPER_STEPS_PER_ITERATION
-                    ys = np.array([smooth(row, window) for row in a])
-                    ax.plot(x, np.nanmean(ys, 0), color=color, ls="--", lw=1, label=f"{method}, paper")
-        if not math.isnan(expert):
-            ax.axhline(expert, color="k", lw=0.8, ls=":", label="expert demonstrations")
-        ax.set_title(env)
-        ax.set_xlabel("environment steps")
-        ax.set_ylabel("true episodic return")
-    handles, labels = [], []
-    for ax in axes[0]:
-        for h, lab in zip(*ax.get_legend_handles_labels()):
-            if lab not in labels:
-                handles.append(h)
-                labels.append(lab)
-    fig.legend(handles, labels, loc="center right", fontsize=7)
-    fig.suptitle(f"True return: mean +- std over seeds, running mean of {window} iterations\n"
+    groups = curve_groups(methods)
+    colors = estimator_colors(methods)
+    fig, axes = plt.subplots(len(groups), len(envs), figsize=(6 * len(envs) + 3, 4.2 * len(groups) + 0.8),
+                             squeeze=False)
+    for gi, (title, group) in enumerate(groups):
+        handles, labels = [], []
+        for ax, env in zip(axes[gi], envs):
+            expert = np.nanmean([r["expert_return"] for r in rows if r["env"] == env] or [np.nan])
+            counts = []
+            for method in group:
+                color = colors[method]
+                seeds = sorted({r["seed"] for r in rows if r["env"] == env and r["method"] == method})
+                curves = [c for c in (read_curve(runs, env, method, s) for s in seeds) if c is not None]
+                if curves:
+                    grid = np.linspace(0, min(c[0][-1] for c in curves), 200)
+                    ys = np.array([np.interp(grid, c[0], smooth(c[1], window)) for c in curves])
+                    m, sd = np.nanmean(ys, 0), np.nanstd(ys, 0)
+                    ax.plot(grid, m, color=color, label=method)
+                    counts.append(len(curves))
+                    ax.fill_between(grid, m - sd, m + sd, color=color, alpha=0.2)
+                pf = PAPER_CURVES.get(method)
+                if pf and paper_dir:
+                    p = os.path.join(paper_dir, f"{env}-v2.{pf}.npy")
+                    if os.path.exists(p):
+                        a = np.load(p)
+                        x = np.arange(1, a.shape[1] + 1) * PAPER_STEPS_PER_ITERATION
+                        ys = np.array([smooth(row, window) for row in a])
+                        ax.plot(x, np.nanmean(ys, 0), color=color, ls="--", lw=1, label=f"{method}, paper")
+            bc = [r["eval_return"] for r in rows if r["env"] == env and r["method"] == "bc-only"]
+            if gi > 0 and bc and np.any(~np.isnan(bc)):  # where the pre-trained policies start from
+                ax.axhline(np.nanmean(bc), color="0.4", lw=0.8, ls="-.", label="bc-only (evaluation)")
+            if not math.isnan(expert):
+                ax.axhline(expert, color="k", lw=0.8, ls=":", label="expert demonstrations")
+            n = "" if not counts else f", n={min(counts)}" if min(counts) == max(counts) else \
+                f", n={min(counts)}-{max(counts)}"
+            ax.set_title(f"{env}: {title}{n}", fontsize=10)
+            ax.set_xlabel("environment steps")
+            ax.set_ylabel("true episodic return")
+            for h, lab in zip(*ax.get_legend_handles_labels()):
+                if lab not in labels:
+                    handles.append(h)
+                    labels.append(lab)
+        # one legend per row, right of its last panel (the seed count n is in each panel's title)
+        axes[gi][-1].legend(handles, labels, loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=7)
+    fig.suptitle(f"True return: mean +- std over seeds, running mean of {window} iterations; "
                  "dashed: the paper's own curves (same method, 1024 steps per iteration)", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1 - 2.6 / (6 * len(envs) + 3), 1))
+    fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

@@ -98,6 +98,19 @@ class ReportTest(unittest.TestCase):
         self.assertIn("- evb-linear on Hopper (5 seeds): missed: 2600 +- 158, 69% of the expert's 3780; return 69% "
                       "of the expert, 21% short of 90%", read(self.doc))
 
+    def test_curves_are_grouped_by_protocol_with_one_colour_per_estimator(self):
+        sys.path.insert(0, os.path.join(ROOT, "scripts"))
+        import imitation_report as report
+        methods = ["bc-only", "evb-rff-bc", "red-bc", "red", "evb-linear", "evb-rff-r099"]
+        self.assertEqual(report.curve_groups(methods),
+                         [("from scratch (the paper's protocol)", ["red", "evb-linear", "evb-rff-r099"]),
+                          ("with behaviour-cloning pre-training", ["evb-rff-bc", "red-bc"])])
+        self.assertEqual(report.curve_groups(["red"]), [("from scratch (the paper's protocol)", ["red"])])
+        colors = report.estimator_colors(methods)
+        self.assertEqual(colors["red"], colors["red-bc"])
+        self.assertEqual(len({str(colors[m]) for m in ["bc-only", "evb-rff-bc", "red", "evb-linear",
+                                                       "evb-rff-r099"]}), 5)
+
     def test_missing_summary_is_an_error_naming_it(self):
         r = self.run_report(os.path.join(self.root, "nope.csv"))
         self.assertNotEqual(r.returncode, 0)
