@@ -3,7 +3,8 @@
 
 Unattended and restartable: a cell whose directory holds final.json is skipped, an unfinished
 cell is resumed by imitate from its checkpoint, a cell that fails with a collection error (exit 3)
-is retried, one with bad options (exit 2) is reported and left. After every cell the grid's
+is retried, one with bad options (exit 2) is reported and left. A config's optional
+"method_envs" ({"method": ["Walker2d"]}) limits a method to some of the environments. After every cell the grid's
 summary CSV is rewritten (atomically) from the finished cells' final.json files, one row per run.
 
     /usr/bin/python3 scripts/imitation_grid.py experiments/imitation/grid.json [--parallel K]
@@ -42,15 +43,25 @@ def load_config(path):
     for name in config["methods"]:
         if "/" in name or "," in name or not name:
             sys.exit(f"imitation_grid: error: method name '{name}' must be a plain label")
+    for name, envs in config.get("method_envs", {}).items():
+        if name not in config["methods"]:
+            sys.exit(f"imitation_grid: error: {path}: method_envs names '{name}', which is not a method")
+        unknown = [e for e in envs if e not in config["envs"]]
+        if not isinstance(envs, list) or not envs or unknown:
+            sys.exit(f"imitation_grid: error: {path}: method_envs['{name}'] must be a non-empty list of the "
+                     f"config's environments {config['envs']}" + (f" (not: {unknown})" if unknown else ""))
     return config
 
 
 def cells(config, envs, methods, seeds):
-    # seed-major: after the first pass every (env, method) has one seed
+    # seed-major: after the first pass every (env, method) has one seed; a method listed in
+    # method_envs runs only on those environments
+    only = config.get("method_envs", {})
     for seed in seeds:
         for env in envs:
             for method in methods:
-                yield env, method, seed
+                if method not in only or env in only[method]:
+                    yield env, method, seed
 
 
 def cell_dir(config, env, method, seed):
@@ -117,7 +128,7 @@ def write_summary(config, all_cells):
         rows.append(row)
     path = config["summary"]
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-    tmp = path + ".tmp"
+    tmp = f"{path}.{os.getpid()}.tmp"  # two runners of one grid (different --methods) never share it
     with open(tmp, "w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
         w.writerow(SUMMARY_COLUMNS + EXTRA_COLUMNS)

@@ -99,6 +99,10 @@ add_dependencies(imitate_test imitate reward_server rollout_worker)
 add_test(NAME imitation_report_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/imitation/report_test.py
                                             ${PROJECT_SOURCE_DIR})
 set_tests_properties(imitation_report_test PROPERTIES TIMEOUT 120)
+# the experiment runner (scripts/imitation_grid.py) with a stand-in for imitate
+add_test(NAME imitation_grid_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/imitation/grid_test.py
+                                          ${PROJECT_SOURCE_DIR})
+set_tests_properties(imitation_grid_test PROPERTIES TIMEOUT 120)
 # integration: loss between network namespaces by nftables (needs root, ip netns, nft; else skipped)
 add_test(NAME netns_loss_test COMMAND bash ${PROJECT_SOURCE_DIR}/tests/integration/netns_loss_test.sh
                                       ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/data)
