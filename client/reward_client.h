@@ -89,8 +89,7 @@ struct ClientStats {
   int64_t malformed_replies = 0;  ///< undecodable, or rows not matching the request: discarded
   int64_t overloaded = 0;
   int64_t deadline_exceeded = 0;
-  int64_t auth_rejected = 0;  ///< replies not sealed with the key, forged, stale, replayed, or sealed for a
-                              ///< keyless client: discarded
+  int64_t auth_rejected = 0;  ///< replies refused by authentication (AuthError): discarded
   double rto_ms = 0;          ///< the current retransmission timeout
 };
 

@@ -102,6 +102,12 @@ const char* AuthErrorName(AuthError error) {
   return "unknown";
 }
 
+const char* AuthErrorHint(AuthError error) {
+  return error == AuthError::kNoKey
+             ? "; hint: the sender has a key, start this process with the same --auth-key-file"
+             : "";
+}
+
 std::vector<uint8_t> Seal(const AuthKey& key, const uint8_t* message, size_t size, int64_t now_us,
                           uint64_t nonce) {
   std::vector<uint8_t> out(kAuthHeaderBytes + size + kAuthMacBytes);

@@ -54,6 +54,9 @@ enum class AuthError : uint8_t {
   kNoKey,      ///< sealed, but the receiver has no key (it was started without --auth-key-file)
 };
 const char* AuthErrorName(AuthError error);
+/// What to do about it, for a log line: for kNoKey "; hint: ..." (the sender has a key, this
+/// process none), otherwise empty.
+const char* AuthErrorHint(AuthError error);
 
 inline constexpr size_t kAuthHeaderBytes = 4 + 1 + 8 + 8 + 8;
 inline constexpr size_t kAuthMacBytes = 32;

@@ -4,8 +4,9 @@
 Unattended and restartable: a cell whose directory holds final.json is skipped, an unfinished
 cell is resumed by imitate from its checkpoint, a cell that fails with a collection error (exit 3)
 is retried, one with bad options (exit 2) is reported and left. A config's optional
-"method_envs" ({"method": ["Walker2d"]}) limits a method to some of the environments. After every cell the grid's
-summary CSV is rewritten (atomically) from the finished cells' final.json files, one row per run.
+"method_envs" ({"method": ["Walker2d"]}) limits a method to some of the environments. After
+every cell the grid's summary CSV is rewritten (atomically) from the finished cells' final.json
+files, one row per run.
 
     /usr/bin/python3 scripts/imitation_grid.py experiments/imitation/grid.json [--parallel K]
         [--envs Hopper,Walker2d] [--methods red,evb-linear] [--seeds 1,2] [--dry-run]

@@ -172,15 +172,32 @@ def curve_groups(methods):
 
 def estimator_colors(methods):
     """One colour per estimator (the label without "-bc"), the same in every row."""
-    bases = []
-    for m in methods:
-        b = m[:-3] if m.endswith("-bc") else m
-        if b not in bases:
-            bases.append(b)
+    bases = list(dict.fromkeys(m.removesuffix("-bc") for m in methods))
     palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     if len(bases) > len(palette):
         palette = [plt.get_cmap("tab20")(i % 20) for i in range(len(bases))]
-    return {m: palette[bases.index(m[:-3] if m.endswith("-bc") else m) % len(palette)] for m in methods}
+    return {m: palette[bases.index(m.removesuffix("-bc")) % len(palette)] for m in methods}
+
+
+def draw_method(ax, rows, runs, paper_dir, env, method, color, window):
+    """One method's mean curve and std band over its seeds on ax, and the paper's curve dashed;
+    returns how many seeds it drew."""
+    seeds = sorted({r["seed"] for r in rows if r["env"] == env and r["method"] == method})
+    curves = [c for c in (read_curve(runs, env, method, s) for s in seeds) if c is not None]
+    if curves:
+        grid = np.linspace(0, min(c[0][-1] for c in curves), 200)
+        ys = np.array([np.interp(grid, c[0], smooth(c[1], window)) for c in curves])
+        m, sd = np.nanmean(ys, 0), np.nanstd(ys, 0)
+        ax.plot(grid, m, color=color, label=method)
+        ax.fill_between(grid, m - sd, m + sd, color=color, alpha=0.2)
+    pf = PAPER_CURVES.get(method)
+    p = os.path.join(paper_dir, f"{env}-v2.{pf}.npy") if pf and paper_dir else None
+    if p and os.path.exists(p):
+        a = np.load(p)
+        x = np.arange(1, a.shape[1] + 1) * PAPER_STEPS_PER_ITERATION
+        ys = np.array([smooth(row, window) for row in a])
+        ax.plot(x, np.nanmean(ys, 0), color=color, ls="--", lw=1, label=f"{method}, paper")
+    return len(curves)
 
 
 def learning_curves(rows, runs, paper_dir, envs, methods, path, window=20):
@@ -192,26 +209,8 @@ def learning_curves(rows, runs, paper_dir, envs, methods, path, window=20):
         handles, labels = [], []
         for ax, env in zip(axes[gi], envs):
             expert = np.nanmean([r["expert_return"] for r in rows if r["env"] == env] or [np.nan])
-            counts = []
-            for method in group:
-                color = colors[method]
-                seeds = sorted({r["seed"] for r in rows if r["env"] == env and r["method"] == method})
-                curves = [c for c in (read_curve(runs, env, method, s) for s in seeds) if c is not None]
-                if curves:
-                    grid = np.linspace(0, min(c[0][-1] for c in curves), 200)
-                    ys = np.array([np.interp(grid, c[0], smooth(c[1], window)) for c in curves])
-                    m, sd = np.nanmean(ys, 0), np.nanstd(ys, 0)
-                    ax.plot(grid, m, color=color, label=method)
-                    counts.append(len(curves))
-                    ax.fill_between(grid, m - sd, m + sd, color=color, alpha=0.2)
-                pf = PAPER_CURVES.get(method)
-                if pf and paper_dir:
-                    p = os.path.join(paper_dir, f"{env}-v2.{pf}.npy")
-                    if os.path.exists(p):
-                        a = np.load(p)
-                        x = np.arange(1, a.shape[1] + 1) * PAPER_STEPS_PER_ITERATION
-                        ys = np.array([smooth(row, window) for row in a])
-                        ax.plot(x, np.nanmean(ys, 0), color=color, ls="--", lw=1, label=f"{method}, paper")
+            counts = [n for n in (draw_method(ax, rows, runs, paper_dir, env, m, colors[m], window)
+                                  for m in group) if n > 0]
             bc = [r["eval_return"] for r in rows if r["env"] == env and r["method"] == "bc-only"]
             if gi > 0 and bc and np.any(~np.isnan(bc)):  # where the pre-trained policies start from
                 ax.axhline(np.nanmean(bc), color="0.4", lw=0.8, ls="-.", label="bc-only (evaluation)")

@@ -246,10 +246,7 @@ void RewardServer::OnRequest(const lcm::ReceiveBuffer* buffer, const std::string
         a != protocol::AuthError::kNone) {
       LogError("auth", ++auth_rejected_,
                std::string("request refused: ") + protocol::AuthErrorName(a) + " (" +
-                   std::to_string(buffer->data_size) + " bytes); no reply" +
-                   (a == protocol::AuthError::kNoKey
-                        ? " (the client has a key; start reward_server with the same --auth-key-file)"
-                        : ""));
+                   std::to_string(buffer->data_size) + " bytes); no reply" + protocol::AuthErrorHint(a));
       return;
     }
     std::string error;

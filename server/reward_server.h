@@ -58,8 +58,7 @@ struct ServerCounters {
   int64_t too_large = 0;
   int64_t internal_errors = 0;
   int64_t publish_errors = 0;
-  int64_t auth_rejected =
-      0;  ///< not sealed with the key, forged, stale, replayed, or sealed for a keyless server: no reply
+  int64_t auth_rejected = 0;  ///< refused by authentication (AuthError): no reply
   /// Requests answered with an error status, or unanswerable (every kind above but overload).
   int64_t errors() const {
     return decode_errors + client_id_errors + bad_request + unknown_model + too_large + internal_errors +

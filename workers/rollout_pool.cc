@@ -90,9 +90,7 @@ void RolloutPool::OnBatch(const lcm::ReceiveBuffer* buffer, const std::string& /
         auth != protocol::AuthError::kNone) {
       ++counters_.auth_rejected;
       Log(std::string("event=discard kind=auth detail=") + protocol::AuthErrorName(auth) +
-          (auth == protocol::AuthError::kNoKey ? " hint=\"the workers seal their batches: give the learner "
-                                                 "the same --auth-key-file\""
-                                               : ""));
+          protocol::AuthErrorHint(auth));
       return;
     }
     std::string error;

@@ -65,8 +65,7 @@ struct PoolCounters {
   int64_t invalid = 0;         ///< shapes or values that do not check (BatchFromWire): discarded
   int64_t decode_errors = 0;   ///< not a valid rollout_batch: discarded
   int64_t shared_ids = 0;      ///< a batch from a second process claiming a worker id already answered
-  int64_t auth_rejected =
-      0;  ///< with a key: batches not sealed with it, forged, stale or replayed; without: sealed ones
+  int64_t auth_rejected = 0;   ///< refused by authentication (AuthError; without a key: sealed ones)
 };
 
 /// How one worker's batch went, from its message.

@@ -80,9 +80,7 @@ void RolloutWorker::OnUpdate(const lcm::ReceiveBuffer* buffer, const std::string
         auth != protocol::AuthError::kNone) {
       ++counters_.auth_rejected;
       Log(std::string("event=error kind=auth detail=") + protocol::AuthErrorName(auth) +
-          (auth == protocol::AuthError::kNoKey ? " hint=\"the learner seals its updates: give rollout_worker "
-                                                 "the same --auth-key-file\""
-                                               : ""));
+          protocol::AuthErrorHint(auth));
       return;
     }
     std::string error;

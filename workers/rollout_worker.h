@@ -50,8 +50,7 @@ struct WorkerCounters {
   int64_t batches = 0;        ///< batches collected and published (any status)
   int64_t failed = 0;         ///< of those, with a status other than OK
   int64_t resends = 0;        ///< cached batches published again on a re-request
-  int64_t auth_rejected =
-      0;  ///< with a key: updates not sealed with it, forged, stale or replayed; without: sealed ones
+  int64_t auth_rejected = 0;  ///< refused by authentication (AuthError; without a key: sealed ones)
 };
 
 /// A rollout worker: one environment, one RewardClient. On a new (learner_id, iteration) policy

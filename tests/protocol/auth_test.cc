@@ -136,8 +136,7 @@ TEST(AuthTest, AReceiverWithoutAKeyNamesAnEnvelopeAndPassesEverythingElse) {
     EXPECT_EQ(bytes, plain.data());  // left as it was
     EXPECT_EQ(size, plain.size());
   }
-  // with a key, the same envelope opens as usual
-  // (OpenIfKeyed reads the wall clock: sealed now)
+  // with a key an envelope opens as usual (sealed now: OpenIfKeyed reads the wall clock)
   AuthVerifier v(AuthKey::FromBytes(kKeyA), std::chrono::milliseconds(10000));
   const auto fresh = Seal(AuthKey::FromBytes(kKeyA), m.data(), m.size(), AuthNowMicros(), 4);
   bytes = fresh.data();
