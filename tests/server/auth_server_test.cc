@@ -112,6 +112,9 @@ TEST_F(AuthServerTest, AServerWithoutAKeyRefusesSealedRequestsAsSuch) {
   EXPECT_GE(c.auth_rejected, 1);  // named as a key problem,
   EXPECT_EQ(c.decode_errors, 0);  // not as bytes it cannot read
   EXPECT_EQ(c.replies_ok, 0);
+  // gone before the next client starts: two clients' threads handling one memq LCM race for its
+  // notifications, and the loser blocks in LCM's read for good
+  keyed.reset();
   // a client without a key is served as before
   auto plain = MakeClient(nullptr);
   EXPECT_TRUE(plain->Score("hopper", obs_.topRows(10), act_.topRows(10)).ok());
