@@ -9,6 +9,12 @@ option(EVB_FUZZ "Build the fuzz harnesses as libFuzzer binaries (clang; scripts/
 set(EVB_SANITIZE "" CACHE STRING "Sanitizers for every target: address, undefined, address,undefined or thread (scripts/sanitize.sh)")
 option(EVB_NATIVE "Compile for this machine's CPU (-march=native): 4-5x faster Eigen kernels" ON)
 
+# ccache when installed (scripts/install_deps.sh installs it; its cache lives outside the tree)
+find_program(EVB_CCACHE ccache)
+if(EVB_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${EVB_CCACHE})
+endif()
+
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -47,19 +53,21 @@ if(EVB_SANITIZE)
   endif()
 endif()
 
-add_subdirectory(lcmtypes)
-add_subdirectory(io)
-add_subdirectory(nn)
+# every program in build/bin/, so a program finds the others next to itself (SiblingProgram);
+# the test binaries stay in build/tests/ (tests/CMakeLists.txt)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+# from the bottom up (docs/architecture.md): the estimator library, the wire types and the
+# message layer, the programs' shared plumbing, the server and its client, the learning side,
+# the command-line tools
 add_subdirectory(core)
+add_subdirectory(lcmtypes)
 add_subdirectory(protocol)
-add_subdirectory(rl)
-add_subdirectory(tools)
-add_subdirectory(server)
+add_subdirectory(tools/cli)
 add_subdirectory(client)
-add_subdirectory(sim)
-add_subdirectory(experts)
-add_subdirectory(workers)
-add_subdirectory(imitation)
+add_subdirectory(server)
+add_subdirectory(learning)
+add_subdirectory(tools)
 
 if(EVB_BUILD_TESTS)
   find_package(GTest REQUIRED)

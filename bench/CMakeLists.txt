@@ -9,7 +9,7 @@ evb_set_warnings(kernels_bench)
 
 # rollout throughput with rewards from reward_server against rewards scored in process
 add_executable(rollout_bench rollout_bench.cc)
-target_link_libraries(rollout_bench PRIVATE evb::experts evb::client_tools)
+target_link_libraries(rollout_bench PRIVATE evb::experts evb::client)
 evb_set_warnings(rollout_bench)
 
 if(EVB_BUILD_TESTS)

@@ -3,7 +3,7 @@
 // product at the same shapes and threads (the machine's limit for those flops); and fitting time
 // against the number of expert rows. Rows per second are items_per_second.
 //
-//   build/bench/kernels_bench [--smoke] [google benchmark flags]
+//   build/bin/kernels_bench [--smoke] [google benchmark flags]
 //
 // --smoke registers one tiny case per benchmark (ctest runs it that way).
 #include <benchmark/benchmark.h>
@@ -22,7 +22,7 @@
 #include "core/fit.h"
 #include "core/parallel_blocks.h"
 #include "core/registry.h"
-#include "io/npy.h"
+#include "core/io/npy.h"
 
 namespace evb {
 namespace {

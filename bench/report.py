@@ -149,7 +149,7 @@ def main():
              f"run {context.get('date', '?')}. Rates are rows per second; kernel rates are medians of "
              "repetitions; \"threads all\" is every core."
              + (" **Smoke run (tiny inputs and budgets): the numbers mean nothing.**" if smoke else ""), "",
-             "Commands: `bench/run.sh` runs `build/bench/kernels_bench --benchmark_repetitions=3 "
+             "Commands: `bench/run.sh` runs `build/bin/kernels_bench --benchmark_repetitions=3 "
              "--benchmark_filter='BM_Score_|BM_Gemm_|BM_Limit_'` and `--benchmark_filter=BM_Fit_`, "
              "`bench/peers/peers.py all` at 1 and all threads with NumPy on the reference BLAS and on "
              "OpenBLAS (chosen by `LD_LIBRARY_PATH`), and `bench/e2e.py` (the server end to end), then this "

@@ -5,7 +5,7 @@
 // --chunk-rows sent at once with RewardClient::ScoreAsync). Each round runs both modes on the same
 // seeds, so the comparison is side by side; prints one JSON line per mode.
 //
-//   build/bench/rollout_bench --model-file M --model NAME --lcm-url URL [--env Hopper]
+//   build/bin/rollout_bench --model-file M --model NAME --lcm-url URL [--env Hopper]
 //       [--actor A.actor] [--steps 4096] [--rounds 10] [--chunk-rows 4096] [--mode both|local|server]
 #include <chrono>
 #include <iostream>
@@ -13,14 +13,14 @@
 #include <vector>
 
 #include "client/reward_client.h"
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/metrics.h"
-#include "experts/actor_file.h"
-#include "io/model_file.h"
-#include "rl/rollout.h"
-#include "sim/locomotion.h"
-#include "tools/args.h"
-#include "tools/client_options.h"
+#include "learning/experts/actor_file.h"
+#include "core/model_file.h"
+#include "learning/rl/rollout.h"
+#include "learning/sim/locomotion.h"
+#include "tools/cli/args.h"
+#include "client/client_options.h"
 
 namespace evb {
 namespace {

@@ -34,10 +34,10 @@ else
   e2e_args=()
 fi
 echo "== kernels ($cores cores)"
-"$build/bench/kernels_bench" "${kb_args[@]}" --benchmark_filter="$score_filter" --benchmark_format=json \
+"$build/bin/kernels_bench" "${kb_args[@]}" --benchmark_filter="$score_filter" --benchmark_format=json \
   --benchmark_out="$out/kernels.json" > /dev/null
 echo "== fitting times"
-"$build/bench/kernels_bench" $([ $smoke = 1 ] && echo --smoke) --benchmark_filter="$fit_filter" \
+"$build/bin/kernels_bench" $([ $smoke = 1 ] && echo --smoke) --benchmark_filter="$fit_filter" \
   --benchmark_format=json --benchmark_out="$out/fits.json" > /dev/null
 # NumPy's BLAS and LAPACK chosen by the loader path, whatever Debian's alternatives point to: the
 # reference ones (libblas3, liblapack3) and, when installed, OpenBLAS (libopenblas0-pthread; what

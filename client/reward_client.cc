@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
 #include "protocol/wire_decode.h"

@@ -15,7 +15,7 @@
 #include <thread>
 #include <vector>
 
-#include "core/types.h"
+#include "core/base/types.h"
 #include "protocol/auth.h"
 #include "protocol/endpoints.h"
 

@@ -1,13 +1,20 @@
-# evb_base: checks, errors and byte serialisation, used by every library (nn included).
-evb_library(base SOURCES check.cc serialize.cc DEPS Eigen3::Eigen)
+# The estimator library: everything between expert rows and a support score, with no network.
+#   base/        checks, errors, byte serialisation and framed files
+#   io/          files on disk: .npy arrays, atomic writes
+#   nn/          small dense networks on Eigen (RED, the RL learners)
+#   (this folder and estimators/)  evb_core: the estimator interface, every estimator, fitting,
+#                tau calibration, the reward transform and model files (through io/); no network
+add_subdirectory(base)
+add_subdirectory(io)
+add_subdirectory(nn)
 
-# evb_core: the support estimators and the reward math. No file or network I/O here.
 evb_library(core
   SOURCES
   estimator.cc
   fit.cc
   metrics.cc
   model.cc
+  model_file.cc
   registry.cc
   reward_transform.cc
   separation.cc
@@ -20,9 +27,10 @@ evb_library(core
   estimators/regression_tree.cc
   estimators/sieve.cc
   estimators/sieve_basis.cc
-  DEPS evb::base evb::nn Eigen3::Eigen TBB::tbb
+  DEPS evb::base evb::io evb::nn Eigen3::Eigen TBB::tbb
 )
 # the loops around core/fast_math.h's FastExp (KDE's clamped exponents) and FastCos (the rff
 # basis's quadrant choice) have selections; without trapping math (no FP exceptions are used
 # anywhere) GCC turns them into vector max and blends and vectorises the loops
 set_source_files_properties(estimators/kde.cc estimators/sieve_basis.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+

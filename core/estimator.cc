@@ -6,7 +6,7 @@
 #include <cstdlib>
 #include <sstream>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/parallel_blocks.h"
 
 namespace evb {

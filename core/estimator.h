@@ -9,8 +9,8 @@
 #include <variant>
 #include <vector>
 
-#include "core/serialize.h"
-#include "core/types.h"
+#include "core/base/serialize.h"
+#include "core/base/types.h"
 
 namespace evb {
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/metrics.h"
 #include "core/registry.h"
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numeric>
 
-#include "core/check.h"
+#include "core/base/check.h"
 
 namespace evb {
 

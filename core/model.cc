@@ -3,7 +3,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/registry.h"
 
 namespace evb {

@@ -2,7 +2,7 @@
 
 #include <sstream>
 
-#include "core/check.h"
+#include "core/base/check.h"
 
 namespace evb {
 

@@ -6,7 +6,7 @@
 #include <random>
 #include <sstream>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/metrics.h"
 
 namespace evb {

@@ -1,7 +1,7 @@
 #pragma once
 
-#include "core/serialize.h"
-#include "core/types.h"
+#include "core/base/serialize.h"
+#include "core/base/types.h"
 
 namespace evb {
 

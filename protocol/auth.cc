@@ -11,7 +11,7 @@
 #include <random>
 #include <sstream>
 
-#include "core/check.h"
+#include "core/base/check.h"
 
 namespace evb::protocol {
 

@@ -8,7 +8,7 @@
 #include <cstdlib>
 #include <random>
 
-#include "core/check.h"
+#include "core/base/check.h"
 
 namespace evb::protocol {
 

@@ -2,7 +2,7 @@
 
 #include <set>
 
-#include "core/check.h"
+#include "core/base/check.h"
 
 namespace evb::protocol {
 

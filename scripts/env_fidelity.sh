@@ -23,7 +23,7 @@ done
 build_dir=${EVB_BUILD_DIR:-$root/build}
 cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build_dir" -j"$(nproc)" --target sim_fidelity >/dev/null
-bin=$build_dir/sim/sim_fidelity
+bin=$build_dir/bin/sim_fidelity
 out=$root/results/environments
 mkdir -p "$out"
 cd "$root"

@@ -170,7 +170,7 @@ class Running:
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("config")
-    p.add_argument("--imitate", default="build-exp/imitation/imitate",
+    p.add_argument("--imitate", default="build-exp/bin/imitate",
                    help="the imitate program (default: the experiments' own build, " + BUILD_EXP + ")")
     p.add_argument("--parallel", type=int, default=1, help="cells run at once (default 1)")
     p.add_argument("--envs", default="", help="comma-separated subset of the config's environments")

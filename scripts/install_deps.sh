@@ -10,6 +10,8 @@ packages=(
   libmujoco-dev
   libbenchmark-dev libgtest-dev googletest
   libnanoflann-dev libssl-dev
+  libcli11-dev nlohmann-json3-dev
+  ccache
   python3-numpy python3-sklearn python3-matplotlib
   iproute2 nftables
 )

@@ -5,7 +5,7 @@
 # can be rerun after an interruption. Logs: results/imitation/{tuning,grid}.log.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if [ ! -x build-exp/imitation/imitate ]; then
+if [ ! -x build-exp/bin/imitate ]; then
   cmake -S . -B build-exp -DCMAKE_BUILD_TYPE=Release -DEVB_BUILD_TESTS=OFF -DEVB_BUILD_BENCH=OFF
   make -C build-exp -j2 imitate reward_server rollout_worker
 fi

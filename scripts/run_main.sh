@@ -43,7 +43,7 @@ echo "== reward_score in process"
 "$bin/reward_score" --model "$model" --obs "$obs" --act "$act" --out "$out/hopper.$estimator.scores.npy"
 
 echo "== reward_server --model hopper=$model (log: $out/server.log)"
-"$build/server/reward_server" --model "hopper=$model" --lcm-url "$url" 2> "$out/server.log" &
+"$build/bin/reward_server" --model "hopper=$model" --lcm-url "$url" 2> "$out/server.log" &
 server=$!
 trap 'kill -TERM $server 2>/dev/null || true' EXIT
 "$bin/reward_status" --lcm-url "$url" --timeout-ms 10000 > /dev/null
@@ -69,7 +69,7 @@ for p in "${pids[@]}"; do wait "$p"; done
 
 echo "== train_imitation: TRPO on the served reward, 2 rollout_worker processes, $iterations iterations"
 rm -rf "$out/imitation"
-"$build/workers/train_imitation" --env Hopper --model hopper --workers 2 --iterations "$iterations" \
+"$build/bin/train_imitation" --env Hopper --model hopper --workers 2 --iterations "$iterations" \
   --lcm-url "$url" --out "$out/imitation" --eval-episodes 3
 echo "== reward_status"
 "$bin/reward_status" --lcm-url "$url"

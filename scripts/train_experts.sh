@@ -29,7 +29,7 @@ mkdir -p "$out"
 cd "$root"
 
 # build train_expert; a failed build (the tree is shared) falls back to an existing binary
-bin=$build_dir/experts/train_expert
+bin=$build_dir/bin/train_expert
 if ! { cmake -S "$root" -B "$build_dir" -DEVB_WERROR=ON >/dev/null &&
        cmake --build "$build_dir" -j1 --target train_expert >/dev/null; }; then
   [ -x "$bin" ] || { echo "train_experts.sh: cannot build $bin" >&2; exit 1; }

@@ -2,7 +2,7 @@
 
 #include <cstdio>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "server/request_handler.h"
 
 namespace evb::server {

@@ -1,7 +1,7 @@
 #include "server/model_store.h"
 
-#include "core/check.h"
-#include "io/model_file.h"
+#include "core/base/check.h"
+#include "core/model_file.h"
 
 namespace evb::server {
 

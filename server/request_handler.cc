@@ -4,7 +4,7 @@
 #include <cstring>
 #include <sstream>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "protocol/checked_decode.h"
 
 namespace evb::server {

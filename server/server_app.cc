@@ -7,10 +7,10 @@
 #include <cstdlib>
 #include <sstream>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "protocol/endpoints.h"
 #include "server/reward_server.h"
-#include "tools/args.h"
+#include "tools/cli/args.h"
 
 namespace evb::server {
 

@@ -1,11 +1,10 @@
 # evb_tools: the command-line tools as functions (tests call them in-process); thin mains.
 evb_library(tools
   SOURCES
-  args.cc
   reward_fit_tool.cc
   reward_score_tool.cc
   support_eval_tool.cc
-  DEPS evb::core evb::io
+  DEPS evb::core evb::io evb::cli
 )
 
 foreach(tool reward_fit reward_score support_eval)
@@ -17,7 +16,6 @@ endforeach()
 # evb_client_tools: the tools that talk to a running reward_server over LCM.
 evb_library(client_tools
   SOURCES
-  client_options.cc
   fault_relay.cc
   fault_relay_tool.cc
   reward_client_tool.cc

@@ -5,7 +5,7 @@
 #include <queue>
 #include <thread>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "protocol/endpoints.h"
 
 namespace evb::tools {

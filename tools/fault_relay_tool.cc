@@ -5,9 +5,9 @@
 #include <atomic>
 #include <iomanip>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "protocol/endpoints.h"
-#include "tools/args.h"
+#include "tools/cli/args.h"
 #include "tools/client_commands.h"
 #include "tools/fault_relay.h"
 

@@ -5,11 +5,11 @@
 #include <iomanip>
 
 #include "client/sharded_client.h"
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/model.h"
-#include "io/npy.h"
+#include "core/io/npy.h"
 #include "tools/client_commands.h"
-#include "tools/client_options.h"
+#include "client/client_options.h"
 
 namespace evb::tools {
 

@@ -4,12 +4,12 @@
 #include <memory>
 #include <sstream>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/fit.h"
 #include "core/registry.h"
-#include "io/model_file.h"
-#include "io/npy.h"
-#include "tools/args.h"
+#include "core/model_file.h"
+#include "core/io/npy.h"
+#include "tools/cli/args.h"
 #include "tools/commands.h"
 
 namespace evb::tools {

@@ -21,14 +21,14 @@
 #include <thread>
 
 #include "client/reward_client.h"
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/metrics.h"
 #include "core/model.h"
-#include "io/child_process.h"
-#include "io/model_file.h"
-#include "io/npy.h"
+#include "tools/cli/child_process.h"
+#include "core/model_file.h"
+#include "core/io/npy.h"
 #include "tools/client_commands.h"
-#include "tools/client_options.h"
+#include "client/client_options.h"
 
 namespace evb::tools {
 

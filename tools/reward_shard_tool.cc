@@ -1,7 +1,7 @@
 // reward_shard: which shard serves which model (or client id), as clients route it.
-#include "core/check.h"
+#include "core/base/check.h"
 #include "protocol/shards.h"
-#include "tools/args.h"
+#include "tools/cli/args.h"
 #include "tools/client_commands.h"
 
 namespace evb::tools {

@@ -4,11 +4,11 @@
 #include <lcm/lcm-cpp.hpp>
 #include <sstream>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "evblcm/server_status.hpp"
 #include "protocol/endpoints.h"
 #include "protocol/wire_decode.h"
-#include "tools/args.h"
+#include "tools/cli/args.h"
 #include "tools/client_commands.h"
 
 namespace evb::tools {

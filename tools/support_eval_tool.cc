@@ -2,11 +2,11 @@
 #include <iomanip>
 #include <memory>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/registry.h"
 #include "core/separation.h"
-#include "io/npy.h"
-#include "tools/args.h"
+#include "core/io/npy.h"
+#include "tools/cli/args.h"
 #include "tools/commands.h"
 
 namespace evb::tools {

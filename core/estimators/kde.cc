@@ -13,7 +13,7 @@
 #include <numbers>
 #include <sstream>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/fast_math.h"
 #include "core/registry.h"
 

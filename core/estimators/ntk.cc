@@ -11,7 +11,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/registry.h"
 
 namespace evb {

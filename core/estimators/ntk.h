@@ -6,8 +6,8 @@
 #include <vector>
 
 #include "core/estimator.h"
-#include "core/serialize.h"
-#include "core/types.h"
+#include "core/base/serialize.h"
+#include "core/base/types.h"
 
 namespace evb {
 

@@ -10,9 +10,9 @@
 
 #include <tbb/parallel_for.h>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/registry.h"
-#include "nn/adam.h"
+#include "core/nn/adam.h"
 
 namespace evb {
 

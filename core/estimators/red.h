@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "core/estimator.h"
-#include "nn/mlp.h"
+#include "core/nn/mlp.h"
 
 namespace evb {
 

@@ -4,8 +4,8 @@
 #include <random>
 #include <vector>
 
-#include "core/serialize.h"
-#include "core/types.h"
+#include "core/base/serialize.h"
+#include "core/base/types.h"
 
 namespace evb {
 

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <random>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/registry.h"
 #include "core/student_t.h"
 

@@ -6,7 +6,7 @@
 #include <random>
 #include <vector>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/fast_math.h"
 
 namespace evb {

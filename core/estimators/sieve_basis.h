@@ -3,8 +3,8 @@
 #include <cstdint>
 #include <string>
 
-#include "core/serialize.h"
-#include "core/types.h"
+#include "core/base/serialize.h"
+#include "core/base/types.h"
 
 namespace evb {
 

@@ -4,9 +4,9 @@
 
 #include <gtest/gtest.h>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/metrics.h"
-#include "io/npy.h"
+#include "core/io/npy.h"
 
 namespace evb {
 namespace {

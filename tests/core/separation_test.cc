@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "core/registry.h"
-#include "io/npy.h"
+#include "core/io/npy.h"
 
 namespace evb {
 namespace {

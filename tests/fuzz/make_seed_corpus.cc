@@ -4,7 +4,7 @@
 #include <string>
 
 #include "core/fit.h"
-#include "io/model_file.h"
+#include "core/model_file.h"
 #include "tests/support/expert_data.h"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/server_status.hpp"

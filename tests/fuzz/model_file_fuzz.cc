@@ -2,7 +2,7 @@
 // FormatError / InputError naming the problem; never crash or allocate what a field claims.
 #include <cmath>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/model.h"
 #include "tests/fuzz/fuzz_target.h"
 

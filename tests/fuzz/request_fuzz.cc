@@ -9,10 +9,10 @@
 #include <memory>
 #include <string>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/fit.h"
 #include "evblcm/reward_reply.hpp"
-#include "io/model_file.h"
+#include "core/model_file.h"
 #include "protocol/wire_decode.h"
 #include "server/model_store.h"
 #include "server/request_handler.h"

@@ -59,18 +59,18 @@ drop_rule "$cli" "$port" || skip "nft could not load a rule in a namespace"
 drop_rule "$srv" "$((port + 1))" || skip "nft could not load a rule in a namespace"
 
 # a model and the expected scores, offline
-"$BUILD/tools/reward_fit" --estimator evb --obs "$DATA/Hopper-v2.observations.npy" \
+"$BUILD/bin/reward_fit" --estimator evb --obs "$DATA/Hopper-v2.observations.npy" \
   --act "$DATA/Hopper-v2.actions.npy" --traj-len 1000 --out "$work/model" --quiet > /dev/null || exit 1
-"$BUILD/tools/reward_score" --model "$work/model" --obs "$DATA/Hopper-v2.observations.npy" \
+"$BUILD/bin/reward_score" --model "$work/model" --obs "$DATA/Hopper-v2.observations.npy" \
   --act "$DATA/Hopper-v2.actions.npy" --out "$work/expected.npy" --quiet || exit 1
 
-ip netns exec "$srv" "$BUILD/server/reward_server" --model "h=$work/model" --lcm-url "$url" \
+ip netns exec "$srv" "$BUILD/bin/reward_server" --model "h=$work/model" --lcm-url "$url" \
   > "$work/server.log" 2>&1 &
 server_pid=$!
 sleep 0.5
 pids=()
 for c in $(seq 1 $CLIENTS); do
-  ip netns exec "$cli" "$BUILD/tools/reward_client" --model h --obs "$DATA/Hopper-v2.observations.npy" \
+  ip netns exec "$cli" "$BUILD/bin/reward_client" --model h --obs "$DATA/Hopper-v2.observations.npy" \
     --act "$DATA/Hopper-v2.actions.npy" --out "$work/out$c.npy" --batch-rows 100 --lcm-url "$url" \
     --max-in-flight 2 --retry-ms 100 --deadline-ms 30000 > "$work/client$c.log" 2>&1 &
   pids+=($!)

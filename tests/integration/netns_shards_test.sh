@@ -56,12 +56,12 @@ obs="$DATA/Hopper-v2.observations.npy" act="$DATA/Hopper-v2.actions.npy"
 models=(hop-rff hop-linear hop-poly2 hop-relu)
 bases=(rff paper-linear poly2 relu)
 for k in 0 1 2 3; do
-  "$BUILD/tools/reward_fit" --estimator evb --basis "${bases[$k]}" --obs "$obs" --act "$act" --traj-len 1000 \
+  "$BUILD/bin/reward_fit" --estimator evb --basis "${bases[$k]}" --obs "$obs" --act "$act" --traj-len 1000 \
     --out "$work/${models[$k]}.model" --quiet > /dev/null || exit 1
-  "$BUILD/tools/reward_score" --model "$work/${models[$k]}.model" --obs "$obs" --act "$act" \
+  "$BUILD/bin/reward_score" --model "$work/${models[$k]}.model" --obs "$obs" --act "$act" \
     --out "$work/${models[$k]}.expected.npy" --quiet || exit 1
 done
-placement=$("$BUILD/tools/reward_shard" --shards "$shards" --keys "$(IFS=,; echo "${models[*]}")") || exit 1
+placement=$("$BUILD/bin/reward_shard" --shards "$shards" --keys "$(IFS=,; echo "${models[*]}")") || exit 1
 echo "$placement"
 args0=() args1=() count0=0 count1=0
 while read -r name shard _; do
@@ -70,9 +70,9 @@ while read -r name shard _; do
 done <<< "$placement"
 [ $count0 -gt 0 ] && [ $count1 -gt 0 ] || { echo "FAIL: the four models do not cover both shards"; exit 1; }
 
-ip netns exec "${hosts[0]}" "$BUILD/server/reward_server" "${args0[@]}" --lcm-url "$url0" > "$work/s0.log" 2>&1 &
+ip netns exec "${hosts[0]}" "$BUILD/bin/reward_server" "${args0[@]}" --lcm-url "$url0" > "$work/s0.log" 2>&1 &
 pids+=($!)
-ip netns exec "${hosts[1]}" "$BUILD/server/reward_server" "${args1[@]}" --lcm-url "$url1" > "$work/s1.log" 2>&1 &
+ip netns exec "${hosts[1]}" "$BUILD/bin/reward_server" "${args1[@]}" --lcm-url "$url1" > "$work/s1.log" 2>&1 &
 pids+=($!)
 for k in 0 1; do  # both servers up before the clients start
   for _ in $(seq 1 100); do grep -q "event=start" "$work/s$k.log" && break; sleep 0.1; done
@@ -82,7 +82,7 @@ done
 clients=()
 for w in 2 3; do
   for name in "${models[@]}"; do
-    ip netns exec "${hosts[$w]}" "$BUILD/tools/reward_client" --model "$name" --obs "$obs" --act "$act" \
+    ip netns exec "${hosts[$w]}" "$BUILD/bin/reward_client" --model "$name" --obs "$obs" --act "$act" \
       --out "$work/$name.w$w.npy" --batch-rows 500 --shards "$shards" --deadline-ms 20000 \
       > "$work/$name.w$w.log" 2>&1 &
     clients+=("$!:$name:$w")

@@ -21,8 +21,8 @@
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
 #include "evblcm/server_status.hpp"
-#include "io/model_file.h"
-#include "io/npy.h"
+#include "core/model_file.h"
+#include "core/io/npy.h"
 #include "protocol/endpoints.h"
 #include "tests/support/expert_data.h"
 #include "tests/support/process.h"
@@ -122,7 +122,7 @@ class RewardServerUdpTest : public ::testing::Test {
   std::unique_ptr<ChildProcess> StartServer(const std::string& log,
                                             const std::vector<std::string>& extra = {}) {
     std::vector<std::string> argv{
-        Bin("server/reward_server"), "--model", "hopper=" + model_path_, "--lcm-url", url_,
+        Bin("bin/reward_server"), "--model", "hopper=" + model_path_, "--lcm-url", url_,
         "--status-period-ms",        "20"};
     argv.insert(argv.end(), extra.begin(), extra.end());
     auto p = std::make_unique<ChildProcess>(argv, dir_ + log);
@@ -132,7 +132,7 @@ class RewardServerUdpTest : public ::testing::Test {
 
   std::unique_ptr<ChildProcess> StartClient(int c, int batch_rows, const std::string& url = "") {
     return std::make_unique<ChildProcess>(
-        std::vector<std::string>{Bin("tools/reward_client"), "--model", "hopper", "--obs", Path("obs", c),
+        std::vector<std::string>{Bin("bin/reward_client"), "--model", "hopper", "--obs", Path("obs", c),
                                  "--act", Path("act", c), "--out", Path("out", c), "--batch-rows",
                                  std::to_string(batch_rows), "--lcm-url", url.empty() ? url_ : url,
                                  "--max-in-flight", "2", "--retry-ms", "100", "--deadline-ms", "30000"},
@@ -240,7 +240,7 @@ TEST_F(RewardServerUdpTest, ClientsGetExactScoresThroughALossyDuplicatingReorder
   StatusWatcher status(reply_url_);
   auto server = StartServer("server.log");
   ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
-  ChildProcess relay({Bin("tools/fault_relay"), "--client-url", client_url, "--server-url", url_, "--drop",
+  ChildProcess relay({Bin("bin/fault_relay"), "--client-url", client_url, "--server-url", url_, "--drop",
                       "0.2", "--duplicate", "0.2", "--delay-ms", "0:20", "--seed", "7"},
                      dir_ + "relay.log");
   ASSERT_TRUE(relay.started());
@@ -279,7 +279,7 @@ TEST_F(RewardServerUdpTest, RewardLoadSpawnsClientProcessesAndAccountsForEveryRe
   StatusWatcher status(reply_url_);
   auto server = StartServer("server.log");
   ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
-  const std::vector<std::string> common{Bin("tools/reward_load"),
+  const std::vector<std::string> common{Bin("bin/reward_load"),
                                         "--model",
                                         "hopper",
                                         "--obs",
@@ -296,7 +296,7 @@ TEST_F(RewardServerUdpTest, RewardLoadSpawnsClientProcessesAndAccountsForEveryRe
                                         "100",
                                         "--json",
                                         "--self",
-                                        Bin("tools/reward_load")};
+                                        Bin("bin/reward_load")};
   // closed loop: 3 processes x 2 in flight
   std::vector<std::string> closed = common;
   closed.insert(closed.end(), {"--processes", "3", "--concurrency", "2"});
@@ -332,7 +332,7 @@ TEST_F(RewardServerUdpTest, RewardLoadSpawnsClientProcessesAndAccountsForEveryRe
 TEST_F(RewardServerUdpTest, RewardLoadRefusesBadOptionsByName) {
   for (const auto& [option, value] : std::vector<std::pair<std::string, std::string>>{
            {"--processes", "0"}, {"--processes", "65"}, {"--rate", "-1"}, {"--concurrency", "0"}}) {
-    ChildProcess load({Bin("tools/reward_load"), "--model", "hopper", "--obs", Path("obs", 0), "--act",
+    ChildProcess load({Bin("bin/reward_load"), "--model", "hopper", "--obs", Path("obs", 0), "--act",
                        Path("act", 0), "--lcm-url", url_, option, value},
                       dir_ + "load_bad.log");
     EXPECT_EQ(load.Wait(30s), 2) << option << " " << value;

@@ -8,7 +8,7 @@
 #include <fstream>
 #include <string>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "evblcm/policy_update.hpp"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"

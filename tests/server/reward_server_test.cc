@@ -15,9 +15,9 @@
 #include <gtest/gtest.h>
 
 #include "core/fit.h"
-#include "io/model_file.h"
-#include "core/check.h"
-#include "io/npy.h"
+#include "core/model_file.h"
+#include "core/base/check.h"
+#include "core/io/npy.h"
 #include "tests/support/expert_data.h"
 #include "tests/support/requests.h"
 

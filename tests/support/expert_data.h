@@ -3,9 +3,9 @@
 #include <string>
 
 #include "core/fit.h"
-#include "core/types.h"
-#include "io/model_file.h"
-#include "io/npy.h"
+#include "core/base/types.h"
+#include "core/model_file.h"
+#include "core/io/npy.h"
 
 namespace evb::testing_support {
 

@@ -3,7 +3,7 @@
 #include <cstdint>
 #include <string>
 
-#include "core/types.h"
+#include "core/base/types.h"
 #include "evblcm/reward_request.hpp"
 
 namespace evb::testing_support {

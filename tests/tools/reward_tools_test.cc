@@ -8,8 +8,8 @@
 #include <gtest/gtest.h>
 
 #include "core/model.h"
-#include "io/model_file.h"
-#include "io/npy.h"
+#include "core/model_file.h"
+#include "core/io/npy.h"
 #include "tools/commands.h"
 
 namespace evb::tools {

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/metrics.h"
 #include "core/registry.h"
 

@@ -11,9 +11,9 @@
 #include <thread>
 #include <vector>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/registry.h"
-#include "core/serialize.h"
+#include "core/base/serialize.h"
 
 namespace evb {
 namespace {

@@ -10,7 +10,7 @@
 #include <thread>
 #include <vector>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/registry.h"
 
 namespace evb {

@@ -8,10 +8,10 @@
 
 #include <gtest/gtest.h>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/metrics.h"
 #include "core/registry.h"
-#include "core/serialize.h"
+#include "core/base/serialize.h"
 
 namespace evb {
 namespace {

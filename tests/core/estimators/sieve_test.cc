@@ -5,7 +5,7 @@
 
 #include <gtest/gtest.h>
 
-#include "core/check.h"
+#include "core/base/check.h"
 #include "core/registry.h"
 #include "core/student_t.h"
 

@@ -1,5 +1,0 @@
-#include <iostream>
-
-#include "experts/commands.h"
-
-int main(int argc, char** argv) { return evb::experts::RunCollectDemos(argc, argv, std::cout, std::cerr); }

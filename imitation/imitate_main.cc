@@ -1,5 +1,0 @@
-#include <iostream>
-
-#include "imitation/commands.h"
-
-int main(int argc, char** argv) { return evb::imitation::RunImitate(argc, argv, std::cout, std::cerr); }

@@ -1,0 +1,5 @@
+#include <iostream>
+
+#include "learning/experts/commands.h"
+
+int main(int argc, char** argv) { return evb::experts::RunTrainExpert(argc, argv, std::cout, std::cerr); }

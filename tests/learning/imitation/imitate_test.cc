@@ -1,0 +1,195 @@
+// imitate end to end (label: integration): the tool fits a model, starts its own reward_server on
+// a quiet port, trains through a spawned rollout worker, and resumes after being killed outright.
+// Skips, saying why, where host-only multicast is not available. The option checks run in
+// process and need no network.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <lcm/lcm-cpp.hpp>
+#include <sstream>
+#include <thread>
+
+#include "learning/imitation/commands.h"
+#include "learning/rl/csv_log.h"
+#include "tests/support/process.h"
+
+namespace evb::imitation {
+namespace {
+
+using testing_support::ChildProcess;
+using namespace std::chrono_literals;
+
+std::string Bin(const std::string& rel) { return std::string(EVB_BINARY_DIR) + "/" + rel; }
+std::string Data(const std::string& file) { return std::string(EVB_DATA_DIR) + "/" + file; }
+std::string Read(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+bool Exists(const std::string& path) { return std::ifstream(path).good(); }
+
+// a number from final.json ("key": value)
+double JsonNumber(const std::string& json, const std::string& key) {
+  const size_t at = json.find("\"" + key + "\": ");
+  if (at == std::string::npos) return std::nan("");
+  return std::stod(json.substr(at + key.size() + 4));
+}
+
+int RunInProcess(std::vector<std::string> args, std::string* err_text) {
+  args.insert(args.begin(), "imitate");
+  std::vector<const char*> argv;
+  for (const auto& a : args) argv.push_back(a.c_str());
+  std::ostringstream out, err;
+  const int code = RunImitate(static_cast<int>(argv.size()), argv.data(), out, err);
+  *err_text = err.str();
+  return code;
+}
+
+class ImitateTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = ::testing::TempDir() + "evb_imitate_" + std::to_string(::getpid()) + "/";
+    ASSERT_EQ(std::system(("rm -rf " + dir_ + " && mkdir -p " + dir_).c_str()), 0);
+  }
+  // a tiny run: the paper-linear model (fitted in milliseconds), 10 iterations of 200 steps
+  std::vector<std::string> Args(const std::string& out) const {
+    return {Bin("bin/imitate"),
+            "--env",
+            "Hopper",
+            "--estimator",
+            "evb",
+            "--basis",
+            "paper-linear",
+            "--obs",
+            Data("Hopper-v2.observations.npy"),
+            "--act",
+            Data("Hopper-v2.actions.npy"),
+            "--env-steps",
+            "2000",
+            "--steps-per-iteration",
+            "200",
+            "--workers",
+            "1",
+            "--checkpoint-every",
+            "1",
+            "--eval-episodes",
+            "2",
+            "--out",
+            out};
+  }
+  std::string dir_;
+};
+
+TEST_F(ImitateTest, RunsEndToEndThroughItsOwnServerAndResumesAfterAKill) {
+  {
+    lcm::LCM probe("udpm://239.255.76.67:30000?ttl=0");
+    if (!probe.good())
+      GTEST_SKIP() << "no UDP multicast here (lcm_create failed; needs a multicast route, e.g. ip route add "
+                      "224.0.0.0/4 dev lo)";
+  }
+  const std::string out = dir_ + "run";
+  {
+    // killed outright once a few iterations are checkpointed
+    ChildProcess first(Args(out), dir_ + "first.log");
+    ASSERT_TRUE(first.started());
+    const auto give_up = std::chrono::steady_clock::now() + 120s;
+    while (rl::ReadCsvTable(out + "/progress.csv").rows.size() < 3 && first.running() &&
+           std::chrono::steady_clock::now() < give_up)
+      std::this_thread::sleep_for(20ms);
+    ASSERT_TRUE(first.running()) << Read(first.log_path());
+    first.Signal(SIGKILL);
+    first.Wait(10s);
+  }
+  EXPECT_FALSE(Exists(out + "/final.json"));
+  // its server got SIGTERM when imitate died, and drained
+  for (int i = 0; i < 500 && Read(out + "/server.log").find("event=stop") == std::string::npos; ++i)
+    std::this_thread::sleep_for(20ms);
+  EXPECT_NE(Read(out + "/server.log").find("event=stop"), std::string::npos) << Read(out + "/server.log");
+
+  ChildProcess second(Args(out), dir_ + "second.log");
+  ASSERT_EQ(second.Wait(180s), 0) << Read(second.log_path());
+  const std::string log = Read(second.log_path());
+  EXPECT_NE(log.find("resuming " + out + " at iteration "), std::string::npos) << log;
+  EXPECT_EQ(log.find("imitate: fitted"), std::string::npos) << "the model is fitted once\n" << log;
+
+  // the log: iterations 1..10 once each, learned rewards in (0, 1], true returns recorded
+  const rl::CsvTable csv = rl::ReadCsvTable(out + "/progress.csv");
+  const std::vector<double> iterations = csv.Numbers("iteration");
+  ASSERT_EQ(iterations.size(), 10u);
+  for (size_t i = 0; i < iterations.size(); ++i) EXPECT_EQ(iterations[i], static_cast<double>(i + 1));
+  for (double r : csv.Numbers("mean_learned_reward")) {
+    EXPECT_GT(r, 0.0);
+    EXPECT_LE(r, 1.0);
+  }
+  EXPECT_EQ(csv.Numbers("total_steps").back(), 2000.0);
+
+  // the summary: the budget, the returns, the expert's return under the project's reward
+  const std::string final_json = Read(out + "/final.json");
+  EXPECT_EQ(JsonNumber(final_json, "env_steps"), 2000.0) << final_json;
+  EXPECT_TRUE(std::isfinite(JsonNumber(final_json, "final_return"))) << final_json;
+  EXPECT_TRUE(std::isfinite(JsonNumber(final_json, "eval_return"))) << final_json;
+  EXPECT_NEAR(JsonNumber(final_json, "expert_return"), 3779.6, 1.0) << final_json;
+  EXPECT_EQ(JsonNumber(final_json, "tau"), 1.0) << "paper-linear keeps tau = 1\n" << final_json;
+  EXPECT_EQ(JsonNumber(final_json, "resumed"), 1.0) << final_json;
+  EXPECT_GT(JsonNumber(final_json, "wall_seconds"), 0.0) << final_json;
+
+  // a finished run is left alone; other settings in the same directory are refused
+  ChildProcess third(Args(out), dir_ + "third.log");
+  ASSERT_EQ(third.Wait(60s), 0) << Read(third.log_path());
+  EXPECT_NE(Read(third.log_path()).find("is finished (final.json); nothing to do"), std::string::npos);
+  std::vector<std::string> other = Args(out);
+  other[6] = "rff";
+  ChildProcess fourth(other, dir_ + "fourth.log");
+  EXPECT_EQ(fourth.Wait(60s), 2) << Read(fourth.log_path());
+  EXPECT_NE(Read(fourth.log_path()).find("holds a run with other settings"), std::string::npos)
+      << Read(fourth.log_path());
+}
+
+TEST_F(ImitateTest, BadOptionsAreRefusedNamingTheProblem) {
+  std::string err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--algo", "sac", "--out", dir_ + "a"}, &err), 2);
+  EXPECT_NE(err.find("--algo must be trpo or ppo, got 'sac'"), std::string::npos) << err;
+  EXPECT_EQ(
+      RunInProcess({"--env", "Hopper", "--estimator", "evb", "--bogus", "1", "--out", dir_ + "b"}, &err), 2);
+  EXPECT_NE(err.find("bogus"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--method", "a/b", "--out", dir_ + "c"}, &err), 2);
+  EXPECT_NE(err.find("--method must be a plain label"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--env-steps", "0", "--out", dir_ + "d"}, &err), 2);
+  EXPECT_NE(err.find("--env-steps 0 (no RL) needs --bc-epochs E"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--env-steps", "-5", "--out", dir_ + "d2"}, &err), 2);
+  EXPECT_NE(err.find("--env-steps must be >= 0"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--obs", dir_ + "missing.npy", "--out", dir_ + "e"}, &err), 2);
+  EXPECT_NE(err.find("missing.npy"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--tau", "1", "--calibrate", "--out", dir_ + "f"}, &err), 2);
+  EXPECT_NE(err.find("--tau and --calibrate exclude each other"), std::string::npos) << err;
+}
+
+TEST_F(ImitateTest, BehaviourCloningAloneIsEvaluatedWithoutAServer) {
+  std::string err;
+  const std::string out = dir_ + "bc";
+  ASSERT_EQ(RunInProcess({"--env", "Hopper", "--method", "bc-only", "--obs",
+                          Data("Hopper-v2.observations.npy"), "--act", Data("Hopper-v2.actions.npy"),
+                          "--env-steps", "0", "--bc-epochs", "2", "--eval-episodes", "2", "--out", out},
+                         &err),
+            0)
+      << err;
+  const std::string final_json = Read(out + "/final.json");
+  EXPECT_NE(final_json.find("\"learner\": \"bc\""), std::string::npos) << final_json;
+  EXPECT_EQ(JsonNumber(final_json, "env_steps"), 0.0);
+  EXPECT_GT(JsonNumber(final_json, "eval_return"), 0.0) << final_json;
+  EXPECT_NEAR(JsonNumber(final_json, "expert_return"), 3779.6, 1.0);
+  EXPECT_FALSE(Exists(out + "/progress.csv"));
+  // deterministic: the same seed gives the same evaluation
+  const std::string again = dir_ + "bc2";
+  ASSERT_EQ(RunInProcess({"--env", "Hopper", "--method", "bc-only", "--obs",
+                          Data("Hopper-v2.observations.npy"), "--act", Data("Hopper-v2.actions.npy"),
+                          "--env-steps", "0", "--bc-epochs", "2", "--eval-episodes", "2", "--out", again},
+                         &err),
+            0);
+  EXPECT_EQ(JsonNumber(Read(again + "/final.json"), "eval_return"), JsonNumber(final_json, "eval_return"));
+}
+
+}  // namespace
+}  // namespace evb::imitation

@@ -1,5 +1,0 @@
-#include <iostream>
-
-#include "workers/commands.h"
-
-int main(int argc, char** argv) { return evb::workers::RunTrainImitation(argc, argv, std::cout, std::cerr); }
