@@ -1,6 +1,7 @@
 # evb_tools: the command-line tools as functions (tests call them in-process); thin mains.
 evb_library(tools
   SOURCES
+  fit_flags.cc
   reward_fit_tool.cc
   reward_score_tool.cc
   support_eval_tool.cc

@@ -9,23 +9,16 @@
 #include "core/registry.h"
 #include "core/model_file.h"
 #include "core/io/npy.h"
-#include "tools/cli/args.h"
 #include "tools/commands.h"
+#include "tools/fit_flags.h"
 
 namespace evb::tools {
 
 namespace {
-constexpr const char* kUsage =
-    "usage: reward_fit --estimator {evb,ij,ntk,kde,red} --obs O.npy --act A.npy --traj-len T --out MODEL\n"
-    "                  [--seed S] [--tau X | --calibrate] [--calibration-q Q] [--calibration-r R]\n"
-    "                  [--threads N] [--json] [--quiet] [estimator options]\n"
-    "estimator options (defaults in docs/estimators.md):\n"
-    "  evb: --basis {linear,poly2,rff,relu,paper-linear} --features L --lambda X --lengthscale L --alpha A\n"
-    "  ij:  --trees B --min-leaf M --max-features F --max-depth D\n"
-    "  ntk: --depth D --lambda X --inducing M --bias B\n"
-    "  kde: --pca K --pca-variance F --whiten --bandwidth {H,scott,silverman,cv} --kde-method M --tol T\n"
-    "  red: --hidden H --target-width W --target-layers L --outputs O --ensemble K --epochs E --batch B --lr "
-    "X\n";
+constexpr const char* kAbout =
+    "reward_fit: fits a support estimator on expert demonstrations (rows of whole trajectories of\n"
+    "--traj-len rows), chooses tau (fixed, calibrated, or the estimator's default rule) and writes\n"
+    "the model file reward_score and reward_server read.";
 
 std::string Quantiles(const std::vector<double>& q) {
   if (q.empty()) return "-";
@@ -36,32 +29,27 @@ std::string Quantiles(const std::vector<double>& q) {
 }  // namespace
 
 int RunRewardFit(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
-  return RunTool("reward_fit", kUsage, argc, argv, out, err, [&](Args& args) {
-    FitConfig config;
-    config.estimator = args.TakeRequired("estimator", "one of evb, ij, ntk, kde, red");
-    const std::string obs_path = args.TakeRequired("obs", "expert observations .npy");
-    const std::string act_path = args.TakeRequired("act", "expert actions .npy");
-    config.traj_len = static_cast<int>(args.TakeInt("traj-len", 0));
+  CLI::App app(kAbout, "reward_fit");
+  FitConfig config;
+  std::string obs_path, act_path, out_path;
+  bool json = false, quiet = false;
+  long long threads = 0;
+  app.add_option("--estimator", config.estimator, "one of evb, ij, ntk, kde, red")->required();
+  app.add_option("--obs", obs_path, "expert observations .npy")->required();
+  app.add_option("--act", act_path, "expert actions .npy")->required();
+  app.add_option("--traj-len", config.traj_len, "rows per expert trajectory, e.g. 1000")->required();
+  app.add_option("--out", out_path, "where to write the model file")->required();
+  app.add_option("--seed", config.seed, "seeds the estimator and the calibration folds")->capture_default_str();
+  AddTauOptions(app, &config);
+  cli::AddThreadsOption(app, &threads);
+  app.add_flag("--json", json, "print the summary as one JSON line");
+  app.add_flag("--quiet", quiet, "no progress lines on stderr");
+  AllowEstimatorOptions(app);
+  return cli::RunTool(app, argc, argv, out, err, [&] {
     EVB_THROW_UNLESS(config.traj_len > 0,
-                     "missing or non-positive --traj-len (rows per expert trajectory, e.g. 1000)");
-    const std::string out_path = args.TakeRequired("out", "where to write the model file");
-    config.seed = static_cast<uint64_t>(args.TakeInt("seed", 0));
-    const bool calibrate = args.TakeFlag("calibrate");
-    const bool fixed = args.Has("tau");
-    EVB_THROW_UNLESS(!(calibrate && fixed), "--tau and --calibrate exclude each other");
-    if (fixed) {
-      config.tau_rule = TauRule::kFixed;
-      config.tau = args.TakeDouble("tau", 0.0);
-      EVB_THROW_UNLESS(config.tau > 0, "--tau must be positive, got " << config.tau);
-    } else if (calibrate) {
-      config.tau_rule = TauRule::kCalibrate;
-    }
-    config.calibration_q = args.TakeDouble("calibration-q", config.calibration_q);
-    config.calibration_r = args.TakeDouble("calibration-r", config.calibration_r);
-    const bool json = args.TakeFlag("json");
-    const bool quiet = args.TakeFlag("quiet");
-    const auto thread_limit = args.TakeThreadLimit();
-    config.options = args.TakeRestAsEstimatorOptions();
+                     "non-positive --traj-len " << config.traj_len << " (rows per expert trajectory, e.g. 1000)");
+    const auto thread_limit = cli::LimitThreads(threads);
+    config.options = EstimatorOptionsOf(app);
     // unknown estimator or options fail here, before the data is read
     MakeEstimator(config.estimator, config.options);
 
@@ -77,24 +65,24 @@ int RunRewardFit(int argc, const char* const* argv, std::ostream& out, std::ostr
     const ModelInfo& info = model.info();
     const Description description = model.estimator().Describe();
     if (json) {
-      JsonObject j;
-      j.Add("estimator", model.estimator().kind())
-          .Add("rows", static_cast<long long>(info.fit_rows))
-          .Add("dims", model.dim())
-          .Add("obs_dim", info.obs_dim)
-          .Add("act_dim", info.act_dim)
-          .Add("trajectories", static_cast<long long>(info.fit_rows / info.traj_len))
-          .Add("seed", static_cast<long long>(info.seed))
-          .Add("fit_seconds", info.fit_seconds)
-          .Add("total_seconds", total)
-          .Add("tau", model.transform().tau)
-          .Add("reward_power", model.transform().power)
-          .Add("tau_rule", info.tau_rule)
-          .Add("held_out_reward_quantiles_10_50_90", info.held_out_reward_quantiles)
-          .Add("in_sample_reward_quantiles_10_50_90", info.in_sample_reward_quantiles)
-          .Add("parameters", description)
-          .Add("model", out_path);
-      out << j.str() << "\n";
+      cli::Json j;
+      j["estimator"] = model.estimator().kind();
+      j["rows"] = info.fit_rows;
+      j["dims"] = model.dim();
+      j["obs_dim"] = info.obs_dim;
+      j["act_dim"] = info.act_dim;
+      j["trajectories"] = info.fit_rows / info.traj_len;
+      j["seed"] = info.seed;
+      j["fit_seconds"] = info.fit_seconds;
+      j["total_seconds"] = total;
+      j["tau"] = model.transform().tau;
+      j["reward_power"] = model.transform().power;
+      j["tau_rule"] = info.tau_rule;
+      j["held_out_reward_quantiles_10_50_90"] = info.held_out_reward_quantiles;
+      j["in_sample_reward_quantiles_10_50_90"] = info.in_sample_reward_quantiles;
+      j["parameters"] = DescriptionJson(description);
+      j["model"] = out_path;
+      out << cli::JsonLine(j) << "\n";
     } else {
       out << "estimator   " << model.estimator().kind() << " (" << FormatDescription(description) << ")\n"
           << "rows        " << info.fit_rows << " x " << model.dim() << " (obs " << info.obs_dim << " + act "

@@ -6,25 +6,27 @@
 #include "core/model.h"
 #include "core/model_file.h"
 #include "core/io/npy.h"
-#include "tools/cli/args.h"
+#include "tools/cli/flags.h"
 #include "tools/commands.h"
 
 namespace evb::tools {
 
 namespace {
-constexpr const char* kUsage =
-    "usage: reward_score --model MODEL --obs O.npy --act A.npy --out R.npy [--quiet]\n"
-    "writes a float64 array (rows, 2): column 0 Omega (support score), column 1 the reward\n";
+constexpr const char* kAbout =
+    "reward_score: scores state-action rows with a model file from reward_fit; writes a float64\n"
+    "array (rows, 2): column 0 Omega (support score), column 1 the reward.";
 }  // namespace
 
 int RunRewardScore(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
-  return RunTool("reward_score", kUsage, argc, argv, out, err, [&](Args& args) {
-    const std::string model_path = args.TakeRequired("model", "a model file from reward_fit");
-    const std::string obs_path = args.TakeRequired("obs", "observations .npy");
-    const std::string act_path = args.TakeRequired("act", "actions .npy");
-    const std::string out_path = args.TakeRequired("out", "where to write the (rows, 2) .npy");
-    const bool quiet = args.TakeFlag("quiet");
-    args.RejectRest("reward_score");
+  CLI::App app(kAbout, "reward_score");
+  std::string model_path, obs_path, act_path, out_path;
+  bool quiet = false;
+  app.add_option("--model", model_path, "a model file from reward_fit")->required();
+  app.add_option("--obs", obs_path, "observations .npy")->required();
+  app.add_option("--act", act_path, "actions .npy")->required();
+  app.add_option("--out", out_path, "where to write the (rows, 2) .npy")->required();
+  app.add_flag("--quiet", quiet, "no summary line on stderr");
+  return cli::RunTool(app, argc, argv, out, err, [&] {
 
     const RewardModel model = LoadModel(model_path);
     const RowMatrix obs = ReadNpy(obs_path);

@@ -6,35 +6,40 @@
 #include "core/registry.h"
 #include "core/separation.h"
 #include "core/io/npy.h"
-#include "tools/cli/args.h"
 #include "tools/commands.h"
+#include "tools/fit_flags.h"
 
 namespace evb::tools {
 
 namespace {
-constexpr const char* kUsage =
-    "usage: support_eval --estimator KIND --obs O.npy --act A.npy --traj-len T [--seed S]\n"
-    "                    [--folds all|K] [--throughput-rows N] [--threads N] [--json] [estimator options]\n"
-    "Fits on all trajectories but one, scores the held-out one against the same states with its\n"
+constexpr const char* kAbout =
+    "support_eval: fits on all trajectories but one, scores the held-out one against the same states with its\n"
     "actions shuffled and with uniform random actions, and reports the AUC of the reward, the fit\n"
-    "time and the scoring throughput. --folds K holds out the last K trajectories in turn.\n";
+    "time and the scoring throughput. --folds K holds out the last K trajectories in turn.";
 }  // namespace
 
 int RunSupportEval(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
-  return RunTool("support_eval", kUsage, argc, argv, out, err, [&](Args& args) {
-    SeparationConfig config;
-    config.estimator = args.TakeRequired("estimator", "one of evb, ij, ntk, kde, red");
-    const std::string obs_path = args.TakeRequired("obs", "expert observations .npy");
-    const std::string act_path = args.TakeRequired("act", "expert actions .npy");
-    config.traj_len = static_cast<int>(args.TakeInt("traj-len", 0));
-    EVB_THROW_UNLESS(config.traj_len > 0, "missing or non-positive --traj-len");
-    config.seed = static_cast<uint64_t>(args.TakeInt("seed", 0));
-    const std::string folds = args.TakeString("folds", "all");
-    config.throughput_rows = static_cast<int>(args.TakeInt("throughput-rows", config.throughput_rows));
-    const auto thread_limit = args.TakeThreadLimit();
-    const bool json = args.TakeFlag("json");
-    const std::string label = args.TakeString("label", "");
-    config.options = args.TakeRestAsEstimatorOptions();
+  CLI::App app(kAbout, "support_eval");
+  SeparationConfig config;
+  std::string obs_path, act_path, folds = "all", label;
+  bool json = false;
+  long long threads = 0;
+  app.add_option("--estimator", config.estimator, "one of evb, ij, ntk, kde, red")->required();
+  app.add_option("--obs", obs_path, "expert observations .npy")->required();
+  app.add_option("--act", act_path, "expert actions .npy")->required();
+  app.add_option("--traj-len", config.traj_len, "rows per expert trajectory")->required();
+  app.add_option("--seed", config.seed, "seeds the fits and the shuffles")->capture_default_str();
+  app.add_option("--folds", folds, "all, or K: hold out the last K trajectories in turn")->capture_default_str();
+  app.add_option("--throughput-rows", config.throughput_rows, "rows scored for the throughput")
+      ->capture_default_str();
+  cli::AddThreadsOption(app, &threads);
+  app.add_flag("--json", json, "print the result as one JSON line");
+  app.add_option("--label", label, "a label carried into the JSON line");
+  AllowEstimatorOptions(app);
+  return cli::RunTool(app, argc, argv, out, err, [&] {
+    EVB_THROW_UNLESS(config.traj_len > 0, "non-positive --traj-len " << config.traj_len);
+    const auto thread_limit = cli::LimitThreads(threads);
+    config.options = EstimatorOptionsOf(app);
     MakeEstimator(config.estimator, config.options);
 
     const RowMatrix obs = ReadNpy(obs_path);
@@ -54,21 +59,19 @@ int RunSupportEval(int argc, const char* const* argv, std::ostream& out, std::os
       if (!json) err << "support_eval: " << line << std::endl;
     });
     if (json) {
-      JsonObject j;
-      j.Add("label", label)
-          .Add("estimator", config.estimator)
-          .Add("obs", obs_path)
-          .Add("auc_shuffled", r.auc_shuffled)
-          .Add("auc_random", r.auc_random)
-          .Add("fold_auc_shuffled", r.fold_auc_shuffled)
-          .Add("fold_auc_random", r.fold_auc_random)
-          .Add("fit_seconds", r.fit_seconds)
-          .Add("fit_rows", static_cast<long long>(r.fit_rows))
-          .Add("score_rows_per_second", r.score_rows_per_second);
-      JsonObject opts;
-      for (const auto& [k, v] : config.options.values()) opts.Add(k, v);
-      j.AddRaw("options", opts.str());
-      out << j.str() << "\n";
+      cli::Json j;
+      j["label"] = label;
+      j["estimator"] = config.estimator;
+      j["obs"] = obs_path;
+      j["auc_shuffled"] = r.auc_shuffled;
+      j["auc_random"] = r.auc_random;
+      j["fold_auc_shuffled"] = r.fold_auc_shuffled;
+      j["fold_auc_random"] = r.fold_auc_random;
+      j["fit_seconds"] = r.fit_seconds;
+      j["fit_rows"] = r.fit_rows;
+      j["score_rows_per_second"] = r.score_rows_per_second;
+      j["options"] = cli::Json(config.options.values());
+      out << cli::JsonLine(j) << "\n";
     } else {
       out << std::setprecision(4) << "AUC shuffled actions " << r.auc_shuffled << ", random actions "
           << r.auc_random << "; fit " << r.fit_seconds << " s on " << r.fit_rows << " rows; score "

@@ -131,13 +131,6 @@ std::string JsonQuote(const std::string& s) {
   return out + "\"";
 }
 
-std::string FormatNumber(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
-
 void JsonObject::Key(const std::string& key) {
   if (!body_.empty()) body_ += ", ";
   body_ += JsonQuote(key) + ": ";
@@ -186,22 +179,6 @@ JsonObject& JsonObject::AddRaw(const std::string& key, const std::string& json) 
   Key(key);
   body_ += json;
   return *this;
-}
-
-std::string FormatDescription(const Description& description) {
-  std::ostringstream out;
-  bool first = true;
-  for (const auto& [k, v] : description) {
-    out << (first ? "" : " ") << k << "=";
-    first = false;
-    if (const auto* i = std::get_if<int64_t>(&v))
-      out << *i;
-    else if (const auto* d = std::get_if<double>(&v))
-      out << FormatNumber(*d);
-    else
-      out << std::get<std::string>(v);
-  }
-  return out.str();
 }
 
 int RunTool(const std::string& name, const std::string& usage, int argc, const char* const* argv,

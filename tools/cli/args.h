@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/estimator.h"
+#include "tools/cli/json.h"
 
 namespace evb::tools {
 
@@ -65,8 +66,6 @@ class JsonObject {
 };
 
 std::string JsonQuote(const std::string& s);
-std::string FormatNumber(double v);
-/// "key=value key=value" for human-readable summaries.
-std::string FormatDescription(const Description& description);
+using cli::FormatNumber;
 
 }  // namespace evb::tools
