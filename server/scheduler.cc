@@ -1,0 +1,291 @@
+#include "server/scheduler.h"
+
+#include <algorithm>
+#include <sstream>
+
+#include "core/base/check.h"
+
+namespace evb::server {
+
+namespace {
+
+// tenants kept in the counters table; idle ones beyond it are forgotten (a restarted client
+// comes back under a new id, so the table would otherwise grow without bound)
+constexpr size_t kMaxTenantsKept = 1024;
+
+}  // namespace
+
+int64_t ScheduledBatch::rows() const {
+  int64_t n = 0;
+  for (const Slice& s : slices) n += s.end - s.begin;
+  return n;
+}
+
+Scheduler::Scheduler(SchedulerConfig config) : config_(config) {
+  EVB_THROW_UNLESS(config_.max_in_flight > 0, "--max-in-flight must be positive, got " << config_.max_in_flight);
+  EVB_THROW_UNLESS(config_.max_rows > 0, "--max-queued-rows must be positive, got " << config_.max_rows);
+  EVB_THROW_UNLESS(config_.tenant_max_in_flight > 0,
+                   "--client-max-in-flight must be positive, got " << config_.tenant_max_in_flight);
+  EVB_THROW_UNLESS(config_.tenant_max_rows > 0, "--client-max-rows must be positive, got " << config_.tenant_max_rows);
+  EVB_THROW_UNLESS(config_.quantum_rows > 0, "--quantum-rows must be positive, got " << config_.quantum_rows);
+  EVB_THROW_UNLESS(config_.starvation_batches >= 1,
+                   "--starvation-batches must be >= 1, got " << config_.starvation_batches);
+}
+
+Scheduler::Tenant& Scheduler::TenantOf(const std::string& name, int priority) {
+  Tenant& t = tenant_queues_[TenantKey{name, priority}];
+  if (t.name.empty()) t.name = name;
+  return t;
+}
+
+int Scheduler::ActiveTenants(const std::string& newcomer) const {
+  int n = 0;
+  bool counted_newcomer = false;
+  for (const auto& [name, c] : counters_) {
+    if (c.in_flight > 0) {
+      ++n;
+      if (name == newcomer) counted_newcomer = true;
+    }
+  }
+  return n + (counted_newcomer ? 0 : 1);
+}
+
+Admission Scheduler::Admit(const JobSpec& job) {
+  EVB_DEMAND(job.rows > 0 && !jobs_.contains(job.id));
+  const int cls = static_cast<int>(job.priority);
+  EVB_DEMAND(cls >= 0 && cls < kPriorities);
+  Admission a;
+  TenantCounters& c = counters_[job.tenant];
+
+  // the tenant's own bounds
+  if (c.in_flight + 1 > config_.tenant_max_in_flight || c.in_flight_rows + job.rows > config_.tenant_max_rows) {
+    ++c.rejected;
+    std::ostringstream why;
+    why << "client '" << job.tenant << "' has " << c.in_flight << " requests (" << c.in_flight_rows
+        << " rows) in flight; its bound is " << config_.tenant_max_in_flight << " requests and "
+        << config_.tenant_max_rows << " rows: retry after a reply";
+    a.reason = why.str();
+    return a;
+  }
+
+  // the global bounds: full means over-share tenants lose first
+  const bool full = in_flight_ + 1 > config_.max_in_flight || in_flight_rows_ + job.rows > config_.max_rows;
+  if (full) {
+    // the share counts this tenant as active even if it has nothing in flight yet
+    const auto n = static_cast<int64_t>(ActiveTenants(job.tenant));
+    const int64_t share_jobs = std::max<int64_t>(1, config_.max_in_flight / n);
+    const int64_t share_rows = std::max<int64_t>(1, config_.max_rows / n);
+    const auto over = [&](const TenantCounters& t, int64_t rows, int jobs) {
+      return t.in_flight + jobs > share_jobs || t.in_flight_rows + rows > share_rows;
+    };
+    if (over(c, job.rows, 1)) {
+      ++c.rejected;
+      std::ostringstream why;
+      why << "server at its admission bound and client '" << job.tenant << "' over its fair share ("
+          << c.in_flight << " requests, " << c.in_flight_rows << " rows in flight; share " << share_jobs
+          << " requests, " << share_rows << " rows)";
+      a.reason = why.str();
+      return a;
+    }
+    // preempt the newest not-yet-started jobs of the tenants most over their share
+    while (in_flight_ + 1 > config_.max_in_flight || in_flight_rows_ + job.rows > config_.max_rows) {
+      const std::string* worst = nullptr;
+      double worst_excess = 1.0;
+      for (const auto& [name, t] : counters_) {
+        if (!over(t, 0, 0) || name == job.tenant) continue;
+        const double excess = std::max(static_cast<double>(t.in_flight) / static_cast<double>(share_jobs),
+                                       static_cast<double>(t.in_flight_rows) / static_cast<double>(share_rows));
+        if (excess <= worst_excess) continue;
+        // it needs a job not started yet
+        bool has = false;
+        for (int p = 0; p < kPriorities && !has; ++p) {
+          auto it = tenant_queues_.find(TenantKey{name, p});
+          if (it == tenant_queues_.end()) continue;
+          for (uint64_t id : it->second.queue)
+            if (jobs_.at(id).next_row == 0) has = true;
+        }
+        if (has) {
+          worst = &name;
+          worst_excess = excess;
+        }
+      }
+      if (worst == nullptr) break;  // nothing preemptable: a within-share tenant is admitted anyway
+      // its newest unstarted job, lowest priority first
+      uint64_t victim = 0;
+      bool found = false;
+      for (int p = 0; p < kPriorities && !found; ++p) {
+        auto it = tenant_queues_.find(TenantKey{*worst, p});
+        if (it == tenant_queues_.end()) continue;
+        for (auto q = it->second.queue.rbegin(); q != it->second.queue.rend(); ++q) {
+          if (jobs_.at(*q).next_row == 0) {
+            victim = *q;
+            found = true;
+            break;
+          }
+        }
+      }
+      EVB_DEMAND(found);
+      ++counters_[*worst].rejected;
+      Drop(victim);
+      a.preempted.push_back(victim);
+      // a preempted job still counts until its owner releases it; count the room it frees here
+      const Job& v = jobs_.at(victim);
+      in_flight_ -= 1;
+      in_flight_rows_ -= v.spec.rows;
+      TenantCounters& vc = counters_[v.spec.tenant];
+      vc.in_flight -= 1;
+      vc.in_flight_rows -= v.spec.rows;
+      jobs_.erase(victim);
+    }
+  }
+
+  // queue it
+  jobs_.emplace(job.id, Job{job});
+  Tenant& t = TenantOf(job.tenant, cls);
+  t.queue.push_back(job.id);
+  if (!t.active) {
+    t.active = true;
+    t.deficit = 0;
+    rotation_[cls].push_back(&t);
+  }
+  ++c.requests;
+  ++c.in_flight;
+  c.in_flight_rows += job.rows;
+  ++in_flight_;
+  in_flight_rows_ += job.rows;
+  a.admitted = true;
+  return a;
+}
+
+void Scheduler::Drop(uint64_t id) {
+  auto j = jobs_.find(id);
+  if (j == jobs_.end()) return;
+  const int cls = static_cast<int>(j->second.spec.priority);
+  auto it = tenant_queues_.find(TenantKey{j->second.spec.tenant, cls});
+  if (it == tenant_queues_.end()) return;
+  Tenant& t = it->second;
+  auto q = std::find(t.queue.begin(), t.queue.end(), id);
+  if (q == t.queue.end()) return;
+  t.queue.erase(q);
+  if (t.queue.empty() && t.active) {
+    t.active = false;
+    t.deficit = 0;
+    auto& r = rotation_[cls];
+    r.erase(std::remove(r.begin(), r.end(), &t), r.end());
+  }
+}
+
+void Scheduler::Expire(Clock::time_point now, ScheduledBatch* batch) {
+  // only jobs not started: once a slice is scored the rest is scored too
+  std::vector<uint64_t> expired;
+  for (const auto& [key, t] : tenant_queues_)
+    for (uint64_t id : t.queue) {
+      const Job& j = jobs_.at(id);
+      if (j.next_row == 0 && j.spec.deadline < now) expired.push_back(id);
+    }
+  for (uint64_t id : expired) {
+    ++counters_[jobs_.at(id).spec.tenant].expired;
+    Drop(id);
+    batch->expired.push_back(id);
+  }
+}
+
+int Scheduler::PickClass() {
+  int pick = -1;
+  for (int c = kPriorities - 1; c >= 0; --c)
+    if (!rotation_[c].empty()) {
+      pick = c;
+      break;
+    }
+  if (pick < 0) return -1;
+  // a lower class that has waited long enough goes first (the highest such)
+  for (int c = pick - 1; c >= 0; --c)
+    if (!rotation_[c].empty() && waited_[c] >= config_.starvation_batches) {
+      pick = c;
+      break;
+    }
+  for (int c = 0; c < kPriorities; ++c) waited_[c] = (c == pick || rotation_[c].empty()) ? 0 : waited_[c] + 1;
+  return pick;
+}
+
+void Scheduler::FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBatch* batch) {
+  auto& rotation = rotation_[cls];
+  int64_t limit = 0, taken = 0;
+  bool progressed = true;
+  while (progressed && !rotation.empty() && (batch->model == nullptr || taken < limit)) {
+    progressed = false;
+    // one pass over the rotation as it stands
+    for (size_t visit = 0, n = rotation.size(); visit < n && !rotation.empty(); ++visit) {
+      Tenant* t = rotation.front();
+      rotation.pop_front();
+      const Job& head = jobs_.at(t->queue.front());
+      if (batch->model == nullptr) {
+        batch->model = head.spec.model;
+        limit = std::max<int64_t>(1, slice_rows(batch->model));
+      }
+      if (head.spec.model != batch->model) {  // another model: next batch (not charged)
+        rotation.push_back(t);
+        continue;
+      }
+      if (t->deficit <= 0) t->deficit += config_.quantum_rows;
+      // its oldest jobs' rows, up to its deficit and the batch's room
+      while (t->deficit > 0 && taken < limit && !t->queue.empty()) {
+        Job& j = jobs_.at(t->queue.front());
+        if (j.spec.model != batch->model) break;
+        const int64_t n_rows = std::min({j.spec.rows - j.next_row, t->deficit, limit - taken});
+        batch->slices.push_back(Slice{j.spec.id, j.next_row, j.next_row + n_rows});
+        j.next_row += n_rows;
+        t->deficit -= n_rows;
+        taken += n_rows;
+        counters_[t->name].rows += n_rows;
+        progressed = true;
+        if (j.next_row == j.spec.rows) t->queue.pop_front();
+      }
+      if (t->queue.empty()) {
+        t->active = false;
+        t->deficit = 0;
+      } else if (taken >= limit && t->deficit > 0) {
+        rotation.push_front(t);  // the batch is full: it goes on with its deficit next time
+        return;
+      } else {
+        rotation.push_back(t);
+      }
+      if (taken >= limit) return;
+    }
+  }
+}
+
+ScheduledBatch Scheduler::Next(Clock::time_point now, const SliceRows& slice_rows) {
+  ScheduledBatch batch;
+  Expire(now, &batch);
+  const int cls = PickClass();
+  if (cls >= 0) FillFromClass(cls, slice_rows, &batch);
+  return batch;
+}
+
+void Scheduler::Release(uint64_t id) {
+  auto j = jobs_.find(id);
+  if (j == jobs_.end()) return;
+  Drop(id);
+  const JobSpec& s = j->second.spec;
+  TenantCounters& c = counters_[s.tenant];
+  c.in_flight -= 1;
+  c.in_flight_rows -= s.rows;
+  in_flight_ -= 1;
+  in_flight_rows_ -= s.rows;
+  const std::string tenant = s.tenant;
+  const int cls = static_cast<int>(s.priority);
+  jobs_.erase(j);
+  // forget idle queues, and idle tenants beyond the table's size
+  auto q = tenant_queues_.find(TenantKey{tenant, cls});
+  if (q != tenant_queues_.end() && q->second.queue.empty() && !q->second.active) tenant_queues_.erase(q);
+  if (counters_.size() > kMaxTenantsKept && c.in_flight == 0) counters_.erase(tenant);
+}
+
+int Scheduler::queued() const {
+  int n = 0;
+  for (const auto& [key, t] : tenant_queues_) n += static_cast<int>(t.queue.size());
+  return n;
+}
+
+}  // namespace evb::server

@@ -1,0 +1,303 @@
+// The scheduler on its own, with a fake clock: deficit round robin on rows across tenants, row
+// slices of large jobs, one model per batch, deadlines, priorities with their starvation bound,
+// and per-tenant admission with preemption of over-share tenants.
+#include "server/scheduler.h"
+
+#include <map>
+#include <numeric>
+#include <set>
+
+#include <gtest/gtest.h>
+
+namespace evb::server {
+namespace {
+
+using Clock = Scheduler::Clock;
+
+const int kModels[2] = {0, 0};
+const void* const A = &kModels[0];  // model identities are addresses
+const void* const B = &kModels[1];
+
+Scheduler::SliceRows Fixed(int64_t rows) {
+  return [rows](const void*) { return rows; };
+}
+
+class SchedulerTest : public ::testing::Test {
+ protected:
+  Admission Add(Scheduler& s, const std::string& tenant, int64_t rows, const void* model = A,
+                Priority priority = Priority::kBulk, Clock::time_point deadline = Clock::time_point::max()) {
+    Scheduler::JobSpec j;
+    j.id = next_id_++;
+    j.tenant = tenant;
+    j.model = model;
+    j.rows = rows;
+    j.priority = priority;
+    j.deadline = deadline;
+    tenant_of_[j.id] = tenant;
+    rows_of_[j.id] = rows;
+    return s.Admit(j);
+  }
+  uint64_t last_id() const { return next_id_ - 1; }
+
+  // rows per tenant in one batch
+  std::map<std::string, int64_t> RowsByTenant(const ScheduledBatch& b) const {
+    std::map<std::string, int64_t> m;
+    for (const Slice& s : b.slices) m[tenant_of_.at(s.job)] += s.end - s.begin;
+    return m;
+  }
+
+  // runs batches until nothing is queued, releasing jobs whose rows are all handed out
+  std::vector<ScheduledBatch> Drain(Scheduler& s, int64_t slice_rows, int max_batches = 100000) {
+    std::vector<ScheduledBatch> out;
+    std::map<uint64_t, int64_t> done;
+    for (int i = 0; i < max_batches && s.queued() > 0; ++i) {
+      ScheduledBatch b = s.Next(t0_, Fixed(slice_rows));
+      for (const Slice& sl : b.slices)
+        if ((done[sl.job] += sl.end - sl.begin) == rows_of_.at(sl.job)) s.Release(sl.job);
+      for (uint64_t e : b.expired) s.Release(e);
+      out.push_back(std::move(b));
+    }
+    return out;
+  }
+
+  Clock::time_point t0_ = Clock::time_point() + std::chrono::hours(1);
+  uint64_t next_id_ = 1;
+  std::map<uint64_t, std::string> tenant_of_;
+  std::map<uint64_t, int64_t> rows_of_;
+};
+
+TEST_F(SchedulerTest, ASmallRequestIsInTheNextBatchBesideAGreedyBacklog) {
+  SchedulerConfig c;
+  c.quantum_rows = 256;
+  Scheduler s(c);
+  for (int i = 0; i < 32; ++i) ASSERT_TRUE(Add(s, "greedy", 4096).admitted);
+  ScheduledBatch first = s.Next(t0_, Fixed(1024));
+  EXPECT_EQ(first.rows(), 1024);
+  EXPECT_EQ(RowsByTenant(first)["greedy"], 1024);
+
+  ASSERT_TRUE(Add(s, "polite", 64).admitted);
+  const uint64_t polite = last_id();
+  ScheduledBatch next = s.Next(t0_, Fixed(1024));
+  auto by = RowsByTenant(next);
+  EXPECT_EQ(by["polite"], 64) << "the polite job waited behind the greedy backlog";
+  EXPECT_EQ(next.rows(), 1024);  // the batch is filled with greedy rows around it
+  bool whole = false;
+  for (const Slice& sl : next.slices)
+    if (sl.job == polite) whole = sl.begin == 0 && sl.end == 64;
+  EXPECT_TRUE(whole);
+}
+
+TEST_F(SchedulerTest, LargeJobsAreHandedOutInContiguousSlicesCoveringEveryRowOnce) {
+  SchedulerConfig c;
+  c.quantum_rows = 300;  // not a divisor of anything below: slices of odd sizes
+  Scheduler s(c);
+  std::vector<uint64_t> ids;
+  for (int64_t rows : {4096, 1, 777, 5000}) {
+    ASSERT_TRUE(Add(s, "t" + std::to_string(rows), rows).admitted);
+    ids.push_back(last_id());
+  }
+  std::map<uint64_t, int64_t> next_begin;
+  for (const ScheduledBatch& b : Drain(s, 1000)) {
+    EXPECT_LE(b.rows(), 1000);
+    for (const Slice& sl : b.slices) {
+      EXPECT_EQ(sl.begin, next_begin[sl.job]) << "job " << sl.job << " skipped or repeated rows";
+      EXPECT_GT(sl.end, sl.begin);
+      next_begin[sl.job] = sl.end;
+    }
+  }
+  for (uint64_t id : ids) EXPECT_EQ(next_begin[id], rows_of_.at(id));
+  EXPECT_EQ(s.in_flight(), 0);
+  EXPECT_EQ(s.in_flight_rows(), 0);
+}
+
+TEST_F(SchedulerTest, BacklogedTenantsGetEqualRowsWhateverTheirRequestSizes) {
+  SchedulerConfig c;
+  c.quantum_rows = 128;
+  c.tenant_max_in_flight = 100000;
+  c.max_in_flight = 1000000;
+  c.tenant_max_rows = c.max_rows = int64_t{1} << 40;
+  Scheduler s(c);
+  // eight tenants of batch sizes 1 .. 4096, each with far more work than the run serves
+  const std::vector<int64_t> sizes = {1, 4, 16, 64, 256, 1024, 2048, 4096};
+  for (int64_t size : sizes)
+    for (int64_t queued = 0; queued < 30000; queued += size) ASSERT_TRUE(Add(s, "s" + std::to_string(size), size).admitted);
+  std::map<std::string, int64_t> served;
+  for (int i = 0; i < 100; ++i)
+    for (auto& [t, n] : RowsByTenant(s.Next(t0_, Fixed(2048)))) served[t] += n;
+  ASSERT_EQ(served.size(), sizes.size());
+  int64_t lo = INT64_MAX, hi = 0;
+  for (auto& [t, n] : served) {
+    lo = std::min(lo, n);
+    hi = std::max(hi, n);
+  }
+  // deficit round robin: shares differ by at most a quantum plus the largest carried slice
+  EXPECT_LE(hi - lo, 2 * c.quantum_rows) << "rows served from " << lo << " to " << hi;
+  double sum = 0, sq = 0;
+  for (auto& [t, n] : served) {
+    sum += static_cast<double>(n);
+    sq += static_cast<double>(n) * static_cast<double>(n);
+  }
+  EXPECT_GT(sum * sum / (static_cast<double>(served.size()) * sq), 0.999);  // Jain's index
+}
+
+TEST_F(SchedulerTest, ABatchHoldsOneModel) {
+  Scheduler s(SchedulerConfig{});
+  ASSERT_TRUE(Add(s, "x", 100, A).admitted);
+  ASSERT_TRUE(Add(s, "y", 100, B).admitted);
+  ASSERT_TRUE(Add(s, "z", 100, A).admitted);
+  std::set<const void*> models;
+  for (const ScheduledBatch& b : Drain(s, 4096)) {
+    if (b.slices.empty()) continue;
+    models.insert(b.model);
+    auto by = RowsByTenant(b);
+    if (b.model == A) {
+      EXPECT_EQ(by.count("y"), 0u);
+    } else {
+      EXPECT_EQ(by.size(), 1u);
+    }
+  }
+  EXPECT_EQ(models.size(), 2u);
+}
+
+TEST_F(SchedulerTest, AJobPastItsDeadlineIsNeverScored) {
+  Scheduler s(SchedulerConfig{});
+  const auto soon = t0_ + std::chrono::milliseconds(5);
+  ASSERT_TRUE(Add(s, "late", 64, A, Priority::kBulk, soon).admitted);
+  const uint64_t late = last_id();
+  ASSERT_TRUE(Add(s, "fine", 64, A, Priority::kBulk, t0_ + std::chrono::seconds(5)).admitted);
+  const uint64_t fine = last_id();
+  ScheduledBatch b = s.Next(t0_ + std::chrono::milliseconds(6), Fixed(1024));
+  ASSERT_EQ(b.expired.size(), 1u);
+  EXPECT_EQ(b.expired[0], late);
+  for (const Slice& sl : b.slices) EXPECT_NE(sl.job, late);
+  ASSERT_EQ(b.slices.size(), 1u);
+  EXPECT_EQ(b.slices[0].job, fine);
+  EXPECT_EQ(s.tenants().at("late").expired, 1);
+  EXPECT_EQ(s.tenants().at("late").rows, 0);
+  // the expired job still holds its admission until it is answered
+  EXPECT_EQ(s.in_flight(), 2);
+  s.Release(late);
+  s.Release(fine);
+  EXPECT_EQ(s.in_flight(), 0);
+}
+
+TEST_F(SchedulerTest, AStartedJobIsFinishedEvenPastItsDeadline) {
+  Scheduler s(SchedulerConfig{});
+  ASSERT_TRUE(Add(s, "big", 3000, A, Priority::kBulk, t0_ + std::chrono::milliseconds(1)).admitted);
+  ScheduledBatch b1 = s.Next(t0_, Fixed(1000));
+  EXPECT_EQ(b1.rows(), 1000);
+  ScheduledBatch b2 = s.Next(t0_ + std::chrono::seconds(1), Fixed(1000));
+  EXPECT_TRUE(b2.expired.empty());
+  EXPECT_EQ(b2.rows(), 1000);
+}
+
+TEST_F(SchedulerTest, HigherPrioritiesGoFirstAndALowerClassWaitsAtMostTheStarvationBound) {
+  SchedulerConfig c;
+  c.starvation_batches = 3;
+  c.tenant_max_in_flight = c.max_in_flight = 10000;
+  Scheduler s(c);
+  for (int i = 0; i < 100; ++i) ASSERT_TRUE(Add(s, "bulk", 100, A, Priority::kBulk).admitted);
+  for (int i = 0; i < 100; ++i) ASSERT_TRUE(Add(s, "ui", 100, A, Priority::kInteractive).admitted);
+  std::string pattern;
+  for (int i = 0; i < 12; ++i) {
+    auto by = RowsByTenant(s.Next(t0_, Fixed(100)));
+    ASSERT_EQ(by.size(), 1u);
+    pattern += by.begin()->first == "ui" ? 'I' : 'b';
+  }
+  // interactive first; bulk after waiting 3 batches, every 4th batch
+  EXPECT_EQ(pattern, "IIIbIIIbIIIb");
+}
+
+TEST_F(SchedulerTest, ATenantOverItsOwnBoundIsRefused) {
+  SchedulerConfig c;
+  c.tenant_max_in_flight = 2;
+  c.tenant_max_rows = 1000;
+  Scheduler s(c);
+  EXPECT_TRUE(Add(s, "a", 10).admitted);
+  EXPECT_TRUE(Add(s, "a", 10).admitted);
+  Admission third = Add(s, "a", 10);
+  EXPECT_FALSE(third.admitted);
+  EXPECT_NE(third.reason.find("client 'a' has 2 requests"), std::string::npos) << third.reason;
+  EXPECT_FALSE(Add(s, "b", 1001).admitted);  // over the row bound alone
+  EXPECT_TRUE(Add(s, "b", 1000).admitted);
+  EXPECT_EQ(s.tenants().at("a").rejected, 1);
+  EXPECT_EQ(s.tenants().at("b").rejected, 1);
+}
+
+TEST_F(SchedulerTest, WhenFullTheTenantOverItsShareLosesNeverOneWithinIt) {
+  SchedulerConfig c;
+  c.max_in_flight = 8;
+  c.tenant_max_in_flight = 16;  // the global bound is the one that binds
+  Scheduler s(c);
+  for (int i = 0; i < 8; ++i) ASSERT_TRUE(Add(s, "greedy", 100).admitted);
+  // full: the greedy tenant is refused ...
+  Admission more = Add(s, "greedy", 100);
+  EXPECT_FALSE(more.admitted);
+  EXPECT_NE(more.reason.find("over its fair share"), std::string::npos) << more.reason;
+  // ... and a newcomer within its share (8 / 2 tenants = 4) is admitted by preempting the
+  // greedy tenant's newest job
+  const uint64_t newest_greedy = last_id() - 1;
+  for (int i = 0; i < 4; ++i) {
+    Admission a = Add(s, "polite", 10);
+    EXPECT_TRUE(a.admitted) << i << ": " << a.reason;
+    ASSERT_EQ(a.preempted.size(), 1u);
+    EXPECT_EQ(tenant_of_.at(a.preempted[0]), "greedy");
+    if (i == 0) {
+      EXPECT_EQ(a.preempted[0], newest_greedy);
+    }
+  }
+  EXPECT_EQ(s.in_flight(), 8);
+  // the fifth is over the polite tenant's share: refused, nothing preempted
+  Admission fifth = Add(s, "polite", 10);
+  EXPECT_FALSE(fifth.admitted);
+  EXPECT_TRUE(fifth.preempted.empty());
+  EXPECT_EQ(s.tenants().at("greedy").in_flight, 4);
+  EXPECT_EQ(s.tenants().at("greedy").rejected, 1 + 4);
+  EXPECT_EQ(s.tenants().at("polite").rejected, 1);
+}
+
+TEST_F(SchedulerTest, StartedJobsAreNotPreemptedAndAWithinShareTenantIsStillAdmitted) {
+  SchedulerConfig c;
+  c.max_in_flight = 2;
+  c.tenant_max_in_flight = 2;
+  Scheduler s(c);
+  ASSERT_TRUE(Add(s, "greedy", 1000).admitted);
+  ASSERT_TRUE(Add(s, "greedy", 1000).admitted);
+  // both started: the first batch takes the first job whole, the second starts the other
+  s.Next(t0_, Fixed(1000));
+  s.Next(t0_, Fixed(1000));
+  ASSERT_EQ(s.tenants().at("greedy").rows, 2000);
+  Admission a = Add(s, "polite", 10);
+  EXPECT_TRUE(a.admitted) << a.reason;
+  EXPECT_TRUE(a.preempted.empty());
+  EXPECT_EQ(s.in_flight(), 3);
+}
+
+TEST_F(SchedulerTest, ReleaseOfUnknownOrPreemptedJobsChangesNothing) {
+  SchedulerConfig c;
+  c.max_in_flight = 2;
+  Scheduler s(c);
+  ASSERT_TRUE(Add(s, "g", 5).admitted);
+  ASSERT_TRUE(Add(s, "g", 5).admitted);
+  Admission h = Add(s, "h", 5);  // full: g is over its share of 1 and loses its newest job
+  ASSERT_TRUE(h.admitted);
+  ASSERT_EQ(h.preempted, std::vector<uint64_t>{2});
+  s.Release(2);
+  s.Release(999);
+  EXPECT_EQ(s.in_flight(), 2);
+  EXPECT_EQ(s.queued(), 2);
+}
+
+TEST(SchedulerConfigTest, BadBoundsAreRefusedWithTheFlagName) {
+  SchedulerConfig c;
+  c.quantum_rows = 0;
+  try {
+    Scheduler s(c);
+    FAIL() << "accepted quantum 0";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("--quantum-rows"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace evb::server
