@@ -34,13 +34,12 @@ import numpy as np  # noqa: E402
 from doc_blocks import replace_block, write_atomically  # noqa: E402
 
 ENVS = ["Hopper", "HalfCheetah", "Walker2d"]
-# the paper's own table (seed code release: mean of the last 50 of 1000 TRPO iterations, 5 seeds)
-PAPER = {
-    ("Hopper", "red"): (2176, 1072), ("HalfCheetah", "red"): (-127, 288), ("Walker2d", "red"): (1277, 626),
-    ("Hopper", "evb-linear"): (2628, 319), ("HalfCheetah", "evb-linear"): (-40, 27),
-    ("Walker2d", "evb-linear"): (3539, 313),
-    ("Hopper", "kde-pca"): (1260, 295), ("Walker2d", "kde-pca"): (444, 120),
-}
+# The paper's final returns are computed here from its own learning curves (data/seed-results:
+# 5 seeds x 1000 TRPO iterations), with the measure and the seed std of our runs: the mean of the
+# last 50 iterations per seed, then mean and sample std (ddof=1) over seeds. The paper's table
+# prints the same means with the population std (ddof=0), e.g. Hopper RED 2176 +- 1072 where the
+# sample std is 1198.
+PAPER_TAIL_ITERATIONS = 50
 # the paper's learning-curve files for our method names
 PAPER_CURVES = {"red": "red", "evb-linear": "evb_linear", "kde-pca": "pca_kde"}
 PAPER_STEPS_PER_ITERATION = 1024
@@ -90,7 +89,19 @@ def pct(x):
     return "-" if math.isnan(x) else f"{100 * x:.0f}%"
 
 
-def table(rows, envs, methods):
+def paper_final(paper_dir, env, method):
+    """(mean, sample std) over the paper's seeds of the mean of its last PAPER_TAIL_ITERATIONS
+    iterations, or None where the paper has no curves for the method."""
+    name = PAPER_CURVES.get(method)
+    path = os.path.join(paper_dir, f"{env}-v2.{name}.npy") if name and paper_dir else None
+    if path is None or not os.path.exists(path):
+        return None
+    curves = np.load(path)
+    m, sd, _ = mean_std(curves[:, -PAPER_TAIL_ITERATIONS:].mean(axis=1))
+    return m, sd
+
+
+def table(rows, envs, methods, paper_dir):
     lines = ["| env | method | seeds | final return | % expert | seed std / mean | eval return (mean action) "
              "| % expert | paper (same measure as final) | wall s per run | steps/s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -105,8 +116,8 @@ def table(rows, envs, methods):
             wm, _, _ = mean_std([r["wall_seconds"] for r in sel])
             steps = [r.get("steps_per_second", float("nan")) for r in sel]
             sm, _, _ = mean_std(steps)
-            paper = PAPER.get((env, method))
-            paper_text = "-" if paper is None else f"{paper[0]} +- {paper[1]} ({pct(paper[0] / expert)})"
+            paper = paper_final(paper_dir, env, method)
+            paper_text = "-" if paper is None else f"{paper[0]:.0f} +- {paper[1]:.0f} ({pct(paper[0] / expert)})"
             cv = fs / abs(fm) if n > 1 and fm != 0 else float("nan")
             lines.append(f"| {env} | {method} | {len(sel)} | {fmt_ms(fm, fs, n)} | {pct(fm / expert)} | {pct(cv)} | "
                          f"{fmt_ms(em, es, en)} | {pct(em / expert)} | {paper_text} | {wm:.0f} | "
@@ -187,9 +198,11 @@ def draw_method(ax, rows, runs, paper_dir, env, method, color, window):
     if curves:
         grid = np.linspace(0, min(c[0][-1] for c in curves), 200)
         ys = np.array([np.interp(grid, c[0], smooth(c[1], window)) for c in curves])
-        m, sd = np.nanmean(ys, 0), np.nanstd(ys, 0)
+        m = np.nanmean(ys, 0)
         ax.plot(grid, m, color=color, label=method)
-        ax.fill_between(grid, m - sd, m + sd, color=color, alpha=0.2)
+        if len(curves) > 1:  # the band is the sample std over seeds, as in the tables
+            sd = np.nanstd(ys, 0, ddof=1)
+            ax.fill_between(grid, m - sd, m + sd, color=color, alpha=0.2)
     pf = PAPER_CURVES.get(method)
     p = os.path.join(paper_dir, f"{env}-v2.{pf}.npy") if pf and paper_dir else None
     if p and os.path.exists(p):
@@ -312,7 +325,7 @@ def main():
 
     text = open(a.doc).read() if os.path.exists(a.doc) else "# Imitation results\n"
     rel = os.path.relpath(a.figures, os.path.dirname(os.path.abspath(a.doc)) or ".")
-    text = replace_block(text, block("table"), table(rows, envs, methods))
+    text = replace_block(text, block("table"), table(rows, envs, methods, a.paper_curves))
     text = replace_block(text, block("targets"), targets(rows, envs))
     text = replace_block(text, block("figures"), "\n".join(f"![{d}]({rel}/{f})" for f, d in figs.items()))
     write_atomically(a.doc, text)

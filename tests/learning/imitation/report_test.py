@@ -70,7 +70,7 @@ class ReportTest(unittest.TestCase):
         self.assertIn("More prose.", text)
         self.assertNotIn("\nold\n", text)
         # mean +- sample std over seeds, fraction of the expert, seed std / mean, the paper's number
-        self.assertIn("| Hopper | evb-linear | 5 | 3600 +- 158 | 95% | 4% | 3650 +- 158 | 97% | 2628 +- 319 (70%) "
+        self.assertIn("| Hopper | evb-linear | 5 | 3600 +- 158 | 95% | 4% | 3650 +- 158 | 97% | 2635 +- 362 (70%) "
                       "| 203 | 5000 |", text)
         self.assertIn("| Hopper | red | 2 | 2000 +- 1414 (n=2) | 53% | 71% |", text)
         self.assertIn("- evb-linear on Hopper (5 seeds): met: 3600 +- 158, 95% of the expert's 3780", text)
