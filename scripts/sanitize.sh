@@ -9,6 +9,8 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 kinds=${*:-asan tsan}
 "$root/scripts/install_deps.sh"
+export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$root} CCACHE_NOHASHDIR=${CCACHE_NOHASHDIR:-1}
+main_build=${EVB_BUILD_DIR:-$root/build}
 for kind in $kinds; do
   case "$kind" in
     asan) san=address,undefined; filter="" ;;
@@ -19,7 +21,19 @@ for kind in $kinds; do
   start=$SECONDS
   echo "== sanitize.sh: building $build ($san)"
   cmake -S "$root" -B "$build" -DEVB_SANITIZE="$san" -DEVB_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
-  cmake --build "$build" -j"$(nproc)"
+  if [ -n "$filter" ] && [ -f "$main_build/CTestTestfile.cmake" ]; then
+    # only the test binaries whose tests the filter selects (as the main build's ctest lists
+    # them), and what they depend on; the programs they start come through add_dependencies
+    targets=$(cd "$main_build" && ctest -N --show-only=json-v1 -R "$filter" | /usr/bin/python3 -c '
+import json, os, sys
+names = {os.path.basename(t["command"][0]) for t in json.load(sys.stdin)["tests"] if t.get("command")}
+print(" ".join(sorted(names)))')
+    echo "== sanitize.sh: building only $targets"
+    # shellcheck disable=SC2086
+    cmake --build "$build" -j"$(nproc)" --target $targets
+  else
+    cmake --build "$build" -j"$(nproc)"
+  fi
   # GCC 12's TSan runtime cannot run with more than 28 bits of mmap randomisation (newer kernels'
   # default is 32): it dies at start-up with "unexpected memory mapping" before any test runs.
   # That is the machine, not the code: say so and skip the stage rather than fail it.
