@@ -1,14 +1,31 @@
 #include "server/batcher.h"
 
-#include <cstdio>
+#include <algorithm>
+#include <cmath>
 
 #include "core/base/check.h"
 #include "server/request_handler.h"
 
 namespace evb::server {
 
-Batcher::Batcher(BatchingConfig config, ReplySink sink) : config_(config), sink_(std::move(sink)) {
+namespace {
+
+using Reply = evblcm::reward_reply;
+
+int32_t Micros(Batcher::Clock::duration d) {
+  return static_cast<int32_t>(std::chrono::duration_cast<std::chrono::microseconds>(d).count());
+}
+
+// weight of the newest measurement in a model's smoothed rate
+constexpr double kRateSmoothing = 0.2;
+
+}  // namespace
+
+Batcher::Batcher(BatchingConfig config, ReplySink sink)
+    : config_(config), sink_(std::move(sink)), scheduler_(config.scheduling) {
   EVB_THROW_UNLESS(config_.max_batch_rows > 0, "--batch-rows must be positive, got " << config_.max_batch_rows);
+  EVB_THROW_UNLESS(config_.max_batch_ms >= 0 && std::isfinite(config_.max_batch_ms),
+                   "--max-batch-ms must be >= 0 (0: no time bound), got " << config_.max_batch_ms);
   EVB_THROW_UNLESS(config_.max_queue_delay_us >= 0,
                    "--batch-delay-us must be >= 0, got " << config_.max_queue_delay_us);
   EVB_THROW_UNLESS(config_.workers > 0 && config_.workers <= 64,
@@ -19,16 +36,11 @@ Batcher::~Batcher() { Stop(); }
 
 void Batcher::Start() {
   EVB_DEMAND(workers_.empty());
-  stopping_ = false;
-  for (int i = 0; i < config_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
-}
-
-void Batcher::Submit(Item item) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    queue_.push_back(std::move(item));
+    stopping_ = false;
   }
-  cv_.notify_one();
+  for (int i = 0; i < config_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
 }
 
 void Batcher::Stop() {
@@ -41,9 +53,234 @@ void Batcher::Stop() {
   workers_.clear();
 }
 
+int64_t Batcher::SliceRows(const RewardModel* model) const {
+  const auto cap = static_cast<int64_t>(config_.max_batch_rows);
+  if (config_.max_batch_ms <= 0) return cap;
+  auto it = rows_per_us_.find(model);
+  if (it == rows_per_us_.end()) return std::min(cap, kFirstSliceRows);
+  const auto rows = static_cast<int64_t>(it->second * config_.max_batch_ms * 1000.0);
+  return std::clamp(rows, std::min(cap, kMinSliceRows), cap);
+}
+
+Admission Batcher::Submit(Item item) {
+  if (item.tenant.empty()) item.tenant = item.request.client_id;
+  if (item.request.rows == 0) {  // nothing to score: answered at once
+    Reply reply = ErrorReply(item.request, Reply::STATUS_OK, "");
+    reply.rows = 0;
+    sink_(reply, item, 0);
+    Admission a;
+    a.admitted = true;
+    return a;
+  }
+  std::vector<Job> preempted;
+  Admission a;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    Scheduler::JobSpec spec;
+    spec.id = next_id_++;
+    spec.tenant = item.tenant;
+    spec.model = item.model.get();
+    spec.rows = item.request.rows;
+    spec.priority = item.priority;
+    spec.deadline = item.deadline;
+    a = scheduler_.Admit(spec);
+    for (uint64_t id : a.preempted) {
+      auto j = jobs_.find(id);
+      EVB_DEMAND(j != jobs_.end());
+      preempted.push_back(std::move(j->second));
+      jobs_.erase(j);
+    }
+    preempted_ += static_cast<int64_t>(preempted.size());
+    if (a.admitted) {
+      Job job;
+      job.reply = ErrorReply(item.request, Reply::STATUS_OK, "");
+      job.reply.rows = item.request.rows;
+      job.reply.omega.resize(static_cast<size_t>(item.request.rows));
+      job.reply.reward.resize(static_cast<size_t>(item.request.rows));
+      job.item = std::move(item);
+      jobs_.emplace(spec.id, std::move(job));
+    }
+  }
+  if (a.admitted) {
+    cv_.notify_one();
+  } else {
+    Reply r = ErrorReply(item.request, Reply::STATUS_REJECTED_OVERLOADED, a.reason + "; retry later");
+    sink_(r, item, 0);
+  }
+  // the preempted: refused after all, in favour of a client within its share
+  for (Job& j : preempted) {
+    Reply r = ErrorReply(j.item.request, Reply::STATUS_REJECTED_OVERLOADED,
+                         "preempted: server full and client '" + j.item.tenant +
+                             "' over its fair share; a client within its share took the room; retry later");
+    r.queue_us = Micros(Clock::now() - j.item.received);
+    sink_(r, j.item, 0);
+  }
+  return a;
+}
+
+Batcher::Clock::time_point Batcher::OldestWaiting(int64_t* waiting_rows) const {
+  auto oldest = Clock::time_point::max();
+  *waiting_rows = 0;
+  for (const auto& [id, j] : jobs_)
+    if (!j.started) {
+      oldest = std::min(oldest, j.item.received);
+      *waiting_rows += j.item.request.rows;
+    }
+  return oldest;
+}
+
+void Batcher::Answer(uint64_t id, int8_t status, const std::string& error) {
+  Job job;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = jobs_.find(id);
+    if (it == jobs_.end()) return;
+    job = std::move(it->second);
+    jobs_.erase(it);
+    scheduler_.Release(id);
+  }
+  Reply r = ErrorReply(job.item.request, status, error);
+  r.queue_us = Micros(Clock::now() - job.item.received);
+  sink_(r, job.item, 0);
+}
+
+void Batcher::Score(const ScheduledBatch& batch, const RewardModel& model) {
+  // the slices' rows, [obs, act], stacked in batch order
+  const int obs_dim = model.info().obs_dim, act_dim = model.info().act_dim;
+  RowMatrix rows(batch.rows(), obs_dim + act_dim);
+  std::vector<Job*> owners;
+  owners.reserve(batch.slices.size());
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const Slice& s : batch.slices) owners.push_back(&jobs_.at(s.job));
+  }
+  Eigen::Index at = 0;
+  for (size_t k = 0; k < batch.slices.size(); ++k) {
+    const Slice& s = batch.slices[k];
+    const auto& r = owners[k]->item.request;
+    const Eigen::Index n = s.end - s.begin;
+    EVB_DEMAND(r.obs_dim == obs_dim && r.act_dim == act_dim);
+    rows.block(at, 0, n, obs_dim) = Eigen::Map<const RowMatrix>(r.obs.data() + s.begin * obs_dim, n, obs_dim);
+    rows.block(at, obs_dim, n, act_dim) = Eigen::Map<const RowMatrix>(r.act.data() + s.begin * act_dim, n, act_dim);
+    at += n;
+  }
+  Vector omega, reward;
+  model.Score(rows, &omega, &reward);
+  // each slice's scores into its reply, at its rows (slices of one job never overlap)
+  at = 0;
+  for (size_t k = 0; k < batch.slices.size(); ++k) {
+    const Slice& s = batch.slices[k];
+    const Eigen::Index n = s.end - s.begin;
+    std::copy(omega.data() + at, omega.data() + at + n, owners[k]->reply.omega.begin() + s.begin);
+    std::copy(reward.data() + at, reward.data() + at + n, owners[k]->reply.reward.begin() + s.begin);
+    at += n;
+  }
+}
+
+void Batcher::WorkerLoop() {
+  const auto slice_rows = [this](const void* m) { return SliceRows(static_cast<const RewardModel*>(m)); };
+  for (;;) {
+    ScheduledBatch batch;
+    std::shared_ptr<const RewardModel> model;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      for (;;) {
+        const auto now = Clock::now();
+        // wait for company while the oldest waiting request is inside its delay (not when stopping)
+        if (!stopping_ && config_.max_queue_delay_us > 0 && scheduler_.queued() > 0) {
+          int64_t waiting_rows = 0;
+          const auto due = OldestWaiting(&waiting_rows) + std::chrono::microseconds(config_.max_queue_delay_us);
+          if (now < due && waiting_rows < config_.max_batch_rows) {
+            cv_.wait_until(lock, due);
+            continue;
+          }
+        }
+        batch = scheduler_.Next(now, slice_rows);
+        if (!batch.slices.empty() || !batch.expired.empty()) break;
+        if (stopping_ && scheduler_.queued() == 0) return;
+        cv_.wait(lock);
+      }
+      for (const Slice& s : batch.slices) {
+        Job& j = jobs_.at(s.job);
+        if (!j.started) {
+          j.started = true;
+          j.start = Clock::now();
+        }
+        if (!model) model = j.item.model;
+      }
+      expired_ += static_cast<int64_t>(batch.expired.size());
+    }
+    // more may be queued than this batch took: let another worker start on it
+    cv_.notify_one();
+
+    // past their deadline before their turn: answered, not scored
+    for (uint64_t id : batch.expired)
+      Answer(id, Reply::STATUS_DEADLINE_EXCEEDED,
+             "deadline exceeded: the request's deadline passed before it was scored (server busy); not scored");
+    if (batch.slices.empty()) continue;
+
+    // score, then hand out the replies whose last slice this was
+    const auto start = Clock::now();
+    std::string failure;
+    try {
+      Score(batch, *model);
+    } catch (const std::exception& e) {
+      // models turn bad rows into errors at validation; this is allocation failure and the like
+      failure = std::string("scoring failed: ") + e.what();
+    }
+    const auto end = Clock::now();
+    const double us = std::chrono::duration<double, std::micro>(end - start).count();
+    const auto rows = static_cast<int>(batch.rows());
+    std::vector<uint64_t> finished;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++batches_;
+      if (failure.empty() && us > 0) {
+        auto [it, fresh] = rows_per_us_.try_emplace(model.get(), rows / us);
+        if (!fresh) it->second += kRateSmoothing * (rows / us - it->second);
+      }
+      for (const Slice& s : batch.slices) {
+        Job& j = jobs_.at(s.job);
+        j.compute_us += us;
+        j.batch_rows = std::max(j.batch_rows, rows);
+        j.rows_done += s.end - s.begin;
+        if (!failure.empty()) j.failure = failure;
+        // answered once every slice is done, so no worker still writes into its reply
+        if (j.rows_done == j.item.request.rows) finished.push_back(s.job);
+      }
+    }
+    for (uint64_t id : finished) {
+      Job job;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        auto it = jobs_.find(id);
+        if (it == jobs_.end()) continue;
+        job = std::move(it->second);
+        jobs_.erase(it);
+        scheduler_.Release(id);
+      }
+      if (!job.failure.empty()) job.reply = ErrorReply(job.item.request, Reply::STATUS_INTERNAL_ERROR, job.failure);
+      job.reply.queue_us = Micros(job.start - job.item.received);
+      job.reply.compute_us = static_cast<int32_t>(job.compute_us);
+      sink_(job.reply, job.item, job.batch_rows);
+    }
+    cv_.notify_one();  // admission room freed
+  }
+}
+
 int Batcher::depth() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return static_cast<int>(queue_.size());
+  return scheduler_.queued();
+}
+
+int Batcher::in_flight() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return scheduler_.in_flight();
+}
+
+int64_t Batcher::in_flight_rows() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return scheduler_.in_flight_rows();
 }
 
 int64_t Batcher::batches() const {
@@ -51,85 +288,19 @@ int64_t Batcher::batches() const {
   return batches_;
 }
 
-std::vector<Batcher::Item> Batcher::TakeBatch(Clock::time_point now, Clock::time_point* wake_at) {
-  std::vector<Item> batch;
-  const RewardModel* model = queue_.front().model.get();
-  // rows of the front's model waiting now
-  int64_t rows = 0;
-  for (const Item& it : queue_)
-    if (it.model.get() == model) rows += it.request.rows;
-  // wait for company while below the cap and inside the front's delay (not when stopping)
-  const auto due = queue_.front().received + std::chrono::microseconds(config_.max_queue_delay_us);
-  if (!stopping_ && rows < config_.max_batch_rows && now < due) {
-    *wake_at = due;
-    return batch;
-  }
-  // the front always goes; then same-model requests in arrival order while they fit
-  int64_t taken = 0;
-  for (auto it = queue_.begin(); it != queue_.end();) {
-    const bool same = it->model.get() == model;
-    if (same && (batch.empty() || taken + it->request.rows <= config_.max_batch_rows)) {
-      taken += it->request.rows;
-      batch.push_back(std::move(*it));
-      it = queue_.erase(it);
-      if (taken >= config_.max_batch_rows) break;
-    } else {
-      ++it;
-    }
-  }
-  ++batches_;
-  return batch;
+int64_t Batcher::expired() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return expired_;
 }
 
-void Batcher::WorkerLoop() {
-  for (;;) {
-    std::vector<Item> batch;
-    {
-      std::unique_lock<std::mutex> lock(mutex_);
-      for (;;) {
-        if (queue_.empty()) {
-          if (stopping_) return;
-          cv_.wait(lock);
-          continue;
-        }
-        Clock::time_point wake_at;
-        batch = TakeBatch(Clock::now(), &wake_at);
-        if (!batch.empty()) break;
-        cv_.wait_until(lock, wake_at);
-      }
-    }
-    // more may be queued than this batch took: let another worker start on it
-    cv_.notify_one();
+int64_t Batcher::preempted() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return preempted_;
+}
 
-    // score the batch and hand out the replies
-    std::vector<const evblcm::reward_request*> requests;
-    requests.reserve(batch.size());
-    int batch_rows = 0;
-    for (const Item& it : batch) {
-      requests.push_back(&it.request);
-      batch_rows += it.request.rows;
-    }
-    const auto start = Clock::now();
-    std::vector<evblcm::reward_reply> replies;
-    try {
-      replies = ScoreBatch(requests, *batch.front().model);
-    } catch (const std::exception& e) {
-      // ScoreBatch turns model failures into replies; this is allocation failure and the like
-      replies.clear();
-      for (const auto* r : requests)
-        replies.push_back(ErrorReply(*r, evblcm::reward_reply::STATUS_INTERNAL_ERROR,
-                                     std::string("batch failed: ") + e.what()));
-    }
-    const auto end = Clock::now();
-    const auto us = [](Clock::duration d) {
-      return static_cast<int32_t>(std::chrono::duration_cast<std::chrono::microseconds>(d).count());
-    };
-    for (size_t k = 0; k < batch.size(); ++k) {
-      replies[k].queue_us = us(start - batch[k].received);
-      replies[k].compute_us = us(end - start);
-      sink_(replies[k], batch[k], batch_rows);
-    }
-  }
+std::map<std::string, TenantCounters> Batcher::tenants() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return scheduler_.tenants();
 }
 
 }  // namespace evb::server

@@ -3,48 +3,68 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
-#include <deque>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <thread>
 #include <vector>
 
 #include "core/model.h"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
+#include "server/scheduler.h"
 
 namespace evb::server {
 
-/// How admitted requests are coalesced into Score calls (documented defaults, docs/server.md).
+/// How admitted requests become Score calls (documented defaults, docs/server.md "Scheduling").
 struct BatchingConfig {
-  /// Rows one Score call may take; requests of the same model are coalesced up to it (a single
-  /// larger request is scored alone, never split).
+  /// Rows one Score call may take at most.
   int max_batch_rows = 8192;
+  /// The compute bound of a batch: rows = the model's measured rows/s x this, within
+  /// [kMinSliceRows, max_batch_rows]; a larger request is scored in slices between other
+  /// clients' work. 0: no time bound (max_batch_rows only).
+  double max_batch_ms = 2.0;
   /// How long the oldest queued request may wait for others to join its batch. 0: a batch is
   /// whatever is queued when a worker is free (coalescing happens only under load).
   int max_queue_delay_us = 0;
   /// Threads forming and scoring batches (each Score call is itself parallel on TBB).
   int workers = 2;
+  /// Per-client queues, fairness, priorities and admission.
+  SchedulerConfig scheduling;
 };
 
-/// The dynamic batcher: a FIFO of admitted requests and worker threads that take the oldest
-/// request plus every queued request of the same model (the same loaded version) up to the row
-/// cap, score them with one ScoreBatch call and hand each reply to the sink. Admission bounds are
-/// the caller's (RewardServer): Submit never blocks and never drops.
+/// Rows of a batch before the model's rate is measured, and the least a time bound can give.
+inline constexpr int64_t kMinSliceRows = 64;
+inline constexpr int64_t kFirstSliceRows = 1024;
+
+/// The batcher: admitted requests go to the Scheduler (per-client deficit round robin on rows,
+/// priorities, deadlines, per-client admission); worker threads take its batches (row slices of
+/// requests of one model), score each with one Score call, and hand each request's reply to the
+/// sink when its last slice is scored. A request whose deadline passed before its turn is
+/// answered STATUS_DEADLINE_EXCEEDED unscored; a queued request preempted for a client within its
+/// share is answered STATUS_REJECTED_OVERLOADED. Rows are scored independently, so slicing and
+/// batching change no bit of a reply.
 ///
-/// Threading: Submit and depth from any thread; Start and Stop from the owner.
+/// Threading: Submit and the accessors from any thread; Start and Stop from the owner. The sink
+/// runs on a worker thread, or on Submit's thread for the replies Submit itself causes.
 class Batcher {
  public:
   using Clock = std::chrono::steady_clock;
-  /// One admitted request and the model version it was validated against.
+  /// One request to admit and the model version it was validated against.
   struct Item {
     evblcm::reward_request request;
     std::shared_ptr<const RewardModel> model;
     Clock::time_point received;
+    /// Whose share it counts against: the group it names, else its client id (empty: client id).
+    std::string tenant;
+    Priority priority = Priority::kBulk;
+    /// Not scored after this; max() for none.
+    Clock::time_point deadline = Clock::time_point::max();
   };
-  /// Called on a worker thread once per request, with queue_us and compute_us filled in and the
-  /// rows of the batch the request was part of. Must not throw.
+  /// Called once per request, with queue_us and compute_us filled in and the rows of the largest
+  /// batch its rows were in (0 when it was not scored). Must not throw.
   using ReplySink = std::function<void(evblcm::reward_reply& reply, const Item& item, int batch_rows)>;
 
   Batcher(BatchingConfig config, ReplySink sink);
@@ -53,28 +73,58 @@ class Batcher {
   Batcher& operator=(const Batcher&) = delete;
 
   void Start();
-  /// Queues an admitted request (never blocks).
-  void Submit(Item item);
+  /// Admits (queues) the request, or refuses it: then it is answered REJECTED_OVERLOADED with
+  /// the reason through the sink before Submit returns, as are the queued requests it preempts.
+  /// A request of no rows is answered at once. Every request gets exactly one sink call; Submit
+  /// never blocks on scoring.
+  Admission Submit(Item item);
   /// Scores everything still queued, then joins the workers.
   void Stop();
-  /// Requests queued and not yet taken by a worker.
+  /// Requests with rows not yet taken by a worker.
   int depth() const;
+  /// Requests admitted and not yet answered, and their rows.
+  int in_flight() const;
+  int64_t in_flight_rows() const;
   /// Batches scored so far.
   int64_t batches() const;
+  /// Requests answered STATUS_DEADLINE_EXCEEDED, and preempted, so far.
+  int64_t expired() const;
+  int64_t preempted() const;
+  /// Per-client accounting (the scheduler's).
+  std::map<std::string, TenantCounters> tenants() const;
 
  private:
+  struct Job {
+    Item item;
+    evblcm::reward_reply reply;  // status OK, omega and reward sized to the request's rows
+    int64_t rows_done = 0;
+    bool started = false;
+    Clock::time_point start;
+    double compute_us = 0;
+    int batch_rows = 0;
+    std::string failure;  // a slice's scoring failed: answered INTERNAL_ERROR once all are done
+  };
+
   void WorkerLoop();
-  /// Under the lock: removes and returns the next batch, or an empty one if the front should
-  /// wait longer for company (then *wake_at says until when).
-  std::vector<Item> TakeBatch(Clock::time_point now, Clock::time_point* wake_at);
+  /// Scores one batch's slices into their jobs' replies (outside the lock).
+  void Score(const ScheduledBatch& batch, const RewardModel& model);
+  /// Under the lock: the rows of a batch of this model (its compute bound).
+  int64_t SliceRows(const RewardModel* model) const;
+  /// Under the lock: the oldest queued request not started yet (max() if none) and the rows of
+  /// the requests not started.
+  Clock::time_point OldestWaiting(int64_t* waiting_rows) const;
+  void Answer(uint64_t id, int8_t status, const std::string& error);
 
   BatchingConfig config_;
   ReplySink sink_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
-  std::deque<Item> queue_;
+  Scheduler scheduler_;
+  std::map<uint64_t, Job> jobs_;
+  uint64_t next_id_ = 1;
+  std::map<const RewardModel*, double> rows_per_us_;  // measured, smoothed
   bool stopping_ = false;
-  int64_t batches_ = 0;
+  int64_t batches_ = 0, expired_ = 0, preempted_ = 0;
   std::vector<std::thread> workers_;
 };
 

@@ -1,5 +1,7 @@
-// The dynamic batcher: which requests are coalesced, in which order, under the row cap; every
-// reply carries exactly its own request's rows.
+// The batcher on the scheduler: which rows are coalesced and sliced, in which order, under the
+// row cap; every reply carries exactly its own request's rows, bit for bit as scored alone, however
+// it was sliced; a small client's reply does not wait for a big one's backlog; deadlines and
+// preemption are answered with their status.
 #include "server/batcher.h"
 
 #include <unistd.h>
@@ -30,9 +32,13 @@ class BatcherTest : public ::testing::Test {
     model_b_ = std::make_shared<const RewardModel>(FitSupportOnly(rows, 11, "evb", options, 2));
   }
 
-  Batcher::Item Item(int64_t id, int first, int rows, const std::shared_ptr<const RewardModel>& model) const {
-    return {testing_support::MakeRequest(e_.obs, e_.act, id, "c", "m", first, rows), model,
-            Batcher::Clock::now()};
+  Batcher::Item Item(int64_t id, int first, int rows, const std::shared_ptr<const RewardModel>& model,
+                     const std::string& client = "c") const {
+    Batcher::Item it;
+    it.request = testing_support::MakeRequest(e_.obs, e_.act, id, client, "m", first, rows);
+    it.model = model;
+    it.received = Batcher::Clock::now();
+    return it;
   }
 
   struct Seen {
@@ -50,8 +56,8 @@ class BatcherTest : public ::testing::Test {
       std::lock_guard<std::mutex> lock(mutex);
       seen[reply.request_id] = Seen{reply, batch_rows, order++};
     });
-    for (auto& it : items) dut.Submit(std::move(it));
-    EXPECT_EQ(dut.depth(), static_cast<int>(seen.size() + items.size()));
+      for (auto& it : items) EXPECT_TRUE(dut.Submit(std::move(it)).admitted);
+    EXPECT_EQ(dut.depth() + static_cast<int>(seen.size()), static_cast<int>(items.size()));
     dut.Start();
     dut.Stop();
     batches_ = dut.batches();
@@ -63,35 +69,36 @@ class BatcherTest : public ::testing::Test {
   int64_t batches_ = 0;
 };
 
-TEST_F(BatcherTest, CoalescesSameModelUpToTheRowCapInArrivalOrder) {
+TEST_F(BatcherTest, OneClientsRequestsAreSlicedInArrivalOrderUnderTheRowCap) {
   BatchingConfig config;
   config.max_batch_rows = 100;
+  config.max_batch_ms = 0;  // the row cap alone
   config.workers = 1;
   std::vector<Batcher::Item> items;
   items.push_back(Item(0, 0, 60, model_a_));
   items.push_back(Item(1, 60, 60, model_a_));
   items.push_back(Item(2, 120, 30, model_b_));
   items.push_back(Item(3, 150, 30, model_a_));
-  items.push_back(Item(4, 180, 250, model_a_));  // over the cap: scored alone, never split
+  items.push_back(Item(4, 180, 250, model_a_));  // over the cap: scored in slices
   items.push_back(Item(5, 430, 10, model_a_));
   const auto seen = Run(config, std::move(items));
   ASSERT_EQ(seen.size(), 6u);
-  // batch 1: the front (0) plus same-model requests that fit: 3 (90 rows), 5 (100 rows)
+  // one client: its requests in arrival order, a batch ending at the cap or at a model change:
+  // [0, 1 (40 rows)] [1 (20)] [2 (model b)] [3, 4 (70)] [4 (100)] [4 (80), 5]
+  for (int k = 1; k < 6; ++k) EXPECT_LT(seen.at(k - 1).order, seen.at(k).order) << k;
   EXPECT_EQ(seen.at(0).batch_rows, 100);
-  EXPECT_EQ(seen.at(3).batch_rows, 100);
-  EXPECT_EQ(seen.at(5).batch_rows, 100);
-  EXPECT_LT(seen.at(0).order, seen.at(3).order);
-  EXPECT_LT(seen.at(3).order, seen.at(5).order);
-  // then 1 (the 250 rows of 4 do not fit beside it), 2 (model b), 4 alone
-  EXPECT_EQ(seen.at(1).batch_rows, 60);
+  EXPECT_EQ(seen.at(1).batch_rows, 100);
   EXPECT_EQ(seen.at(2).batch_rows, 30);
-  EXPECT_EQ(seen.at(4).batch_rows, 250);
-  EXPECT_EQ(batches_, 4);
+  EXPECT_EQ(seen.at(3).batch_rows, 100);
+  EXPECT_EQ(seen.at(4).batch_rows, 100);
+  EXPECT_EQ(seen.at(5).batch_rows, 90);
+  EXPECT_EQ(batches_, 6);
 }
 
 TEST_F(BatcherTest, EveryReplyHoldsExactlyItsOwnRows) {
   BatchingConfig config;
   config.max_batch_rows = 1000;
+  config.max_batch_ms = 0;
   config.workers = 1;
   std::vector<Batcher::Item> items;
   const int sizes[] = {1, 17, 240, 3, 100, 0, 239};
@@ -114,7 +121,116 @@ TEST_F(BatcherTest, EveryReplyHoldsExactlyItsOwnRows) {
     EXPECT_EQ(reply.reward, alone.reward) << "request " << k;
     first += sizes[k];
   }
-  EXPECT_EQ(batches_, 2);  // model a's six requests in one batch, model b's in another
+  // one client's requests in arrival order: model a's first three, b's, a's last three (the
+  // empty one answered at once)
+  EXPECT_EQ(batches_, 3);
+}
+
+TEST_F(BatcherTest, SlicesOfEveryShapeGiveTheBitsOfTheRequestScoredAlone) {
+  BatchingConfig config;
+  config.max_batch_rows = 7;  // every request cut into many slices, at odd offsets
+  config.max_batch_ms = 0;
+  config.scheduling.quantum_rows = 3;
+  config.workers = 2;  // slices of one request on both workers at once
+  std::vector<Batcher::Item> items;
+  const int sizes[] = {1, 17, 240, 5, 100, 239};
+  int first = 0;
+  for (int k = 0; k < 6; ++k) {
+    items.push_back(Item(k, first, sizes[k], model_a_, "client" + std::to_string(k % 3)));
+    first += sizes[k];
+  }
+  const auto seen = Run(config, std::move(items));
+  ASSERT_EQ(seen.size(), 6u);
+  first = 0;
+  for (int k = 0; k < 6; ++k) {
+    const Reply& reply = seen.at(k).reply;
+    ASSERT_EQ(reply.status, Reply::STATUS_OK) << reply.error;
+    const Reply alone = ScoreRequest(testing_support::MakeRequest(e_.obs, e_.act, k, "c", "m", first, sizes[k]), *model_a_);
+    EXPECT_EQ(reply.omega, alone.omega) << "request " << k;
+    EXPECT_EQ(reply.reward, alone.reward) << "request " << k;
+    EXPECT_LE(seen.at(k).batch_rows, 7);
+    first += sizes[k];
+  }
+}
+
+TEST_F(BatcherTest, ASmallClientIsAnsweredBeforeABigClientsBacklog) {
+  BatchingConfig config;
+  config.max_batch_rows = 1024;
+  config.max_batch_ms = 0;
+  config.workers = 1;
+  std::vector<Batcher::Item> items;
+  for (int k = 0; k < 8; ++k) items.push_back(Item(k, 0, 900, model_a_, "greedy"));
+  items.push_back(Item(100, 900, 64, model_a_, "polite"));
+  const auto seen = Run(config, std::move(items));
+  ASSERT_EQ(seen.size(), 9u);
+  // deficit round robin: the polite rows go into the first batch beside the greedy ones
+  EXPECT_EQ(seen.at(100).order, 0);
+  EXPECT_EQ(seen.at(100).batch_rows, 1024);
+  for (int k = 0; k < 8; ++k) EXPECT_EQ(seen.at(k).reply.status, Reply::STATUS_OK);
+}
+
+TEST_F(BatcherTest, ARequestPastItsDeadlineIsAnsweredUnscored) {
+  BatchingConfig config;
+  config.workers = 1;
+  std::vector<Batcher::Item> items;
+  items.push_back(Item(0, 0, 50, model_a_));
+  items.back().deadline = Batcher::Clock::now() - std::chrono::milliseconds(1);
+  items.push_back(Item(1, 50, 50, model_a_));
+  items.back().deadline = Batcher::Clock::now() + std::chrono::hours(1);
+  std::mutex mutex;
+  std::map<int64_t, Seen> seen;
+  int order = 0;
+  Batcher dut(config, [&](Reply& reply, const Batcher::Item&, int rows) {
+    std::lock_guard<std::mutex> lock(mutex);
+    seen[reply.request_id] = Seen{reply, rows, order++};
+  });
+  for (auto& it : items) ASSERT_TRUE(dut.Submit(std::move(it)).admitted);
+  dut.Start();
+  dut.Stop();
+  ASSERT_EQ(seen.size(), 2u);
+  EXPECT_EQ(seen.at(0).reply.status, Reply::STATUS_DEADLINE_EXCEEDED);
+  EXPECT_EQ(seen.at(0).reply.rows, 0);
+  EXPECT_NE(seen.at(0).reply.error.find("deadline"), std::string::npos);
+  EXPECT_EQ(seen.at(1).reply.status, Reply::STATUS_OK);
+  EXPECT_EQ(dut.expired(), 1);
+  EXPECT_EQ(dut.batches(), 1);  // only the live request was scored
+  EXPECT_EQ(dut.tenants().at("c").expired, 1);
+  EXPECT_EQ(dut.in_flight(), 0);
+}
+
+TEST_F(BatcherTest, AClientWithinItsShareTakesTheRoomOfAnOverShareClientsQueuedRequest) {
+  BatchingConfig config;
+  config.workers = 1;
+  config.scheduling.max_in_flight = 2;
+  config.scheduling.tenant_max_in_flight = 4;
+  std::mutex mutex;
+  std::map<int64_t, Seen> seen;
+  int order = 0;
+  Batcher dut(config, [&](Reply& reply, const Batcher::Item&, int rows) {
+    std::lock_guard<std::mutex> lock(mutex);
+    seen[reply.request_id] = Seen{reply, rows, order++};
+  });
+  ASSERT_TRUE(dut.Submit(Item(0, 0, 10, model_a_, "greedy")).admitted);
+  ASSERT_TRUE(dut.Submit(Item(1, 10, 10, model_a_, "greedy")).admitted);
+  const Admission refused = dut.Submit(Item(2, 20, 10, model_a_, "greedy"));
+  EXPECT_FALSE(refused.admitted);
+  EXPECT_NE(refused.reason.find("fair share"), std::string::npos) << refused.reason;
+  const Admission polite = dut.Submit(Item(3, 30, 10, model_a_, "polite"));
+  EXPECT_TRUE(polite.admitted) << polite.reason;
+  // the greedy client's newest queued request was answered at once
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    ASSERT_EQ(seen.count(1), 1u);
+    EXPECT_EQ(seen.at(1).reply.status, Reply::STATUS_REJECTED_OVERLOADED);
+    EXPECT_NE(seen.at(1).reply.error.find("preempted"), std::string::npos);
+  }
+  dut.Start();
+  dut.Stop();
+  EXPECT_EQ(seen.at(0).reply.status, Reply::STATUS_OK);
+  EXPECT_EQ(seen.at(3).reply.status, Reply::STATUS_OK);
+  EXPECT_EQ(seen.at(2).reply.status, Reply::STATUS_REJECTED_OVERLOADED);  // refused at Submit
+  EXPECT_NE(seen.at(2).reply.error.find("fair share"), std::string::npos) << seen.at(2).reply.error;
+  EXPECT_EQ(dut.preempted(), 1);
 }
 
 TEST_F(BatcherTest, QueueDelayLetsALoneRequestWaitForCompany) {
@@ -149,6 +265,9 @@ TEST_F(BatcherTest, RejectsBadConfiguration) {
   EXPECT_THROW(Batcher(c, sink), InputError);
   c = BatchingConfig{};
   c.workers = 0;
+  EXPECT_THROW(Batcher(c, sink), InputError);
+  c = BatchingConfig{};
+  c.max_batch_ms = -1;
   EXPECT_THROW(Batcher(c, sink), InputError);
 }
 
