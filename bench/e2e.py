@@ -91,7 +91,7 @@ def main():
     batches = [int(x) for x in a.batches.split(",")]
     if any(w < 1 or w > 64 for w in clients) or any(b < 1 for b in batches):
         sys.exit("bench/e2e: error: --clients must be in [1, 64] and --batches positive")
-    tool = lambda sub, name: os.path.join(a.build, sub, name)  # noqa: E731
+    tool = lambda sub, name: os.path.join(a.build, "bin", name)  # noqa: E731  (every program is in bin/)
     for sub, name in [("tools", "reward_fit"), ("tools", "reward_load"), ("tools", "reward_status"),
                       ("server", "reward_server"), ("bench", "rollout_bench")]:
         if not os.access(tool(sub, name), os.X_OK):

@@ -30,7 +30,7 @@ done
 [[ "$workers" =~ ^[0-9]+$ ]] && [ "$workers" -ge 1 ] || { echo "launch_local: error: --workers must be >= 1" >&2; exit 2; }
 name=${model%%=*}
 find_bin() {
-  for candidate in ${bin:+"$bin/$1"} "$here/build/server/$1" "$here/build/workers/$1" "$here/build/tools/$1"; do
+  for candidate in ${bin:+"$bin/$1"} "$here/build/bin/$1"; do
     [ -x "$candidate" ] && { echo "$candidate"; return; }
   done
   command -v "$1" || { echo "launch_local: error: $1 not found (build the project or pass --bin)" >&2; exit 2; }

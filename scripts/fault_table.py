@@ -51,7 +51,7 @@ def main():
     p.add_argument("--clients", type=int, default=3)
     p.add_argument("--port", type=int, default=47000, help="first of the 8 ports used")
     a = p.parse_args()
-    tool = lambda *parts: os.path.join(a.build, *parts)  # noqa: E731
+    tool = lambda *parts: os.path.join(a.build, "bin", parts[-1])  # noqa: E731  (every program is in bin/)
     for t in (("server", "reward_server"), ("tools", "reward_client"), ("tools", "fault_relay"),
               ("tools", "reward_fit"), ("tools", "reward_score")):
         if not os.access(tool(*t), os.X_OK):

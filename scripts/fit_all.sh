@@ -6,7 +6,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/build.sh"
-bin=${EVB_BUILD_DIR:-$root/build}/tools
+bin=${EVB_BUILD_DIR:-$root/build}/bin
 out=$root/results/estimators
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT

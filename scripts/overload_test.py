@@ -34,7 +34,7 @@ def main():
     p.add_argument("--seconds", type=float, default=30.0)
     p.add_argument("--doc", default="docs/reliability.md")
     a = p.parse_args()
-    tool = lambda *parts: os.path.join(a.build, *parts)  # noqa: E731
+    tool = lambda *parts: os.path.join(a.build, "bin", parts[-1])  # noqa: E731  (every program is in bin/)
     url = f"udpm://239.255.76.67:{PORT}?ttl=0&recv_buf_size=4194304"
     obs = os.path.join(a.data, "Hopper-v2.observations.npy")
     act = os.path.join(a.data, "Hopper-v2.actions.npy")

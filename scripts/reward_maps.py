@@ -44,7 +44,7 @@ def score(build, model, obs, act, tmp):
     o, a, out = (os.path.join(tmp, n) for n in ("grid_obs.npy", "grid_act.npy", "grid_scores.npy"))
     np.save(o, np.ascontiguousarray(obs, dtype=np.float64))
     np.save(a, np.ascontiguousarray(act, dtype=np.float64))
-    run([os.path.join(build, "tools", "reward_score"), "--model", model, "--obs", o, "--act", a, "--out", out,
+    run([os.path.join(build, "bin", "reward_score"), "--model", model, "--obs", o, "--act", a, "--out", out,
          "--quiet"])
     return np.load(out)[:, 1]
 
@@ -67,8 +67,8 @@ def main():
     p.add_argument("--envs", default="Hopper,HalfCheetah,Walker2d")
     a = p.parse_args()
     for tool in ("reward_fit", "reward_score"):
-        if not os.access(os.path.join(a.build, "tools", tool), os.X_OK):
-            sys.exit(f"reward_maps: error: {a.build}/tools/{tool} is missing (build the project first)")
+        if not os.access(os.path.join(a.build, "bin", tool), os.X_OK):
+            sys.exit(f"reward_maps: error: {a.build}/bin/{tool} is missing (build the project first)")
     os.makedirs(a.figures, exist_ok=True)
     written = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -80,7 +80,7 @@ def main():
             for name, args in MODELS:
                 path = os.path.join(tmp, f"{env}.{name.replace(' ', '_')}.model")
                 print(f"reward_maps: {env}: fitting {name}", flush=True)
-                run([os.path.join(a.build, "tools", "reward_fit")] + args +
+                run([os.path.join(a.build, "bin", "reward_fit")] + args +
                     ["--obs", obs_path, "--act", act_path, "--traj-len", "1000", "--seed", "0", "--out", path,
                      "--quiet"])
                 models.append((name, path))

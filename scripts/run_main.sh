@@ -11,7 +11,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/build.sh"
 build=${EVB_BUILD_DIR:-$root/build}
-bin=$build/tools
+bin=$build/bin
 out=$root/results/main
 mkdir -p "$out"
 estimator=evb
