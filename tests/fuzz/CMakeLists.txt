@@ -1,3 +1,6 @@
+# the harnesses in build/tests/fuzz/ (scripts/fuzz.sh runs them from there)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
 # Fuzz harnesses over every byte string the server and the model loader accept. With
 # EVB_FUZZ=ON (clang; scripts/fuzz.sh) each is a libFuzzer binary <name>; otherwise a replay
 # driver <name>_replay runs the committed corpus and seeded mutations of it as a ctest case.
