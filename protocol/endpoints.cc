@@ -13,9 +13,29 @@
 namespace evb::protocol {
 
 std::string ResolveLcmUrl(const std::string& flag) {
-  if (!flag.empty()) return flag;
+  if (!flag.empty()) return WithDefaultUrlOptions(flag);
   const char* env = std::getenv("LCM_DEFAULT_URL");
-  return env && *env ? env : kDefaultLcmUrl;
+  return WithDefaultUrlOptions(env && *env ? env : kDefaultLcmUrl);
+}
+
+int64_t RequestedRecvBufBytes(const std::string& url) {
+  if (url.rfind("udpm://", 0) != 0) return 0;
+  const auto q = url.find('?');
+  if (q == std::string::npos) return 0;
+  const std::string key = "recv_buf_size=";
+  for (size_t at = q + 1; at < url.size();) {
+    size_t end = url.find('&', at);
+    if (end == std::string::npos) end = url.size();
+    if (url.compare(at, key.size(), key) == 0) return std::strtoll(url.c_str() + at + key.size(), nullptr, 10);
+    at = end + 1;
+  }
+  return 0;
+}
+
+std::string WithDefaultUrlOptions(const std::string& url) {
+  if (url.rfind("udpm://", 0) != 0 || url.find("recv_buf_size=") != std::string::npos) return url;
+  const char sep = url.find('?') == std::string::npos ? '?' : '&';
+  return url + sep + "recv_buf_size=" + std::to_string(kDefaultRecvBufBytes);
 }
 
 std::string ReplyUrlFor(const std::string& request_url) { return UrlWithPortOffset(request_url, 1); }

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 namespace evb::protocol {
@@ -7,6 +8,9 @@ namespace evb::protocol {
 /// Where requests go when neither --lcm-url nor LCM_DEFAULT_URL is given: host-only UDP
 /// multicast (ttl=0) with a 4 MB kernel receive buffer (rmem_max on the project's machines).
 inline constexpr const char* kDefaultLcmUrl = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304";
+/// The kernel receive buffer asked for when a udpm URL names none (LCM's own default is the
+/// kernel's, about 208 KB: a 750 KB request does not fit while the server is busy).
+inline constexpr int64_t kDefaultRecvBufBytes = 4194304;
 /// Default channel names (docs/protocol.md).
 inline constexpr const char* kDefaultRequestChannel = "EVB_REWARD_REQUEST";
 inline constexpr const char* kDefaultReplyPrefix = "EVB_REWARD_REPLY_";
@@ -17,8 +21,16 @@ inline constexpr int kMaxClientIdLength = 40;
 inline constexpr int kMaxReplyPrefixLength = 23;
 
 /// The request URL a tool uses: the --lcm-url flag if given (non-empty), else LCM_DEFAULT_URL if
-/// set and non-empty, else kDefaultLcmUrl.
+/// set and non-empty, else kDefaultLcmUrl; a udpm URL without recv_buf_size gets
+/// kDefaultRecvBufBytes (WithDefaultUrlOptions).
 std::string ResolveLcmUrl(const std::string& flag);
+
+/// A udpm URL with recv_buf_size=kDefaultRecvBufBytes added when it names none; any other URL
+/// unchanged.
+std::string WithDefaultUrlOptions(const std::string& url);
+
+/// The recv_buf_size a udpm URL asks for, or 0 when it names none (or is not udpm).
+int64_t RequestedRecvBufBytes(const std::string& url);
 
 /// The reply URL for a request URL: a udpm URL with its port plus one (LCM delivers every
 /// group on a port to every subscriber of that port, so requests and replies are kept apart by

@@ -16,11 +16,26 @@ TEST(EndpointsTest, TheFlagWinsThenTheEnvironmentThenTheDefault) {
   ::unsetenv("LCM_DEFAULT_URL");
   EXPECT_EQ(ResolveLcmUrl(""), kDefaultLcmUrl);
   ::setenv("LCM_DEFAULT_URL", "udpm://239.255.76.70:9000?ttl=0", 1);
-  EXPECT_EQ(ResolveLcmUrl(""), "udpm://239.255.76.70:9000?ttl=0");
+  EXPECT_EQ(ResolveLcmUrl(""), "udpm://239.255.76.70:9000?ttl=0&recv_buf_size=4194304");
   EXPECT_EQ(ResolveLcmUrl("memq://"), "memq://");
   ::setenv("LCM_DEFAULT_URL", "", 1);  // set but empty: as if absent
   EXPECT_EQ(ResolveLcmUrl(""), kDefaultLcmUrl);
   ::unsetenv("LCM_DEFAULT_URL");
+}
+
+TEST(EndpointsTest, AUdpmUrlWithoutAReceiveBufferGetsTheDefaultOne) {
+  EXPECT_EQ(ResolveLcmUrl("udpm://239.255.76.67:7667?ttl=1"), "udpm://239.255.76.67:7667?ttl=1&recv_buf_size=4194304");
+  EXPECT_EQ(ResolveLcmUrl("udpm://239.255.76.67:7667"), "udpm://239.255.76.67:7667?recv_buf_size=4194304");
+  // a size the user chose is kept, small or large
+  EXPECT_EQ(ResolveLcmUrl("udpm://239.255.76.67:7667?recv_buf_size=65536&ttl=1"),
+            "udpm://239.255.76.67:7667?recv_buf_size=65536&ttl=1");
+  EXPECT_EQ(WithDefaultUrlOptions("memq://"), "memq://");
+  EXPECT_EQ(RequestedRecvBufBytes("udpm://239.255.76.67:7667?ttl=1&recv_buf_size=8388608"), 8388608);
+  EXPECT_EQ(RequestedRecvBufBytes("udpm://239.255.76.67:7667?ttl=1"), 0);
+  EXPECT_EQ(RequestedRecvBufBytes("memq://"), 0);
+  // the reply URL keeps it
+  EXPECT_EQ(ReplyUrlFor(ResolveLcmUrl("udpm://239.255.76.67:7667?ttl=1")),
+            "udpm://239.255.76.67:7668?ttl=1&recv_buf_size=4194304");
 }
 
 TEST(EndpointsTest, RepliesGoToTheNextPort) {
