@@ -10,7 +10,7 @@ packages=(
   libmujoco-dev
   libbenchmark-dev libgtest-dev googletest
   libnanoflann-dev libssl-dev
-  libcli11-dev nlohmann-json3-dev
+  libcli11-dev nlohmann-json3-dev prometheus-cpp-dev
   ccache
   python3-numpy python3-sklearn python3-matplotlib
   iproute2 nftables

@@ -1,7 +1,10 @@
 # evb_server: the reward server's request path (decode, validate, score), model store and LCM
 # loop; reward_server is the thin main around RunRewardServer.
-evb_library(server SOURCES batcher.cc scheduler.cc latency_window.cc model_store.cc request_handler.cc reward_server.cc server_app.cc
-  DEPS evb::core evb::io evb::lcmtypes evb::protocol evb::cli TBB::tbb Threads::Threads)
+# the Prometheus text endpoint (--metrics-port): Debian's prometheus-cpp-dev, pull exposer
+find_package(prometheus-cpp CONFIG REQUIRED)
+evb_library(server SOURCES batcher.cc scheduler.cc latency_window.cc metrics.cc model_store.cc request_handler.cc
+                           reward_server.cc server_app.cc
+  DEPS evb::core evb::io evb::lcmtypes evb::protocol evb::cli prometheus-cpp::pull TBB::tbb Threads::Threads)
 
 add_executable(reward_server reward_server_main.cc)
 target_link_libraries(reward_server PRIVATE evb::server)

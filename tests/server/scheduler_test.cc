@@ -93,7 +93,7 @@ TEST_F(SchedulerTest, LargeJobsAreHandedOutInContiguousSlicesCoveringEveryRowOnc
   Scheduler s(c);
   std::vector<uint64_t> ids;
   for (int64_t rows : {4096, 1, 777, 5000}) {
-    ASSERT_TRUE(Add(s, "t" + std::to_string(rows), rows).admitted);
+    ASSERT_TRUE(Add(s, std::string("t").append(std::to_string(rows)), rows).admitted);
     ids.push_back(last_id());
   }
   std::map<uint64_t, int64_t> next_begin;
@@ -120,7 +120,7 @@ TEST_F(SchedulerTest, BacklogedTenantsGetEqualRowsWhateverTheirRequestSizes) {
   // eight tenants of batch sizes 1 .. 4096, each with far more work than the run serves
   const std::vector<int64_t> sizes = {1, 4, 16, 64, 256, 1024, 2048, 4096};
   for (int64_t size : sizes)
-    for (int64_t queued = 0; queued < 30000; queued += size) ASSERT_TRUE(Add(s, "s" + std::to_string(size), size).admitted);
+    for (int64_t queued = 0; queued < 30000; queued += size) ASSERT_TRUE(Add(s, std::string("s").append(std::to_string(size)), size).admitted);
   std::map<std::string, int64_t> served;
   for (int i = 0; i < 100; ++i)
     for (auto& [t, n] : RowsByTenant(s.Next(t0_, Fixed(2048)))) served[t] += n;
