@@ -51,6 +51,8 @@ evb_add_test(rl_learners_test learning/rl/trpo_test.cc learning/rl/ppo_test.cc l
 target_link_libraries(rl_learners_test PRIVATE evb::rl)
 evb_add_test(rl_training_test learning/rl/rollout_test.cc learning/rl/trainer_test.cc)
 target_link_libraries(rl_training_test PRIVATE evb::rl)
+evb_add_test(rl_sac_test learning/rl/sac_test.cc learning/rl/sac_trainer_test.cc)
+target_link_libraries(rl_sac_test PRIVATE evb::rl)
 evb_add_test(batcher_test server/batcher_test.cc)
 target_link_libraries(batcher_test PRIVATE evb::server)
 

@@ -1,0 +1,107 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "learning/rl/csv_log.h"
+#include "learning/rl/random.h"
+#include "learning/rl/replay_buffer.h"
+#include "learning/rl/rollout.h"
+#include "learning/rl/sac.h"
+#include "learning/sim/environment.h"
+
+namespace evb::rl {
+
+/// Settings of the off-policy training loop around Sac.
+struct SacTrainerOptions {
+  SacOptions sac;
+  int64_t replay_capacity = 1'000'000;
+  int64_t random_steps = 5000;   ///< uniformly random actions for the first steps (exploration)
+  int64_t update_after = 1000;   ///< no gradient update before the buffer holds this many
+  double updates_per_step = 1.0; ///< update-to-data ratio (0.5: one update every two steps)
+  /// Environment steps between reward scoring and updates: the chunk's rows are scored in one
+  /// RewardSource call when they enter the buffer, then chunk x updates_per_step updates follow.
+  int chunk_steps = 50;
+  int steps_per_iteration = 1000;  ///< one progress row (and checkpoint unit) per iteration
+  int eval_every = 10;             ///< iterations between evaluations of the mean action (0: none)
+  int eval_episodes = 5;
+  uint64_t eval_seed = 1'000'000;  ///< evaluation episode e resets with eval_seed + e
+  std::string csv_path;            ///< progress log (empty: none)
+};
+
+/// One iteration's figures (a progress row).
+struct SacIterationStats {
+  int64_t iteration = 0, total_steps = 0, total_episodes = 0, updates = 0;
+  int episodes = 0;                   ///< training episodes that ended in this iteration
+  double mean_true_return = 0;        ///< their mean true return (NaN when none)
+  double mean_episode_length = 0;     ///< their mean length (NaN when none)
+  double mean_true_reward = 0, mean_learned_reward = 0;  ///< per step of this iteration
+  double eval_return = 0;             ///< mean true return of the mean action (NaN when not evaluated)
+  SacUpdateStats update;              ///< the iteration's last update
+  double seconds = 0, steps_per_second = 0, updates_per_second = 0;
+  double update_seconds = 0;          ///< of seconds, the gradient updates
+  double reward_seconds = 0;          ///< of seconds, scoring transitions
+};
+
+/// The off-policy loop: steps one environment in process with the SAC actor (squashed actions
+/// mapped to the environment's bounds), scores each chunk's transitions once with the reward
+/// source (the environment's reward when null) as they enter the replay buffer, and runs
+/// gradient updates at the configured update-to-data ratio. True terminations are stored as
+/// terminal (absorbing); time-limit truncations keep their final observation and bootstrap. The
+/// true reward is recorded for evaluation only. Every random choice comes from one generator
+/// seeded at construction and kept in checkpoints.
+///
+/// Threading: not thread-safe; env, eval_env and rewards must outlive the trainer.
+class SacTrainer {
+ public:
+  /// env is trained on, eval_env (may be env's twin; not null) evaluates; InputError for bad options.
+  SacTrainer(sim::Environment& env, sim::Environment& eval_env, RewardSource* rewards,
+             const SacTrainerOptions& options, uint64_t seed);
+  ~SacTrainer();
+
+  /// Runs one iteration (steps_per_iteration environment steps) and logs it.
+  SacIterationStats RunIteration();
+
+  /// True returns of episodes with the mean action, episode e reset with seed + e.
+  std::vector<double> Evaluate(int episodes, uint64_t seed);
+
+  int64_t iteration() const { return iteration_; }
+  int64_t total_steps() const { return total_steps_; }
+  const Sac& sac() const { return sac_; }
+  Sac& mutable_sac() { return sac_; }
+  const ReplayBuffer& buffer() const { return buffer_; }
+
+  /// Writes / reads learner, buffer, generator and counters, atomically; a loaded run starts a
+  /// new episode (the environment's state is not saved). InputError naming the file on failure.
+  void SaveCheckpoint(const std::string& path) const;
+  void LoadCheckpoint(const std::string& path);
+
+  /// The progress log's columns.
+  static const std::vector<std::string>& CsvColumns();
+  /// A one-line progress report.
+  static std::string ProgressLine(const SacIterationStats& s);
+
+ private:
+  Eigen::VectorXd ToEnvAction(const FloatRows& a) const;
+
+  sim::Environment& env_;
+  sim::Environment& eval_env_;
+  RewardSource* rewards_;
+  SacTrainerOptions options_;
+  Sac sac_;
+  ReplayBuffer buffer_;
+  Rng rng_;
+  std::unique_ptr<CsvLog> csv_;
+  Eigen::VectorXd low_, high_;
+
+  int64_t iteration_ = 0, total_steps_ = 0, total_episodes_ = 0;
+  double update_debt_ = 0;  // updates owed at the update-to-data ratio
+  bool in_episode_ = false;
+  Eigen::VectorXd obs_;
+  double episode_return_ = 0;
+  int episode_length_ = 0;
+};
+
+}  // namespace evb::rl

@@ -1,0 +1,119 @@
+#include "learning/rl/sac_trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "core/base/check.h"
+#include "tests/learning/rl/counting_env.h"
+#include "tests/learning/rl/point_mass_env.h"
+
+namespace evb::rl {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string FreshDir(const std::string& name) {
+  const fs::path dir = fs::path(EVB_BINARY_DIR) / "sac_trainer_test" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+SacTrainerOptions SmallOptions() {
+  SacTrainerOptions o;
+  o.sac.hidden = {32, 32};
+  o.sac.batch_size = 64;
+  o.sac.actor_lr = 1e-3f;
+  o.sac.critic_lr = 1e-3f;
+  o.sac.alpha_lr = 1e-3f;
+  o.sac.initial_alpha = 0.1f;
+  o.random_steps = 500;
+  o.update_after = 200;
+  o.steps_per_iteration = 500;
+  o.eval_every = 0;
+  return o;
+}
+
+TEST(SacTrainerTest, LearnsToHoldThePointMassAtTheTarget) {
+  testing::PointMass env, eval_env;
+  SacTrainer trainer(env, eval_env, nullptr, SmallOptions(), 1);
+  double before = 0, after = 0, sd = 0;
+  MeanStd(trainer.Evaluate(20, 500), &before, &sd);
+  for (int k = 0; k < 16; ++k) trainer.RunIteration();  // 8000 steps, 7800 updates
+  MeanStd(trainer.Evaluate(20, 500), &after, &sd);
+  // doing nothing scores about 44 (x stays near x0 ~ U(-2, 2)); driving x to 0 and holding it ~85
+  EXPECT_LT(before, 60);
+  EXPECT_GT(after, 75) << "before training " << before;
+}
+
+TEST(SacTrainerTest, OnlyTrueTerminationsAreTerminalAndActionsStayInBounds) {
+  // episodes of CountingEnv terminate at step 3 (terminal) or, with terminate_at 0, are
+  // truncated at step 4 (not terminal: bootstrapped from the real last observation)
+  for (const int terminate_at : {3, 0}) {
+    testing::CountingEnv env(4, terminate_at), eval_env(4, terminate_at);
+    SacTrainerOptions o = SmallOptions();
+    o.sac.hidden = {4};
+    o.steps_per_iteration = 100;
+    o.random_steps = 50;
+    o.update_after = 10;
+    int scored = 0;
+    CallbackRewardSource rewards("test", [&](RowsRef obs, RowsRef act, Vector* r) {
+      // the executed action, inside CountingEnv's bounds [-0.5, 0.5]
+      EXPECT_TRUE((act.array().abs() <= 0.5).all());
+      scored += static_cast<int>(obs.rows());
+      *r = obs.col(0).array() + 100.0;  // a learned reward that differs from the true one
+    });
+    SacTrainer trainer(env, eval_env, &rewards, o, 2);
+    trainer.RunIteration();
+    EXPECT_EQ(scored, 100);  // every transition scored once
+    ReplayBatch b;
+    Rng rng(3);
+    trainer.buffer().Sample(400, rng, &b);
+    for (int i = 0; i < 400; ++i) {
+      const float k_next = b.next_obs(i, 0);
+      EXPECT_EQ(k_next, b.obs(i, 0) + 1) << "s' is the step's own next observation";
+      EXPECT_EQ(b.terminal[i], terminate_at > 0 && k_next == terminate_at ? 1.0f : 0.0f) << "k' " << k_next;
+      EXPECT_FLOAT_EQ(b.reward[i], b.obs(i, 0) + 100.0f);  // the source's reward, not the true one
+    }
+  }
+}
+
+TEST(SacTrainerTest, CheckpointRoundTripsTheLearnerAndTheBuffer) {
+  const std::string dir = FreshDir("checkpoint");
+  testing::PointMass env, eval_env;
+  SacTrainerOptions o = SmallOptions();
+  o.csv_path = dir + "/progress.csv";
+  SacTrainer trainer(env, eval_env, nullptr, o, 4);
+  trainer.RunIteration();
+  trainer.SaveCheckpoint(dir + "/checkpoint");
+  SacTrainer back(env, eval_env, nullptr, SmallOptions(), 99);
+  back.LoadCheckpoint(dir + "/checkpoint");
+  EXPECT_EQ(back.iteration(), 1);
+  EXPECT_EQ(back.total_steps(), 500);
+  EXPECT_EQ(back.buffer().size(), 500);
+  EXPECT_EQ(back.sac().updates(), trainer.sac().updates());
+  EXPECT_EQ(back.sac().actor().net().params(), trainer.sac().actor().net().params());
+  EXPECT_EQ(back.Evaluate(3, 7), trainer.Evaluate(3, 7));
+  // the log got one row with the on-policy log's leading columns
+  const CsvTable log = ReadCsvTable(o.csv_path);
+  ASSERT_EQ(log.rows.size(), 1u);
+  EXPECT_EQ(log.Numbers("total_steps")[0], 500);
+  // a damaged file is refused with its name
+  fs::resize_file(dir + "/checkpoint", fs::file_size(dir + "/checkpoint") - 5);
+  EXPECT_THROW(back.LoadCheckpoint(dir + "/checkpoint"), InputError);
+}
+
+TEST(SacTrainerTest, RejectsBadOptions) {
+  testing::PointMass env, eval_env;
+  SacTrainerOptions o = SmallOptions();
+  o.steps_per_iteration = 510;  // not a multiple of the 50-step chunk
+  EXPECT_THROW(SacTrainer(env, eval_env, nullptr, o, 1), InputError);
+  o = SmallOptions();
+  o.updates_per_step = 0;
+  EXPECT_THROW(SacTrainer(env, eval_env, nullptr, o, 1), InputError);
+}
+
+}  // namespace
+}  // namespace evb::rl
