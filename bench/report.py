@@ -94,12 +94,73 @@ def verdict(value, target, higher_is_better=True, unit=""):
     return f"**missed** by {value - target:.3g}{unit} ({value / target:.1f}x the bound)"
 
 
+def tenant_section(records, figs, link):
+    """Mixed tenants on one server: each client's latency and rows/s per scenario, the targets,
+    and a plot of the eight-client run's fair fractions and every scenario's p99."""
+    clients = [r for r in records if r.get("kind") == "tenant"]
+    summary = {r["scenario"]: r for r in records if r.get("kind") == "tenants_summary"}
+    lines = ["## Mixed tenants on one server", "",
+             "`bench/tenants.py`: one `reward_server` (EVB rff 256), each client a `reward_load` process with its "
+             "own client id. A greedy client keeps 32 requests of 4096 rows in flight, a polite one sends one "
+             "64-row request at a time; eight clients of batch sizes 1-4096 (16384 / batch in flight, 4-32) run first alone "
+             "(their demand), then together. Jain's index is over each client's rows/s divided by its max-min "
+             "fair share of the mixed run's total given the demands (1.0: everyone got its fair share).", ""]
+    gp, em = summary.get("greedy + polite"), summary.get("eight mixed")
+    if gp or em:
+        lines += ["| target | measured | verdict |", "|---|---|---|"]
+        if gp:
+            lines.append(f"| polite 64-row client beside the greedy one: p99 <= 10 ms | {gp['polite_p99_ms']:.2f} ms "
+                         f"(alone {gp['polite_p99_alone_ms']:.2f}) | {verdict(gp['polite_p99_ms'], 10.0, False)} |")
+            lines.append(f"| greedy client beside it: >= 80% of its rows/s alone | "
+                         f"{100 * gp['greedy_fraction_of_alone']:.0f}% | {verdict(gp['greedy_fraction_of_alone'], 0.8)} |")
+        if em:
+            lines.append(f"| eight clients, batch sizes 1-4096: Jain's index >= 0.95 | {em['jain']:.3f} "
+                         f"(on raw rows/s {em['jain_raw_rows']:.3f}) | {verdict(em['jain'], 0.95)} |")
+        lost = sum(r.get("lost", 0) + r.get("failures", 0) for r in clients)
+        lines += [f"| 0 lost in every scenario | {lost} | {'met' if lost == 0 else 'missed'} |", ""]
+    lines += ["| scenario | client | batch | in flight | rows/s | requests/s | p50 ms | p99 ms | queue p99 | "
+              "compute p99 | fair share rows/s | of fair | overloaded | retries | lost |", "|" + "---|" * 15]
+    for r in clients:
+        fair = r.get("fair_rows_per_s")
+        fair_cells = f"{fmt(fair)} | {100 * r['fair_fraction']:.0f}%" if fair else "- | -"
+        lines.append(f"| {r['scenario']} | {r['label']} | {r['batch_rows']} | {r['concurrency']} | {r['rows_per_s']:.3g} | "
+                     f"{r['requests_per_s']:.3g} | {r['latency_p50_ms']:.2f} | {r['latency_p99_ms']:.2f} | "
+                     f"{r['queue_p99_ms']:.2f} | {r['compute_p99_ms']:.2f} | {fair_cells} | "
+                     f"{r['overloaded']} | {r['retries']} | {r['lost'] + r['failures']} |")
+    lines.append("")
+    if figs and clients:
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+        mixed = [r for r in clients if r["scenario"] == "eight mixed"]
+        if mixed:
+            axes[0].bar([str(r["batch_rows"]) for r in mixed], [r.get("fair_fraction", 0) for r in mixed])
+            axes[0].axhline(1.0, color="grey", lw=0.8, ls=":")
+            axes[0].set_xlabel("client's batch rows")
+            axes[0].set_ylabel("rows/s / max-min fair share")
+            axes[0].set_title("Eight clients at once" + (f" (Jain {em['jain']:.3f})" if em else ""))
+        names = [f"{r['label']}\n{r['scenario']}" for r in clients if not r["scenario"].endswith(" alone")
+                 or r["label"] in ("greedy", "polite")]
+        p99 = [r["latency_p99_ms"] for r in clients if not r["scenario"].endswith(" alone")
+               or r["label"] in ("greedy", "polite")]
+        axes[1].barh(names, p99)
+        axes[1].axvline(10.0, color="red", lw=0.8, ls="--", label="10 ms")
+        axes[1].set_xscale("log")
+        axes[1].set_xlabel("p99 latency, ms")
+        axes[1].tick_params(axis="y", labelsize=6)
+        axes[1].legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(os.path.join(figs, "tenants.png"), dpi=110)
+        plt.close(fig)
+        lines += [f"![mixed tenants]({link('tenants.png')})", ""]
+    return lines
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--kernels", nargs="+", required=True, help="kernels_bench JSON files (merged)")
     p.add_argument("--fits", default=None)
     p.add_argument("--peers", nargs="+", required=True)
     p.add_argument("--e2e", default=None)
+    p.add_argument("--tenants", default=None, help="bench/tenants.py output (mixed tenants on one server)")
     p.add_argument("--out", required=True)
     p.add_argument("--figures", default=None)
     p.add_argument("--analysis", default=None)
@@ -119,6 +180,7 @@ def main():
               r.get("threads") or cores): r["rows_per_s"] for r in peer_rows}
     blas_variants = sorted({"@openblas" if r.get("blas") == "openblas" else "" for r in peer_rows})
     e2e = load_jsonl([a.e2e]) if a.e2e else []
+    tenants = load_jsonl([a.tenants]) if a.tenants and os.path.exists(a.tenants) else []
     figs = a.figures
     if figs:
         os.makedirs(figs, exist_ok=True)
@@ -396,6 +458,10 @@ def main():
                   f"batches (mean {s['mean_batch_rows']:.0f} rows), {s['rejected_overloaded']} rejected as overloaded, "
                   f"{s['duplicate_requests']} duplicates ignored, {s['decode_errors'] + s['bad_request'] + s['internal_errors']} "
                   f"errors; peak resident memory {s['rss_peak_mb']:.0f} MB.", ""]
+
+    # ---- mixed tenants (bench/tenants.py)
+    if tenants:
+        lines += tenant_section(tenants, figs, link)
 
     if a.analysis and os.path.exists(a.analysis):
         with open(a.analysis) as f:

@@ -56,6 +56,8 @@ for blas in blas openblas-pthread; do
 done
 echo "== end to end"
 /usr/bin/python3 "$root/bench/e2e.py" --build "$build" --out "$out" "${e2e_args[@]}"
+echo "== mixed tenants"
+/usr/bin/python3 "$root/bench/tenants.py" --build "$build" --out "$out" "${e2e_args[@]}"
 /usr/bin/python3 "$root/bench/report.py" --kernels "$out/kernels.json" --fits "$out/fits.json" \
-  --peers "$out"/peers_*.jsonl --e2e "$out/e2e.jsonl" --out "${RESULTS_MD:-$root/bench/RESULTS.md}" \
+  --peers "$out"/peers_*.jsonl --e2e "$out/e2e.jsonl" --tenants "$out/tenants.jsonl" --out "${RESULTS_MD:-$root/bench/RESULTS.md}" \
   --figures "${FIGURES:-$root/bench/figures}" --analysis "$root/bench/analysis.md"

@@ -10,8 +10,8 @@ driven by reward_load processes, each its own client id (so its own queue and sh
    and a polite one sending one 64-row request at a time.
 2. greedy + polite at once: each client's p50/p99 latency and rows/s; the targets are the polite
    client's p99 <= 10 ms and the greedy client's rows/s >= 80% of alone.
-3. eight clients of batch sizes 1, 4, 16, 64, 256, 1024, 2048, 4096 rows (4 requests in flight
-   each), first each alone (its demand), then all at once. Jain's fairness index is taken over
+3. eight clients of batch sizes 1, 4, 16, 64, 256, 1024, 2048, 4096 rows (16384 / batch requests
+   in flight, between 4 and 32), first each alone (its demand), then all at once. Jain's fairness index is taken over
    x_i = achieved_i / fair_i, fair_i the max-min fair share of the mixed run's total rows/s given
    the demands (a client that wants less than an equal share is owed only its demand), so 1.0
    means every client got its fair share whatever its batch size; the target is >= 0.95.
@@ -125,7 +125,8 @@ class Bench:
                                     lost=sum(r["lost"] for r in both.values())))
 
                 batches = [1, 64, 4096] if a.smoke else MIXED_BATCHES
-                mixed = [(f"b{b}", b, 4) for b in batches]
+                # in flight: enough rows to keep a client busy where its batch size allows (up to 32)
+                mixed = [(f"b{b}", b, min(32, max(4, 16384 // b))) for b in batches]
                 demand = {}
                 for c in mixed:
                     demand[c[0]] = scenario(f"{c[0]} alone", [c])[c[0]]["rows_per_s"]
