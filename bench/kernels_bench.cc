@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "core/base/random.h"
 #include "core/fit.h"
 #include "core/parallel_blocks.h"
 #include "core/registry.h"
@@ -47,12 +48,11 @@ RowMatrix Resampled(Eigen::Index n, uint64_t seed) {
   const RowMatrix& e = ExpertRows();
   const Eigen::RowVectorXd sd =
       ((e.rowwise() - e.colwise().mean()).array().square().colwise().mean()).sqrt().matrix();
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, 0.1);
+  Rng rng(seed);
   RowMatrix out(n, e.cols());
   for (Eigen::Index i = 0; i < n; ++i) {
     out.row(i) = e.row(static_cast<Eigen::Index>(rng() % static_cast<uint64_t>(e.rows())));
-    for (Eigen::Index j = 0; j < e.cols(); ++j) out(i, j) += noise(rng) * sd[j];
+    for (Eigen::Index j = 0; j < e.cols(); ++j) out(i, j) += 0.1 * StandardNormal(rng) * sd[j];
   }
   return out;
 }
@@ -144,12 +144,11 @@ void BM_Gemm_EvbShape(benchmark::State& state) {
   const int threads = Threads(state);
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
   const Eigen::Index n = state.range(0);
-  std::mt19937_64 rng(3);
-  std::normal_distribution<double> g;
+  Rng rng(3);
   RowMatrix xi(n, p);
-  for (Eigen::Index i = 0; i < xi.size(); ++i) xi.data()[i] = g(rng);
+  for (Eigen::Index i = 0; i < xi.size(); ++i) xi.data()[i] = StandardNormal(rng);
   Matrix a(p, p);
-  for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = g(rng);
+  for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = StandardNormal(rng);
   RowMatrix z(n, p);
   for (auto _ : state) {
     ForEachBlock(n, kScoreBlockRows, [&](Eigen::Index begin, Eigen::Index len) {

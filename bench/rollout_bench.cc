@@ -76,7 +76,7 @@ int Run(int argc, const char* const* argv) {
         for (int r = -1; r < rounds; ++r) {  // round -1 warms up (not counted)
           for (int m = 0; m < 2; ++m) {
             if ((m == 0 && !local) || (m == 1 && !server)) continue;
-            rl::Rng rng(1000 + static_cast<uint64_t>(r + 1));
+            Rng rng(1000 + static_cast<uint64_t>(r + 1));
             collector.AbandonEpisode();
             const auto t0 = Clock::now();
             rl::RolloutBatch batch = collector.Collect(agent, steps, rng);

@@ -54,7 +54,7 @@ class EstimatorOptions {
 /// Eigen's GEMM kernel for doubles in this build (12 rows with AVX2 or SSE: 3 packets; checked in
 /// core/estimator.cc): rows that fall in a kernel's remainder are summed in another order, which
 /// changed the last bits at 256 rows and with a tile of 4 (tests/core/row_independence_test.cc).
-/// The tile was 48 until 2026-12-15; 12 pads a single row 4x less (batch-1 and 64-row latency).
+/// A tile of 12 (not a larger multiple) pads a single row as little as the kernel allows.
 inline constexpr Eigen::Index kScoreBlockRows = 240;
 inline constexpr Eigen::Index kScoreTileRows = 12;
 

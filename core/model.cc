@@ -10,8 +10,6 @@ namespace evb {
 
 namespace {
 constexpr char kMagic[8] = {'E', 'V', 'B', 'M', 'O', 'D', 'E', 'L'};
-constexpr size_t kHeaderBytes = 8 + 4 + 4 + 8;  // magic, version, reserved, payload length
-constexpr size_t kChecksumBytes = 8;
 }  // namespace
 
 RewardModel::RewardModel(Standardizer standardizer, std::unique_ptr<SupportEstimator> estimator,
@@ -67,30 +65,10 @@ std::vector<uint8_t> RewardModel::Serialize() const {
 }
 
 RewardModel RewardModel::Deserialize(const std::vector<uint8_t>& bytes) {
-  // header: magic, version, length, then the checksum over everything before it
-  if (bytes.size() < 8 || std::memcmp(bytes.data(), kMagic, 8) != 0)
-    throw FormatError("not an EVB model file (bad magic)");
-  if (bytes.size() < kHeaderBytes + kChecksumBytes)
-    throw FormatError("truncated: " + std::to_string(bytes.size()) + " bytes is shorter than the header");
-  ByteReader header(bytes.data(), kHeaderBytes);
-  header.Get<uint64_t>();  // magic
-  const auto version = header.Get<uint32_t>();
-  if (version != kFormatVersion)
-    throw FormatError("model format version " + std::to_string(version) + " is not supported (this build reads version " +
-                      std::to_string(kFormatVersion) + "); refit the model with this build's reward_fit");
-  header.Get<uint32_t>();
-  const auto length = header.Get<uint64_t>();
-  if (length > bytes.size() - kHeaderBytes - kChecksumBytes || bytes.size() != kHeaderBytes + length + kChecksumBytes) {
-    throw FormatError("truncated or padded: the header announces " + std::to_string(length) +
-                      " payload bytes but the file holds " + std::to_string(bytes.size() - kHeaderBytes) +
-                      " after the header (payload plus 8 checksum bytes expected)");
-  }
-  const size_t body = kHeaderBytes + length;
-  uint64_t stored = 0;
-  std::memcpy(&stored, bytes.data() + body, 8);
-  if (stored != Fnv1a64(bytes.data(), body)) throw FormatError("corrupted: checksum mismatch");
+  const FramePayload frame =
+      ReadFrame(bytes, kMagic, "model file", kFormatVersion, "; refit the model with this build's reward_fit");
 
-  ByteReader in(bytes.data() + kHeaderBytes, length);
+  ByteReader in(frame.data, frame.size);
   const std::string kind = in.GetString();
   std::unique_ptr<SupportEstimator> estimator;
   try {

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/base/check.h"
+#include "core/base/random.h"
 #include "core/metrics.h"
 
 namespace evb {
@@ -41,15 +42,12 @@ SeparationResult MeasureSeparation(RowsRef obs, RowsRef act, const SeparationCon
     // positives: the held-out trajectory; negatives: its states with shuffled / random actions
     const RowMatrix expert = rows.middleRows(static_cast<Eigen::Index>(k) * t, t);
     std::mt19937_64 rng(config.seed * 1000003ull + static_cast<uint64_t>(k));
-    std::vector<Eigen::Index> perm(t);
-    std::iota(perm.begin(), perm.end(), 0);
-    std::shuffle(perm.begin(), perm.end(), rng);
+    const std::vector<Eigen::Index> perm = RandomPermutation(t, rng);
     RowMatrix shuffled = expert, random = expert;
-    std::uniform_real_distribution<double> unit(0.0, 1.0);
     for (Eigen::Index i = 0; i < t; ++i) {
       shuffled.row(i).tail(act.cols()) = expert.row(perm[i]).tail(act.cols());
       for (Eigen::Index j = 0; j < act.cols(); ++j)
-        random(i, obs_dim + j) = act_min[j] + unit(rng) * (act_max[j] - act_min[j]);
+        random(i, obs_dim + j) = act_min[j] + Uniform01(rng) * (act_max[j] - act_min[j]);
     }
     Vector omega_pos, omega_shuf, omega_rand, reward;
     model.Score(expert, &omega_pos, &reward);

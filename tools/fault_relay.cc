@@ -18,13 +18,12 @@ void FaultSettings::Validate() const {
                                                                     << delay_max.count() / 1000.0);
 }
 
-std::vector<std::chrono::microseconds> PlanDeliveries(const FaultSettings& s, std::mt19937_64& rng) {
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::uniform_int_distribution<int64_t> delay(s.delay_min.count(), s.delay_max.count());
+std::vector<std::chrono::microseconds> PlanDeliveries(const FaultSettings& s, Rng& rng) {
+  const auto delay = [&] { return UniformInt(rng, s.delay_min.count(), s.delay_max.count()); };
   std::vector<std::chrono::microseconds> copies;
-  if (unit(rng) < s.drop) return copies;
-  copies.emplace_back(delay(rng));
-  if (unit(rng) < s.duplicate) copies.emplace_back(delay(rng));
+  if (Uniform01(rng) < s.drop) return copies;
+  copies.emplace_back(delay());
+  if (Uniform01(rng) < s.duplicate) copies.emplace_back(delay());
   return copies;
 }
 

@@ -5,9 +5,10 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
-#include <random>
 #include <string>
 #include <vector>
+
+#include "core/base/random.h"
 
 namespace evb::tools {
 
@@ -24,7 +25,7 @@ struct FaultSettings {
 };
 
 /// The fate of one message: the delays of its copies (none: dropped).
-std::vector<std::chrono::microseconds> PlanDeliveries(const FaultSettings& settings, std::mt19937_64& rng);
+std::vector<std::chrono::microseconds> PlanDeliveries(const FaultSettings& settings, Rng& rng);
 
 /// Counters of one direction (monotonic).
 struct RelayCounters {

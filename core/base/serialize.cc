@@ -136,16 +136,48 @@ uint64_t Fnv1a64(const uint8_t* data, size_t size) {
   return h;
 }
 
-std::vector<uint8_t> FrameWithChecksum(const char (&magic)[8], uint32_t version, const std::vector<uint8_t>& payload) {
+std::vector<uint8_t> FrameWithChecksum(const char (&magic)[8], uint32_t version, const std::vector<uint8_t>& payload,
+                                       bool reserved_word) {
   ByteWriter file;
   for (char c : magic) file.Put<uint8_t>(static_cast<uint8_t>(c));
   file.Put<uint32_t>(version);
-  file.Put<uint32_t>(0);
+  if (reserved_word) file.Put<uint32_t>(0);
   file.Put<uint64_t>(payload.size());
   auto& bytes = file.mutable_bytes();
   bytes.insert(bytes.end(), payload.begin(), payload.end());
   file.Put<uint64_t>(Fnv1a64(bytes.data(), bytes.size()));
   return file.bytes();
+}
+
+FramePayload ReadFrame(const std::vector<uint8_t>& bytes, const char (&magic)[8], const std::string& what,
+                       uint32_t version, const std::string& version_hint, bool reserved_word) {
+  constexpr size_t kChecksumBytes = 8;
+  const size_t header_bytes = reserved_word ? 8 + 4 + 4 + 8 : 8 + 4 + 8;  // magic, version, [reserved,] length
+  if (bytes.size() < 8 || std::memcmp(bytes.data(), magic, 8) != 0) throw FormatError("not an EVB " + what + " (bad magic)");
+  if (bytes.size() < header_bytes + kChecksumBytes)
+    throw FormatError("truncated: " + std::to_string(bytes.size()) + " bytes is shorter than the header");
+  ByteReader header(bytes.data(), header_bytes);
+  header.Get<uint64_t>();  // magic
+  const auto found = header.Get<uint32_t>();
+  if (found != version)
+    throw FormatError(what + " format version " + std::to_string(found) + " is not supported (this build reads version " +
+                      std::to_string(version) + ")" + version_hint);
+  if (reserved_word) header.Get<uint32_t>();
+  const auto length = header.Get<uint64_t>();
+  // the length is checked against the buffer before any arithmetic with it can overflow
+  if (length > bytes.size() - header_bytes - kChecksumBytes || bytes.size() != header_bytes + length + kChecksumBytes) {
+    throw FormatError("truncated or padded: the header announces " + std::to_string(length) +
+                      " payload bytes but the file holds " + std::to_string(bytes.size() - header_bytes) +
+                      " after the header (payload plus 8 checksum bytes expected)");
+  }
+  const size_t body = header_bytes + static_cast<size_t>(length);
+  uint64_t stored = 0;
+  std::memcpy(&stored, bytes.data() + body, kChecksumBytes);
+  if (stored != Fnv1a64(bytes.data(), body)) throw FormatError("corrupted: checksum mismatch");
+  FramePayload frame;
+  frame.data = bytes.data() + header_bytes;
+  frame.size = static_cast<size_t>(length);
+  return frame;
 }
 
 }  // namespace evb

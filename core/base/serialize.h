@@ -81,6 +81,22 @@ uint64_t Fnv1a64(const uint8_t* data, size_t size);
 /// The file frame of model files and RL checkpoints: the 8-byte magic, a uint32 version, a
 /// reserved uint32 zero, the uint64 payload length, the payload, then the FNV-1a 64 checksum of
 /// everything before it.
-std::vector<uint8_t> FrameWithChecksum(const char (&magic)[8], uint32_t version, const std::vector<uint8_t>& payload);
+/// `reserved_word` false leaves the reserved uint32 out (the actor files' older header).
+std::vector<uint8_t> FrameWithChecksum(const char (&magic)[8], uint32_t version, const std::vector<uint8_t>& payload,
+                                       bool reserved_word = true);
+
+/// A frame's payload, checked: a view into the buffer given to ReadFrame.
+struct FramePayload {
+  const uint8_t* data = nullptr;
+  size_t size = 0;
+};
+
+/// The reader of FrameWithChecksum's frames. Checks, each a FormatError naming the problem: the
+/// magic ("not an EVB <what> (bad magic)"), the header, the version ("<what> format version V
+/// is not supported (this build reads version W)" + version_hint; before the checksum, so a file
+/// of another format version is named as such), the length against the buffer (truncated or
+/// padded) and the checksum.
+FramePayload ReadFrame(const std::vector<uint8_t>& bytes, const char (&magic)[8], const std::string& what,
+                       uint32_t version, const std::string& version_hint = "", bool reserved_word = true);
 
 }  // namespace evb

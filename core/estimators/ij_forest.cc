@@ -12,6 +12,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/base/check.h"
+#include "core/base/random.h"
 #include "core/parallel_blocks.h"
 #include "core/metrics.h"
 #include "core/registry.h"
@@ -28,19 +29,6 @@ constexpr int kMaxDepth = 1000;
 constexpr double kMaxSignal = 1000.0;
 constexpr int64_t kMaxRows = std::numeric_limits<int32_t>::max() / 2;
 
-// uniform in (0, 1] from the top 53 bits
-double UniformOpen(std::mt19937_64& rng) {
-  return (static_cast<double>(rng() >> 11) + 1.0) * 0x1.0p-53;
-}
-
-// one standard normal by Box-Muller (portable across standard libraries, unlike
-// std::normal_distribution)
-double StandardNormal(std::mt19937_64& rng) {
-  const double u1 = UniformOpen(rng);
-  const double u2 = UniformOpen(rng);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
-}
-
 // eq. 7 spirit: R = sum_k a_k cos(w_k . x + c_k) + eps, drawn from the master stream
 Vector SyntheticResponses(const RowMatrix& rows, double signal, std::mt19937_64& rng) {
   const Eigen::Index n = rows.rows(), d = rows.cols();
@@ -51,7 +39,7 @@ Vector SyntheticResponses(const RowMatrix& rows, double signal, std::mt19937_64&
   const double a_scale = signal * std::sqrt(2.0 / k_terms);
   for (int k = 0; k < k_terms; ++k) {
     for (Eigen::Index j = 0; j < d; ++j) w(j, k) = w_scale * StandardNormal(rng);
-    c[k] = 2.0 * std::numbers::pi * UniformOpen(rng);
+    c[k] = Uniform(rng, 0.0, 2.0 * std::numbers::pi);
     a[k] = a_scale * StandardNormal(rng);
   }
   // smooth part: cosines of random projections (var signal^2 for unit-variance projections)

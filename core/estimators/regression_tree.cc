@@ -34,17 +34,6 @@ struct Task {
 
 }  // namespace
 
-uint64_t UniformBelow(std::mt19937_64& rng, uint64_t n) {
-  EVB_DEMAND(n > 0);
-  // accept r below the largest multiple of n, so r % n is exactly uniform
-  constexpr uint64_t kMax = std::numeric_limits<uint64_t>::max();
-  const uint64_t limit = kMax - kMax % n;
-  while (true) {
-    const uint64_t r = rng();
-    if (r < limit) return r % n;
-  }
-}
-
 void RegressionTree::Fit(RowsRef rows, const Vector& y, const std::vector<int32_t>& counts,
                          const TreeParams& params, std::mt19937_64& rng) {
   const Eigen::Index n = rows.rows();

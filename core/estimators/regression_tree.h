@@ -1,17 +1,13 @@
 #pragma once
 
 #include <cstdint>
-#include <random>
 #include <vector>
 
+#include "core/base/random.h"
 #include "core/base/serialize.h"
 #include "core/base/types.h"
 
 namespace evb {
-
-/// Uniform integer in [0, n), n > 0, from the raw 64-bit stream (modulo with rejection), so a
-/// seed gives the same draws on every standard library.
-uint64_t UniformBelow(std::mt19937_64& rng, uint64_t n);
 
 /// Growth limits of one CART regression tree.
 struct TreeParams {

@@ -4,6 +4,7 @@
 #include <random>
 
 #include "core/base/check.h"
+#include "core/base/random.h"
 #include "core/registry.h"
 #include "core/student_t.h"
 
@@ -51,11 +52,10 @@ void Sieve::Fit(const RowMatrix& rows, uint64_t seed) {
 
   // eq. 7: synthetic responses R = xi theta0 + eps, theta0 ~ N(0, I), eps ~ N(0, 1)
   std::mt19937_64 rng(seed ^ 0x5851f42d4c957f2dull);
-  std::normal_distribution<double> normal(0.0, 1.0);
   Vector theta0(p);
-  for (int j = 0; j < p; ++j) theta0[j] = normal(rng);
+  for (int j = 0; j < p; ++j) theta0[j] = StandardNormal(rng);
   Vector response = xi * theta0;
-  for (Eigen::Index i = 0; i < n; ++i) response[i] += normal(rng);
+  for (Eigen::Index i = 0; i < n; ++i) response[i] += StandardNormal(rng);
   // least squares theta_hat = G^-1 xi^T R, sigma_hat^2 = RSS / (N - p)
   const Vector theta_hat = llt.solve(xi.transpose() * response);
   const double rss = (response - xi * theta_hat).squaredNorm();

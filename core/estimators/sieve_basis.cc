@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/base/check.h"
+#include "core/base/random.h"
 #include "core/fast_math.h"
 
 namespace evb {
@@ -42,8 +43,8 @@ double MedianPairwiseDistance(RowsRef rows, int max_rows, uint64_t seed) {
   std::vector<Eigen::Index> idx(n);
   for (Eigen::Index i = 0; i < n; ++i) idx[i] = i;
   if (n > max_rows) {
-    std::mt19937_64 rng(seed);
-    std::shuffle(idx.begin(), idx.end(), rng);
+    Rng rng(seed);
+    idx = RandomPermutation(n, rng);
     idx.resize(max_rows);
   }
   std::vector<double> d;
@@ -63,7 +64,6 @@ SieveBasis SieveBasis::Fit(SieveBasisKind kind, RowsRef rows, int features, doub
   b.kind_ = kind;
   b.input_dim_ = d;
   std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal(0.0, 1.0);
   switch (kind) {
     case SieveBasisKind::kLinear:
       b.output_dim_ = d + 1;
@@ -87,14 +87,13 @@ SieveBasis SieveBasis::Fit(SieveBasisKind kind, RowsRef rows, int features, doub
             lengthscale > 0 ? lengthscale : MedianPairwiseDistance(rows, 1000, seed ^ 0x9e3779b97f4a7c15ull);
         EVB_THROW_UNLESS(b.lengthscale_ > 0, "rff length scale is 0: the rows are all equal");
         for (Eigen::Index i = 0; i < b.weights_t_.size(); ++i)
-          b.weights_t_.data()[i] = normal(rng) / b.lengthscale_;
-        std::uniform_real_distribution<double> phase(0.0, 2.0 * std::numbers::pi);
-        for (int j = 0; j < features; ++j) b.offsets_[j] = phase(rng);
+          b.weights_t_.data()[i] = StandardNormal(rng) / b.lengthscale_;
+        for (int j = 0; j < features; ++j) b.offsets_[j] = Uniform(rng, 0.0, 2.0 * std::numbers::pi);
       } else {
         // relu: He-scaled weights so W x is O(1) on standardised rows
         const double s = std::sqrt(2.0 / d);
-        for (Eigen::Index i = 0; i < b.weights_t_.size(); ++i) b.weights_t_.data()[i] = s * normal(rng);
-        for (int j = 0; j < features; ++j) b.offsets_[j] = normal(rng);
+        for (Eigen::Index i = 0; i < b.weights_t_.size(); ++i) b.weights_t_.data()[i] = s * StandardNormal(rng);
+        for (int j = 0; j < features; ++j) b.offsets_[j] = StandardNormal(rng);
       }
       break;
     }

@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "core/base/check.h"
+#include "core/base/random.h"
 
 namespace evb::nn {
 
@@ -13,17 +14,6 @@ namespace {
 
 // "MLP1" little-endian: the record tag written by Save
 constexpr uint32_t kMlpTag = 0x31504c4d;
-
-// uniform in [0, 1) from the top 53 bits: std::mt19937_64's sequence is fixed by the standard,
-// and this conversion (unlike std::uniform_real_distribution) is the same on every library
-double Uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
-
-// standard normal by Box-Muller (u1 in (0, 1] so the log is finite)
-double StandardNormal(std::mt19937_64& rng) {
-  const double u1 = 1.0 - Uniform01(rng);
-  const double u2 = Uniform01(rng);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
-}
 
 bool ValidActivation(uint8_t code) { return code <= static_cast<uint8_t>(Activation::kTanh); }
 

@@ -12,7 +12,7 @@
 namespace evb::experts {
 
 Episode RunEpisode(sim::Environment& env, const rl::Agent& agent, uint64_t seed, bool deterministic,
-                   rl::Rng& rng) {
+                   Rng& rng) {
   EVB_THROW_UNLESS(agent.obs_dim() == env.obs_dim() && agent.act_dim() == env.act_dim(),
                    "the policy acts on " << agent.obs_dim() << " observations and " << agent.act_dim()
                                          << " actions, but " << env.name() << " has " << env.obs_dim()
@@ -51,7 +51,7 @@ DemoSet CollectDemos(const DemoOptions& options, const rl::Agent& agent) {
   EVB_THROW_UNLESS(options.max_attempts >= 0, "--max-attempts must be >= 0, got " << options.max_attempts);
   const std::unique_ptr<sim::Environment> env = sim::MakeEnvironment(options.env);
   const int max_attempts = options.max_attempts > 0 ? options.max_attempts : 10 * options.episodes;
-  rl::Rng rng(options.seed);
+  Rng rng(options.seed);
   DemoSet set;
   // episodes until enough are kept; short ones are left out unless asked for
   while (static_cast<int>(set.kept.size()) < options.episodes) {

@@ -6,7 +6,7 @@
 
 #include "core/base/types.h"
 #include "learning/rl/agent.h"
-#include "learning/rl/random.h"
+#include "core/base/random.h"
 #include "learning/sim/environment.h"
 
 namespace evb::experts {
@@ -25,7 +25,7 @@ struct Episode {
 /// Runs one full episode from env.Reset(seed): mean actions when deterministic, otherwise samples
 /// drawn from rng. Lets the environment's errors through.
 Episode RunEpisode(sim::Environment& env, const rl::Agent& agent, uint64_t seed, bool deterministic,
-                   rl::Rng& rng);
+                   Rng& rng);
 
 /// What collect_demos does.
 struct DemoOptions {

@@ -159,7 +159,7 @@ class Selection {
   // evaluates the mean action on the selection seeds; a new best is written (actor, then its JSON)
   // before the row, so a kill in between only makes the resumed run evaluate this iteration again
   void Evaluate(const rl::Trainer& trainer, std::ostream* progress) {
-    rl::Rng unused(0);  // mean actions draw nothing
+    Rng unused(0);  // mean actions draw nothing
     const ReturnSummary r = EvaluatePolicy(settings_.env, trainer.agent(), settings_.select_episodes,
                                            settings_.seed + kSelectSeedOffset, true, unused);
     const int64_t iteration = trainer.iteration();
@@ -243,7 +243,7 @@ void ExpertSettings::Validate() const {
 }
 
 ReturnSummary EvaluatePolicy(const std::string& env_name, const rl::Agent& agent, int episodes, uint64_t seed,
-                             bool deterministic, rl::Rng& rng) {
+                             bool deterministic, Rng& rng) {
   const std::unique_ptr<sim::Environment> env = sim::MakeEnvironment(env_name);
   ReturnSummary r;
   for (int e = 0; e < episodes; ++e) {
@@ -310,7 +310,7 @@ ExpertResult TrainExpert(const ExpertSettings& settings, const std::string& dir,
   Selection selection(settings, files, trainer.iteration());
   if (selection.Due(trainer.iteration())) selection.Evaluate(trainer, progress);
   while (trainer.iteration() < total_iterations) {
-    rl::Rng rng(MixSeed(settings.seed, static_cast<uint64_t>(trainer.iteration())));
+    Rng rng(MixSeed(settings.seed, static_cast<uint64_t>(trainer.iteration())));
     const auto start = std::chrono::steady_clock::now();
     rl::RolloutBatch batch;
     for (int attempt = 0;; ++attempt) {
@@ -346,7 +346,7 @@ ExpertResult TrainExpert(const ExpertSettings& settings, const std::string& dir,
       result.train_seconds > 0 ? static_cast<double>(result.steps) / result.train_seconds : 0;
   const uint64_t eval_seed = settings.seed + kEvalSeedOffset;
   auto evaluate = [&](const rl::Agent& policy, ReturnSummary* deterministic, ReturnSummary* stochastic) {
-    rl::Rng eval_rng(eval_seed);
+    Rng eval_rng(eval_seed);
     *deterministic = EvaluatePolicy(settings.env, policy, settings.eval_episodes, eval_seed, true, eval_rng);
     *stochastic = EvaluatePolicy(settings.env, policy, settings.eval_episodes, eval_seed, false, eval_rng);
   };

@@ -93,6 +93,6 @@ ExpertResult TrainExpert(const ExpertSettings& settings, const std::string& dir,
 /// Returns of `episodes` full episodes, episode i reset with seed + i; mean actions when
 /// deterministic, otherwise samples from rng.
 ReturnSummary EvaluatePolicy(const std::string& env, const rl::Agent& agent, int episodes, uint64_t seed,
-                             bool deterministic, rl::Rng& rng);
+                             bool deterministic, Rng& rng);
 
 }  // namespace evb::experts

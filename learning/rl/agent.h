@@ -6,7 +6,7 @@
 #include "core/base/types.h"
 #include "learning/rl/gaussian_policy.h"
 #include "learning/rl/observation_normalizer.h"
-#include "learning/rl/random.h"
+#include "core/base/random.h"
 #include "learning/rl/value_function.h"
 
 namespace evb::rl {

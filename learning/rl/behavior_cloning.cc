@@ -4,7 +4,7 @@
 
 #include "core/base/check.h"
 #include "core/nn/adam.h"
-#include "learning/rl/random.h"
+#include "core/base/random.h"
 #include "learning/rl/value_function.h"
 
 namespace evb::rl {

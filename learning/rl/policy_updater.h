@@ -5,7 +5,7 @@
 #include "core/base/serialize.h"
 #include "core/base/types.h"
 #include "learning/rl/agent.h"
-#include "learning/rl/random.h"
+#include "core/base/random.h"
 
 namespace evb::rl {
 

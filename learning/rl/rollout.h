@@ -8,7 +8,7 @@
 #include "core/base/types.h"
 #include "learning/rl/agent.h"
 #include "learning/rl/gae.h"
-#include "learning/rl/random.h"
+#include "core/base/random.h"
 #include "learning/sim/environment.h"
 
 namespace evb::rl {

@@ -19,8 +19,6 @@ namespace {
 
 constexpr char kMagic[8] = {'E', 'V', 'B', 'R', 'L', 'C', 'K', 'P'};
 constexpr uint32_t kFormatVersion = 1;
-constexpr size_t kHeaderBytes = 8 + 4 + 4 + 8;  // magic, version, reserved, payload length
-constexpr size_t kChecksumBytes = 8;
 
 double Mean(const std::vector<double>& v) {
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
@@ -180,28 +178,9 @@ std::vector<uint8_t> Trainer::Serialize() const {
 
 void Trainer::Deserialize(const std::vector<uint8_t>& bytes) {
   // frame checks before any parsing
-  if (bytes.size() < 8 || std::memcmp(bytes.data(), kMagic, 8) != 0)
-    throw FormatError("not an EVB RL checkpoint (bad magic)");
-  if (bytes.size() < kHeaderBytes + kChecksumBytes) throw FormatError("truncated: shorter than the header");
-  ByteReader header(bytes.data(), kHeaderBytes);
-  header.Get<uint64_t>();
-  const auto version = header.Get<uint32_t>();
-  if (version != kFormatVersion)
-    throw FormatError("checkpoint format version " + std::to_string(version) +
-                      " is not supported (this build reads " + std::to_string(kFormatVersion) + ")");
-  header.Get<uint32_t>();
-  const auto length = header.Get<uint64_t>();
-  if (length > bytes.size() - kHeaderBytes - kChecksumBytes ||
-      bytes.size() != kHeaderBytes + length + kChecksumBytes)
-    throw FormatError("truncated or padded: the header announces " + std::to_string(length) +
-                      " payload bytes");
-  const size_t body = kHeaderBytes + length;
-  uint64_t stored = 0;
-  std::memcpy(&stored, bytes.data() + body, 8);
-  if (stored != Fnv1a64(bytes.data(), body)) throw FormatError("corrupted: checksum mismatch");
+  const FramePayload frame = ReadFrame(bytes, kMagic, "RL checkpoint", kFormatVersion);
 
-  // payload into temporaries, committed only when all of it parsed and fits this trainer
-  ByteReader in(bytes.data() + kHeaderBytes, length);
+  ByteReader in(frame.data, frame.size);
   const std::string kind = in.GetString();
   if (kind != updater_->name())
     throw FormatError("the checkpoint is of a '" + kind + "' run but this trainer uses '" + updater_->name() +

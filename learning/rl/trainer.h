@@ -9,7 +9,7 @@
 #include "learning/rl/agent.h"
 #include "learning/rl/csv_log.h"
 #include "learning/rl/policy_updater.h"
-#include "learning/rl/random.h"
+#include "core/base/random.h"
 #include "learning/rl/rollout.h"
 #include "learning/sim/environment.h"
 

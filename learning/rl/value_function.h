@@ -7,7 +7,7 @@
 #include "core/base/types.h"
 #include "core/nn/adam.h"
 #include "core/nn/mlp.h"
-#include "learning/rl/random.h"
+#include "core/base/random.h"
 
 namespace evb::rl {
 

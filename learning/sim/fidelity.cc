@@ -8,7 +8,7 @@
 
 #include "core/base/check.h"
 #include "learning/sim/locomotion.h"
-#include "learning/sim/random.h"
+#include "core/base/random.h"
 
 namespace evb::sim {
 

@@ -4,7 +4,7 @@
 #include <limits>
 
 #include "core/base/check.h"
-#include "learning/sim/random.h"
+#include "core/base/random.h"
 
 namespace evb::sim {
 

@@ -23,7 +23,7 @@ struct RewardTerms {
 /// A Gym-style MuJoCo locomotion environment on one shared immutable mjModel and its own mjData.
 /// Gym v2-v4 mechanics (gym-mujoco-facts.md section 1):
 /// - Reset: mj_resetData, qpos = qpos0 + noise, qvel = noise, mj_forward (noise per subclass,
-///   from a std::mt19937_64 seeded with the seed only; see sim/random.h).
+///   from a std::mt19937_64 seeded with the seed only; see core/base/random.h).
 /// - Step: ctrl = action clipped to the control range, mj_step frame_skip times; the reward's
 ///   control cost uses the action as given.
 /// - After every mj_step the mjData warning counters are read: any warning (bad qpos / qvel /

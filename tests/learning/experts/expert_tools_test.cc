@@ -105,7 +105,7 @@ TEST_F(ExpertToolsTest, TinyRunWritesCheckpointLogActorAndFinal) {
   const std::vector<double> det = JsonArray(final_json, "returns");
   ASSERT_EQ(det.size(), 2u);
   const rl::Agent actor = LoadActorFile(files.actor);
-  rl::Rng unused(0);
+  Rng unused(0);
   const ReturnSummary again = EvaluatePolicy("Hopper", actor, 2, 1 + 1'000'000, true, unused);
   EXPECT_NEAR(again.returns[0], det[0], 1e-8 * std::abs(det[0]));
   EXPECT_NEAR(again.returns[1], det[1], 1e-8 * std::abs(det[1]));
@@ -194,7 +194,7 @@ TEST_F(ExpertToolsTest, SelectionKeepsTheBestEvaluatedPolicyAsTheExpert) {
   EXPECT_EQ(r.selection_mean, means[best]);
   // expert.actor is that policy: on the selection seeds it scores the best row again
   const rl::Agent expert = LoadActorFile(files.actor);
-  rl::Rng unused(0);
+  Rng unused(0);
   const ReturnSummary on_selection = EvaluatePolicy("Hopper", expert, 2, 1 + 2'000'000, true, unused);
   EXPECT_NEAR(on_selection.mean, means[best], 1e-9 * std::abs(means[best]));
   // the reported evaluation is the expert's on the held-out seeds, the last policy's is kept beside it
@@ -251,7 +251,7 @@ TEST_F(ExpertToolsTest, SelectionResumesWithoutRepeatingOrLosingAnEvaluation) {
   const std::vector<double> means = table.Numbers("mean");
   const size_t best = static_cast<size_t>(std::max_element(means.begin(), means.end()) - means.begin());
   EXPECT_EQ(b.selected_iteration, static_cast<int64_t>(best + 1));
-  rl::Rng unused(0);
+  Rng unused(0);
   const ReturnSummary on_selection =
       EvaluatePolicy("Hopper", LoadActorFile(resumed.actor), 2, 1 + 2'000'000, true, unused);
   EXPECT_NEAR(on_selection.mean, means[best], 1e-9 * std::abs(means[best]));

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "core/base/check.h"
-#include "learning/rl/random.h"
+#include "core/base/random.h"
 #include "learning/sim/environment.h"
 
 namespace evb::rl::testing {

@@ -10,7 +10,7 @@
 
 #include "core/base/check.h"
 #include "learning/sim/locomotion.h"
-#include "learning/sim/random.h"
+#include "core/base/random.h"
 
 namespace evb::sim {
 namespace {
