@@ -4,24 +4,72 @@
 
 namespace evb::tools {
 
+void AddClientOptions(CLI::App& app, ClientOptions* o, int default_in_flight,
+                      std::chrono::milliseconds default_deadline) {
+  const std::string group = "Connection";
+  client::ClientConfig& c = o->config;
+  c.max_in_flight = default_in_flight;
+  o->deadline_ms = default_deadline.count();
+  o->retry_ms = c.retry_interval.count();
+  o->auth_window_ms = c.auth_window.count();
+  app.add_option("--lcm-url", c.lcm_url,
+                 "the server's request URL (default: LCM_DEFAULT_URL, else the host-only default; "
+                 "docs/protocol.md)")
+      ->group(group);
+  app.add_option("--reply-lcm-url", c.reply_lcm_url, "the reply URL (default: the request URL's port + 1)")
+      ->group(group);
+  app.add_option("--request-channel", c.request_channel, "the server's request channel")
+      ->capture_default_str()
+      ->group(group);
+  app.add_option("--reply-prefix", c.reply_prefix, "the server's reply channel prefix")
+      ->capture_default_str()
+      ->group(group);
+  app.add_option("--client-id", c.client_id, "this client's id (default: unique per process)")->group(group);
+  app.add_option("--max-in-flight", c.max_in_flight, "requests in flight at most")
+      ->capture_default_str()
+      ->group(group);
+  app.add_option("--deadline-ms", o->deadline_ms, "a request's deadline")->capture_default_str()->group(group);
+  app.add_option("--retry-ms", o->retry_ms, "the first resend of an unanswered request, at least")
+      ->capture_default_str()
+      ->group(group);
+  app.add_option("--auth-key-file", o->auth_key_file,
+                 "seal requests with this key (a server started with the same key; docs/security.md)")
+      ->group(group);
+  app.add_option("--auth-window-ms", o->auth_window_ms, "how old a sealed reply may be")
+      ->capture_default_str()
+      ->group(group);
+}
+
+client::ClientConfig ClientOptions::Config() const {
+  client::ClientConfig c = config;
+  c.deadline = std::chrono::milliseconds(deadline_ms);
+  c.retry_interval = std::chrono::milliseconds(retry_ms);
+  if (c.max_retry_interval < c.retry_interval) c.max_retry_interval = c.retry_interval;
+  c.auth_window = std::chrono::milliseconds(auth_window_ms);
+  EVB_THROW_UNLESS(c.auth_window.count() > 0, "--auth-window-ms must be positive");
+  if (!auth_key_file.empty())
+    c.auth_key = std::make_shared<const protocol::AuthKey>(protocol::AuthKey::FromFile(auth_key_file));
+  return c;
+}
+
 client::ClientConfig TakeClientOptions(Args& args, int default_in_flight,
                                        std::chrono::milliseconds default_deadline) {
-  client::ClientConfig c;
-  c.lcm_url = args.TakeString("lcm-url", "");
-  c.reply_lcm_url = args.TakeString("reply-lcm-url", "");
-  c.request_channel = args.TakeString("request-channel", c.request_channel);
-  c.reply_prefix = args.TakeString("reply-prefix", c.reply_prefix);
-  c.client_id = args.TakeString("client-id", "");
-  c.max_in_flight = static_cast<int>(args.TakeInt("max-in-flight", default_in_flight));
-  c.deadline = std::chrono::milliseconds(args.TakeInt("deadline-ms", default_deadline.count()));
-  c.retry_interval = std::chrono::milliseconds(args.TakeInt("retry-ms", c.retry_interval.count()));
-  if (c.max_retry_interval < c.retry_interval) c.max_retry_interval = c.retry_interval;
-  const std::string key_file = args.TakeString("auth-key-file", "");
-  c.auth_window = std::chrono::milliseconds(args.TakeInt("auth-window-ms", c.auth_window.count()));
-  EVB_THROW_UNLESS(c.auth_window.count() > 0, "--auth-window-ms must be positive");
-  if (!key_file.empty())
-    c.auth_key = std::make_shared<const protocol::AuthKey>(protocol::AuthKey::FromFile(key_file));
-  return c;
+  ClientOptions o;
+  o.config.max_in_flight = default_in_flight;
+  o.deadline_ms = default_deadline.count();
+  o.retry_ms = o.config.retry_interval.count();
+  o.auth_window_ms = o.config.auth_window.count();
+  o.config.lcm_url = args.TakeString("lcm-url", "");
+  o.config.reply_lcm_url = args.TakeString("reply-lcm-url", "");
+  o.config.request_channel = args.TakeString("request-channel", o.config.request_channel);
+  o.config.reply_prefix = args.TakeString("reply-prefix", o.config.reply_prefix);
+  o.config.client_id = args.TakeString("client-id", "");
+  o.config.max_in_flight = static_cast<int>(args.TakeInt("max-in-flight", o.config.max_in_flight));
+  o.deadline_ms = args.TakeInt("deadline-ms", o.deadline_ms);
+  o.retry_ms = args.TakeInt("retry-ms", o.retry_ms);
+  o.auth_key_file = args.TakeString("auth-key-file", "");
+  o.auth_window_ms = args.TakeInt("auth-window-ms", o.auth_window_ms);
+  return o.Config();
 }
 
 int ExitCodeFor(client::ScoreStatus status) {

@@ -1,23 +1,38 @@
 #pragma once
 
+#include <chrono>
+#include <string>
+
 #include "client/reward_client.h"
 #include "tools/cli/args.h"
+#include "tools/cli/flags.h"
 
 namespace evb::tools {
 
-/// Takes the options every tool that talks to reward_server shares: --lcm-url, --reply-lcm-url,
-/// --request-channel, --reply-prefix, --client-id, --max-in-flight, --deadline-ms, --retry-ms.
-/// Values are checked by RewardClient.
-client::ClientConfig TakeClientOptions(Args& args, int default_in_flight,
-                                       std::chrono::milliseconds default_deadline);
+/// The connection options every tool that talks to reward_server shares, as parsed: --lcm-url,
+/// --reply-lcm-url, --request-channel, --reply-prefix, --client-id, --max-in-flight,
+/// --deadline-ms, --retry-ms, --auth-key-file, --auth-window-ms.
+struct ClientOptions {
+  client::ClientConfig config;  ///< the string and count options land here directly
+  long long deadline_ms = 0, retry_ms = 0, auth_window_ms = 0;
+  std::string auth_key_file;
 
-/// Usage text of those options.
+  /// The client's configuration: the durations, and the key read from its file. Throws
+  /// InputError for a non-positive --auth-window-ms or a bad key file; other values are checked
+  /// by RewardClient.
+  client::ClientConfig Config() const;
+};
+
+/// Adds those options to app (in the help's "Connection" group), filling *options when parsed.
+void AddClientOptions(CLI::App& app, ClientOptions* options, int default_in_flight,
+                      std::chrono::milliseconds default_deadline);
+
+/// The same options through the old parser, for bench/rollout_bench.cc until it moves to CLI11.
+client::ClientConfig TakeClientOptions(Args& args, int default_in_flight, std::chrono::milliseconds default_deadline);
 inline constexpr const char* kClientOptionsUsage =
     "connection: [--lcm-url URL] [--reply-lcm-url URL] [--request-channel C] [--reply-prefix P]\n"
     "            [--client-id ID] [--max-in-flight N] [--deadline-ms MS] [--retry-ms MS]\n"
-    "            [--auth-key-file PATH] [--auth-window-ms MS] (a server started with the same key;\n"
-    "            docs/security.md)\n"
-    "            (--lcm-url defaults to LCM_DEFAULT_URL, else the host-only default; see docs/protocol.md)\n";
+    "            [--auth-key-file PATH] [--auth-window-ms MS]\n";
 
 /// Exit code for a failed score request: 2 when the input was refused (bad request, unknown
 /// model, too large, invalid argument), 3 when the server could not be reached in time, 1 else.

@@ -10,154 +10,176 @@
 #include "core/base/check.h"
 #include "protocol/endpoints.h"
 #include "server/reward_server.h"
-#include "tools/cli/args.h"
+#include "tools/cli/flags.h"
 
 namespace evb::server {
 
 namespace {
-constexpr const char* kUsage =
-    "usage: reward_server --model NAME=PATH [--model NAME=PATH ...] [--lcm-url URL] [--reply-lcm-url URL]\n"
-    "                     [--request-channel C] [--reply-prefix P] [--status-channel C] [--status-period-ms "
-    "N]\n"
-    "                     [--max-rows N] [--max-in-flight N] [--max-queued-rows N]\n"
-    "                     [--batch-rows N] [--batch-delay-us N] [--batch-workers N] [--threads N]\n"
-    "                     [--server-id ID] [--auth-key-file PATH] [--auth-window-ms MS]\n"
-    "Defaults and meaning: docs/server.md.\n"
-    "SIGTERM / SIGINT: drain in-flight requests and exit 0. SIGHUP: reload every model file.\n";
+constexpr const char* kAbout =
+    "reward_server: serves support rewards from model files over LCM. Defaults and meaning:\n"
+    "docs/server.md. SIGTERM / SIGINT: drain in-flight requests and exit 0. SIGHUP: reload every\n"
+    "model file, keeping the old model where the new file is bad.";
+
+// what the command line says
+struct Options {
+  std::vector<std::string> model_specs;  // NAME=PATH
+  std::string url, reply_url, auth_key_file;
+  long long auth_window_ms = 0, threads = 0;
+  ServerConfig config;
+};
+
+void AddOptions(CLI::App& app, Options* o) {
+  ServerConfig& c = o->config;
+  o->auth_window_ms = c.auth_window.count();
+  app.add_option("--model", o->model_specs, "NAME=PATH, a model file from reward_fit under NAME (repeatable)")
+      ->allow_extra_args(false);
+  app.add_option("--lcm-url", o->url, "the request URL (default: LCM_DEFAULT_URL, else the host-only default)");
+  app.add_option("--reply-lcm-url", o->reply_url, "replies and status (default: the request URL's port + 1)");
+  app.add_option("--request-channel", c.request_channel)->capture_default_str();
+  app.add_option("--reply-prefix", c.reply_prefix, "replies go to PREFIX + client id")->capture_default_str();
+  app.add_option("--status-channel", c.status_channel)->capture_default_str();
+  app.add_option("--status-period-ms", c.status_period_ms, "0: status only at start and stop")
+      ->capture_default_str();
+  app.add_option("--max-rows", c.limits.max_rows, "rows of one request, at most")->capture_default_str();
+  app.add_option("--max-in-flight", c.max_in_flight, "requests admitted and not yet answered, at most")
+      ->capture_default_str();
+  app.add_option("--max-queued-rows", c.max_queued_rows, "rows of those requests, at most")->capture_default_str();
+  app.add_option("--batch-rows", c.batching.max_batch_rows, "rows of a coalesced batch, at most")
+      ->capture_default_str();
+  app.add_option("--batch-delay-us", c.batching.max_queue_delay_us, "a request's wait for others to join it")
+      ->capture_default_str();
+  app.add_option("--batch-workers", c.batching.workers, "threads scoring batches")->capture_default_str();
+  cli::AddThreadsOption(app, &o->threads);
+  app.add_option("--server-id", c.server_id, "names this server in its status (default: host:pid)");
+  app.add_option("--auth-key-file", o->auth_key_file, "answer only requests sealed with this key (docs/security.md)");
+  app.add_option("--auth-window-ms", o->auth_window_ms, "how old a sealed request may be")->capture_default_str();
+}
+
+// the configuration, checked before anything is loaded
+ServerConfig ConfigFrom(Options& o) {
+  ServerConfig config = o.config;
+  o.url = protocol::ResolveLcmUrl(o.url);
+  if (o.reply_url.empty()) o.reply_url = protocol::ReplyUrlFor(o.url);
+  config.auth_window = std::chrono::milliseconds(o.auth_window_ms);
+  EVB_THROW_UNLESS(config.auth_window.count() > 0, "--auth-window-ms must be positive");
+  if (!o.auth_key_file.empty())
+    config.auth_key = std::make_shared<const protocol::AuthKey>(protocol::AuthKey::FromFile(o.auth_key_file));
+  EVB_THROW_UNLESS(config.limits.max_rows > 0 && config.limits.max_rows <= (1 << 24),
+                   "--max-rows must be in [1, 16777216], got " << config.limits.max_rows);
+  EVB_THROW_UNLESS(config.max_in_flight > 0, "--max-in-flight must be positive, got " << config.max_in_flight);
+  EVB_THROW_UNLESS(config.max_queued_rows >= config.limits.max_rows,
+                   "--max-queued-rows " << config.max_queued_rows << " is below --max-rows "
+                                        << config.limits.max_rows << ": a largest request could never be admitted");
+  EVB_THROW_UNLESS(config.status_period_ms >= 0,
+                   "--status-period-ms must be >= 0, got " << config.status_period_ms);
+  for (const std::string* channel : {&config.request_channel, &config.status_channel})
+    EVB_THROW_UNLESS(!channel->empty() && channel->size() <= 63,
+                     "channel name '" << *channel << "' must have 1-63 characters (LCM's limit)");
+  EVB_THROW_UNLESS(!config.reply_prefix.empty() &&
+                       config.reply_prefix.size() <= static_cast<size_t>(protocol::kMaxReplyPrefixLength),
+                   "--reply-prefix '" << config.reply_prefix << "' must have 1-" << protocol::kMaxReplyPrefixLength
+                                      << " characters (a client id of up to " << protocol::kMaxClientIdLength
+                                      << " follows it)");
+  return config;
+}
+
+// the (NAME, PATH) of every --model
+std::vector<std::pair<std::string, std::string>> ModelSpecs(const std::vector<std::string>& specs) {
+  EVB_THROW_UNLESS(!specs.empty(), "no model given: --model NAME=PATH (a file from reward_fit)");
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const std::string& spec : specs) {
+    const auto eq = spec.find('=');
+    EVB_THROW_UNLESS(eq != std::string::npos && eq > 0 && eq + 1 < spec.size(),
+                     "--model " << spec << " is not NAME=PATH");
+    out.emplace_back(spec.substr(0, eq), spec.substr(eq + 1));
+  }
+  return out;
+}
+
+// fail fast: every model loads before anything listens
+void LoadModels(const std::vector<std::pair<std::string, std::string>>& specs, ModelStore* models,
+                std::ostream& err) {
+  for (const auto& [name, path] : specs) {
+    models->Load(name, path);
+    const auto m = models->Find(name);
+    err << "reward_server: event=model name=" << name << " path=" << path << " estimator=" << m->estimator().kind()
+        << " obs_dim=" << m->info().obs_dim << " act_dim=" << m->info().act_dim << " tau=" << m->transform().tau
+        << "\n";
+  }
+}
+
+// signals go to a sigwait loop in this thread, not to handlers
+sigset_t BlockSignals() {
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  return signals;
+}
+
+void LogStart(const Options& o, const ServerConfig& config, std::ostream& err) {
+  err << "reward_server: event=start url=" << o.url << " reply_url=" << o.reply_url
+      << " request_channel=" << config.request_channel << " reply_prefix=" << config.reply_prefix
+      << " status_channel=" << config.status_channel << " status_period_ms=" << config.status_period_ms
+      << " max_rows=" << config.limits.max_rows << " max_in_flight=" << config.max_in_flight
+      << " max_queued_rows=" << config.max_queued_rows << " batch_rows=" << config.batching.max_batch_rows
+      << " batch_delay_us=" << config.batching.max_queue_delay_us << " batch_workers=" << config.batching.workers
+      << " tbb_threads=" << tbb::this_task_arena::max_concurrency() << std::endl;
+}
+
+// serves until SIGTERM or SIGINT; SIGHUP reloads every model file
+void ServeUntilStopped(sigset_t signals, ModelStore& models, std::ostream& err) {
+  for (;;) {
+    int sig = 0;
+    sigwait(&signals, &sig);
+    if (sig != SIGHUP) return;
+    const auto failures = models.ReloadAll();
+    for (const auto& f : failures) err << "reward_server: event=error kind=reload detail=\"" << f << "\"\n";
+    err << "reward_server: event=reload failed=" << failures.size() << std::endl;
+  }
+}
+
+void LogStop(const ServerCounters& c, std::ostream& err) {
+  err << "reward_server: event=stop requests=" << c.requests << " replies_ok=" << c.replies_ok << " rows=" << c.rows
+      << " batches=" << c.batches << " rejected_overloaded=" << c.rejected_overloaded
+      << " duplicate_requests=" << c.duplicate_requests << " decode_errors=" << c.decode_errors
+      << " client_id_errors=" << c.client_id_errors << " bad_request=" << c.bad_request
+      << " unknown_model=" << c.unknown_model << " too_large=" << c.too_large
+      << " internal_errors=" << c.internal_errors << " publish_errors=" << c.publish_errors
+      << " auth_rejected=" << c.auth_rejected << std::endl;
+}
+
 }  // namespace
 
 int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
-  try {
-    // --model repeats, so it is taken out before the generic parser sees the rest
-    std::vector<std::pair<std::string, std::string>> model_specs;
-    std::vector<const char*> rest{argv[0]};
-    for (int i = 1; i < argc; ++i) {
-      if (std::string(argv[i]) == "--model") {
-        EVB_THROW_UNLESS(i + 1 < argc, "--model needs NAME=PATH");
-        const std::string spec = argv[++i];
-        const auto eq = spec.find('=');
-        EVB_THROW_UNLESS(eq != std::string::npos && eq > 0 && eq + 1 < spec.size(),
-                         "--model " << spec << " is not NAME=PATH");
-        model_specs.emplace_back(spec.substr(0, eq), spec.substr(eq + 1));
-      } else {
-        rest.push_back(argv[i]);
-      }
-    }
-    tools::Args args(static_cast<int>(rest.size()), rest.data());
-    if (args.TakeFlag("help")) {
-      out << kUsage;
-      return 0;
-    }
-    EVB_THROW_UNLESS(!model_specs.empty(), "no model given: --model NAME=PATH (a file from reward_fit)");
-    ServerConfig config;
-    const std::string url = protocol::ResolveLcmUrl(args.TakeString("lcm-url", ""));
-    const std::string reply_url = args.TakeString("reply-lcm-url", protocol::ReplyUrlFor(url));
-    config.request_channel = args.TakeString("request-channel", config.request_channel);
-    config.reply_prefix = args.TakeString("reply-prefix", config.reply_prefix);
-    config.status_channel = args.TakeString("status-channel", config.status_channel);
-    config.status_period_ms = static_cast<int>(args.TakeInt("status-period-ms", config.status_period_ms));
-    config.limits.max_rows = static_cast<int32_t>(args.TakeInt("max-rows", config.limits.max_rows));
-    config.max_in_flight = static_cast<int>(args.TakeInt("max-in-flight", config.max_in_flight));
-    config.max_queued_rows = args.TakeInt("max-queued-rows", config.max_queued_rows);
-    config.batching.max_batch_rows =
-        static_cast<int>(args.TakeInt("batch-rows", config.batching.max_batch_rows));
-    config.batching.max_queue_delay_us =
-        static_cast<int>(args.TakeInt("batch-delay-us", config.batching.max_queue_delay_us));
-    config.batching.workers = static_cast<int>(args.TakeInt("batch-workers", config.batching.workers));
-    config.server_id = args.TakeString("server-id", "");
-    const std::string key_file = args.TakeString("auth-key-file", "");
-    config.auth_window =
-        std::chrono::milliseconds(args.TakeInt("auth-window-ms", config.auth_window.count()));
-    EVB_THROW_UNLESS(config.auth_window.count() > 0, "--auth-window-ms must be positive");
-    if (!key_file.empty())
-      config.auth_key = std::make_shared<const protocol::AuthKey>(protocol::AuthKey::FromFile(key_file));
-    const auto thread_limit = args.TakeThreadLimit();  // held while serving
-    EVB_THROW_UNLESS(config.limits.max_rows > 0 && config.limits.max_rows <= (1 << 24),
-                     "--max-rows must be in [1, 16777216], got " << config.limits.max_rows);
-    EVB_THROW_UNLESS(config.max_in_flight > 0,
-                     "--max-in-flight must be positive, got " << config.max_in_flight);
-    EVB_THROW_UNLESS(config.max_queued_rows >= config.limits.max_rows,
-                     "--max-queued-rows " << config.max_queued_rows << " is below --max-rows "
-                                          << config.limits.max_rows
-                                          << ": a largest request could never be admitted");
-    EVB_THROW_UNLESS(config.status_period_ms >= 0,
-                     "--status-period-ms must be >= 0, got " << config.status_period_ms);
-    for (const std::string* channel : {&config.request_channel, &config.status_channel})
-      EVB_THROW_UNLESS(!channel->empty() && channel->size() <= 63,
-                       "channel name '" << *channel << "' must have 1-63 characters (LCM's limit)");
-    EVB_THROW_UNLESS(!config.reply_prefix.empty() &&
-                         config.reply_prefix.size() <= static_cast<size_t>(protocol::kMaxReplyPrefixLength),
-                     "--reply-prefix '"
-                         << config.reply_prefix << "' must have 1-" << protocol::kMaxReplyPrefixLength
-                         << " characters (a client id of up to " << protocol::kMaxClientIdLength
-                         << " follows it)");
-    args.RejectRest("reward_server");
-
-    // fail fast: every model loads before anything listens
+  CLI::App app(kAbout, "reward_server");
+  Options o;
+  AddOptions(app, &o);
+  return cli::RunTool(app, argc, argv, out, err, [&] {
+    const auto specs = ModelSpecs(o.model_specs);
+    const ServerConfig config = ConfigFrom(o);
+    const auto thread_limit = cli::LimitThreads(o.threads);  // held while serving
     ModelStore models;
-    for (const auto& [name, path] : model_specs) {
-      models.Load(name, path);
-      const auto m = models.Find(name);
-      err << "reward_server: event=model name=" << name << " path=" << path
-          << " estimator=" << m->estimator().kind() << " obs_dim=" << m->info().obs_dim
-          << " act_dim=" << m->info().act_dim << " tau=" << m->transform().tau << "\n";
-    }
-
+    LoadModels(specs, &models, err);
     if (config.auth_key)
       err << "reward_server: event=auth key_id=" << config.auth_key->IdHex()
           << " window_ms=" << config.auth_window.count() << " (only sealed requests are answered)\n";
 
-    // signals go to a sigwait loop in this thread, not to handlers
-    sigset_t signals;
-    sigemptyset(&signals);
-    sigaddset(&signals, SIGTERM);
-    sigaddset(&signals, SIGINT);
-    sigaddset(&signals, SIGHUP);
-    pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-
-    lcm::LCM lcm(url);
-    EVB_THROW_UNLESS(lcm.good(), protocol::LcmOpenError(url));
-    lcm::LCM reply_lcm(reply_url);
-    EVB_THROW_UNLESS(reply_lcm.good(), protocol::LcmOpenError(reply_url) << " for replies");
+    const sigset_t signals = BlockSignals();
+    lcm::LCM lcm(o.url);
+    EVB_THROW_UNLESS(lcm.good(), protocol::LcmOpenError(o.url));
+    lcm::LCM reply_lcm(o.reply_url);
+    EVB_THROW_UNLESS(reply_lcm.good(), protocol::LcmOpenError(o.reply_url) << " for replies");
     RewardServer server(lcm, reply_lcm, models, config);
     server.Start();
-    err << "reward_server: event=start url=" << url << " reply_url=" << reply_url
-        << " request_channel=" << config.request_channel << " reply_prefix=" << config.reply_prefix
-        << " status_channel=" << config.status_channel << " status_period_ms=" << config.status_period_ms
-        << " max_rows=" << config.limits.max_rows << " max_in_flight=" << config.max_in_flight
-        << " max_queued_rows=" << config.max_queued_rows << " batch_rows=" << config.batching.max_batch_rows
-        << " batch_delay_us=" << config.batching.max_queue_delay_us
-        << " batch_workers=" << config.batching.workers
-        << " tbb_threads=" << tbb::this_task_arena::max_concurrency() << std::endl;
-    for (;;) {
-      int sig = 0;
-      sigwait(&signals, &sig);
-      if (sig == SIGHUP) {
-        const auto failures = models.ReloadAll();
-        for (const auto& f : failures)
-          err << "reward_server: event=error kind=reload detail=\"" << f << "\"\n";
-        err << "reward_server: event=reload failed=" << failures.size() << std::endl;
-        continue;
-      }
-      break;
-    }
+    LogStart(o, config, err);
+    ServeUntilStopped(signals, models, err);
     server.Stop();
-    const ServerCounters c = server.counters();
-    err << "reward_server: event=stop requests=" << c.requests << " replies_ok=" << c.replies_ok
-        << " rows=" << c.rows << " batches=" << c.batches << " rejected_overloaded=" << c.rejected_overloaded
-        << " duplicate_requests=" << c.duplicate_requests << " decode_errors=" << c.decode_errors
-        << " client_id_errors=" << c.client_id_errors << " bad_request=" << c.bad_request
-        << " unknown_model=" << c.unknown_model << " too_large=" << c.too_large
-        << " internal_errors=" << c.internal_errors << " publish_errors=" << c.publish_errors
-        << " auth_rejected=" << c.auth_rejected << std::endl;
+    LogStop(server.counters(), err);
     return 0;
-  } catch (const InputError& e) {
-    err << "reward_server: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    err << "reward_server: internal error: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 }  // namespace evb::server

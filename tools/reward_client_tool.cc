@@ -14,31 +14,34 @@
 namespace evb::tools {
 
 namespace {
-constexpr const char* kUsage =
-    "usage: reward_client --model NAME --obs O.npy --act A.npy --out R.npy [--batch-rows N] [--quiet]\n"
-    "                     [--shards URL1,URL2,... [--shard-by model|client]]\n"
-    "writes a float64 array (rows, 2): column 0 Omega, column 1 the reward, as reward_score does;\n"
+constexpr const char* kAbout =
+    "reward_client: scores .npy files through a running reward_server; writes a float64 array (rows, 2): column 0 Omega, column 1 the reward, as reward_score does;\n"
     "every batch must be answered within --deadline-ms (default 60000, enough to ride out a server\n"
     "restart) or nothing is written. With --shards, the request goes to the server of NAME's shard\n"
     "(deploy/README.md, \"Sharding\"; --shard-by model is the default). Exit 0 ok, 2 input refused,\n"
-    "3 server not reached in time.\n";
+    "3 server not reached in time.";
 }  // namespace
 
 int RunRewardClient(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
-  return RunTool(
-      "reward_client", std::string(kUsage) + kClientOptionsUsage, argc, argv, out, err, [&](Args& args) {
-        const std::string model = args.TakeRequired("model", "the name the server holds the model under");
-        const std::string obs_path = args.TakeRequired("obs", "observations .npy");
-        const std::string act_path = args.TakeRequired("act", "actions .npy");
-        const std::string out_path = args.TakeRequired("out", "where to write the (rows, 2) .npy");
-        const long long batch_rows = args.TakeInt("batch-rows", 4096);
+  CLI::App app(kAbout, "reward_client");
+  std::string model, obs_path, act_path, out_path, shard_urls, shard_by = "model";
+  long long batch_rows = 4096;
+  bool quiet = false;
+  ClientOptions connection;
+  app.add_option("--model", model, "the name the server holds the model under")->required();
+  app.add_option("--obs", obs_path, "observations .npy")->required();
+  app.add_option("--act", act_path, "actions .npy")->required();
+  app.add_option("--out", out_path, "where to write the (rows, 2) .npy")->required();
+  app.add_option("--batch-rows", batch_rows, "rows per request")->capture_default_str();
+  app.add_flag("--quiet", quiet, "no progress or summary on stderr");
+  app.add_option("--shards", shard_urls, "the servers' URLs, comma-separated: NAME's shard answers");
+  app.add_option("--shard-by", shard_by, "model or client")->capture_default_str();
+  AddClientOptions(app, &connection, 4, std::chrono::milliseconds(60000));
+  return cli::RunTool(
+      app, argc, argv, out, err, [&] {
         EVB_THROW_UNLESS(batch_rows > 0 && batch_rows <= (1 << 24),
                          "--batch-rows must be in [1, 16777216], got " << batch_rows);
-        const bool quiet = args.TakeFlag("quiet");
-        const std::string shard_urls = args.TakeString("shards", "");
-        const std::string shard_by = args.TakeString("shard-by", "model");
-        const client::ClientConfig config = TakeClientOptions(args, 4, std::chrono::milliseconds(60000));
-        args.RejectRest("reward_client");
+        const client::ClientConfig config = connection.Config();
 
         const RowMatrix obs = ReadNpy(obs_path);
         const RowMatrix act = ReadNpy(act_path);

@@ -27,18 +27,16 @@
 #include "tools/cli/child_process.h"
 #include "core/model_file.h"
 #include "core/io/npy.h"
+#include "tools/cli/json.h"
 #include "tools/client_commands.h"
 #include "client/client_options.h"
 
 namespace evb::tools {
 
 namespace {
-constexpr const char* kUsage =
-    "usage: reward_load (--model NAME | --in-process MODEL_FILE) --obs O.npy --act A.npy\n"
-    "                   [--batch-rows N] [--processes W] [--concurrency C] [--rate R] [--seconds S]\n"
-    "                   [--warmup-ms MS] [--noise X] [--seed S] [--label L] [--json]\n"
-    "                   [--latencies-out L.npy] [--self PATH]\n"
-    "W client processes (default 1; up to 64) each keep up to C requests of N rows in flight (C caller\n"
+constexpr const char* kAbout =
+    "reward_load: a load generator for reward_server (--model NAME), or for a model file in this\n"
+    "process (--in-process MODEL_FILE). W client processes (default 1; up to 64) each keep up to C requests of N rows in flight (C caller\n"
     "threads, default 2) for S seconds after a warm-up that is not counted. Without --rate each thread\n"
     "sends its next request as soon as the last is answered (closed loop: the achieved rate is the\n"
     "capacity); with --rate R the W*C threads share a schedule of R requests/s in total (open loop:\n"
@@ -49,7 +47,7 @@ constexpr const char* kUsage =
     "answer by its deadline is lost. --in-process scores the same batches with the model file in\n"
     "this process (C threads) instead of through the server. --latencies-out writes every counted\n"
     "request's (latency, queue, compute) in ms. --self: this program's path for W > 1 (default:\n"
-    "reward_load next to the running program). Exit 3 when any request was lost or failed.\n";
+    "reward_load next to the running program). Exit 3 when any request was lost or failed.";
 
 // a fixed pool of batches, so generation stays out of the timed loop
 struct Batch {
@@ -190,31 +188,72 @@ Outcome RunThreads(const Settings& s, const std::vector<Batch>& pool, const Rewa
   return out;
 }
 
+// everything the command line says
+struct Options {
+  Settings run;
+  std::string obs_path, act_path, label, latencies_out, self, child_report;
+  long long processes = 1;
+  double rate = 0;  // requests/s in total
+  double noise = 0.1;
+  uint64_t seed = 1;
+  bool json = false;
+  long long threads = 0;
+  ClientOptions connection;
+};
+
+void AddOptions(CLI::App& app, Options* o) {
+  Settings& s = o->run;
+  app.add_option("--model", s.model_name, "the server's model to load (or --in-process)");
+  app.add_option("--in-process", s.model_file, "a model file to score in this process instead");
+  app.add_option("--obs", o->obs_path, "observations .npy to draw rows from")->required();
+  app.add_option("--act", o->act_path, "actions .npy to draw rows from")->required();
+  app.add_option("--batch-rows", s.batch_rows, "rows per request (N)")->capture_default_str();
+  app.add_option("--processes", o->processes, "client processes (W, up to 64)")->capture_default_str();
+  app.add_option("--concurrency", s.concurrency, "requests in flight per process (C)")->capture_default_str();
+  app.add_option("--rate", o->rate, "offered requests/s in total (0: closed loop)")->capture_default_str();
+  app.add_option("--seconds", s.seconds, "counted seconds (S)")->capture_default_str();
+  app.add_option("--warmup-ms", s.warmup_ms, "uncounted warm-up")->capture_default_str();
+  app.add_option("--noise", o->noise, "action noise in column standard deviations")->capture_default_str();
+  app.add_option("--seed", o->seed, "seeds the batches")->capture_default_str();
+  app.add_option("--label", o->label, "a label for the report");
+  app.add_flag("--json", o->json, "print the report as one JSON line");
+  app.add_option("--latencies-out", o->latencies_out, "write (latency, queue, compute) per request, ms");
+  o->self = SiblingProgram("reward_load");
+  app.add_option("--self", o->self, "this program, for W > 1")->capture_default_str();
+  // internal: where a child process leaves its samples and counters
+  app.add_option("--child-report", o->child_report)->group("");
+  AddClientOptions(app, &o->connection, 2, std::chrono::milliseconds(30000));
+  cli::AddThreadsOption(app, &o->threads);
+}
+
+void Validate(const Options& o) {
+  const Settings& s = o.run;
+  EVB_THROW_UNLESS(s.model_name.empty() != s.model_file.empty(),
+                   "give exactly one of --model NAME (through the server) and --in-process MODEL_FILE");
+  EVB_THROW_UNLESS(s.batch_rows > 0 && s.batch_rows <= (1 << 20),
+                   "--batch-rows must be in [1, 1048576], got " << s.batch_rows);
+  EVB_THROW_UNLESS(o.processes > 0 && o.processes <= 64, "--processes must be in [1, 64], got " << o.processes);
+  EVB_THROW_UNLESS(s.concurrency > 0 && s.concurrency <= 256,
+                   "--concurrency must be in [1, 256], got " << s.concurrency);
+  EVB_THROW_UNLESS(o.rate >= 0, "--rate must be >= 0 (0: closed loop), got " << o.rate);
+  EVB_THROW_UNLESS(s.seconds > 0, "--seconds must be positive, got " << s.seconds);
+  EVB_THROW_UNLESS(s.warmup_ms >= 0, "--warmup-ms must be >= 0");
+  EVB_THROW_UNLESS(o.noise >= 0, "--noise must be >= 0, got " << o.noise);
+}
+
 // the options a child gets: ours minus what the parent handles, plus its share
-std::vector<std::string> ChildArgv(int argc, const char* const* argv, const std::string& self, int k,
-                                   int processes, double rate, uint64_t seed, const std::string& report) {
-  static const std::set<std::string> parent_only = {"processes",     "rate",  "seed", "json",
-                                                    "latencies-out", "label", "self", "client-id"};
-  std::vector<std::string> out = {self};
-  std::string client_id;
-  for (int i = 1; i < argc; ++i) {
-    std::string name = std::string(argv[i]).substr(2), value;
-    bool has_value = false;
-    if (const auto eq = name.find('='); eq != std::string::npos) {
-      value = name.substr(eq + 1), name = name.substr(0, eq), has_value = true;
-    } else if (i + 1 < argc && std::string(argv[i + 1]).rfind("--", 0) != 0) {
-      value = argv[++i], has_value = true;
-    }
-    if (name == "client-id") client_id = value;
-    if (parent_only.count(name)) continue;
-    out.push_back("--" + name);
-    if (has_value) out.push_back(value);
-  }
-  out.insert(out.end(), {"--processes", "1", "--seed", std::to_string(seed + static_cast<uint64_t>(k)),
-                         "--child-report", report});
-  if (rate > 0) out.insert(out.end(), {"--rate", FormatNumber(rate / processes)});
-  if (!client_id.empty()) out.insert(out.end(), {"--client-id", client_id + "-" + std::to_string(k)});
-  return out;
+std::vector<std::string> ChildArgv(const CLI::App& app, const Options& o, int k, const std::string& report) {
+  std::vector<std::string> argv = {o.self};
+  const std::vector<std::string> mine =
+      cli::ParsedArguments(app, {"--processes", "--rate", "--seed", "--json", "--latencies-out", "--label", "--self",
+                            "--client-id"});
+  argv.insert(argv.end(), mine.begin(), mine.end());
+  argv.insert(argv.end(), {"--processes", "1", "--seed", std::to_string(o.seed + static_cast<uint64_t>(k)),
+                           "--child-report", report});
+  if (o.rate > 0) argv.insert(argv.end(), {"--rate", cli::FormatNumber(o.rate / static_cast<double>(o.processes))});
+  const std::string& client_id = o.connection.config.client_id;
+  if (!client_id.empty()) argv.insert(argv.end(), {"--client-id", client_id + "-" + std::to_string(k)});
+  return argv;
 }
 
 std::string FirstErrorLine(const std::string& log_path) {
@@ -224,161 +263,163 @@ std::string FirstErrorLine(const std::string& log_path) {
     if (line.find("error") != std::string::npos) return line;
   return "(no error in " + log_path + ")";
 }
+
+// W > 1: the children measure side by side; their samples are concatenated, counters summed
+Outcome RunChildren(const CLI::App& app, const Options& o) {
+  char dir_template[] = "/tmp/reward_load.XXXXXX";
+  EVB_THROW_UNLESS(::mkdtemp(dir_template) != nullptr, "cannot make a temporary directory in /tmp");
+  const std::string dir = dir_template;
+  std::vector<std::unique_ptr<ChildProcess>> children;
+  for (int k = 0; k < o.processes; ++k) {
+    const std::string report = dir + "/" + std::to_string(k);
+    children.push_back(std::make_unique<ChildProcess>(ChildArgv(app, o, k, report), report + ".log"));
+  }
+  Outcome outcome;
+  std::vector<RowMatrix> parts;
+  std::string problems;
+  for (int k = 0; k < o.processes; ++k) {
+    const std::string report = dir + "/" + std::to_string(k);
+    const int code = children[static_cast<size_t>(k)]->Wait();
+    std::ifstream counters_file(report + ".counters.npy");
+    if (!counters_file) {  // it never got to measuring
+      problems += "\n  process " + std::to_string(k) + " exited " + std::to_string(code) + ": " +
+                  FirstErrorLine(report + ".log");
+      continue;
+    }
+    AddCounters(ReadNpy(report + ".counters.npy"), &outcome);
+    parts.push_back(ReadNpy(report + ".samples.npy"));
+    if (code != 0 && outcome.first_failure.empty()) outcome.first_failure = FirstErrorLine(report + ".log");
+  }
+  std::system(("rm -rf '" + dir + "'").c_str());
+  EVB_THROW_UNLESS(problems.empty(), "load processes failed to run:" << problems);
+  Eigen::Index n = 0;
+  for (const auto& p : parts) n += p.rows();
+  outcome.samples.resize(n, 3);
+  n = 0;
+  for (const auto& p : parts) {
+    if (p.rows() > 0) outcome.samples.middleRows(n, p.rows()) = p;
+    n += p.rows();
+  }
+  return outcome;
+}
+
+// the report: the processes ran side by side, each for `seconds` after its warm-up
+cli::Json Report(const Options& o, const Outcome& outcome) {
+  const Settings& s = o.run;
+  const bool in_process = !s.model_file.empty();
+  const RowMatrix& samples = outcome.samples;
+  const Eigen::Index n = samples.rows();
+  const Vector lat = n ? Vector(samples.col(0)) : Vector();
+  const Vector queue = n ? Vector(samples.col(1)) : Vector();
+  const Vector compute = n ? Vector(samples.col(2)) : Vector();
+  const Vector transport = n ? Vector((lat - queue - compute).cwiseMax(0.0)) : Vector();
+  const auto q = [&](const Vector& v, double p) { return v.size() ? Quantile(v, p) : 0.0; };
+  const double elapsed = std::max(outcome.seconds, 1e-9);
+  const double achieved = static_cast<double>(n) / elapsed;
+  const double offered = o.rate > 0 ? o.rate : achieved;
+  cli::Json j;
+  if (!o.label.empty()) j["label"] = o.label;
+  j["mode"] = in_process ? "in-process" : "server";
+  j["model"] = in_process ? s.model_file : s.model_name;
+  j["batch_rows"] = s.batch_rows;
+  j["processes"] = o.processes;
+  j["concurrency"] = s.concurrency;
+  j["open_loop"] = o.rate > 0 ? 1 : 0;
+  j["seconds"] = elapsed;
+  j["offered_requests_per_s"] = offered;
+  j["requests_per_s"] = achieved;
+  j["offered_rows_per_s"] = offered * static_cast<double>(s.batch_rows);
+  j["rows_per_s"] = achieved * static_cast<double>(s.batch_rows);
+  j["requests"] = static_cast<long long>(n);
+  j["rows"] = static_cast<long long>(n * s.batch_rows);
+  j["late"] = outcome.late;
+  for (const auto& [name, v] : std::vector<std::pair<std::string, const Vector*>>{
+           {"latency", &lat}, {"queue", &queue}, {"compute", &compute}, {"transport", &transport}}) {
+    j[name + "_p50_ms"] = q(*v, 0.5);
+    j[name + "_p90_ms"] = q(*v, 0.9);
+    j[name + "_p99_ms"] = q(*v, 0.99);
+    j[name + "_max_ms"] = v->size() ? v->maxCoeff() : 0.0;
+  }
+  j["retries"] = outcome.retries;
+  j["overloaded"] = outcome.overloaded;
+  j["lost"] = outcome.lost;
+  j["failures"] = outcome.failed;
+  return j;
+}
+
+std::string ReportLine(const Options& o, const cli::Json& j) {
+  std::ostringstream line;
+  line << std::setprecision(4) << "reward_load" << (o.label.empty() ? "" : " " + o.label) << ": "
+       << j["mode"].get<std::string>() << ", " << o.run.batch_rows << " rows, " << o.processes
+       << " process(es) x " << o.run.concurrency << " in flight"
+       << (o.rate > 0 ? ", offered " + cli::FormatNumber(o.rate) + " requests/s" : std::string(", closed loop"))
+       << ": " << j["rows_per_s"].get<double>() << " rows/s, " << j["requests_per_s"].get<double>()
+       << " requests/s; latency p50 " << j["latency_p50_ms"].get<double>() << " ms, p90 "
+       << j["latency_p90_ms"].get<double>() << " ms, p99 " << j["latency_p99_ms"].get<double>()
+       << " ms (p50 queue " << j["queue_p50_ms"].get<double>() << ", compute "
+       << j["compute_p50_ms"].get<double>() << ", transport " << j["transport_p50_ms"].get<double>()
+       << " ms); retries " << j["retries"].get<int64_t>() << ", overloaded " << j["overloaded"].get<int64_t>()
+       << ", lost " << j["lost"].get<int64_t>() << ", failures " << j["failures"].get<int64_t>() << "\n";
+  return line.str();
+}
+
 }  // namespace
 
 int RunRewardLoad(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
-  return RunTool(
-      "reward_load", std::string(kUsage) + kClientOptionsUsage, argc, argv, out, err, [&](Args& args) {
-        Settings s;
-        s.model_name = args.TakeString("model", "");
-        s.model_file = args.TakeString("in-process", "");
-        EVB_THROW_UNLESS(s.model_name.empty() != s.model_file.empty(),
-                         "give exactly one of --model NAME (through the server) and --in-process MODEL_FILE");
-        const std::string obs_path = args.TakeRequired("obs", "observations .npy to draw rows from");
-        const std::string act_path = args.TakeRequired("act", "actions .npy to draw rows from");
-        s.batch_rows = args.TakeInt("batch-rows", 1000);
-        const long long processes = args.TakeInt("processes", 1);
-        s.concurrency = args.TakeInt("concurrency", 2);
-        const double rate = args.TakeDouble("rate", 0.0);
-        s.seconds = args.TakeDouble("seconds", 5.0);
-        s.warmup_ms = args.TakeInt("warmup-ms", 500);
-        const double noise = args.TakeDouble("noise", 0.1);
-        const auto seed = static_cast<uint64_t>(args.TakeInt("seed", 1));
-        const std::string label = args.TakeString("label", "");
-        const std::string latencies_out = args.TakeString("latencies-out", "");
-        const std::string self = args.TakeString("self", SiblingProgram("reward_load"));
-        const std::string child_report = args.TakeString("child-report", "");  // internal: a child's files
-        const bool json = args.TakeFlag("json");
-        const client::ClientConfig config = TakeClientOptions(
-            args, static_cast<int>(std::max(1LL, s.concurrency)), std::chrono::milliseconds(30000));
-        const auto thread_limit = args.TakeThreadLimit();
-        args.RejectRest("reward_load");
-        EVB_THROW_UNLESS(s.batch_rows > 0 && s.batch_rows <= (1 << 20),
-                         "--batch-rows must be in [1, 1048576], got " << s.batch_rows);
-        EVB_THROW_UNLESS(processes > 0 && processes <= 64,
-                         "--processes must be in [1, 64], got " << processes);
-        EVB_THROW_UNLESS(s.concurrency > 0 && s.concurrency <= 256,
-                         "--concurrency must be in [1, 256], got " << s.concurrency);
-        EVB_THROW_UNLESS(rate >= 0, "--rate must be >= 0 (0: closed loop), got " << rate);
-        EVB_THROW_UNLESS(s.seconds > 0, "--seconds must be positive, got " << s.seconds);
-        EVB_THROW_UNLESS(s.warmup_ms >= 0, "--warmup-ms must be >= 0");
-        EVB_THROW_UNLESS(noise >= 0, "--noise must be >= 0, got " << noise);
+  CLI::App app(kAbout, "reward_load");
+  Options o;
+  AddOptions(app, &o);
+  return cli::RunTool(app, argc, argv, out, err, [&] {
+    Validate(o);
+    // each thread has its request in flight unless told otherwise
+    if (app.count("--max-in-flight") == 0) o.connection.config.max_in_flight = static_cast<int>(o.run.concurrency);
+    const client::ClientConfig config = o.connection.Config();
+    const auto thread_limit = cli::LimitThreads(o.threads);
 
-        const RowMatrix obs = ReadNpy(obs_path), act = ReadNpy(act_path);
-        EVB_THROW_UNLESS(obs.rows() == act.rows() && obs.rows() > 0,
-                         obs_path << " and " << act_path << " must have the same, non-zero, number of rows");
-        std::unique_ptr<RewardModel> model;
-        if (!s.model_file.empty()) {
-          model = std::make_unique<RewardModel>(LoadModel(s.model_file));
-          EVB_THROW_UNLESS(model->info().obs_dim == obs.cols() && model->info().act_dim == act.cols(),
-                           s.model_file << " takes obs_dim " << model->info().obs_dim << " and act_dim "
+    // the rows to draw batches from, and the model when scoring in this process
+    const RowMatrix obs = ReadNpy(o.obs_path), act = ReadNpy(o.act_path);
+    EVB_THROW_UNLESS(obs.rows() == act.rows() && obs.rows() > 0,
+                     o.obs_path << " and " << o.act_path << " must have the same, non-zero, number of rows");
+    std::unique_ptr<RewardModel> model;
+    if (!o.run.model_file.empty()) {
+      model = std::make_unique<RewardModel>(LoadModel(o.run.model_file));
+      EVB_THROW_UNLESS(model->info().obs_dim == obs.cols() && model->info().act_dim == act.cols(),
+                       o.run.model_file << " takes obs_dim " << model->info().obs_dim << " and act_dim "
                                         << model->info().act_dim << ", the rows have " << obs.cols()
                                         << " and " << act.cols());
-        }
+    }
 
-        Outcome o;
-        if (processes == 1) {
-          s.rate = rate;
-          const std::vector<Batch> pool = MakeBatches(obs, act, static_cast<int>(s.batch_rows), noise, seed);
-          std::unique_ptr<client::RewardClient> client;
-          if (!model) client = std::make_unique<client::RewardClient>(config);
-          o = RunThreads(s, pool, model.get(), client.get());
-          if (!child_report.empty()) {  // a child: the parent merges, and prints
-            WriteNpy(child_report + ".samples.npy", o.samples);
-            WriteNpy(child_report + ".counters.npy", CountersRow(o));
-            if (!o.first_failure.empty())
-              err << "reward_load: error: first failure: " << o.first_failure << "\n";
-            return o.lost + o.failed > 0 ? 3 : 0;
-          }
-        } else {
-          char dir_template[] = "/tmp/reward_load.XXXXXX";
-          EVB_THROW_UNLESS(::mkdtemp(dir_template) != nullptr, "cannot make a temporary directory in /tmp");
-          const std::string dir = dir_template;
-          std::vector<std::unique_ptr<ChildProcess>> children;
-          for (int k = 0; k < processes; ++k) {
-            const std::string report = dir + "/" + std::to_string(k);
-            children.push_back(std::make_unique<ChildProcess>(
-                ChildArgv(argc, argv, self, k, static_cast<int>(processes), rate, seed, report),
-                report + ".log"));
-          }
-          std::vector<RowMatrix> parts;
-          std::string problems;
-          for (int k = 0; k < processes; ++k) {
-            const std::string report = dir + "/" + std::to_string(k);
-            const int code = children[static_cast<size_t>(k)]->Wait();
-            std::ifstream counters_file(report + ".counters.npy");
-            if (!counters_file) {  // it never got to measuring
-              problems += "\n  process " + std::to_string(k) + " exited " + std::to_string(code) + ": " +
-                          FirstErrorLine(report + ".log");
-              continue;
-            }
-            AddCounters(ReadNpy(report + ".counters.npy"), &o);
-            parts.push_back(ReadNpy(report + ".samples.npy"));
-            if (code != 0 && o.first_failure.empty()) o.first_failure = FirstErrorLine(report + ".log");
-          }
-          std::system(("rm -rf '" + dir + "'").c_str());
-          EVB_THROW_UNLESS(problems.empty(), "load processes failed to run:" << problems);
-          Eigen::Index n = 0;
-          for (const auto& p : parts) n += p.rows();
-          o.samples.resize(n, 3);
-          n = 0;
-          for (const auto& p : parts) {
-            if (p.rows() > 0) o.samples.middleRows(n, p.rows()) = p;
-            n += p.rows();
-          }
-        }
+    // measure: in this process, or in W children
+    Outcome outcome;
+    if (o.processes == 1) {
+      Settings s = o.run;
+      s.rate = o.rate;
+      const std::vector<Batch> pool = MakeBatches(obs, act, static_cast<int>(s.batch_rows), o.noise, o.seed);
+      std::unique_ptr<client::RewardClient> client;
+      if (!model) client = std::make_unique<client::RewardClient>(config);
+      outcome = RunThreads(s, pool, model.get(), client.get());
+      if (!o.child_report.empty()) {  // a child: the parent merges, and prints
+        WriteNpy(o.child_report + ".samples.npy", outcome.samples);
+        WriteNpy(o.child_report + ".counters.npy", CountersRow(outcome));
+        if (!outcome.first_failure.empty())
+          err << "reward_load: error: first failure: " << outcome.first_failure << "\n";
+        return outcome.lost + outcome.failed > 0 ? 3 : 0;
+      }
+    } else {
+      outcome = RunChildren(app, o);
+    }
 
-        // report: the processes ran side by side, each for `seconds` after its warm-up
-        const Eigen::Index n = o.samples.rows();
-        if (!latencies_out.empty()) WriteNpy(latencies_out, o.samples);
-        const Vector lat = n ? Vector(o.samples.col(0)) : Vector();
-        const Vector queue = n ? Vector(o.samples.col(1)) : Vector();
-        const Vector compute = n ? Vector(o.samples.col(2)) : Vector();
-        const Vector transport = n ? Vector((lat - queue - compute).cwiseMax(0.0)) : Vector();
-        const auto q = [&](const Vector& v, double p) { return v.size() ? Quantile(v, p) : 0.0; };
-        const double elapsed = std::max(o.seconds, 1e-9);
-        const double achieved = static_cast<double>(n) / elapsed;
-        const double offered = rate > 0 ? rate : achieved;
-        JsonObject j;
-        if (!label.empty()) j.Add("label", label);
-        j.Add("mode", model ? "in-process" : "server").Add("model", model ? s.model_file : s.model_name);
-        j.Add("batch_rows", s.batch_rows).Add("processes", processes).Add("concurrency", s.concurrency);
-        j.Add("open_loop", rate > 0 ? 1 : 0).Add("seconds", elapsed);
-        j.Add("offered_requests_per_s", offered).Add("requests_per_s", achieved);
-        j.Add("offered_rows_per_s", offered * static_cast<double>(s.batch_rows));
-        j.Add("rows_per_s", achieved * static_cast<double>(s.batch_rows));
-        j.Add("requests", static_cast<long long>(n)).Add("rows", static_cast<long long>(n * s.batch_rows));
-        j.Add("late", static_cast<long long>(o.late));
-        for (const auto& [name, v] : std::vector<std::pair<std::string, const Vector*>>{
-                 {"latency", &lat}, {"queue", &queue}, {"compute", &compute}, {"transport", &transport}}) {
-          j.Add(name + "_p50_ms", q(*v, 0.5))
-              .Add(name + "_p90_ms", q(*v, 0.9))
-              .Add(name + "_p99_ms", q(*v, 0.99));
-          j.Add(name + "_max_ms", v->size() ? v->maxCoeff() : 0.0);
-        }
-        j.Add("retries", static_cast<long long>(o.retries))
-            .Add("overloaded", static_cast<long long>(o.overloaded));
-        j.Add("lost", static_cast<long long>(o.lost)).Add("failures", static_cast<long long>(o.failed));
-        if (json) {
-          out << j.str() << "\n";
-        } else {
-          out << std::setprecision(4) << "reward_load" << (label.empty() ? "" : " " + label) << ": "
-              << (model ? "in-process" : "server") << ", " << s.batch_rows << " rows, " << processes
-              << " process(es) x " << s.concurrency << " in flight"
-              << (rate > 0 ? ", offered " + FormatNumber(rate) + " requests/s" : std::string(", closed loop"))
-              << ": " << achieved * static_cast<double>(s.batch_rows) << " rows/s, " << achieved
-              << " requests/s; latency p50 " << q(lat, 0.5) << " ms, p90 " << q(lat, 0.9) << " ms, p99 "
-              << q(lat, 0.99) << " ms (p50 queue " << q(queue, 0.5) << ", compute " << q(compute, 0.5)
-              << ", transport " << q(transport, 0.5) << " ms); retries " << o.retries << ", overloaded "
-              << o.overloaded << ", lost " << o.lost << ", failures " << o.failed << "\n";
-        }
-        if (o.lost + o.failed > 0) {
-          err << "reward_load: " << o.lost << " requests lost, " << o.failed
-              << " failed; first: " << o.first_failure << "\n";
-          return 3;
-        }
-        return 0;
-      });
+    // report
+    if (!o.latencies_out.empty()) WriteNpy(o.latencies_out, outcome.samples);
+    const cli::Json report = Report(o, outcome);
+    out << (o.json ? cli::JsonLine(report) + "\n" : ReportLine(o, report));
+    if (outcome.lost + outcome.failed > 0) {
+      err << "reward_load: " << outcome.lost << " requests lost, " << outcome.failed
+          << " failed; first: " << outcome.first_failure << "\n";
+      return 3;
+    }
+    return 0;
+  });
 }
 
 }  // namespace evb::tools

@@ -3,32 +3,30 @@
 #include "learning/experts/actor_file.h"
 #include "learning/experts/commands.h"
 #include "learning/experts/demos.h"
-#include "tools/cli/args.h"
+#include "tools/cli/flags.h"
 
 namespace evb::experts {
 
 namespace {
-constexpr const char* kUsage =
-    "usage: collect_demos --actor FILE --env ENV --episodes N --out PREFIX [--seed S] [--deterministic]\n"
-    "                     [--keep-short] [--max-attempts M]\n"
-    "writes PREFIX.observations.npy and PREFIX.actions.npy (float64, C order, N trajectories one after\n"
+constexpr const char* kAbout =
+    "collect_demos: records trajectories of a trained actor; writes PREFIX.observations.npy and PREFIX.actions.npy (float64, C order, N trajectories one after\n"
     "another, the policy's raw actions) and PREFIX.json (true return, length and reset seed per\n"
-    "trajectory). Only full-length episodes are kept unless --keep-short; shorter ones are retried.\n";
+    "trajectory). Only full-length episodes are kept unless --keep-short; shorter ones are retried.";
 }  // namespace
 
 int RunCollectDemos(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
-  return tools::RunTool("collect_demos", kUsage, argc, argv, out, err, [&](tools::Args& args) {
-    const std::string actor_path =
-        args.TakeRequired("actor", "an actor file, e.g. results/experts/Hopper/expert.actor");
-    DemoOptions o;
-    o.env = args.TakeRequired("env", "Hopper, Walker2d or HalfCheetah");
-    o.episodes = static_cast<int>(args.TakeInt("episodes", o.episodes));
-    const std::string prefix = args.TakeRequired("out", "output prefix, e.g. demos/Hopper");
-    o.seed = static_cast<uint64_t>(args.TakeInt("seed", 0));
-    o.deterministic = args.TakeFlag("deterministic");
-    o.keep_short = args.TakeFlag("keep-short");
-    o.max_attempts = static_cast<int>(args.TakeInt("max-attempts", 0));
-    args.RejectRest("collect_demos");
+  CLI::App app(kAbout, "collect_demos");
+  std::string actor_path, prefix;
+  DemoOptions o;
+  app.add_option("--actor", actor_path, "an actor file, e.g. results/experts/Hopper/expert.actor")->required();
+  app.add_option("--env", o.env, "Hopper, Walker2d or HalfCheetah")->required();
+  app.add_option("--episodes", o.episodes, "trajectories to keep (N)")->capture_default_str();
+  app.add_option("--out", prefix, "output prefix, e.g. demos/Hopper")->required();
+  app.add_option("--seed", o.seed, "the first episode's reset seed")->capture_default_str();
+  app.add_flag("--deterministic", o.deterministic, "act with the policy's mean action");
+  app.add_flag("--keep-short", o.keep_short, "keep episodes that end early");
+  app.add_option("--max-attempts", o.max_attempts, "episodes tried at most (0: the default)")->capture_default_str();
+  return cli::RunTool(app, argc, argv, out, err, [&] {
 
     const rl::Agent agent = LoadActorFile(actor_path);
     const DemoSet demos = CollectDemos(o, agent);

@@ -6,7 +6,8 @@
 #include "tools/cli/child_process.h"
 #include "core/io/npy.h"
 #include "protocol/endpoints.h"
-#include "tools/cli/args.h"
+#include "tools/cli/flags.h"
+#include "tools/cli/json.h"
 #include "learning/learner/commands.h"
 #include "learning/learner/learner_run.h"
 #include "learning/learner/rollout_pool.h"
@@ -14,13 +15,8 @@
 namespace evb::learner {
 
 namespace {
-constexpr const char* kUsage =
-    "usage: train_imitation --env ENV --model NAME --workers N [--iterations I] [--algo trpo|ppo]\n"
-    "                       [--out DIR] [--resume] [--spawn-workers | --no-spawn] [--steps N] [--seed S]\n"
-    "                       [--lcm-url URL] [--checkpoint-every K] [--deadline-ms MS]\n"
-    "                       [--reward-deadline-ms MS] [--rerequest-ms MS] [--server-timeout-ms MS]\n"
-    "                       [--worker-bin PATH] [--eval-episodes E] [--auth-key-file PATH]\n"
-    "trains a policy for ENV (Hopper, Walker2d, HalfCheetah) on the learned reward of reward_server's\n"
+constexpr const char* kAbout =
+    "train_imitation: trains a policy for ENV (Hopper, Walker2d, HalfCheetah) on the learned reward of reward_server's\n"
     "model NAME (the server must be running: its status is awaited for --server-timeout-ms, default\n"
     "3000). Each iteration (default 100; TRPO, method.md settings) collects --steps (default: 1024\n"
     "for TRPO, 2048 for PPO) split over N rollout workers; by default N rollout_worker processes are\n"
@@ -29,36 +25,49 @@ constexpr const char* kUsage =
     "gets progress.csv and checkpoint (every K iterations, default 10), and at the end final.json with\n"
     "the true return of E (default 10) episodes of the final policy's mean action. A DIR that holds a\n"
     "run is refused unless --resume, which continues from its checkpoint up to I iterations (a larger\n"
-    "I extends a finished run).\n";
+    "I extends a finished run).";
 
 }  // namespace
 
 int RunTrainImitation(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
-  return tools::RunTool("train_imitation", kUsage, argc, argv, out, err, [&](tools::Args& args) {
-    LearnerRunConfig c;
-    c.env = args.TakeRequired("env", "the environment: Hopper, Walker2d or HalfCheetah");
-    c.model = args.TakeRequired("model", "the reward_server model of the learned reward");
-    c.workers = static_cast<int>(std::stoll(args.TakeRequired("workers", "how many rollout workers")));
-    c.iterations = args.TakeInt("iterations", 100);
-    c.algo = args.TakeString("algo", "trpo");
-    c.dir = args.TakeString("out", "results/imitation/" + c.env);
-    c.resume = args.TakeFlag("resume");
-    const bool spawn_flag = args.TakeFlag("spawn-workers");
-    const bool no_spawn = args.TakeFlag("no-spawn");
-    c.spawn_workers = !no_spawn;
-    c.steps_per_iteration = static_cast<int>(args.TakeInt("steps", 0));
-    c.seed = static_cast<uint64_t>(args.TakeInt("seed", 1));
-    c.url = protocol::ResolveLcmUrl(args.TakeString("lcm-url", ""));
-    c.checkpoint_every = static_cast<int>(args.TakeInt("checkpoint-every", 10));
-    c.deadline = std::chrono::milliseconds(args.TakeInt("deadline-ms", 120000));
-    c.reward_deadline = std::chrono::milliseconds(args.TakeInt("reward-deadline-ms", 30000));
-    c.rerequest = std::chrono::milliseconds(args.TakeInt("rerequest-ms", 1000));
-    c.server_timeout = std::chrono::milliseconds(args.TakeInt("server-timeout-ms", 3000));
-    c.worker_bin = args.TakeString("worker-bin", SiblingProgram("rollout_worker"));
-    c.eval_episodes = static_cast<int>(args.TakeInt("eval-episodes", 10));
-    c.auth_key_file = args.TakeString("auth-key-file", "");  // for the spawned workers (docs/security.md)
-    args.RejectRest("train_imitation");
+  CLI::App app(kAbout, "train_imitation");
+  LearnerRunConfig c;
+  bool spawn_flag = false, no_spawn = false;
+  long long deadline_ms = 120000, reward_deadline_ms = 30000, rerequest_ms = 1000, server_timeout_ms = 3000;
+  app.add_option("--env", c.env, "the environment: Hopper, Walker2d or HalfCheetah")->required();
+  app.add_option("--model", c.model, "the reward_server model of the learned reward")->required();
+  app.add_option("--workers", c.workers, "how many rollout workers")->required();
+  app.add_option("--iterations", c.iterations, "the run's iterations (I)")->capture_default_str();
+  app.add_option("--algo", c.algo, "trpo or ppo")->capture_default_str();
+  app.add_option("--out", c.dir, "the run's directory (default results/imitation/ENV)");
+  app.add_flag("--resume", c.resume, "continue DIR's run from its checkpoint");
+  app.add_flag("--spawn-workers", spawn_flag, "spawn the workers here (the default)");
+  app.add_flag("--no-spawn", no_spawn, "use workers started elsewhere");
+  app.add_option("--steps", c.steps_per_iteration, "steps per iteration (0: the algorithm's default)")
+      ->capture_default_str();
+  app.add_option("--seed", c.seed, "seeds the networks and the episodes")->capture_default_str();
+  app.add_option("--lcm-url", c.url, "reward_server's URL (default: LCM_DEFAULT_URL, else the host-only default)");
+  app.add_option("--checkpoint-every", c.checkpoint_every, "iterations between checkpoints")->capture_default_str();
+  app.add_option("--deadline-ms", deadline_ms, "one iteration's collection")->capture_default_str();
+  app.add_option("--reward-deadline-ms", reward_deadline_ms, "a worker's reward requests")->capture_default_str();
+  app.add_option("--rerequest-ms", rerequest_ms, "re-publication of a missing worker's update")
+      ->capture_default_str();
+  app.add_option("--server-timeout-ms", server_timeout_ms, "waiting for the server's status at start")
+      ->capture_default_str();
+  c.worker_bin = SiblingProgram("rollout_worker");
+  app.add_option("--worker-bin", c.worker_bin, "the rollout_worker program to spawn")->capture_default_str();
+  app.add_option("--eval-episodes", c.eval_episodes, "episodes of the final policy's mean action (E)")
+      ->capture_default_str();
+  app.add_option("--auth-key-file", c.auth_key_file, "for the spawned workers (docs/security.md)");
+  return cli::RunTool(app, argc, argv, out, err, [&] {
     EVB_THROW_UNLESS(!(spawn_flag && no_spawn), "--spawn-workers and --no-spawn exclude each other");
+    c.spawn_workers = !no_spawn;
+    if (c.dir.empty()) c.dir = "results/imitation/" + c.env;
+    c.url = protocol::ResolveLcmUrl(c.url);
+    c.deadline = std::chrono::milliseconds(deadline_ms);
+    c.reward_deadline = std::chrono::milliseconds(reward_deadline_ms);
+    c.rerequest = std::chrono::milliseconds(rerequest_ms);
+    c.server_timeout = std::chrono::milliseconds(server_timeout_ms);
 
     LearnerRunResult r;
     try {
@@ -67,23 +76,27 @@ int RunTrainImitation(int argc, const char* const* argv, std::ostream& out, std:
       err << "train_imitation: error: " << e.what() << " (checkpointed; --resume continues)\n";
       return 3;
     }
-    tools::JsonObject summary;
-    summary.Add("env", c.env).Add("model", c.model).Add("algo", c.algo).Add("workers", c.workers);
-    summary.Add("iterations", static_cast<long long>(r.iterations))
-        .Add("steps", static_cast<long long>(r.steps))
-        .Add("wall_seconds", r.wall_seconds)
-        .Add("logged_seconds", r.logged_seconds)
-        .Add("resumed", r.resumed)
-        .Add("worker_steps_per_second", r.worker_steps_per_second)
-        .Add("rerequests", static_cast<long long>(r.rerequests))
-        .Add("final_return", r.final_return)
-        .Add("final_return_episodes", r.final_return_episodes);
-    if (c.eval_episodes > 0)
-      summary.Add("eval_episodes", c.eval_episodes)
-          .Add("eval_true_return_mean", r.eval_mean)
-          .Add("eval_true_return_std", r.eval_std)
-          .Add("eval_true_returns", r.eval_returns);
-    WriteFileAtomically(c.dir + "/final.json", summary.str() + "\n");
+    cli::Json summary;
+    summary["env"] = c.env;
+    summary["model"] = c.model;
+    summary["algo"] = c.algo;
+    summary["workers"] = c.workers;
+    summary["iterations"] = r.iterations;
+    summary["steps"] = r.steps;
+    summary["wall_seconds"] = r.wall_seconds;
+    summary["logged_seconds"] = r.logged_seconds;
+    summary["resumed"] = r.resumed ? 1 : 0;
+    summary["worker_steps_per_second"] = r.worker_steps_per_second;
+    summary["rerequests"] = r.rerequests;
+    summary["final_return"] = r.final_return;
+    summary["final_return_episodes"] = r.final_return_episodes;
+    if (c.eval_episodes > 0) {
+      summary["eval_episodes"] = c.eval_episodes;
+      summary["eval_true_return_mean"] = r.eval_mean;
+      summary["eval_true_return_std"] = r.eval_std;
+      summary["eval_true_returns"] = r.eval_returns;
+    }
+    WriteFileAtomically(c.dir + "/final.json", cli::JsonLine(summary) + "\n");
     return 0;
   });
 }

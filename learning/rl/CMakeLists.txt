@@ -10,6 +10,7 @@ evb_library(rl
   float_mlp.cc
   gae.cc
   gaussian_policy.cc
+  learner_factory.cc
   observation_normalizer.cc
   policy_updater.cc
   ppo.cc

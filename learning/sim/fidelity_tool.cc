@@ -10,23 +10,21 @@
 #include "core/io/npy.h"
 #include "learning/sim/fidelity.h"
 #include "learning/sim/model.h"
-#include "tools/cli/args.h"
+#include "tools/cli/flags.h"
+#include "tools/cli/json.h"
 
 namespace evb::sim {
 
 namespace {
 
-constexpr const char* kUsage =
-    "usage: sim_fidelity --env Hopper|Walker2d|HalfCheetah [--data DIR | --obs O.npy --act A.npy]\n"
-    "                    [--traj-len 1000] [--model EDITED.xml] [--json | --markdown] [--label L]\n"
-    "       sim_fidelity --env NAME --bench STEPS [--threads N] [--seed S] [--json | --markdown]\n"
-    "Replays every usable expert row one environment step (from the recorded state, with the\n"
+constexpr const char* kAbout =
+    "sim_fidelity: replays every usable expert row one environment step (from the recorded state, with the\n"
     "recorded action) and reports the error against the next row per observation dimension in\n"
     "units of the expert's std (median, p90, max), and the true return of each trajectory under\n"
     "the environment's reward. --data DIR reads DIR/ENV-v2.observations.npy and .actions.npy\n"
     "(default DIR: data). --model replays with an edited model file instead of the bundled one.\n"
     "--bench measures env steps per second with uniform random actions in\n"
-    "[-1, 1] (reset when an episode ends), N threads each with its own environment (default 1).\n";
+    "[-1, 1] (reset when an episode ends), N threads each with its own environment (default 1).";
 
 std::string Fmt(double v, int precision = 3) {
   std::ostringstream s;
@@ -44,12 +42,6 @@ std::vector<double> ToStd(const Eigen::VectorXd& v) {
   return std::vector<double>(v.data(), v.data() + v.size());
 }
 
-std::string JsonStrings(const std::vector<std::string>& v) {
-  std::string s = "[";
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + tools::JsonQuote(v[i]);
-  return s + "]";
-}
-
 double Mean(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += x;
@@ -62,26 +54,48 @@ std::string JoinFixed(const std::vector<double>& v, int decimals) {
   return s;
 }
 
-int RunBench(tools::Args& args, const std::string& env, std::ostream& out) {
-  const long long steps = args.TakeInt("bench", 0);
-  EVB_THROW_UNLESS(steps > 0, "--bench needs a positive number of steps per thread");
-  const int threads = static_cast<int>(args.TakeInt("threads", 1));
-  EVB_THROW_UNLESS(threads >= 1, "--threads must be at least 1");
-  const uint64_t seed = static_cast<uint64_t>(args.TakeInt("seed", 0));
-  const bool json = args.TakeFlag("json");
-  const bool markdown = args.TakeFlag("markdown");
-  args.RejectRest("sim_fidelity");
-  const BenchResult b = BenchEnvironment(env, steps, threads, seed);
-  if (json) {
-    tools::JsonObject j;
-    j.Add("env", b.env)
-        .Add("threads", b.threads)
-        .Add("steps", b.steps)
-        .Add("episodes", b.episodes)
-        .Add("seconds", b.seconds)
-        .Add("steps_per_second", b.steps_per_second);
-    out << j.str() << "\n";
-  } else if (markdown) {
+// what the command line says; the replay's and the benchmark's options exclude each other
+struct Options {
+  std::string env, dir = "data", obs_path, act_path, model_path, label;
+  int traj_len = 1000;
+  long long bench_steps = 0;
+  int threads = 1;
+  uint64_t seed = 0;
+  bool json = false, markdown = false;
+};
+
+void AddOptions(CLI::App& app, Options* o) {
+  app.add_option("--env", o->env, "Hopper, Walker2d or HalfCheetah")->required();
+  CLI::Option* bench = app.add_option("--bench", o->bench_steps, "measure env steps/s: STEPS per thread");
+  const std::vector<CLI::Option*> replay = {
+      app.add_option("--data", o->dir, "reads DIR/ENV-v2.{observations,actions}.npy")->capture_default_str(),
+      app.add_option("--obs", o->obs_path, "observations .npy (instead of --data's)"),
+      app.add_option("--act", o->act_path, "actions .npy (instead of --data's)"),
+      app.add_option("--traj-len", o->traj_len, "rows per trajectory")->capture_default_str(),
+      app.add_option("--model", o->model_path, "replay with this edited model file"),
+      app.add_option("--label", o->label, "a label for the JSON line (default: ENV)")};
+  for (CLI::Option* r : replay) bench->excludes(r);
+  app.add_option("--threads", o->threads, "--bench: threads, each with its own environment")
+      ->capture_default_str()
+      ->needs(bench);
+  app.add_option("--seed", o->seed, "--bench: seeds the random actions")->capture_default_str()->needs(bench);
+  app.add_flag("--json", o->json, "one JSON line")->excludes(app.add_flag("--markdown", o->markdown, "one table row"));
+}
+
+int RunBench(const Options& o, std::ostream& out) {
+  EVB_THROW_UNLESS(o.bench_steps > 0, "--bench needs a positive number of steps per thread");
+  EVB_THROW_UNLESS(o.threads >= 1, "--threads must be at least 1");
+  const BenchResult b = BenchEnvironment(o.env, o.bench_steps, o.threads, o.seed);
+  if (o.json) {
+    cli::Json j;
+    j["env"] = b.env;
+    j["threads"] = b.threads;
+    j["steps"] = b.steps;
+    j["episodes"] = b.episodes;
+    j["seconds"] = b.seconds;
+    j["steps_per_second"] = b.steps_per_second;
+    out << cli::JsonLine(j) << "\n";
+  } else if (o.markdown) {
     out << "| " << b.env << " | " << b.threads << " | " << b.steps << " | " << b.episodes << " | "
         << FmtFixed(b.seconds, 2) << " | " << FmtFixed(b.steps_per_second, 0) << " |\n";
   } else {
@@ -95,25 +109,19 @@ int RunBench(tools::Args& args, const std::string& env, std::ostream& out) {
 }  // namespace
 
 int RunSimFidelity(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
-  try {
-    tools::Args args(argc, argv);
-    if (args.TakeFlag("help")) {
-      out << kUsage;
-      return 0;
-    }
-    const std::string env = args.TakeRequired("env", "Hopper, Walker2d or HalfCheetah");
-    ModelFileName(env);  // an unknown name fails here, naming the valid ones
-    if (args.Has("bench")) return RunBench(args, env, out);
-    const std::string dir = args.TakeString("data", "data");
-    const std::string obs_path = args.TakeString("obs", dir + "/" + env + "-v2.observations.npy");
-    const std::string act_path = args.TakeString("act", dir + "/" + env + "-v2.actions.npy");
-    const int traj_len = static_cast<int>(args.TakeInt("traj-len", 1000));
-    const std::string model_path = args.TakeString("model", "");
-    const bool json = args.TakeFlag("json");
-    const bool markdown = args.TakeFlag("markdown");
-    const std::string label = args.TakeString("label", env);
-    args.RejectRest("sim_fidelity");
-    EVB_THROW_UNLESS(!(json && markdown), "--json and --markdown exclude each other");
+  CLI::App app(kAbout, "sim_fidelity");
+  Options o;
+  AddOptions(app, &o);
+  return cli::RunTool(app, argc, argv, out, err, [&] {
+    ModelFileName(o.env);  // an unknown name fails here, naming the valid ones
+    if (app.count("--bench") > 0) return RunBench(o, out);
+    const std::string& env = o.env;
+    const std::string obs_path = o.obs_path.empty() ? o.dir + "/" + env + "-v2.observations.npy" : o.obs_path;
+    const std::string act_path = o.act_path.empty() ? o.dir + "/" + env + "-v2.actions.npy" : o.act_path;
+    const std::string& model_path = o.model_path;
+    const std::string label = o.label.empty() ? env : o.label;
+    const bool json = o.json, markdown = o.markdown;
+    const int traj_len = o.traj_len;
 
     const RowMatrix obs = ReadNpy(obs_path);
     const RowMatrix act = ReadNpy(act_path);
@@ -124,33 +132,33 @@ int RunSimFidelity(int argc, const char* const* argv, std::ostream& out, std::os
     for (int e : r.estimated_rows) estimated += e;
 
     if (json) {
-      tools::JsonObject j;
-      j.Add("label", label)
-          .Add("env", r.env)
-          .Add("obs", obs_path)
-          .Add("model", model_path.empty() ? "bundled" : model_path)
-          .Add("rows", r.rows)
-          .Add("trajectories", r.trajectories)
-          .Add("replayed", r.replayed)
-          .Add("skipped_end", r.skipped_end)
-          .Add("skipped_clipped", r.skipped_clipped)
-          .Add("unhealthy", r.unhealthy)
-          .Add("pooled_median", r.pooled_median)
-          .Add("pooled_p90", r.pooled_p90)
-          .Add("pooled_max", r.pooled_max)
-          .Add("pooled_mean", r.pooled_mean)
-          .Add("worst_dim", r.worst_dim)
-          .AddRaw("dims", JsonStrings(r.dims))
-          .Add("median", ToStd(r.median))
-          .Add("p90", ToStd(r.p90))
-          .Add("max", ToStd(r.max))
-          .Add("expert_std", ToStd(r.expert_std))
-          .Add("returns", r.returns)
-          .Add("mean_return", mean_return)
-          .Add("estimated_rows", static_cast<long long>(estimated))
-          .Add("returns_from_velocity", r.returns_from_velocity)
-          .Add("seconds", r.seconds);
-      out << j.str() << "\n";
+      cli::Json j;
+      j["label"] = label;
+      j["env"] = r.env;
+      j["obs"] = obs_path;
+      j["model"] = model_path.empty() ? "bundled" : model_path;
+      j["rows"] = r.rows;
+      j["trajectories"] = r.trajectories;
+      j["replayed"] = r.replayed;
+      j["skipped_end"] = r.skipped_end;
+      j["skipped_clipped"] = r.skipped_clipped;
+      j["unhealthy"] = r.unhealthy;
+      j["pooled_median"] = r.pooled_median;
+      j["pooled_p90"] = r.pooled_p90;
+      j["pooled_max"] = r.pooled_max;
+      j["pooled_mean"] = r.pooled_mean;
+      j["worst_dim"] = r.worst_dim;
+      j["dims"] = r.dims;
+      j["median"] = ToStd(r.median);
+      j["p90"] = ToStd(r.p90);
+      j["max"] = ToStd(r.max);
+      j["expert_std"] = ToStd(r.expert_std);
+      j["returns"] = r.returns;
+      j["mean_return"] = mean_return;
+      j["estimated_rows"] = estimated;
+      j["returns_from_velocity"] = r.returns_from_velocity;
+      j["seconds"] = r.seconds;
+      out << cli::JsonLine(j) << "\n";
     } else if (markdown) {
       // one summary row: env | replayed (skipped) | median / p90 / max | worst dim median |
       // unhealthy | returns | mean | velocity estimate
@@ -180,13 +188,7 @@ int RunSimFidelity(int argc, const char* const* argv, std::ostream& out, std::os
           << FmtFixed(Mean(r.returns_from_velocity), 1) << "\n";
     }
     return 0;
-  } catch (const InputError& e) {
-    err << "sim_fidelity: " << e.what() << "\n" << kUsage;
-    return 2;
-  } catch (const std::exception& e) {
-    err << "sim_fidelity: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }
 
 }  // namespace evb::sim

@@ -10,7 +10,6 @@
 
 #include "core/base/check.h"
 #include "protocol/endpoints.h"
-#include "tools/cli/args.h"
 #include "client/client_options.h"
 #include "learning/workers/commands.h"
 #include "learning/workers/rollout_worker.h"
@@ -18,31 +17,33 @@
 namespace evb::workers {
 
 namespace {
-constexpr const char* kUsage =
-    "usage: rollout_worker --env ENV --model NAME [--worker-id K] [--lcm-url URL] [--seed S] [--threads N]\n"
-    "                      [--policy-channel C] [--batch-channel C] [--reward-chunk-rows N]\n"
-    "serves a learner (train_imitation): for each policy update it collects its share of the steps in ENV\n"
+constexpr const char* kAbout =
+    "rollout_worker: serves a learner (train_imitation): for each policy update it collects its share of the steps in ENV\n"
     "(Hopper, Walker2d, HalfCheetah), gets the learned rewards from reward_server's model NAME and\n"
     "publishes the batch. Policy updates arrive on the reward URL's udpm port + 2, batches go out on\n"
     "port + 3 (docs/workers.md). Runs until SIGTERM or SIGINT, then exits 0 (a batch in progress is\n"
-    "abandoned if it is not done within 2 s).\n";
+    "abandoned if it is not done within 2 s).";
 constexpr std::chrono::milliseconds kStopGrace{2000};
 }  // namespace
 
 int RunRolloutWorker(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
-  const std::string usage = std::string(kUsage) + tools::kClientOptionsUsage;
-  return tools::RunTool("rollout_worker", usage, argc, argv, out, err, [&](tools::Args& args) {
-    WorkerConfig config;
-    config.env = args.TakeRequired("env", "the environment: Hopper, Walker2d or HalfCheetah");
-    config.model = args.TakeRequired("model", "the reward_server model of the learned reward");
-    config.worker_id = static_cast<int>(args.TakeInt("worker-id", 0));
-    config.seed = static_cast<uint64_t>(args.TakeInt("seed", 0));
-    config.policy_channel = args.TakeString("policy-channel", config.policy_channel);
-    config.batch_channel = args.TakeString("batch-channel", config.batch_channel);
-    config.reward_chunk_rows = static_cast<int>(args.TakeInt("reward-chunk-rows", config.reward_chunk_rows));
-    client::ClientConfig client_config = tools::TakeClientOptions(args, 8, std::chrono::milliseconds(30000));
-    const std::shared_ptr<void> threads = args.TakeThreadLimit();
-    args.RejectRest("rollout_worker");
+  CLI::App app(kAbout, "rollout_worker");
+  WorkerConfig config;
+  tools::ClientOptions connection;
+  long long thread_count = 0;
+  app.add_option("--env", config.env, "the environment: Hopper, Walker2d or HalfCheetah")->required();
+  app.add_option("--model", config.model, "the reward_server model of the learned reward")->required();
+  app.add_option("--worker-id", config.worker_id, "this worker's share of the steps (0 .. N-1)")
+      ->capture_default_str();
+  app.add_option("--seed", config.seed, "seeds the episodes' resets")->capture_default_str();
+  app.add_option("--policy-channel", config.policy_channel)->capture_default_str();
+  app.add_option("--batch-channel", config.batch_channel)->capture_default_str();
+  app.add_option("--reward-chunk-rows", config.reward_chunk_rows, "rows per reward request")->capture_default_str();
+  tools::AddClientOptions(app, &connection, 8, std::chrono::milliseconds(30000));
+  cli::AddThreadsOption(app, &thread_count);
+  return cli::RunTool(app, argc, argv, out, err, [&] {
+    client::ClientConfig client_config = connection.Config();
+    const std::shared_ptr<void> threads = cli::LimitThreads(thread_count);
     client_config.lcm_url = protocol::ResolveLcmUrl(client_config.lcm_url);
     // one key for the reward traffic and the rollout traffic
     config.auth_key = client_config.auth_key;
