@@ -35,6 +35,8 @@ evb_add_test(fit_test core/fit_test.cc)
 
 evb_add_test(reward_tools_test tools/reward_tools_test.cc)
 target_link_libraries(reward_tools_test PRIVATE evb::tools)
+evb_add_test(cli_test tools/cli/flags_test.cc)
+target_link_libraries(cli_test PRIVATE evb::cli)
 
 evb_add_test(wire_types_test lcmtypes/wire_types_test.cc)
 target_link_libraries(wire_types_test PRIVATE evb::lcmtypes)

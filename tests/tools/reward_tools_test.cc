@@ -11,6 +11,7 @@
 #include "core/model_file.h"
 #include "core/io/npy.h"
 #include "tools/commands.h"
+#include "tools/fit_flags.h"
 
 namespace evb::tools {
 namespace {
@@ -137,6 +138,49 @@ TEST_F(RewardToolsTest, ScoreRefusesBadInputWithAReason) {
   const ToolRun unknown = Call(RunRewardScore, {"--model", model, "--bogus", "1"});
   EXPECT_EQ(unknown.code, 2);
   EXPECT_FALSE(std::ifstream(Path("never.npy")).good());
+}
+
+// the tau and estimator options reward_fit and imitate share, on an app of their own
+int ParseFitOptions(std::vector<std::string> args, FitConfig* config, std::string* err_text) {
+  CLI::App app("fit options", "fit");
+  AddTauOptions(app, config);
+  AllowEstimatorOptions(app);
+  args.insert(args.begin(), "fit");
+  std::vector<const char*> argv;
+  for (const auto& a : args) argv.push_back(a.c_str());
+  std::ostringstream out, err;
+  const int code = cli::RunTool(app, static_cast<int>(argv.size()), argv.data(), out, err, [&] {
+    config->options = EstimatorOptionsOf(app);
+    return 0;
+  });
+  *err_text = err.str();
+  return code;
+}
+
+TEST(FitFlagsTest, TauOptionsFillTheFitConfig) {
+  std::string err;
+  FitConfig fixed;
+  ASSERT_EQ(ParseFitOptions({"--tau", "2.5", "--features", "64", "--whiten"}, &fixed, &err), 0) << err;
+  EXPECT_EQ(fixed.tau_rule, TauRule::kFixed);
+  EXPECT_EQ(fixed.tau, 2.5);
+  EXPECT_EQ(fixed.options.values(), (std::map<std::string, std::string>{{"features", "64"}, {"whiten", ""}}));
+  FitConfig calibrated;
+  ASSERT_EQ(ParseFitOptions({"--calibrate", "--calibration-q", "0.8", "--calibration-r", "0.5"}, &calibrated, &err),
+            0)
+      << err;
+  EXPECT_EQ(calibrated.tau_rule, TauRule::kCalibrate);
+  EXPECT_EQ(calibrated.calibration_q, 0.8);
+  EXPECT_EQ(calibrated.calibration_r, 0.5);
+  FitConfig neither;
+  ASSERT_EQ(ParseFitOptions({}, &neither, &err), 0) << err;
+  EXPECT_EQ(neither.tau_rule, TauRule::kDefault);
+  EXPECT_EQ(neither.calibration_q, FitConfig{}.calibration_q);
+  FitConfig both;
+  EXPECT_EQ(ParseFitOptions({"--calibrate", "--tau", "1"}, &both, &err), 2);
+  EXPECT_NE(err.find("--tau and --calibrate exclude each other"), std::string::npos) << err;
+  FitConfig negative;
+  EXPECT_EQ(ParseFitOptions({"--tau", "-1"}, &negative, &err), 2);
+  EXPECT_NE(err.find("--tau must be positive"), std::string::npos) << err;
 }
 
 }  // namespace
