@@ -4,7 +4,7 @@ evb_library(imitation
   SOURCES
   imitate_tool.cc
   server_process.cc
-  DEPS evb::learner evb::workers evb::core evb::io evb::sim evb::cli evb::protocol evb::tools
+  DEPS evb::learner evb::off_policy evb::workers evb::core evb::io evb::sim evb::cli evb::protocol evb::tools
 )
 
 add_executable(imitate imitate_main.cc)

@@ -28,6 +28,7 @@
 #include "tools/cli/json.h"
 #include "tools/fit_flags.h"
 #include "learning/learner/learner_run.h"
+#include "learning/learner/off_policy_run.h"
 #include "learning/learner/rollout_pool.h"
 
 namespace evb::imitation {
@@ -102,7 +103,7 @@ void AddOptions(CLI::App& app, Options* o) {
   app.add_option("--obs", s.obs_path, "expert observations .npy (default: data/ENV-v2.observations.npy)");
   app.add_option("--act", s.act_path, "expert actions .npy (default: data/ENV-v2.actions.npy)");
   app.add_option("--traj-len", s.fit.traj_len, "rows per expert trajectory")->capture_default_str();
-  app.add_option("--algo", s.algo, "trpo or ppo")->capture_default_str();
+  app.add_option("--algo", s.algo, "trpo, ppo or sac (off-policy, in process)")->capture_default_str();
   app.add_option("--env-steps", s.env_steps, "environment steps at least (0: behaviour cloning alone)")
       ->capture_default_str();
   app.add_option("--steps-per-iteration", s.steps_per_iteration, "0: the algorithm's default")
@@ -135,7 +136,9 @@ void Complete(const CLI::App& app, Options* o) {
   s.fit.seed = s.seed;
   s.fit.options = tools::EstimatorOptionsOf(app);
   MakeEstimator(s.fit.estimator, s.fit.options);  // unknown estimator or options fail here
-  EVB_THROW_UNLESS(s.algo == "trpo" || s.algo == "ppo", "--algo must be trpo or ppo, got '" << s.algo << "'");
+  EVB_THROW_UNLESS(s.algo == "trpo" || s.algo == "ppo" || s.algo == "sac",
+                   "--algo must be trpo, ppo or sac, got '" << s.algo << "'");
+  EVB_THROW_UNLESS(s.algo != "sac" || s.bc_epochs == 0, "--algo sac learns from scratch: no --bc-epochs");
   EVB_THROW_UNLESS(s.env_steps >= 0, "--env-steps must be >= 0, got " << s.env_steps);
   EVB_THROW_UNLESS(
       s.env_steps > 0 || s.bc_epochs > 0,
@@ -333,6 +336,14 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
     const Demonstrations demos = LoadDemonstrations(o.s);
     if (o.s.env_steps == 0) return CloneBehaviorOnly(o, demos, out);
     const RewardModel model = FitModelOnce(o, demos, out);
+    // the off-policy learner scores with the model in process: no server, no workers
+    if (o.s.algo == "sac") {
+      const learner::LearnerRunResult r = learner::RunOffPolicyImitation(o.s.env, o.dir, o.s.seed, o.s.env_steps,
+                                                                         o.eval_episodes, model, out);
+      WriteSummary(o, demos, model, r,
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count(), out);
+      return 0;
+    }
 
     // the server, on its own quiet port unless told
     const std::string url = o.url_flag.empty()

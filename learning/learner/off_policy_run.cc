@@ -78,7 +78,9 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
   out << "learner: " << config.env << ", sac in process (hidden";
   for (int h : so.hidden) out << " " << h;
   out << ", batch " << so.batch_size << ", " << options.updates_per_step << " updates per step, gamma "
-      << so.gamma << ", reward scale " << so.reward_scale << ", absorbing reward " << so.absorbing_reward
+      << so.gamma << ", reward scale " << so.reward_scale << ", absorbing reward "
+      << (options.log_reward_floor > 0 ? std::log(options.log_reward_floor) : so.absorbing_reward)
+      << (options.log_reward_floor > 0 ? ", log reward floored at " + std::to_string(options.log_reward_floor) : "")
       << "), reward " << (rewards != nullptr ? rewards->name() : std::string("the true one (no imitation)"))
       << ", " << iterations << " iterations of " << per << " steps, out " << dir << std::endl;
 

@@ -63,6 +63,9 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
   app.add_option("--reward-scale", t.sac.reward_scale, "critic reward multiplier")->capture_default_str();
   app.add_option("--absorbing-reward", t.sac.absorbing_reward, "reward of the absorbing state after a termination")
       ->capture_default_str();
+  app.add_option("--log-reward-floor", t.log_reward_floor,
+                 "0: the reward as is; F > 0: log(max(r, F)), the absorbing state log F")
+      ->capture_default_str();
   app.add_option("--lr", t.sac.actor_lr, "Adam step of actor and critics")->capture_default_str();
   app.add_option("--checkpoint-every", c.checkpoint_every, "iterations (1000 steps) between checkpoints")
       ->capture_default_str();

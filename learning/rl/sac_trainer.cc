@@ -34,12 +34,21 @@ void Validate(const SacTrainerOptions& o) {
   EVB_THROW_UNLESS(o.chunk_steps >= 1 && o.steps_per_iteration >= 1 && o.steps_per_iteration % o.chunk_steps == 0,
                    "steps per iteration (" << o.steps_per_iteration << ") must be a positive multiple of the chunk ("
                                            << o.chunk_steps << ")");
+  EVB_THROW_UNLESS(o.log_reward_floor >= 0 && o.log_reward_floor < 1,
+                   "the log-reward floor must be in [0, 1), got " << o.log_reward_floor);
   EVB_THROW_UNLESS(o.eval_every >= 0 && o.eval_episodes >= 1,
                    "eval-every must be >= 0 and eval episodes >= 1, got " << o.eval_every << " and "
                                                                           << o.eval_episodes);
 }
 
 FloatRows ToRow(const Eigen::VectorXd& v) { return v.cast<float>().transpose(); }
+
+// with a log reward the absorbing state's reward is the floor's
+SacOptions WithAbsorbingReward(const SacTrainerOptions& o) {
+  SacOptions s = o.sac;
+  if (o.log_reward_floor > 0) s.absorbing_reward = static_cast<float>(std::log(o.log_reward_floor));
+  return s;
+}
 
 }  // namespace
 
@@ -49,7 +58,7 @@ SacTrainer::SacTrainer(sim::Environment& env, sim::Environment& eval_env, Reward
       eval_env_(eval_env),
       rewards_(rewards),
       options_(options),
-      sac_(env.obs_dim(), env.act_dim(), options.sac, seed),
+      sac_(env.obs_dim(), env.act_dim(), WithAbsorbingReward(options), seed),
       buffer_(options.replay_capacity, env.obs_dim(), env.act_dim()),
       rng_(seed + 7),
       low_(env.action_low()),
@@ -130,10 +139,12 @@ SacIterationStats SacTrainer::RunIteration() {
       c_reward = c_true;
     }
     s.reward_seconds += Since(reward_start);
+    learned_reward += c_reward.sum();  // the source's reward, whatever the learner makes of it
+    if (options_.log_reward_floor > 0)
+      c_reward = c_reward.array().max(options_.log_reward_floor).log().matrix();
     for (int t = 0; t < chunk; ++t)
       buffer_.Add(c_obs.row(t), c_act.row(t), static_cast<float>(c_reward[t]), c_next.row(t), c_terminal[t] != 0);
     true_reward += c_true.sum();
-    learned_reward += c_reward.sum();
     // gradient updates at the update-to-data ratio
     const auto update_start = Clock::now();
     if (buffer_.size() >= options_.update_after) {

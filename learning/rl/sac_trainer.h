@@ -29,6 +29,11 @@ struct SacTrainerOptions {
   int eval_episodes = 5;
   uint64_t eval_seed = 1'000'000;  ///< evaluation episode e resets with eval_seed + e
   std::string csv_path;            ///< progress log (empty: none)
+  /// 0: the learner takes the source's reward r as it is. > 0: it takes log(max(r, floor)), a
+  /// dense reward for a support reward r = exp(-tau Omega) (it is -tau Omega, clipped), and the
+  /// absorbing state gets log(floor), the value of a state off the expert's support (this
+  /// replaces sac.absorbing_reward). Must be in [0, 1).
+  double log_reward_floor = 0;
 };
 
 /// One iteration's figures (a progress row).

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <string>
 
@@ -78,6 +79,30 @@ TEST(SacTrainerTest, OnlyTrueTerminationsAreTerminalAndActionsStayInBounds) {
       EXPECT_FLOAT_EQ(b.reward[i], b.obs(i, 0) + 100.0f);  // the source's reward, not the true one
     }
   }
+}
+
+TEST(SacTrainerTest, LogRewardIsStoredFlooredAndSetsTheAbsorbingReward) {
+  testing::CountingEnv env(4, 3), eval_env(4, 3);
+  SacTrainerOptions o = SmallOptions();
+  o.sac.hidden = {4};
+  o.steps_per_iteration = 50;
+  o.log_reward_floor = 1e-3;
+  // rewards exp(-k) for the k-th observation: 1, e^-1, e^-2 (e^-7 would fall under the floor)
+  CallbackRewardSource rewards("test", [](RowsRef obs, RowsRef, Vector* r) {
+    *r = (-obs.col(0).array() * (obs.col(0).array() < 2.5).cast<double>() - 7.0 * (obs.col(0).array() >= 2.5).cast<double>()).exp();
+  });
+  SacTrainer trainer(env, eval_env, &rewards, o, 5);
+  EXPECT_FLOAT_EQ(trainer.sac().options().absorbing_reward, std::log(1e-3f));
+  trainer.RunIteration();
+  ReplayBatch b;
+  Rng rng(6);
+  trainer.buffer().Sample(200, rng, &b);
+  for (int i = 0; i < 200; ++i) {
+    const float k = b.obs(i, 0);
+    EXPECT_NEAR(b.reward[i], k < 2.5f ? -k : std::log(1e-3f), 1e-5) << "k " << k;
+  }
+  o.log_reward_floor = 1.0;
+  EXPECT_THROW(SacTrainer(env, eval_env, &rewards, o, 5), InputError);
 }
 
 TEST(SacTrainerTest, CheckpointRoundTripsTheLearnerAndTheBuffer) {
