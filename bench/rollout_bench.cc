@@ -19,18 +19,16 @@
 #include "core/model_file.h"
 #include "learning/rl/rollout.h"
 #include "learning/sim/locomotion.h"
-#include "tools/cli/args.h"
+#include "tools/cli/json.h"
 #include "client/client_options.h"
 
 namespace evb {
 namespace {
 
-constexpr const char* kUsage =
-    "usage: rollout_bench --model-file M [--model NAME] [--env Hopper] [--actor A.actor] [--steps N]\n"
-    "                     [--rounds R] [--chunk-rows C] [--mode both|local|server] [connection options]\n"
-    "Environment steps/s of collecting N steps and rewarding them: from reward_server model NAME\n"
+constexpr const char* kAbout =
+    "rollout_bench: environment steps/s of collecting N steps and rewarding them: from reward_server model NAME\n"
     "(it must hold the model in M) and from M in this process. --actor: the policy (default: a fresh\n"
-    "one, whose episodes end early).\n";
+    "one, whose episodes end early).";
 
 using Clock = std::chrono::steady_clock;
 double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
@@ -42,21 +40,25 @@ struct Totals {
 };
 
 int Run(int argc, const char* const* argv) {
-  return tools::RunTool(
-      "rollout_bench", std::string(kUsage) + tools::kClientOptionsUsage, argc, argv, std::cout, std::cerr,
-      [&](tools::Args& args) {
-        const std::string model_file = args.TakeRequired("model-file", "the reward model file");
-        const std::string model_name = args.TakeString("model", "");
-        const std::string env_name = args.TakeString("env", "Hopper");
-        const std::string actor = args.TakeString("actor", "");
-        const int steps = static_cast<int>(args.TakeInt("steps", 4096));
-        const int rounds = static_cast<int>(args.TakeInt("rounds", 10));
-        const int chunk = static_cast<int>(args.TakeInt("chunk-rows", 4096));
-        const std::string mode = args.TakeString("mode", "both");
-        const client::ClientConfig config =
-            tools::TakeClientOptions(args, 8, std::chrono::milliseconds(30000));
-        const auto thread_limit = args.TakeThreadLimit();
-        args.RejectRest("rollout_bench");
+  CLI::App app(kAbout, "rollout_bench");
+  std::string model_file, model_name, env_name = "Hopper", actor, mode = "both";
+  int steps = 4096, rounds = 10, chunk = 4096;
+  long long threads = 0;
+  tools::ClientOptions connection;
+  app.add_option("--model-file", model_file, "the reward model file")->required();
+  app.add_option("--model", model_name, "the server's name for it (the server mode)");
+  app.add_option("--env", env_name)->capture_default_str();
+  app.add_option("--actor", actor, "the policy (default: a fresh one)");
+  app.add_option("--steps", steps, "steps per round")->capture_default_str();
+  app.add_option("--rounds", rounds)->capture_default_str();
+  app.add_option("--chunk-rows", chunk, "rows per reward request")->capture_default_str();
+  app.add_option("--mode", mode, "both, local or server")->capture_default_str();
+  tools::AddClientOptions(app, &connection, 8, std::chrono::milliseconds(30000));
+  cli::AddThreadsOption(app, &threads);
+  return cli::RunTool(
+      app, argc, argv, std::cout, std::cerr, [&] {
+        const client::ClientConfig config = connection.Config();
+        const auto thread_limit = cli::LimitThreads(threads);
         EVB_THROW_UNLESS(steps >= 1 && rounds >= 1 && chunk >= 1,
                          "--steps, --rounds and --chunk-rows must be positive");
         EVB_THROW_UNLESS(mode == "both" || mode == "local" || mode == "server",
@@ -112,17 +114,19 @@ int Run(int argc, const char* const* argv) {
           if (t.rounds == 0) continue;
           Vector rates =
               Eigen::Map<const Vector>(t.round_rates.data(), static_cast<Eigen::Index>(t.round_rates.size()));
-          tools::JsonObject o;
-          o.Add("bench", "rollout").Add("mode", m == 0 ? "local" : "server").Add("env", env_name);
-          o.Add("steps_per_round", steps)
-              .Add("rounds", static_cast<long long>(t.rounds))
-              .Add("chunk_rows", chunk);
-          o.Add("env_steps_per_s", static_cast<double>(t.steps) / (t.collect_s + t.score_s));
-          o.Add("median_round_steps_per_s", Quantile(rates, 0.5));
-          o.Add("collect_steps_per_s", static_cast<double>(t.steps) / t.collect_s);
-          o.Add("score_ms_per_round", 1e3 * t.score_s / static_cast<double>(t.rounds));
-          o.Add("collect_ms_per_round", 1e3 * t.collect_s / static_cast<double>(t.rounds));
-          std::cout << o.str() << "\n";
+          cli::Json o;
+          o["bench"] = "rollout";
+          o["mode"] = m == 0 ? "local" : "server";
+          o["env"] = env_name;
+          o["steps_per_round"] = steps;
+          o["rounds"] = t.rounds;
+          o["chunk_rows"] = chunk;
+          o["env_steps_per_s"] = static_cast<double>(t.steps) / (t.collect_s + t.score_s);
+          o["median_round_steps_per_s"] = Quantile(rates, 0.5);
+          o["collect_steps_per_s"] = static_cast<double>(t.steps) / t.collect_s;
+          o["score_ms_per_round"] = 1e3 * t.score_s / static_cast<double>(t.rounds);
+          o["collect_ms_per_round"] = 1e3 * t.collect_s / static_cast<double>(t.rounds);
+          std::cout << cli::JsonLine(o) << "\n";
         }
         return 0;
       });

@@ -7,7 +7,7 @@
 #include "core/io/npy.h"
 #include "learning/rl/rollout.h"
 #include "learning/sim/locomotion.h"
-#include "tools/cli/args.h"
+#include "tools/cli/json.h"
 
 namespace evb::experts {
 
@@ -97,22 +97,22 @@ std::string WriteDemos(const std::string& prefix, const DemoOptions& options, co
   // the sidecar: per-trajectory returns, lengths, reset seeds
   double mean = 0, std = 0;
   rl::MeanStd(returns, &mean, &std);
-  tools::JsonObject json;
-  json.Add("env", options.env)
-      .Add("actor", actor_path)
-      .Add("trajectories", static_cast<long long>(demos.kept.size()))
-      .Add("rows", static_cast<long long>(rows))
-      .AddRaw("deterministic", options.deterministic ? "true" : "false")
-      .Add("seed", static_cast<long long>(options.seed))
-      .Add("returns", returns)
-      .Add("mean_return", mean)
-      .Add("std_return", std)
-      .Add("lengths", lengths)
-      .Add("reset_seeds", seeds)
-      .Add("terminated", terminated)
-      .Add("attempts", demos.attempts)
-      .Add("discarded_returns", demos.discarded);
-  const std::string text = json.str() + "\n";
+  cli::Json json;
+  json["env"] = options.env;
+  json["actor"] = actor_path;
+  json["trajectories"] = demos.kept.size();
+  json["rows"] = static_cast<long long>(rows);
+  json["deterministic"] = options.deterministic;
+  json["seed"] = options.seed;
+  json["returns"] = returns;
+  json["mean_return"] = mean;
+  json["std_return"] = std;
+  json["lengths"] = lengths;
+  json["reset_seeds"] = seeds;
+  json["terminated"] = terminated;
+  json["attempts"] = demos.attempts;
+  json["discarded_returns"] = demos.discarded;
+  const std::string text = cli::JsonLine(json) + "\n";
   WriteFileAtomically(prefix + ".json", text);
   return text;
 }

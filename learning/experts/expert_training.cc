@@ -13,12 +13,11 @@
 #include "learning/experts/actor_file.h"
 #include "learning/experts/demos.h"
 #include "core/io/npy.h"
-#include "learning/rl/ppo.h"
+#include "learning/rl/learner_factory.h"
 #include "learning/rl/rollout.h"
 #include "learning/rl/trainer.h"
-#include "learning/rl/trpo.h"
 #include "learning/sim/locomotion.h"
-#include "tools/cli/args.h"
+#include "tools/cli/json.h"
 
 namespace evb::experts {
 
@@ -61,72 +60,76 @@ double LoggedSeconds(const std::string& path) {
   return total;
 }
 
-std::unique_ptr<rl::PolicyUpdater> MakeUpdater(const ExpertSettings& s) {
-  if (s.algo == "trpo") {
-    rl::TrpoOptions o;
-    o.steps_per_batch = s.batch;
-    o.gamma = 0.99;
-    o.lambda = 0.98;
-    return std::make_unique<rl::TrpoUpdater>(o);
-  }
-  rl::PpoOptions o;
-  o.steps_per_batch = s.batch;
-  o.learning_rate = s.learning_rate;
-  o.anneal_updates = s.anneal ? static_cast<int>(s.iterations()) : 0;
+// PPO's networks (widths and initial log std from the settings) for either update rule; TRPO
+// with gamma 0.99 and lambda 0.98, PPO annealed over the budget without the value clip
+rl::LearnerSettings LearnerSettingsFor(const ExpertSettings& s) {
+  rl::LearnerSettings l = rl::DefaultLearnerSettings(s.algo);
+  l.policy = rl::PpoPolicyOptions();
+  l.value = rl::PpoValueOptions();
+  l.policy.hidden = s.hidden;
+  l.policy.init_log_std = s.init_log_std;
+  l.value.hidden = s.hidden;
+  l.trpo.steps_per_batch = s.batch;
+  l.trpo.gamma = 0.99;
+  l.trpo.lambda = 0.98;
+  l.ppo.steps_per_batch = s.batch;
+  l.ppo.learning_rate = s.learning_rate;
+  l.ppo.anneal_updates = s.anneal ? static_cast<int>(s.iterations()) : 0;
   // the value targets are scaled returns of tens: the clip of 0.2 per update would stall the fit
-  o.clip_value_loss = false;
-  o.target_kl = s.target_kl;
-  return std::make_unique<rl::PpoUpdater>(o);
+  l.ppo.clip_value_loss = false;
+  l.ppo.target_kl = s.target_kl;
+  return l;
 }
 
-std::string ReturnsJson(const ReturnSummary& rs) {
-  std::vector<double> lengths(rs.lengths.begin(), rs.lengths.end());
-  tools::JsonObject j;
-  j.Add("mean", rs.mean).Add("std", rs.std).Add("returns", rs.returns).Add("lengths", lengths);
-  return j.str();
+cli::Json ReturnsJson(const ReturnSummary& rs) {
+  cli::Json j;
+  j["mean"] = rs.mean;
+  j["std"] = rs.std;
+  j["returns"] = rs.returns;
+  j["lengths"] = std::vector<double>(rs.lengths.begin(), rs.lengths.end());
+  return j;
 }
 
 std::string ResultJson(const ExpertSettings& s, const ExpertResult& r) {
-  std::vector<double> hidden(s.hidden.begin(), s.hidden.end());
-  tools::JsonObject json;
-  json.Add("env", s.env)
-      .Add("algo", s.algo)
-      .Add("seed", static_cast<long long>(s.seed))
-      .Add("budget_steps", static_cast<long long>(s.steps))
-      .Add("batch", s.batch)
-      .Add("hidden", hidden)
-      .Add("learning_rate", s.learning_rate)
-      .AddRaw("anneal", s.anneal ? "true" : "false")
-      .Add("reward_scale", s.reward_scale)
-      .Add("init_log_std", s.init_log_std)
-      .Add("target_kl", s.target_kl)
-      .Add("iterations", static_cast<long long>(r.iterations))
-      .Add("steps", static_cast<long long>(r.steps))
-      .Add("episodes", static_cast<long long>(r.episodes))
-      .Add("train_seconds", r.train_seconds)
-      .Add("steps_per_second", r.steps_per_second)
-      .Add("eval_episodes", s.eval_episodes)
-      .Add("eval_seed", static_cast<long long>(s.seed + kEvalSeedOffset))
-      .AddRaw("deterministic", ReturnsJson(r.deterministic))
-      .AddRaw("stochastic", ReturnsJson(r.stochastic));
+  cli::Json json;
+  json["env"] = s.env;
+  json["algo"] = s.algo;
+  json["seed"] = s.seed;
+  json["budget_steps"] = s.steps;
+  json["batch"] = s.batch;
+  json["hidden"] = std::vector<double>(s.hidden.begin(), s.hidden.end());
+  json["learning_rate"] = s.learning_rate;
+  json["anneal"] = s.anneal;
+  json["reward_scale"] = s.reward_scale;
+  json["init_log_std"] = s.init_log_std;
+  json["target_kl"] = s.target_kl;
+  json["iterations"] = r.iterations;
+  json["steps"] = r.steps;
+  json["episodes"] = r.episodes;
+  json["train_seconds"] = r.train_seconds;
+  json["steps_per_second"] = r.steps_per_second;
+  json["eval_episodes"] = s.eval_episodes;
+  json["eval_seed"] = s.seed + kEvalSeedOffset;
+  json["deterministic"] = ReturnsJson(r.deterministic);
+  json["stochastic"] = ReturnsJson(r.stochastic);
   if (s.select_every > 0) {
-    tools::JsonObject sel;
-    sel.Add("every", s.select_every)
-        .Add("episodes", s.select_episodes)
-        .Add("seed", static_cast<long long>(s.seed + kSelectSeedOffset))
-        .AddRaw("chosen", r.selected ? "true" : "false")
-        .Add("iteration", static_cast<long long>(r.selected_iteration))
-        .Add("selection_mean", r.selection_mean);
-    json.AddRaw("selection", sel.str());
+    cli::Json sel;
+    sel["every"] = s.select_every;
+    sel["episodes"] = s.select_episodes;
+    sel["seed"] = s.seed + kSelectSeedOffset;
+    sel["chosen"] = r.selected;
+    sel["iteration"] = r.selected_iteration;
+    sel["selection_mean"] = r.selection_mean;
+    json["selection"] = sel;
     if (r.selected) {
-      tools::JsonObject last;
-      last.Add("iteration", static_cast<long long>(r.iterations))
-          .AddRaw("deterministic", ReturnsJson(r.last_deterministic))
-          .AddRaw("stochastic", ReturnsJson(r.last_stochastic));
-      json.AddRaw("last", last.str());
+      cli::Json last;
+      last["iteration"] = r.iterations;
+      last["deterministic"] = ReturnsJson(r.last_deterministic);
+      last["stochastic"] = ReturnsJson(r.last_stochastic);
+      json["last"] = last;
     }
   }
-  return json.str() + "\n";
+  return cli::JsonLine(json) + "\n";
 }
 
 // The selection record of a run directory: selection.csv's rows (cut back to the checkpoint on
@@ -167,11 +170,11 @@ class Selection {
       best_mean_ = r.mean;
       best_iteration_ = iteration;
       SaveActorFile(files_.best_actor, trainer.agent());
-      tools::JsonObject j;
-      j.Add("iteration", static_cast<long long>(iteration))
-          .Add("steps", static_cast<long long>(trainer.total_steps()))
-          .AddRaw("selection", ReturnsJson(r));
-      WriteFileAtomically(files_.best_json, j.str() + "\n");
+      cli::Json j;
+      j["iteration"] = iteration;
+      j["steps"] = trainer.total_steps();
+      j["selection"] = ReturnsJson(r);
+      WriteFileAtomically(files_.best_json, cli::JsonLine(j) + "\n");
     }
     rl::CsvLog log(files_.selection_csv,
                    {"iteration", "steps", "mean", "std", "best_iteration", "best_mean"});
@@ -274,16 +277,11 @@ ExpertResult TrainExpert(const ExpertSettings& settings, const std::string& dir,
 
   // agent, updater and trainer; the checkpoint when there is one
   const std::unique_ptr<sim::Environment> env = sim::MakeEnvironment(settings.env);
-  rl::PolicyOptions policy_options = rl::PpoPolicyOptions();
-  rl::ValueOptions value_options = rl::PpoValueOptions();
-  policy_options.hidden = settings.hidden;
-  policy_options.init_log_std = settings.init_log_std;
-  value_options.hidden = settings.hidden;
-  rl::Agent agent =
-      rl::Agent::Make(env->obs_dim(), env->act_dim(), policy_options, value_options, settings.seed);
+  rl::Learner learner = rl::MakeLearner(LearnerSettingsFor(settings), env->obs_dim(), env->act_dim(), settings.seed);
   rl::TrainerOptions trainer_options;
   trainer_options.csv_path = files.csv;
-  rl::Trainer trainer(*env, std::move(agent), MakeUpdater(settings), settings.seed + 2, trainer_options);
+  rl::Trainer trainer(*env, std::move(learner.agent), std::move(learner.updater), settings.seed + 2,
+                      trainer_options);
   ExpertResult result;
   if (std::filesystem::exists(files.checkpoint)) {
     trainer.LoadCheckpoint(files.checkpoint);
