@@ -52,26 +52,6 @@ client::ClientConfig ClientOptions::Config() const {
   return c;
 }
 
-client::ClientConfig TakeClientOptions(Args& args, int default_in_flight,
-                                       std::chrono::milliseconds default_deadline) {
-  ClientOptions o;
-  o.config.max_in_flight = default_in_flight;
-  o.deadline_ms = default_deadline.count();
-  o.retry_ms = o.config.retry_interval.count();
-  o.auth_window_ms = o.config.auth_window.count();
-  o.config.lcm_url = args.TakeString("lcm-url", "");
-  o.config.reply_lcm_url = args.TakeString("reply-lcm-url", "");
-  o.config.request_channel = args.TakeString("request-channel", o.config.request_channel);
-  o.config.reply_prefix = args.TakeString("reply-prefix", o.config.reply_prefix);
-  o.config.client_id = args.TakeString("client-id", "");
-  o.config.max_in_flight = static_cast<int>(args.TakeInt("max-in-flight", o.config.max_in_flight));
-  o.deadline_ms = args.TakeInt("deadline-ms", o.deadline_ms);
-  o.retry_ms = args.TakeInt("retry-ms", o.retry_ms);
-  o.auth_key_file = args.TakeString("auth-key-file", "");
-  o.auth_window_ms = args.TakeInt("auth-window-ms", o.auth_window_ms);
-  return o.Config();
-}
-
 int ExitCodeFor(client::ScoreStatus status) {
   using client::ScoreStatus;
   switch (status) {

@@ -4,7 +4,6 @@
 #include <string>
 
 #include "client/reward_client.h"
-#include "tools/cli/args.h"
 #include "tools/cli/flags.h"
 
 namespace evb::tools {
@@ -26,13 +25,6 @@ struct ClientOptions {
 /// Adds those options to app (in the help's "Connection" group), filling *options when parsed.
 void AddClientOptions(CLI::App& app, ClientOptions* options, int default_in_flight,
                       std::chrono::milliseconds default_deadline);
-
-/// The same options through the old parser, for bench/rollout_bench.cc until it moves to CLI11.
-client::ClientConfig TakeClientOptions(Args& args, int default_in_flight, std::chrono::milliseconds default_deadline);
-inline constexpr const char* kClientOptionsUsage =
-    "connection: [--lcm-url URL] [--reply-lcm-url URL] [--request-channel C] [--reply-prefix P]\n"
-    "            [--client-id ID] [--max-in-flight N] [--deadline-ms MS] [--retry-ms MS]\n"
-    "            [--auth-key-file PATH] [--auth-window-ms MS]\n";
 
 /// Exit code for a failed score request: 2 when the input was refused (bad request, unknown
 /// model, too large, invalid argument), 3 when the server could not be reached in time, 1 else.
