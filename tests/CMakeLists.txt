@@ -55,6 +55,8 @@ evb_add_test(rl_training_test learning/rl/rollout_test.cc learning/rl/trainer_te
 target_link_libraries(rl_training_test PRIVATE evb::rl)
 evb_add_test(rl_sac_test learning/rl/sac_test.cc learning/rl/sac_trainer_test.cc)
 target_link_libraries(rl_sac_test PRIVATE evb::rl)
+evb_add_test(off_policy_run_test learning/learner/off_policy_run_test.cc)
+target_link_libraries(off_policy_run_test PRIVATE evb::off_policy)
 evb_add_test(batcher_test server/batcher_test.cc)
 target_link_libraries(batcher_test PRIVATE evb::server)
 
