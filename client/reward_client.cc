@@ -6,7 +6,7 @@
 #include "core/base/check.h"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
-#include "protocol/wire_decode.h"
+#include "protocol/message_layouts.h"
 
 namespace evb::client {
 
@@ -105,20 +105,22 @@ void RewardClient::Start() {
                    "retry interval must be positive and at most the maximum retry interval");
   EVB_THROW_UNLESS(config_.backoff >= 1.0, "backoff must be >= 1, got " << config_.backoff);
   jitter_state_ = std::hash<std::string>{}(config_.client_id) | 1;
-  if (config_.auth_key) {
-    sealer_ = std::make_unique<protocol::AuthSealer>(*config_.auth_key);
-    verifier_ = std::make_unique<protocol::AuthVerifier>(*config_.auth_key, config_.auth_window);
-  }
-  subscription_ =
-      reply_lcm_->subscribe(config_.reply_prefix + config_.client_id, &RewardClient::OnReply, this);
-  subscription_->setQueueCapacity(0);  // bounded by max_in_flight; LCM's silent drop is worse
+  // with a key, requests are sealed and only sealed, fresh, first-seen replies looked at; without
+  // one, no sealed reply
+  const protocol::ChannelOptions options = protocol::KeyedOptions(config_.auth_key, config_.auth_window);
+  requests_ = std::make_unique<protocol::Channel<evblcm::reward_request>>(*request_lcm_,
+                                                                          config_.request_channel, options);
+  replies_ = std::make_unique<protocol::Channel<evblcm::reward_reply>>(
+      *reply_lcm_, config_.reply_prefix + config_.client_id, options);
+  // bounded by max_in_flight; LCM's silent drop is worse (capacity 0: unbounded)
+  replies_->Subscribe([this](evblcm::reward_reply&& r) { OnReply(std::move(r)); }, {}, 0);
   pump_ = std::thread([this] { Pump(); });
 }
 
 RewardClient::~RewardClient() {
   running_ = false;
   if (pump_.joinable()) pump_.join();
-  if (subscription_) reply_lcm_->unsubscribe(subscription_);
+  replies_->Unsubscribe();
   std::vector<int64_t> ids;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -131,6 +133,10 @@ RewardClient::~RewardClient() {
 ClientStats RewardClient::stats() const {
   std::lock_guard<std::mutex> lock(mutex_);
   ClientStats s = stats_;
+  const protocol::ChannelCounters ch = replies_->counters();
+  s.replies = ch.received;
+  s.auth_rejected = ch.auth_rejected;
+  s.malformed_replies += ch.decode_errors;
   s.rto_ms = static_cast<double>(Rto().count());
   return s;
 }
@@ -245,24 +251,14 @@ void RewardClient::Submit(const std::string& model, RowsRef obs, RowsRef act, Ca
 }
 
 void RewardClient::Resend(const std::vector<uint8_t>& encoded) {
-  // a copy with this attempt's send time: hash (8), request_id (8), client_id (4 + n + 1), then
-  // send_utime as a big-endian int64
+  // a copy with this attempt's send time, at the offset the request's layout gives
   std::vector<uint8_t> bytes = encoded;
-  const size_t at = 8 + 8 + 4 + config_.client_id.size() + 1;
-  const auto t = static_cast<uint64_t>(NowMicros());
-  for (int k = 0; k < 8; ++k) bytes[at + static_cast<size_t>(k)] = static_cast<uint8_t>(t >> (56 - 8 * k));
-  Publish(bytes);
+  if (protocol::LcmPatchScalar<&evblcm::reward_request::send_utime>(&bytes, NowMicros())) Publish(bytes);
 }
 
 void RewardClient::Publish(const std::vector<uint8_t>& encoded) {
   // a failed publish is a lost request: the retry timer covers it
-  if (sealer_) {
-    const std::vector<uint8_t> sealed =
-        sealer_->Seal(encoded.data(), encoded.size(), protocol::AuthNowMicros());
-    request_lcm_->publish(config_.request_channel, sealed.data(), static_cast<unsigned int>(sealed.size()));
-    return;
-  }
-  request_lcm_->publish(config_.request_channel, encoded.data(), static_cast<unsigned int>(encoded.size()));
+  requests_->PublishEncoded(encoded);
 }
 
 void RewardClient::Pump() {
@@ -314,84 +310,63 @@ void RewardClient::Finish(int64_t id, ScoreResult result) {
   RunCallback(done, std::move(result));
 }
 
-void RewardClient::OnReply(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/) {
-  // inside LCM's C callback: nothing may throw out of here
-  try {
-    // with a key, only a sealed, fresh, first-seen reply is looked at; without one, no sealed reply
-    const auto* bytes = static_cast<const uint8_t*>(buffer->data);
-    size_t size = buffer->data_size;
-    if (protocol::OpenIfKeyed(verifier_.get(), &bytes, &size) != protocol::AuthError::kNone) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++stats_.replies;
-      ++stats_.auth_rejected;
-      return;
-    }
-    // checked before lcm-gen's decode may size an array from a length field
-    std::string problem;
-    const auto decoded = protocol::DecodeReply(bytes, size, &problem);
-    std::unique_lock<std::mutex> lock(mutex_);
-    ++stats_.replies;
-    if (!decoded) {
-      ++stats_.malformed_replies;
-      return;
-    }
-    const Reply& reply = *decoded;
-    auto it = pending_.find(reply.request_id);
-    if (it == pending_.end() || reply.client_id != config_.client_id) {
-      ++stats_.stale_replies;  // a duplicate, or late for a request already finished
-      return;
-    }
-    Pending& p = it->second;
-    const auto now = Clock::now();
-    // the round trip of the attempt this reply answers (its send time comes back echoed), so
-    // retried requests time the path too; a reply to an older attempt gives a larger sample
-    const double sample = static_cast<double>(NowMicros() - reply.request_send_utime);
-    if (reply.request_send_utime > 0 && sample >= 0 && sample < 3.6e9) {
-      if (!has_rtt_) {
-        srtt_us_ = sample;
-        rttvar_us_ = sample / 2;
-        has_rtt_ = true;
-      } else {
-        rttvar_us_ = 0.75 * rttvar_us_ + 0.25 * std::abs(srtt_us_ - sample);
-        srtt_us_ = 0.875 * srtt_us_ + 0.125 * sample;
-      }
-    }
-    if (reply.status == Reply::STATUS_REJECTED_OVERLOADED) {
-      // ride it out: back off and resend, within the deadline
-      ++stats_.overloaded;
-      ++p.overloaded;
-      p.last_problem = "server overloaded: " + reply.error;
-      p.interval = NextInterval(p.interval);
-      p.next_send = now + p.interval;
-      return;
-    }
-    ScoreResult result;
-    result.attempts = p.attempts;
-    result.overloaded_replies = p.overloaded;
-    result.latency_us = std::chrono::duration<double, std::micro>(now - p.first_send).count();
-    result.queue_us = reply.queue_us;
-    result.compute_us = reply.compute_us;
-    if (reply.status == Reply::STATUS_OK) {
-      if (reply.rows != p.rows || reply.omega.size() != static_cast<size_t>(p.rows) ||
-          reply.reward.size() != static_cast<size_t>(p.rows)) {
-        // never hand out a mismatched result: treat it as lost, the retry may get a good one
-        ++stats_.malformed_replies;
-        p.last_problem = "a reply carried " + std::to_string(reply.rows) + " rows for a request of " +
-                         std::to_string(p.rows);
-        return;
-      }
-      result.omega = Eigen::Map<const Vector>(reply.omega.data(), p.rows);
-      result.reward = Eigen::Map<const Vector>(reply.reward.data(), p.rows);
-    } else {
-      result.status = FromWire(reply.status);
-      result.error = reply.error.empty() ? "server status " + std::to_string(reply.status) : reply.error;
-    }
-    const int64_t id = reply.request_id;
-    lock.unlock();
-    Finish(id, std::move(result));
-  } catch (...) {
-    // a reply we cannot handle is a lost reply: the retry timer covers it
+void RewardClient::OnReply(evblcm::reward_reply&& reply) {
+  // on the client's thread, inside the reply channel's guard (a reply it cannot handle is a lost
+  // reply: the retry timer covers it)
+  std::unique_lock<std::mutex> lock(mutex_);
+  auto it = pending_.find(reply.request_id);
+  if (it == pending_.end() || reply.client_id != config_.client_id) {
+    ++stats_.stale_replies;  // a duplicate, or late for a request already finished
+    return;
   }
+  Pending& p = it->second;
+  const auto now = Clock::now();
+  // the round trip of the attempt this reply answers (its send time comes back echoed), so
+  // retried requests time the path too; a reply to an older attempt gives a larger sample
+  const double sample = static_cast<double>(NowMicros() - reply.request_send_utime);
+  if (reply.request_send_utime > 0 && sample >= 0 && sample < 3.6e9) {
+    if (!has_rtt_) {
+      srtt_us_ = sample;
+      rttvar_us_ = sample / 2;
+      has_rtt_ = true;
+    } else {
+      rttvar_us_ = 0.75 * rttvar_us_ + 0.25 * std::abs(srtt_us_ - sample);
+      srtt_us_ = 0.875 * srtt_us_ + 0.125 * sample;
+    }
+  }
+  if (reply.status == Reply::STATUS_REJECTED_OVERLOADED) {
+    // ride it out: back off and resend, within the deadline
+    ++stats_.overloaded;
+    ++p.overloaded;
+    p.last_problem = "server overloaded: " + reply.error;
+    p.interval = NextInterval(p.interval);
+    p.next_send = now + p.interval;
+    return;
+  }
+  ScoreResult result;
+  result.attempts = p.attempts;
+  result.overloaded_replies = p.overloaded;
+  result.latency_us = std::chrono::duration<double, std::micro>(now - p.first_send).count();
+  result.queue_us = reply.queue_us;
+  result.compute_us = reply.compute_us;
+  if (reply.status == Reply::STATUS_OK) {
+    if (reply.rows != p.rows || reply.omega.size() != static_cast<size_t>(p.rows) ||
+        reply.reward.size() != static_cast<size_t>(p.rows)) {
+      // never hand out a mismatched result: treat it as lost, the retry may get a good one
+      ++stats_.malformed_replies;
+      p.last_problem = "a reply carried " + std::to_string(reply.rows) + " rows for a request of " +
+                       std::to_string(p.rows);
+      return;
+    }
+    result.omega = Eigen::Map<const Vector>(reply.omega.data(), p.rows);
+    result.reward = Eigen::Map<const Vector>(reply.reward.data(), p.rows);
+  } else {
+    result.status = FromWire(reply.status);
+    result.error = reply.error.empty() ? "server status " + std::to_string(reply.status) : reply.error;
+  }
+  const int64_t id = reply.request_id;
+  lock.unlock();
+  Finish(id, std::move(result));
 }
 
 }  // namespace evb::client

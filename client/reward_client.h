@@ -16,7 +16,10 @@
 #include <vector>
 
 #include "core/base/types.h"
+#include "evblcm/reward_reply.hpp"
+#include "evblcm/reward_request.hpp"
 #include "protocol/auth.h"
+#include "protocol/channel.h"
 #include "protocol/endpoints.h"
 
 namespace evb::client {
@@ -149,7 +152,7 @@ class RewardClient {
 
   void Submit(const std::string& model, RowsRef obs, RowsRef act, Callback done,
               std::optional<std::chrono::milliseconds> deadline);
-  void OnReply(const lcm::ReceiveBuffer* buffer, const std::string& channel);
+  void OnReply(evblcm::reward_reply&& reply);
   void Pump();
   /// Resends what is due and fails what is past its deadline.
   void RunTimers(Clock::time_point now);
@@ -164,9 +167,8 @@ class RewardClient {
 
   ClientConfig config_;
   std::shared_ptr<lcm::LCM> request_lcm_, reply_lcm_;
-  std::unique_ptr<protocol::AuthSealer> sealer_;      // with config_.auth_key
-  std::unique_ptr<protocol::AuthVerifier> verifier_;  // with config_.auth_key
-  lcm::Subscription* subscription_ = nullptr;
+  std::unique_ptr<protocol::Channel<evblcm::reward_request>> requests_;
+  std::unique_ptr<protocol::Channel<evblcm::reward_reply>> replies_;  // reply_prefix + client_id
   std::thread pump_;
   std::atomic<bool> running_{true};
 
@@ -174,7 +176,7 @@ class RewardClient {
   std::condition_variable slot_free_;
   std::map<int64_t, Pending> pending_;
   int64_t next_id_ = 1;
-  ClientStats stats_;
+  ClientStats stats_;  ///< replies, auth_rejected and malformed decodes are the reply channel's
   uint64_t jitter_state_ = 0;
   /// round-trip estimate (microseconds) for the retransmission timeout; under mutex_
   double srtt_us_ = 0, rttvar_us_ = 0;

@@ -1,4 +1,7 @@
 # evb_protocol: what the server and its clients agree on besides the wire types: default URLs and
-# channels, the reply-port rule, client ids, and decoders for untrusted bytes.
+# channels, the reply-port rule, client ids, the authentication envelope, the checked decoder of
+# every wire type, the typed message channel every endpoint receives and publishes through, and
+# the table of the server's counters.
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
-evb_library(protocol SOURCES auth.cc endpoints.cc shards.cc wire_decode.cc DEPS evb::base evb::lcmtypes OpenSSL::Crypto)
+evb_library(protocol SOURCES auth.cc channel.cc decoders.cc endpoints.cc shards.cc udp_buffers.cc
+  DEPS evb::base evb::lcmtypes OpenSSL::Crypto)

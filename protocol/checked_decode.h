@@ -4,7 +4,7 @@
 #include <optional>
 #include <string>
 
-#include "protocol/lcm_layout.h"
+#include "protocol/message_layouts.h"
 
 namespace evb::protocol {
 
@@ -16,37 +16,38 @@ inline uint64_t LcmFingerprint(const uint8_t* bytes) {
 }
 
 /// Decodes an lcm-gen Message from untrusted bytes: size cap, type fingerprint, the layout walked
-/// by `walk` (every length field checked against the bytes left, nothing allocated), no trailing
-/// bytes, then lcm-gen's decode, which must consume the whole buffer. Returns nullopt with the
-/// reason in *error otherwise. `type` names the message in that reason.
-template <typename Message, typename Walk>
-std::optional<Message> DecodeChecked(const void* data, int64_t size, int64_t max_bytes, const char* type,
-                                     Walk walk, std::string* error) {
+/// field by field (LcmLayoutOf: every size field non-negative and its array within the bytes
+/// left, nothing allocated), no trailing bytes, then lcm-gen's decode, which must consume the
+/// whole buffer. Returns nullopt with the reason in *error otherwise.
+template <typename Message>
+std::optional<Message> DecodeChecked(const void* data, int64_t size, int64_t max_bytes, std::string* error) {
   const auto* bytes = static_cast<const uint8_t*>(data);
+  const std::string type = Message::getTypeName();
   if (size > max_bytes) {
     *error = "message of " + std::to_string(size) + " bytes exceeds the cap of " + std::to_string(max_bytes);
     return std::nullopt;
   }
   if (size < 8 || LcmFingerprint(bytes) != static_cast<uint64_t>(Message::getHash())) {
-    *error = std::string("not a ") + type +
-             " (type fingerprint differs: another message type, or not LCM-encoded)";
+    *error = "not a " + type + " (type fingerprint differs: another message type, or not LCM-encoded)";
     return std::nullopt;
   }
   LcmLayoutWalker w(bytes, size);
-  if (!w.Skip(8) || !walk(w)) {
-    *error = std::string("malformed ") + type + ": a length field is negative or runs past the " +
-             std::to_string(size) + "-byte message";
+  Message scratch{};
+  const char* failed = "";
+  if (!w.Skip(8) || !LcmWalk(w, scratch, &failed)) {
+    *error = "malformed " + type + ": field " + failed +
+             " (or a length field before it) is negative or runs past the " + std::to_string(size) +
+             "-byte message";
     return std::nullopt;
   }
   if (w.position() != size) {
-    *error = std::string(type) + " has " + std::to_string(size - w.position()) + " trailing bytes";
+    *error = type + " has " + std::to_string(size - w.position()) + " trailing bytes";
     return std::nullopt;
   }
   Message m;
   const int consumed = m.decode(data, 0, static_cast<int>(size));
   if (consumed != size) {
-    *error = std::string(type) + " decode consumed " + std::to_string(consumed) + " of " +
-             std::to_string(size) + " bytes";
+    *error = type + " decode consumed " + std::to_string(consumed) + " of " + std::to_string(size) + " bytes";
     return std::nullopt;
   }
   return m;

@@ -5,7 +5,6 @@
 #include <sstream>
 
 #include "core/base/check.h"
-#include "protocol/checked_decode.h"
 
 namespace evb::server {
 
@@ -13,20 +12,7 @@ namespace {
 
 using Reply = evblcm::reward_reply;
 
-using protocol::LcmLayoutWalker;
-
 }  // namespace
-
-std::optional<evblcm::reward_request> DecodeRequest(const void* data, int64_t size,
-                                                    const RequestLimits& limits, std::string* error) {
-  // request_id, client_id, send_utime, deadline_us, model, rows, obs_dim, act_dim, obs, act
-  const auto walk = [](LcmLayoutWalker& w) {
-    return w.Skip(8) && w.String() && w.Skip(8) && w.Skip(4) && w.String() && w.Skip(12) && w.Array(8) &&
-           w.Array(8);
-  };
-  return protocol::DecodeChecked<evblcm::reward_request>(data, size, limits.max_bytes, "reward_request", walk,
-                                                         error);
-}
 
 Validation ValidateRequest(const evblcm::reward_request& r, const ModelStore& models,
                            const RequestLimits& limits) {

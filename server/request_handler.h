@@ -2,7 +2,6 @@
 
 #include <cstdint>
 #include <memory>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,15 +16,8 @@ namespace evb::server {
 struct RequestLimits {
   int32_t max_rows = 65536;   ///< rows per request
   int32_t max_dim = 1024;     ///< obs_dim + act_dim
-  int64_t max_bytes = 64 << 20;  ///< encoded message size
+  int64_t max_bytes = 64 << 20;  ///< encoded message size (protocol::DecodeRequest's cap)
 };
-
-/// Decodes a reward_request from an LCM payload. Unlike lcm-gen's decode (which resizes arrays
-/// to whatever a length field claims before checking the buffer), the layout is walked first:
-/// every length non-negative and within the bytes left, the message size under the cap, and the
-/// whole buffer consumed. Returns nullopt with the reason in *error otherwise.
-std::optional<evblcm::reward_request> DecodeRequest(const void* data, int64_t size, const RequestLimits& limits,
-                                                    std::string* error);
 
 /// Outcome of validating a decoded request.
 struct Validation {

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 
@@ -24,6 +25,26 @@ void LogError(const char* kind, int64_t count, const std::string& what) {
                static_cast<long long>(count), what.c_str());
 }
 
+// the batcher's settings with the server's admission bounds (ServerConfig keeps them at the top
+// level, where --max-in-flight and --max-queued-rows set them)
+BatchingConfig BatchingOf(const ServerConfig& c) {
+  BatchingConfig b = c.batching;
+  b.scheduling.max_in_flight = c.max_in_flight;
+  b.scheduling.max_rows = c.max_queued_rows;
+  return b;
+}
+
+// when a request stops being worth scoring: deadline_us after its send time, less the transit
+// the two clocks agree on (a send time in the future or older than the deadline counts as no
+// transit: the deadline then runs from receipt)
+Batcher::Clock::time_point DeadlineOf(const evblcm::reward_request& r, Batcher::Clock::time_point received,
+                                      int64_t now_utime) {
+  if (r.deadline_us <= 0) return Batcher::Clock::time_point::max();
+  int64_t transit = now_utime - r.send_utime;
+  if (transit < 0 || transit > r.deadline_us) transit = 0;
+  return received + std::chrono::microseconds(r.deadline_us - transit);
+}
+
 std::string DefaultServerId() {
   char host[256] = {0};
   if (gethostname(host, sizeof host - 1) != 0) host[0] = '\0';
@@ -34,16 +55,19 @@ std::string DefaultServerId() {
 RewardServer::RewardServer(lcm::LCM& request_lcm, lcm::LCM& reply_lcm, const ModelStore& models,
                            ServerConfig config)
     : lcm_(request_lcm),
-      reply_lcm_(reply_lcm),
       models_(models),
       config_(std::move(config)),
-      batcher_(config_.batching,
-               [this](Reply& reply, const Batcher::Item& item, int) { OnReply(reply, item); }) {
+      batcher_(BatchingOf(config_),
+               [this](Reply& reply, const Batcher::Item& item, int) { OnReply(reply, item); }),
+      requests_(request_lcm, config_.request_channel,
+                protocol::KeyedOptions(config_.auth_key, config_.auth_window, config_.limits.max_bytes)),
+      replies_(reply_lcm, "", protocol::KeyedOptions(config_.auth_key, config_.auth_window)),
+      status_channel_(reply_lcm, config_.status_channel) {
   if (config_.server_id.empty()) config_.server_id = DefaultServerId();
-  if (config_.auth_key) {
-    sealer_ = std::make_unique<protocol::AuthSealer>(*config_.auth_key);
-    verifier_ = std::make_unique<protocol::AuthVerifier>(*config_.auth_key, config_.auth_window);
-  }
+}
+
+int64_t RewardServer::Count(int64_t ServerCounters::*counter) {
+  return ++std::atomic_ref<int64_t>(counts_.*counter);
 }
 
 RewardServer::~RewardServer() { Stop(); }
@@ -51,8 +75,9 @@ RewardServer::~RewardServer() { Stop(); }
 void RewardServer::Start() {
   start_utime_ = NowMicros();
   batcher_.Start();
-  subscription_ = lcm_.subscribe(config_.request_channel, &RewardServer::OnRequest, this);
-  subscription_->setQueueCapacity(0);  // the admission bounds limit work, not LCM's silent queue
+  // the admission bounds limit work, not LCM's silent queue (capacity 0: unbounded)
+  requests_.Subscribe([this](evblcm::reward_request&& r) { OnRequest(std::move(r)); },
+                      [this](const protocol::Rejection& r) { OnRejected(r); }, 0);
   running_ = true;
   dispatch_ = std::thread([this] {
     // pump: wait for one message, then drain what is queued
@@ -74,26 +99,19 @@ void RewardServer::Stop() {
   status_cv_.notify_all();
   if (status_.joinable()) status_.join();
   PublishStatus(true);
-  if (subscription_) lcm_.unsubscribe(subscription_);
-  subscription_ = nullptr;
+  requests_.Unsubscribe();
 }
 
 ServerCounters RewardServer::counters() const {
   ServerCounters c;
-  c.requests = requests_;
-  c.replies_ok = replies_ok_;
-  c.rows = rows_;
+  for (const protocol::ServerCounterField& f : protocol::kServerCounterFields)
+    c.*f.value = std::atomic_ref<int64_t>(const_cast<int64_t&>(counts_.*f.value)).load();
+  // the counters kept elsewhere
+  const protocol::ChannelCounters ch = requests_.counters();
+  c.requests = ch.received;
+  c.decode_errors = ch.decode_errors;
+  c.auth_rejected = ch.auth_rejected;
   c.batches = batcher_.batches();
-  c.rejected_overloaded = rejected_;
-  c.duplicate_requests = duplicates_;
-  c.decode_errors = decode_errors_;
-  c.client_id_errors = client_id_errors_;
-  c.bad_request = bad_request_;
-  c.unknown_model = unknown_model_;
-  c.too_large = too_large_;
-  c.internal_errors = internal_errors_;
-  c.publish_errors = publish_errors_;
-  c.auth_rejected = auth_rejected_;
   return c;
 }
 
@@ -116,23 +134,10 @@ evblcm::server_status RewardServer::Status(bool stopping) const {
   }
   s.num_models = static_cast<int32_t>(s.models.size());
   const ServerCounters c = counters();
-  s.requests = c.requests;
-  s.replies_ok = c.replies_ok;
-  s.rows = c.rows;
-  s.batches = c.batches;
-  s.rejected_overloaded = c.rejected_overloaded;
-  s.duplicate_requests = c.duplicate_requests;
-  s.decode_errors = c.decode_errors;
-  s.client_id_errors = c.client_id_errors;
-  s.bad_request = c.bad_request;
-  s.unknown_model = c.unknown_model;
-  s.too_large = c.too_large;
-  s.internal_errors = c.internal_errors;
-  s.publish_errors = c.publish_errors;
-  s.auth_rejected = c.auth_rejected;
+  protocol::CopyCounters(c, &s);
   s.auth_key_id = config_.auth_key ? config_.auth_key->IdHex() : "";
   s.queue_depth = batcher_.depth();
-  s.in_flight = in_flight_;
+  s.in_flight = batcher_.in_flight();
   s.max_in_flight = config_.max_in_flight;
   const LatencySummary l = latency_.Summary();
   s.latency_window = l.count;
@@ -147,10 +152,10 @@ evblcm::server_status RewardServer::Status(bool stopping) const {
 void RewardServer::PublishStatus(bool stopping) {
   try {
     const evblcm::server_status s = Status(stopping);
-    if (reply_lcm_.publish(config_.status_channel, &s) != 0)
-      LogError("publish", ++publish_errors_, "status on " + config_.status_channel);
+    if (status_channel_.Publish(s) != 0)
+      LogError("publish", Count(&ServerCounters::publish_errors), "status on " + config_.status_channel);
   } catch (const std::exception& e) {
-    LogError("internal", ++internal_errors_, std::string("status: ") + e.what());
+    LogError("internal", Count(&ServerCounters::internal_errors), std::string("status: ") + e.what());
   }
 }
 
@@ -165,18 +170,8 @@ void RewardServer::StatusLoop() {
 
 void RewardServer::PublishReply(Reply& reply) {
   reply.server_utime = NowMicros();
-  int rc = 0;
-  if (sealer_) {
-    std::vector<uint8_t> bytes(static_cast<size_t>(reply.getEncodedSize()));
-    reply.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
-    const std::vector<uint8_t> sealed = sealer_->Seal(bytes.data(), bytes.size(), protocol::AuthNowMicros());
-    rc = reply_lcm_.publish(config_.reply_prefix + reply.client_id, sealed.data(),
-                            static_cast<unsigned int>(sealed.size()));
-  } else {
-    rc = reply_lcm_.publish(config_.reply_prefix + reply.client_id, &reply);
-  }
-  if (rc != 0)
-    LogError("publish", ++publish_errors_,
+  if (replies_.Publish(config_.reply_prefix + reply.client_id, reply) != 0)
+    LogError("publish", Count(&ServerCounters::publish_errors),
              "reply to " + reply.client_id + " request " + std::to_string(reply.request_id));
 }
 
@@ -187,19 +182,25 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
     std::lock_guard<std::mutex> lock(ids_mutex_);
     in_flight_ids_.erase({item.request.client_id, item.request.request_id});
   }
-  queued_rows_ -= item.request.rows;
-  in_flight_.fetch_sub(1);
   try {
-    if (reply.status == Reply::STATUS_OK) {
-      ++replies_ok_;
-      rows_ += reply.rows;
-    } else {
-      LogError("internal", ++internal_errors_, reply.error);
+    switch (reply.status) {
+      case Reply::STATUS_OK:
+        Count(&ServerCounters::replies_ok);
+        std::atomic_ref<int64_t>(counts_.rows) += reply.rows;
+        break;
+      case Reply::STATUS_REJECTED_OVERLOADED:  // refused at admission, or preempted
+        Count(&ServerCounters::rejected_overloaded);
+        break;
+      case Reply::STATUS_DEADLINE_EXCEEDED:
+        Count(&ServerCounters::deadline_expired);
+        break;
+      default:
+        LogError("internal", Count(&ServerCounters::internal_errors), reply.error);
     }
     PublishReply(reply);
     latency_.Record(std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.received).count());
   } catch (const std::exception& e) {
-    LogError("internal", ++internal_errors_, e.what());
+    LogError("internal", Count(&ServerCounters::internal_errors), e.what());
   }
 }
 
@@ -208,76 +209,58 @@ void RewardServer::Admit(evblcm::reward_request request, std::shared_ptr<const R
   {
     std::lock_guard<std::mutex> lock(ids_mutex_);
     if (!in_flight_ids_.insert({request.client_id, request.request_id}).second) {
-      ++duplicates_;
+      Count(&ServerCounters::duplicate_requests);
       return;
     }
   }
-  // bounded admission: over either cap, answer at once instead of queueing without bound
-  const int rows = request.rows;
-  const bool over_requests = in_flight_.fetch_add(1) >= config_.max_in_flight;
-  const bool over_rows = queued_rows_.fetch_add(rows) + rows > config_.max_queued_rows;
-  if (over_requests || over_rows) {
-    in_flight_.fetch_sub(1);
-    queued_rows_ -= rows;
-    {
-      std::lock_guard<std::mutex> lock(ids_mutex_);
-      in_flight_ids_.erase({request.client_id, request.request_id});
-    }
-    ++rejected_;
-    Reply reply = ErrorReply(
-        request, Reply::STATUS_REJECTED_OVERLOADED,
-        over_requests
-            ? "server has " + std::to_string(config_.max_in_flight) + " requests in flight; retry later"
-            : "server has its cap of " + std::to_string(config_.max_queued_rows) +
-                  " rows queued; retry later");
+  // admission, fairness between clients, deadlines: the batcher's scheduler (server/scheduler.h);
+  // whatever it decides, the request is answered exactly once through OnReply
+  Batcher::Item item;
+  item.received = Batcher::Clock::now();
+  item.deadline = DeadlineOf(request, item.received, NowMicros());
+  item.request = std::move(request);
+  item.model = std::move(model);
+  batcher_.Submit(std::move(item));
+}
+
+void RewardServer::OnRejected(const protocol::Rejection& r) {
+  switch (r.kind) {
+    case protocol::RejectKind::kAuth:
+      LogError("auth", r.count,
+               std::string("request refused: ") + protocol::AuthErrorName(r.auth) + " (" +
+                   std::to_string(r.bytes) + " bytes); no reply" + protocol::AuthErrorHint(r.auth));
+      return;
+    case protocol::RejectKind::kDecode:
+      LogError("decode", r.count, r.detail);  // no trustworthy client id: nothing to answer
+      return;
+    case protocol::RejectKind::kHandler:
+      LogError("internal", Count(&ServerCounters::internal_errors), r.detail);
+      return;
+  }
+}
+
+void RewardServer::OnRequest(evblcm::reward_request&& request) {
+  // on the dispatch thread, inside the channel's guard: what throws here is an internal error
+  if (!protocol::ValidClientId(request.client_id)) {
+    LogError("client_id", Count(&ServerCounters::client_id_errors),
+             "request " + std::to_string(request.request_id) + " has an unusable client id");
+    return;
+  }
+  Validation v = ValidateRequest(request, models_, config_.limits);
+  if (v.status != Reply::STATUS_OK) {
+    const char* kind = v.status == Reply::STATUS_UNKNOWN_MODEL ? "unknown_model"
+                       : v.status == Reply::STATUS_TOO_LARGE   ? "too_large"
+                                                               : "bad_request";
+    const auto counter = v.status == Reply::STATUS_UNKNOWN_MODEL ? &ServerCounters::unknown_model
+                         : v.status == Reply::STATUS_TOO_LARGE   ? &ServerCounters::too_large
+                                                                 : &ServerCounters::bad_request;
+    LogError(kind, Count(counter),
+             request.client_id + " request " + std::to_string(request.request_id) + ": " + v.error);
+    Reply reply = ErrorReply(request, v.status, v.error);
     PublishReply(reply);
     return;
   }
-  batcher_.Submit(Batcher::Item{std::move(request), std::move(model), Batcher::Clock::now()});
-}
-
-void RewardServer::OnRequest(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/) {
-  // one try per request: nothing unwinds into LCM's C code
-  try {
-    ++requests_;
-    const auto* bytes = static_cast<const uint8_t*>(buffer->data);
-    size_t size = buffer->data_size;
-    if (const protocol::AuthError a = protocol::OpenIfKeyed(verifier_.get(), &bytes, &size);
-        a != protocol::AuthError::kNone) {
-      LogError("auth", ++auth_rejected_,
-               std::string("request refused: ") + protocol::AuthErrorName(a) + " (" +
-                   std::to_string(buffer->data_size) + " bytes); no reply" + protocol::AuthErrorHint(a));
-      return;
-    }
-    std::string error;
-    auto request = DecodeRequest(bytes, static_cast<int64_t>(size), config_.limits, &error);
-    if (!request) {
-      LogError("decode", ++decode_errors_, error);  // no trustworthy client id: nothing to answer
-      return;
-    }
-    if (!protocol::ValidClientId(request->client_id)) {
-      LogError("client_id", ++client_id_errors_,
-               "request " + std::to_string(request->request_id) + " has an unusable client id");
-      return;
-    }
-    Validation v = ValidateRequest(*request, models_, config_.limits);
-    if (v.status != Reply::STATUS_OK) {
-      const char* kind = v.status == Reply::STATUS_UNKNOWN_MODEL ? "unknown_model"
-                         : v.status == Reply::STATUS_TOO_LARGE   ? "too_large"
-                                                                 : "bad_request";
-      std::atomic<int64_t>& counter = v.status == Reply::STATUS_UNKNOWN_MODEL ? unknown_model_
-                                      : v.status == Reply::STATUS_TOO_LARGE   ? too_large_
-                                                                              : bad_request_;
-      LogError(kind, ++counter,
-               request->client_id + " request " + std::to_string(request->request_id) + ": " + v.error);
-      Reply reply = ErrorReply(*request, v.status, v.error);
-      PublishReply(reply);
-      return;
-    }
-    Admit(std::move(*request), std::move(v.model));
-  } catch (const std::exception& e) {
-    LogError("internal", ++internal_errors_, e.what());
-  }
+  Admit(std::move(request), std::move(v.model));
 }
 
 }  // namespace evb::server

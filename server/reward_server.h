@@ -11,7 +11,9 @@
 
 #include "evblcm/server_status.hpp"
 #include "protocol/auth.h"
+#include "protocol/channel.h"
 #include "protocol/endpoints.h"
+#include "protocol/server_counters.h"
 #include "server/batcher.h"
 #include "server/latency_window.h"
 #include "server/model_store.h"
@@ -28,10 +30,12 @@ struct ServerConfig {
   std::string status_channel = protocol::kDefaultStatusChannel;
   int status_period_ms = 1000;
   RequestLimits limits;
-  /// Admission bound: requests admitted and not yet answered (queued + scoring). One more is
-  /// answered REJECTED_OVERLOADED at once.
-  int max_in_flight = 64;
-  /// Admission bound on the rows those requests carry (bounds the server's memory).
+  /// Admission bounds over all clients: requests admitted and not yet answered (queued +
+  /// scoring), and their rows (bounds the server's memory). When full, a client over its fair
+  /// share is answered REJECTED_OVERLOADED, and a client within it takes the room of the newest
+  /// queued request of the client most over its share (server/scheduler.h); per-client bounds
+  /// are batching.scheduling's.
+  int max_in_flight = 256;
   int64_t max_queued_rows = 1 << 20;
   BatchingConfig batching;
   /// Names this server in its status (default: host:pid).
@@ -43,31 +47,12 @@ struct ServerConfig {
   std::chrono::milliseconds auth_window{10000};
 };
 
-/// Counters since start (monotonic), errors by kind.
-struct ServerCounters {
-  int64_t requests = 0;  ///< messages received on the request channel
-  int64_t replies_ok = 0;
-  int64_t rows = 0;  ///< rows scored
-  int64_t batches = 0;
-  int64_t rejected_overloaded = 0;
-  int64_t duplicate_requests = 0;  ///< retries of a request still in flight: ignored
-  int64_t decode_errors = 0;       ///< undecodable: nobody to answer
-  int64_t client_id_errors = 0;    ///< unusable client id: nobody to answer
-  int64_t bad_request = 0;
-  int64_t unknown_model = 0;
-  int64_t too_large = 0;
-  int64_t internal_errors = 0;
-  int64_t publish_errors = 0;
-  int64_t auth_rejected = 0;  ///< refused by authentication (AuthError): no reply
-  /// Requests answered with an error status, or unanswerable (every kind above but overload).
-  int64_t errors() const {
-    return decode_errors + client_id_errors + bad_request + unknown_model + too_large + internal_errors +
-           auth_rejected;
-  }
-};
+/// Counters since start (monotonic), errors by kind: the table in protocol/server_counters.h.
+using ServerCounters = protocol::ServerCounters;
 
-/// The reward server's LCM loop. One dispatch thread pumps LCM; every request is decoded,
-/// validated and admitted there inside one try (no exception unwinds through LCM's C callback);
+/// The reward server's LCM loop. One dispatch thread pumps LCM; every request arrives through
+/// the request channel (protocol::Channel: opened, decoded checked, counted, no exception
+/// unwinding through LCM's C callback) and is validated and admitted there;
 /// admitted requests go to the dynamic batcher, whose workers score coalesced batches and publish
 /// each reply. A status thread publishes server_status periodically.
 ///
@@ -91,18 +76,17 @@ class RewardServer {
   evblcm::server_status Status(bool stopping = false) const;
 
  private:
-  void OnRequest(const lcm::ReceiveBuffer* buffer, const std::string& channel);
+  void OnRequest(evblcm::reward_request&& request);
+  void OnRejected(const protocol::Rejection& rejection);
   void Admit(evblcm::reward_request request, std::shared_ptr<const RewardModel> model);
   void OnReply(evblcm::reward_reply& reply, const Batcher::Item& item);
   void PublishReply(evblcm::reward_reply& reply);
   void PublishStatus(bool stopping);
   void StatusLoop();
 
-  lcm::LCM& lcm_;
-  lcm::LCM& reply_lcm_;
+  lcm::LCM& lcm_;  // requests: pumped by the dispatch thread
   const ModelStore& models_;
   ServerConfig config_;
-  lcm::Subscription* subscription_ = nullptr;
   Batcher batcher_;
   LatencyWindow latency_;
   std::thread dispatch_, status_;
@@ -110,15 +94,16 @@ class RewardServer {
   std::mutex status_mutex_;
   std::condition_variable status_cv_;
   int64_t start_utime_ = 0;
-  std::atomic<int> in_flight_{0};
   std::mutex ids_mutex_;
   std::set<std::pair<std::string, int64_t>> in_flight_ids_;  ///< (client_id, request_id) admitted
-  std::atomic<int64_t> queued_rows_{0};
-  std::atomic<int64_t> requests_{0}, replies_ok_{0}, rows_{0}, rejected_{0}, duplicates_{0},
-      decode_errors_{0}, client_id_errors_{0}, bad_request_{0}, unknown_model_{0}, too_large_{0},
-      internal_errors_{0}, publish_errors_{0}, auth_rejected_{0};
-  std::unique_ptr<protocol::AuthSealer> sealer_;      // with config_.auth_key
-  std::unique_ptr<protocol::AuthVerifier> verifier_;  // with config_.auth_key
+  /// Adds one to a counter (from any thread); returns its new value.
+  int64_t Count(int64_t ServerCounters::*counter);
+  /// The counters the server keeps itself, updated through std::atomic_ref (requests,
+  /// decode_errors and auth_rejected are the request channel's, batches the batcher's).
+  ServerCounters counts_;
+  protocol::Channel<evblcm::reward_request> requests_;
+  protocol::Channel<evblcm::reward_reply> replies_;          // published to reply_prefix + client_id
+  protocol::Channel<evblcm::server_status> status_channel_;  // never sealed: status is public
 };
 
 }  // namespace evb::server

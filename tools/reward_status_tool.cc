@@ -7,7 +7,8 @@
 #include "core/base/check.h"
 #include "evblcm/server_status.hpp"
 #include "protocol/endpoints.h"
-#include "protocol/wire_decode.h"
+#include "protocol/channel.h"
+#include "protocol/server_counters.h"
 #include "tools/cli/args.h"
 #include "tools/client_commands.h"
 
@@ -20,20 +21,9 @@ constexpr const char* kUsage =
     "waits for the server's next status message (published every second by default) and prints it;\n"
     "--count N prints N messages (0: until interrupted). Exit 3 if none arrives within --timeout-ms.\n";
 
-class Receiver {
- public:
-  // raw bytes, checked before lcm-gen's decode may size an array from a length field
-  void Handle(const lcm::ReceiveBuffer* buffer, const std::string&) {
-    std::string problem;
-    auto s = protocol::DecodeStatus(buffer->data, buffer->data_size, &problem);
-    if (!s) {
-      ++malformed;
-      last_problem = problem;
-      return;
-    }
-    latest = std::move(*s);
-    ++received;
-  }
+// what the status channel delivered: checked before lcm-gen's decode may size an array from a
+// length field (protocol::Channel)
+struct Received {
   evblcm::server_status latest;
   int received = 0;
   int malformed = 0;
@@ -54,21 +44,8 @@ std::string Json(const evblcm::server_status& s) {
     models += mo.str();
   }
   o.AddRaw("models", models + "]");
-  const std::pair<const char*, int64_t> counters[] = {{"requests", s.requests},
-                                                      {"replies_ok", s.replies_ok},
-                                                      {"rows", s.rows},
-                                                      {"batches", s.batches},
-                                                      {"rejected_overloaded", s.rejected_overloaded},
-                                                      {"duplicate_requests", s.duplicate_requests},
-                                                      {"decode_errors", s.decode_errors},
-                                                      {"client_id_errors", s.client_id_errors},
-                                                      {"bad_request", s.bad_request},
-                                                      {"unknown_model", s.unknown_model},
-                                                      {"too_large", s.too_large},
-                                                      {"internal_errors", s.internal_errors},
-                                                      {"publish_errors", s.publish_errors},
-                                                      {"auth_rejected", s.auth_rejected}};
-  for (const auto& [k, v] : counters) o.Add(k, static_cast<long long>(v));
+  for (const protocol::ServerCounterField& f : protocol::kServerCounterFields)
+    o.Add(f.name, static_cast<long long>(s.*f.status));
   o.Add("queue_depth", s.queue_depth).Add("in_flight", s.in_flight).Add("max_in_flight", s.max_in_flight);
   o.Add("latency_window", s.latency_window).Add("latency_p50_us", s.latency_p50_us);
   o.Add("latency_p90_us", s.latency_p90_us).Add("latency_p99_us", s.latency_p99_us);
@@ -84,14 +61,13 @@ std::string Text(const evblcm::server_status& s) {
   for (const auto& m : s.models)
     t << "  model " << m.name << ": " << m.estimator << ", obs_dim " << m.obs_dim << ", act_dim " << m.act_dim
       << ", tau " << m.tau << ", power " << m.power << ", loaded " << m.loads << "x\n";
-  t << "  requests " << s.requests << ", ok " << s.replies_ok << ", rows " << s.rows << ", batches "
-    << s.batches << " (mean " << s.mean_batch_rows << " rows)\n";
-  t << "  rejected_overloaded " << s.rejected_overloaded << ", duplicate_requests " << s.duplicate_requests
-    << "; errors: decode " << s.decode_errors << ", client_id " << s.client_id_errors << ", bad_request "
-    << s.bad_request << ", unknown_model " << s.unknown_model << ", too_large " << s.too_large
-    << ", internal " << s.internal_errors << ", publish " << s.publish_errors << ", auth " << s.auth_rejected
-    << (s.auth_key_id.empty() ? " (no authentication)" : " (requests sealed with key " + s.auth_key_id + ")")
-    << "\n";
+  // the counters in table order, six to a line
+  for (size_t k = 0; k < std::size(protocol::kServerCounterFields); ++k) {
+    const protocol::ServerCounterField& f = protocol::kServerCounterFields[k];
+    t << (k == 0 ? "  " : k % 6 == 0 ? "\n  " : ", ") << f.name << " " << s.*f.status;
+  }
+  t << "\n  mean batch " << s.mean_batch_rows << " rows; "
+    << (s.auth_key_id.empty() ? "no authentication" : "requests sealed with key " + s.auth_key_id) << "\n";
   t << "  queue " << s.queue_depth << ", in flight " << s.in_flight << " / " << s.max_in_flight << "\n";
   t << "  latency over the last " << s.latency_window << " ok replies: p50 " << s.latency_p50_us * 1e-3
     << " ms, p90 " << s.latency_p90_us * 1e-3 << " ms, p99 " << s.latency_p99_us * 1e-3 << " ms, max "
@@ -114,8 +90,17 @@ int RunRewardStatus(int argc, const char* const* argv, std::ostream& out, std::o
 
     lcm::LCM lcm(reply_url);
     EVB_THROW_UNLESS(lcm.good(), protocol::LcmOpenError(reply_url));
-    Receiver receiver;
-    lcm.subscribe(channel, &Receiver::Handle, &receiver);
+    Received receiver;
+    protocol::Channel<evblcm::server_status> status(lcm, channel);
+    status.Subscribe(
+        [&](evblcm::server_status&& s) {
+          receiver.latest = std::move(s);
+          ++receiver.received;
+        },
+        [&](const protocol::Rejection& r) {
+          ++receiver.malformed;
+          receiver.last_problem = r.detail;
+        });
     for (long long printed = 0; count == 0 || printed < count; ++printed) {
       const int before = receiver.received;
       const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);

@@ -4,9 +4,9 @@
 
 #include "core/base/check.h"
 #include "core/base/serialize.h"
-#include "evblcm/policy_update.hpp"
-#include "protocol/endpoints.h"
 #include "learning/workers/wire.h"
+#include "protocol/channel.h"
+#include "protocol/endpoints.h"
 
 namespace evb::learner {
 
@@ -40,19 +40,26 @@ RolloutPool::RolloutPool(std::shared_ptr<lcm::LCM> policy_lcm, std::shared_ptr<l
                        config_.reward_deadline.count() > 0,
                    "the pool's deadlines and re-request interval must be positive");
   if (config_.learner_id.empty()) config_.learner_id = protocol::MakeClientId("learner");
-  if (config_.auth_key) {
-    sealer_ = std::make_unique<protocol::AuthSealer>(*config_.auth_key);
-    verifier_ = std::make_unique<protocol::AuthVerifier>(*config_.auth_key, config_.auth_window);
-  }
-  subscription_ = batch_lcm_->subscribe(config_.batch_channel, &RolloutPool::OnBatch, this);
-  subscription_->setQueueCapacity(0);  // bounded by the workers; LCM's silent drop costs a re-request
+  // with a key, updates are sealed (a re-request anew) and only sealed batches looked at
+  channels_ = std::make_unique<workers::RolloutChannels>(*policy_lcm_, config_.policy_channel, *batch_lcm_,
+                                                         config_.batch_channel, config_.auth_key,
+                                                         config_.auth_window);
+  // bounded by the workers; LCM's silent drop costs a re-request (capacity 0: unbounded)
+  channels_->batches.Subscribe([this](evblcm::rollout_batch&& b) { OnBatch(std::move(b)); },
+                               [this](const protocol::Rejection& r) { OnRejected(r); }, 0);
   pump_ = [lcm = batch_lcm_](std::chrono::milliseconds wait) {
     lcm->handleTimeout(static_cast<int>(wait.count()));
   };
 }
 
-RolloutPool::~RolloutPool() {
-  if (subscription_) batch_lcm_->unsubscribe(subscription_);
+RolloutPool::~RolloutPool() = default;
+
+PoolCounters RolloutPool::counters() const {
+  PoolCounters c = counters_;
+  const protocol::ChannelCounters ch = channels_->batches.counters();
+  c.auth_rejected = ch.auth_rejected;
+  c.decode_errors = ch.decode_errors + ch.handler_errors;  // a handler failure discards the batch
+  return c;
 }
 
 void RolloutPool::Log(const std::string& line) {
@@ -76,88 +83,72 @@ void RolloutPool::Publish(int attempt, const std::vector<int32_t>& missing) {
   u.num_missing = static_cast<int32_t>(missing.size());
   u.actor = actor_;
   u.actor_len = static_cast<int32_t>(actor_.size());
-  workers::PublishEncoded(*policy_lcm_, config_.policy_channel, workers::Encode(u),
-                 sealer_.get());  // a re-request: sealed anew
+  channels_->updates.Publish(u);  // a re-request: sealed anew
   ++(attempt == 0 ? counters_.published : counters_.republished);
 }
 
-void RolloutPool::OnBatch(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/) {
-  // inside LCM's C callback: nothing may throw out of here
-  try {
-    const uint8_t* bytes = static_cast<const uint8_t*>(buffer->data);
-    size_t size = buffer->data_size;
-    if (const protocol::AuthError auth = protocol::OpenIfKeyed(verifier_.get(), &bytes, &size);
-        auth != protocol::AuthError::kNone) {
-      ++counters_.auth_rejected;
-      Log(std::string("event=discard kind=auth detail=") + protocol::AuthErrorName(auth) +
-          protocol::AuthErrorHint(auth));
-      return;
-    }
-    std::string error;
-    auto msg = workers::DecodeRolloutBatch(bytes, static_cast<int64_t>(size), &error);
-    if (!msg) {
-      ++counters_.decode_errors;
-      Log("event=discard kind=decode detail=\"" + error + "\"");
-      return;
-    }
-    const Batch& m = *msg;
-    const std::string what =
-        "worker " + std::to_string(m.worker_id) + " iteration " + std::to_string(m.iteration);
-    if (m.learner_id != config_.learner_id) {
-      ++counters_.foreign;  // another learner's traffic on the same port
-      return;
-    }
-    if (m.iteration != iteration_) {
-      ++counters_.stale;
-      Log("event=discard kind=stale " + what + " (collecting iteration " + std::to_string(iteration_) + ")");
-      return;
-    }
-    if (m.worker_id < 0 || m.worker_id >= config_.num_workers) {
-      ++counters_.unknown_worker;
-      Log("event=discard kind=unknown_worker " + what);
-      return;
-    }
-    if (auto it = reports_.find(m.worker_id); it != reports_.end()) {
-      ++counters_.duplicates;
-      if (it->second.instance != m.worker_instance) {
-        ++counters_.shared_ids;
-        Log("event=warning kind=shared_worker_id " + what + ": processes " + it->second.instance + " and " +
-            m.worker_instance + " both use this worker id; give each worker its own --worker-id");
-      }
-      return;
-    }
-    if (m.status != Batch::STATUS_OK) {
-      failures_.push_back(m.error.empty() ? what + ": status " + std::to_string(m.status) : m.error);
-      return;
-    }
-    const int steps = workers::StepsForWorker(config_.total_steps, config_.num_workers, m.worker_id);
-    auto batch = workers::BatchFromWire(m, steps, obs_dim_, act_dim_, &error);
-    if (!batch) {
-      ++counters_.invalid;
-      last_invalid_ = what + ": " + error;
-      Log("event=discard kind=invalid " + last_invalid_);
-      return;
-    }
-    WorkerReport r;
-    r.worker_id = m.worker_id;
-    r.instance = m.worker_instance;
-    r.steps = m.steps;
-    r.collect_seconds = m.collect_us * 1e-6;
-    r.score_seconds = m.score_us * 1e-6;
-    r.env_steps_per_second = m.env_steps_per_second;
-    r.reward_requests = m.reward_requests;
-    r.client_sent = m.client_sent;
-    r.client_resent = m.client_resent;
-    r.client_deadline_exceeded = m.client_deadline_exceeded;
-    reports_[m.worker_id] = r;
-    received_[m.worker_id] = std::move(*batch);
-    ++counters_.accepted;
-  } catch (const std::exception& e) {
-    ++counters_.decode_errors;
-    Log(std::string("event=discard kind=handler detail=\"") + e.what() + "\"");
-  } catch (...) {
-    ++counters_.decode_errors;
+void RolloutPool::OnRejected(const protocol::Rejection& r) {
+  if (r.kind == protocol::RejectKind::kAuth)
+    Log("event=discard kind=auth detail=" + r.detail);
+  else
+    Log(std::string("event=discard kind=") + protocol::RejectKindName(r.kind) + " detail=\"" + r.detail +
+        "\"");
+}
+
+void RolloutPool::OnBatch(evblcm::rollout_batch&& m) {
+  // inside the batch channel's guard: what throws here is counted and logged as a handler error
+  const std::string what =
+      "worker " + std::to_string(m.worker_id) + " iteration " + std::to_string(m.iteration);
+  if (m.learner_id != config_.learner_id) {
+    ++counters_.foreign;  // another learner's traffic on the same port
+    return;
   }
+  if (m.iteration != iteration_) {
+    ++counters_.stale;
+    Log("event=discard kind=stale " + what + " (collecting iteration " + std::to_string(iteration_) + ")");
+    return;
+  }
+  if (m.worker_id < 0 || m.worker_id >= config_.num_workers) {
+    ++counters_.unknown_worker;
+    Log("event=discard kind=unknown_worker " + what);
+    return;
+  }
+  if (auto it = reports_.find(m.worker_id); it != reports_.end()) {
+    ++counters_.duplicates;
+    if (it->second.instance != m.worker_instance) {
+      ++counters_.shared_ids;
+      Log("event=warning kind=shared_worker_id " + what + ": processes " + it->second.instance + " and " +
+          m.worker_instance + " both use this worker id; give each worker its own --worker-id");
+    }
+    return;
+  }
+  if (m.status != Batch::STATUS_OK) {
+    failures_.push_back(m.error.empty() ? what + ": status " + std::to_string(m.status) : m.error);
+    return;
+  }
+  const int steps = workers::StepsForWorker(config_.total_steps, config_.num_workers, m.worker_id);
+  std::string error;
+  auto batch = workers::BatchFromWire(m, steps, obs_dim_, act_dim_, &error);
+  if (!batch) {
+    ++counters_.invalid;
+    last_invalid_ = what + ": " + error;
+    Log("event=discard kind=invalid " + last_invalid_);
+    return;
+  }
+  WorkerReport r;
+  r.worker_id = m.worker_id;
+  r.instance = m.worker_instance;
+  r.steps = m.steps;
+  r.collect_seconds = m.collect_us * 1e-6;
+  r.score_seconds = m.score_us * 1e-6;
+  r.env_steps_per_second = m.env_steps_per_second;
+  r.reward_requests = m.reward_requests;
+  r.client_sent = m.client_sent;
+  r.client_resent = m.client_resent;
+  r.client_deadline_exceeded = m.client_deadline_exceeded;
+  reports_[m.worker_id] = r;
+  received_[m.worker_id] = std::move(*batch);
+  ++counters_.accepted;
 }
 
 Collection RolloutPool::Collect(const rl::Agent& agent, int64_t iteration) {
@@ -202,11 +193,11 @@ Collection RolloutPool::Collect(const rl::Agent& agent, int64_t iteration) {
       std::string ids;
       for (int32_t k : missing) ids += (ids.empty() ? "" : ", ") + std::to_string(k);
       std::string refused;
-      if (counters_.auth_rejected > 0)
-        refused = "; " + std::to_string(counters_.auth_rejected) +
-                  " batches so far were refused by authentication" +
-                  (verifier_ ? " (do the workers use the same --auth-key-file?)"
-                             : " (the workers seal theirs: give the learner their --auth-key-file)");
+      if (const int64_t auth_rejected = counters().auth_rejected; auth_rejected > 0)
+        refused = "; " + std::to_string(auth_rejected) + " batches so far were refused by authentication" +
+                  (channels_->updates.keyed()
+                       ? " (do the workers use the same --auth-key-file?)"
+                       : " (the workers seal theirs: give the learner their --auth-key-file)");
       throw RolloutError("no batch from worker" + std::string(missing.size() > 1 ? "s " : " ") + ids +
                          " for iteration " + std::to_string(iteration) + " within " +
                          std::to_string(config_.deadline.count()) + " ms after " + std::to_string(attempt) +

@@ -11,11 +11,14 @@
 #include <string>
 #include <vector>
 
+#include "evblcm/policy_update.hpp"
 #include "evblcm/rollout_batch.hpp"
-#include "protocol/auth.h"
 #include "learning/rl/agent.h"
 #include "learning/rl/rollout.h"
 #include "learning/workers/rollout_endpoints.h"
+#include "learning/workers/wire.h"
+#include "protocol/auth.h"
+#include "protocol/channel.h"
 
 namespace evb::learner {
 
@@ -119,21 +122,20 @@ class RolloutPool {
   Collection Collect(const rl::Agent& agent, int64_t iteration);
 
   const PoolConfig& config() const { return config_; }
-  PoolCounters counters() const { return counters_; }
+  PoolCounters counters() const;
 
  private:
-  void OnBatch(const lcm::ReceiveBuffer* buffer, const std::string& channel);
+  void OnBatch(evblcm::rollout_batch&& batch);
+  void OnRejected(const protocol::Rejection& rejection);
   void Publish(int attempt, const std::vector<int32_t>& missing);
   void Log(const std::string& line);
 
   std::shared_ptr<lcm::LCM> policy_lcm_, batch_lcm_;
   PoolConfig config_;
   std::ostream* log_;
-  lcm::Subscription* subscription_ = nullptr;
   Pump pump_;
-  PoolCounters counters_;
-  std::unique_ptr<protocol::AuthSealer> sealer_;      // with config_.auth_key
-  std::unique_ptr<protocol::AuthVerifier> verifier_;  // with config_.auth_key
+  PoolCounters counters_;  ///< decode_errors and auth_rejected are the batch channel's
+  std::unique_ptr<workers::RolloutChannels> channels_;
 
   // the iteration being collected
   int64_t iteration_ = 0;

@@ -6,9 +6,10 @@
 
 #include "core/base/check.h"
 #include "core/base/serialize.h"
-#include "protocol/endpoints.h"
 #include "learning/sim/locomotion.h"
 #include "learning/workers/wire.h"
+#include "protocol/channel.h"
+#include "protocol/endpoints.h"
 
 namespace evb::workers {
 
@@ -56,68 +57,57 @@ RolloutWorker::RolloutWorker(std::shared_ptr<lcm::LCM> policy_lcm, std::shared_p
                    "reward_chunk_rows must be positive, got " << config_.reward_chunk_rows);
   EVB_THROW_UNLESS(config_.env_attempts >= 1, "env_attempts must be positive, got " << config_.env_attempts);
   if (config_.instance_id.empty()) config_.instance_id = protocol::MakeClientId("worker");
-  if (config_.auth_key) {
-    sealer_ = std::make_unique<protocol::AuthSealer>(*config_.auth_key);
-    verifier_ = std::make_unique<protocol::AuthVerifier>(*config_.auth_key, config_.auth_window);
-  }
-  subscription_ = policy_lcm_->subscribe(config_.policy_channel, &RolloutWorker::OnUpdate, this);
+  // with a key, only sealed updates are looked at and batches are sealed afresh at every publication
+  channels_ = std::make_unique<RolloutChannels>(*policy_lcm_, config_.policy_channel, *batch_lcm_,
+                                                config_.batch_channel, config_.auth_key, config_.auth_window);
+  channels_->updates.Subscribe([this](evblcm::policy_update&& u) { OnUpdate(std::move(u)); },
+                               [this](const protocol::Rejection& r) { OnRejected(r); });
 }
 
-RolloutWorker::~RolloutWorker() {
-  if (subscription_) policy_lcm_->unsubscribe(subscription_);
+RolloutWorker::~RolloutWorker() = default;
+
+WorkerCounters RolloutWorker::counters() const {
+  WorkerCounters c = counters_;
+  const protocol::ChannelCounters ch = channels_->updates.counters();
+  c.auth_rejected = ch.auth_rejected;
+  c.decode_errors = ch.decode_errors + ch.handler_errors;  // a handler failure is an unusable update
+  return c;
 }
 
 void RolloutWorker::Log(const std::string& line) {
   if (log_) *log_ << "rollout_worker " << config_.worker_id << ": " << line << std::endl;
 }
 
-void RolloutWorker::OnUpdate(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/) {
-  // inside LCM's C callback: nothing may throw out of here
-  try {
-    const uint8_t* bytes = static_cast<const uint8_t*>(buffer->data);
-    size_t size = buffer->data_size;
-    if (const protocol::AuthError auth = protocol::OpenIfKeyed(verifier_.get(), &bytes, &size);
-        auth != protocol::AuthError::kNone) {
-      ++counters_.auth_rejected;
-      Log(std::string("event=error kind=auth detail=") + protocol::AuthErrorName(auth) +
-          protocol::AuthErrorHint(auth));
-      return;
-    }
-    std::string error;
-    auto update = DecodePolicyUpdate(bytes, static_cast<int64_t>(size), &error);
-    if (!update) {
-      ++counters_.decode_errors;
-      Log("event=error kind=decode detail=\"" + error + "\"");
-      return;
-    }
-    ++counters_.updates;
-    const evblcm::policy_update& u = *update;
-    // only worker ids below num_workers, and on a re-request only the missing ones
-    const bool listed = u.missing.empty() ||
-                        std::find(u.missing.begin(), u.missing.end(), config_.worker_id) != u.missing.end();
-    if (config_.worker_id >= u.num_workers || !listed) {
-      ++counters_.not_for_me;
-      return;
-    }
-    // the cached batch answers a re-publication of its iteration
-    if (last_batch_ && last_batch_->learner_id == u.learner_id && last_batch_->iteration == u.iteration) {
-      resend_requested_ = true;
-      return;
-    }
-    // older than what was answered or queued for this learner: stale
-    const bool same_learner_as_pending = pending_ && pending_->learner_id == u.learner_id;
-    if ((u.learner_id == learner_id_ && u.iteration <= last_iteration_) ||
-        (same_learner_as_pending && u.iteration <= pending_->iteration)) {
-      ++counters_.stale;
-      return;
-    }
-    pending_ = std::move(update);
-  } catch (const std::exception& e) {
-    ++counters_.decode_errors;
-    Log(std::string("event=error kind=handler detail=\"") + e.what() + "\"");
-  } catch (...) {
-    ++counters_.decode_errors;
+void RolloutWorker::OnRejected(const protocol::Rejection& r) {
+  if (r.kind == protocol::RejectKind::kAuth)
+    Log("event=error kind=auth detail=" + r.detail);
+  else
+    Log(std::string("event=error kind=") + protocol::RejectKindName(r.kind) + " detail=\"" + r.detail + "\"");
+}
+
+void RolloutWorker::OnUpdate(evblcm::policy_update&& u) {
+  // inside the update channel's guard: what throws here is counted and logged as a handler error
+  ++counters_.updates;
+  // only worker ids below num_workers, and on a re-request only the missing ones
+  const bool listed = u.missing.empty() ||
+                      std::find(u.missing.begin(), u.missing.end(), config_.worker_id) != u.missing.end();
+  if (config_.worker_id >= u.num_workers || !listed) {
+    ++counters_.not_for_me;
+    return;
   }
+  // the cached batch answers a re-publication of its iteration
+  if (last_batch_ && last_batch_->learner_id == u.learner_id && last_batch_->iteration == u.iteration) {
+    resend_requested_ = true;
+    return;
+  }
+  // older than what was answered or queued for this learner: stale
+  const bool same_learner_as_pending = pending_ && pending_->learner_id == u.learner_id;
+  if ((u.learner_id == learner_id_ && u.iteration <= last_iteration_) ||
+      (same_learner_as_pending && u.iteration <= pending_->iteration)) {
+    ++counters_.stale;
+    return;
+  }
+  pending_ = std::move(u);
 }
 
 bool RolloutWorker::Poll(std::chrono::milliseconds timeout) {
@@ -132,7 +122,7 @@ bool RolloutWorker::RunPending() {
   bool published = false;
   // a resend is moot when the same learner has already moved on
   if (resend_requested_ && !(pending_ && last_batch_ && pending_->learner_id == last_batch_->learner_id)) {
-    PublishEncoded(*batch_lcm_, config_.batch_channel, last_bytes_, sealer_.get());
+    channels_->batches.PublishEncoded(last_bytes_);
     ++counters_.resends;
     Log("event=resend learner=" + last_batch_->learner_id +
         " iteration=" + std::to_string(last_batch_->iteration));
@@ -155,8 +145,8 @@ bool RolloutWorker::RunPending() {
   }
   learner_id_ = update.learner_id;
   last_iteration_ = update.iteration;
-  last_bytes_ = Encode(b);
-  PublishEncoded(*batch_lcm_, config_.batch_channel, last_bytes_, sealer_.get());
+  last_bytes_ = protocol::Encode(b);
+  channels_->batches.PublishEncoded(last_bytes_);
   ++counters_.batches;
   if (b.status != Batch::STATUS_OK) ++counters_.failed;
   last_batch_ = std::move(b);
@@ -221,7 +211,7 @@ evblcm::rollout_batch RolloutWorker::Work(const evblcm::policy_update& u) {
   // a new learner starts a new episode
   if (u.learner_id != learner_id_) collector_.AbandonEpisode();
   const int steps = StepsForWorker(u.total_steps, u.num_workers, config_.worker_id);
-  rl::Rng rng(IterationSeed(static_cast<uint64_t>(u.seed), config_.worker_id, u.iteration, config_.seed));
+  Rng rng(IterationSeed(static_cast<uint64_t>(u.seed), config_.worker_id, u.iteration, config_.seed));
 
   // collect; an environment error abandons the episode, so a retry starts a fresh one
   rl::RolloutBatch batch;

@@ -13,10 +13,12 @@
 #include "client/reward_client.h"
 #include "evblcm/policy_update.hpp"
 #include "evblcm/rollout_batch.hpp"
-#include "protocol/auth.h"
 #include "learning/rl/rollout.h"
 #include "learning/sim/environment.h"
 #include "learning/workers/rollout_endpoints.h"
+#include "learning/workers/wire.h"
+#include "protocol/auth.h"
+#include "protocol/channel.h"
 
 namespace evb::workers {
 
@@ -90,12 +92,13 @@ class RolloutWorker {
              std::chrono::milliseconds poll_interval = std::chrono::milliseconds(50));
 
   const WorkerConfig& config() const { return config_; }
-  WorkerCounters counters() const { return counters_; }
+  WorkerCounters counters() const;
   /// The last batch this worker published (its message, as sent), if any.
   const std::optional<evblcm::rollout_batch>& last_batch() const { return last_batch_; }
 
  private:
-  void OnUpdate(const lcm::ReceiveBuffer* buffer, const std::string& channel);
+  void OnUpdate(evblcm::policy_update&& update);
+  void OnRejected(const protocol::Rejection& rejection);
   /// An empty STATUS_OK answer to the update (its ids and this worker's).
   evblcm::rollout_batch Answer(const evblcm::policy_update& update) const;
   /// Collects and scores the update's batch; every failure becomes a status in the message.
@@ -106,7 +109,6 @@ class RolloutWorker {
   client::RewardClient& rewards_;
   WorkerConfig config_;
   std::ostream* log_;
-  lcm::Subscription* subscription_ = nullptr;
   std::unique_ptr<sim::Environment> env_;
   rl::RolloutCollector collector_;
 
@@ -116,9 +118,8 @@ class RolloutWorker {
   int64_t last_iteration_ = 0;                    ///< the newest iteration answered for learner_id_
   std::optional<evblcm::rollout_batch> last_batch_;
   std::vector<uint8_t> last_bytes_;  ///< the encoded last batch (unsealed)
-  WorkerCounters counters_;
-  std::unique_ptr<protocol::AuthSealer> sealer_;      // with config_.auth_key
-  std::unique_ptr<protocol::AuthVerifier> verifier_;  // with config_.auth_key
+  WorkerCounters counters_;          ///< decode_errors and auth_rejected are the update channel's
+  std::unique_ptr<RolloutChannels> channels_;
 };
 
 }  // namespace evb::workers

@@ -2,20 +2,9 @@
 
 #include <cmath>
 
-#include "protocol/checked_decode.h"
-
 namespace evb::workers {
 
 namespace {
-
-using protocol::LcmLayoutWalker;
-
-// the checks every decoder shares (protocol/checked_decode.h), under this module's size cap
-template <typename Message, typename Walk>
-std::optional<Message> Decode(const void* data, int64_t size, const char* type, Walk walk,
-                              std::string* error) {
-  return protocol::DecodeChecked<Message>(data, size, kMaxMessageBytes, type, walk, error);
-}
 
 bool Finite(const std::vector<double>& v) {
   for (double x : v)
@@ -24,29 +13,6 @@ bool Finite(const std::vector<double>& v) {
 }
 
 }  // namespace
-
-std::optional<evblcm::policy_update> DecodePolicyUpdate(const void* data, int64_t size, std::string* error) {
-  // learner_id, iteration, attempt, send_utime, env, model, num_workers, total_steps, seed,
-  // deterministic, reward_deadline_ms, missing, actor
-  const auto walk = [](LcmLayoutWalker& w) {
-    return w.String() && w.Skip(8) && w.Skip(4) && w.Skip(8) && w.String() && w.String() && w.Skip(4) &&
-           w.Skip(4) && w.Skip(8) && w.Skip(1) && w.Skip(4) && w.Array(4) && w.Array(1);
-  };
-  return Decode<evblcm::policy_update>(data, size, "policy_update", walk, error);
-}
-
-std::optional<evblcm::rollout_batch> DecodeRolloutBatch(const void* data, int64_t size, std::string* error) {
-  // ids and status; steps, dims; obs, act, env_act, true_reward, reward, flags, final_steps,
-  // final_obs; episodes (returns and lengths share num_episodes); the statistics
-  const auto walk = [](LcmLayoutWalker& w) {
-    int32_t episodes = 0;
-    return w.String() && w.Skip(8) && w.Skip(4) && w.String() && w.Skip(1) && w.String() && w.Skip(12) &&
-           w.Array(8) && w.Array(8) && w.Array(8) && w.Array(8) && w.Array(8) && w.Array(1) && w.Array(4) &&
-           w.Array(8) && w.Array(8, &episodes) && w.Skip(int64_t{episodes} * 4) &&
-           w.Skip(8 + 4 + 4 + 8 + 4 + 8 * 4);
-  };
-  return Decode<evblcm::rollout_batch>(data, size, "rollout_batch", walk, error);
-}
 
 void BatchToWire(const rl::RolloutBatch& b, evblcm::rollout_batch* m) {
   const auto n = static_cast<int32_t>(b.steps());
@@ -146,16 +112,6 @@ std::optional<rl::RolloutBatch> BatchFromWire(const evblcm::rollout_batch& m, in
   b.episode_returns = m.episode_returns;
   b.episode_lengths.assign(m.episode_lengths.begin(), m.episode_lengths.end());
   return b;
-}
-
-void PublishEncoded(lcm::LCM& lcm, const std::string& channel, const std::vector<uint8_t>& encoded,
-                    protocol::AuthSealer* sealer) {
-  if (sealer == nullptr) {
-    lcm.publish(channel, encoded.data(), static_cast<unsigned>(encoded.size()));
-    return;
-  }
-  const std::vector<uint8_t> sealed = sealer->Seal(encoded.data(), encoded.size(), protocol::AuthNowMicros());
-  lcm.publish(channel, sealed.data(), static_cast<unsigned>(sealed.size()));
 }
 
 }  // namespace evb::workers

@@ -1,40 +1,30 @@
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <lcm/lcm-cpp.hpp>
+#include <memory>
 #include <optional>
 #include <string>
-#include <vector>
 
 #include "evblcm/policy_update.hpp"
 #include "evblcm/rollout_batch.hpp"
-#include "protocol/auth.h"
 #include "learning/rl/rollout.h"
+#include "protocol/channel.h"
 
 namespace evb::workers {
 
-/// Largest policy_update or rollout_batch accepted (LCM itself takes up to 256 MB).
-inline constexpr int64_t kMaxMessageBytes = int64_t{64} << 20;
-
-/// Decodes a policy_update / rollout_batch from an LCM payload. The layout is walked first
-/// (type fingerprint; every length field non-negative and within the bytes left; under
-/// kMaxMessageBytes), so lcm-gen's decode never sizes an array from a lying length field, and
-/// the decode must consume the whole buffer. Returns nullopt with the reason in *error otherwise.
-std::optional<evblcm::policy_update> DecodePolicyUpdate(const void* data, int64_t size, std::string* error);
-std::optional<evblcm::rollout_batch> DecodeRolloutBatch(const void* data, int64_t size, std::string* error);
-
-/// lcm-gen's encoding of a message, hash included.
-template <typename Message>
-std::vector<uint8_t> Encode(const Message& message) {
-  std::vector<uint8_t> bytes(static_cast<size_t>(message.getEncodedSize()));
-  message.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
-  return bytes;
-}
-
-/// Publishes an encoded message on channel: as it is, or with a sealer sealed now in the
-/// authentication envelope (protocol/auth.h), so every publication, a resend too, is a new one.
-void PublishEncoded(lcm::LCM& lcm, const std::string& channel, const std::vector<uint8_t>& encoded,
-                    protocol::AuthSealer* sealer);
+/// The two channels of the rollout wire, keyed alike (docs/security.md): the learner publishes
+/// updates and receives batches, a worker the other way round.
+struct RolloutChannels {
+  RolloutChannels(lcm::LCM& policy_lcm, const std::string& policy_channel, lcm::LCM& batch_lcm,
+                  const std::string& batch_channel, std::shared_ptr<const protocol::AuthKey> auth_key,
+                  std::chrono::milliseconds auth_window)
+      : updates(policy_lcm, policy_channel, protocol::KeyedOptions(auth_key, auth_window)),
+        batches(batch_lcm, batch_channel, protocol::KeyedOptions(auth_key, auth_window)) {}
+  protocol::Channel<evblcm::policy_update> updates;
+  protocol::Channel<evblcm::rollout_batch> batches;
+};
 
 /// Fills the batch fields of msg (steps, dims, every array and its size field) from batch; the
 /// ids, status and statistics are left as they are.

@@ -13,7 +13,7 @@
 #include "core/fit.h"
 #include "evblcm/reward_reply.hpp"
 #include "core/model_file.h"
-#include "protocol/wire_decode.h"
+#include "protocol/decoders.h"
 #include "server/model_store.h"
 #include "server/request_handler.h"
 #include "tests/fuzz/fuzz_target.h"
@@ -48,7 +48,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   limits.max_rows = 4096;
   limits.max_bytes = 1 << 20;
   std::string error;
-  auto request = evb::server::DecodeRequest(data, static_cast<int64_t>(size), limits, &error);
+  auto request = evb::protocol::DecodeRequest(data, static_cast<int64_t>(size), limits.max_bytes, &error);
   if (request) {
     const auto v = evb::server::ValidateRequest(*request, Store(), limits);
     if (v.status == evblcm::reward_reply::STATUS_OK) {

@@ -1,6 +1,6 @@
 // The checked decoders of replies and status messages: what lcm-gen would decode is refused
 // when a length field lies, bytes are missing or trailing, or the type is another.
-#include "protocol/wire_decode.h"
+#include "protocol/decoders.h"
 
 #include <gtest/gtest.h>
 

@@ -10,6 +10,7 @@
 #include "core/fit.h"
 #include "core/model_file.h"
 #include "core/io/npy.h"
+#include "protocol/decoders.h"
 #include "tests/support/expert_data.h"
 #include "tests/support/requests.h"
 
@@ -52,7 +53,7 @@ class RequestHandlerTest : public ::testing::Test {
 TEST_F(RequestHandlerTest, ValidRequestScoresExactlyAsTheModel) {
   const evblcm::reward_request r = Request(100, 37);
   std::string error;
-  const auto decoded = DecodeRequest(Encode(r).data(), r.getEncodedSize(), limits_, &error);
+  const auto decoded = protocol::DecodeRequest(Encode(r).data(), r.getEncodedSize(), limits_.max_bytes, &error);
   ASSERT_TRUE(decoded.has_value()) << error;
   const Validation v = Check(*decoded);
   ASSERT_EQ(v.status, Reply::STATUS_OK) << v.error;
@@ -78,17 +79,17 @@ TEST_F(RequestHandlerTest, MalformedBytesAreRefusedBeforeAllocation) {
   // trailing and missing bytes
   std::vector<uint8_t> longer = buf;
   longer.push_back(0);
-  EXPECT_FALSE(DecodeRequest(longer.data(), longer.size(), limits_, &error));
-  EXPECT_FALSE(DecodeRequest(buf.data(), buf.size() - 3, limits_, &error));
+  EXPECT_FALSE(protocol::DecodeRequest(longer.data(), longer.size(), limits_.max_bytes, &error));
+  EXPECT_FALSE(protocol::DecodeRequest(buf.data(), buf.size() - 3, limits_.max_bytes, &error));
   // garbage and the wrong message type
   std::vector<uint8_t> junk(200, 0xab);
-  EXPECT_FALSE(DecodeRequest(junk.data(), junk.size(), limits_, &error));
+  EXPECT_FALSE(protocol::DecodeRequest(junk.data(), junk.size(), limits_.max_bytes, &error));
   Reply reply = ErrorReply(Request(0, 1), Reply::STATUS_OK, "");
   std::vector<uint8_t> rbuf(reply.getEncodedSize());
   reply.encode(rbuf.data(), 0, static_cast<int>(rbuf.size()));
-  EXPECT_FALSE(DecodeRequest(rbuf.data(), rbuf.size(), limits_, &error));
+  EXPECT_FALSE(protocol::DecodeRequest(rbuf.data(), rbuf.size(), limits_.max_bytes, &error));
   EXPECT_NE(error.find("not a reward_request"), std::string::npos) << error;
-  EXPECT_FALSE(DecodeRequest(junk.data(), 5, limits_, &error));
+  EXPECT_FALSE(protocol::DecodeRequest(junk.data(), 5, limits_.max_bytes, &error));
   EXPECT_NE(error.find("not a reward_request"), std::string::npos) << error;
   // a forged obs_len of 2^31 - 1 in a small message: refused, never resized
   evblcm::reward_request forged = Request(0, 1);
@@ -97,16 +98,16 @@ TEST_F(RequestHandlerTest, MalformedBytesAreRefusedBeforeAllocation) {
   ASSERT_EQ(fbuf[obs_len_at + 3], 11);
   fbuf[obs_len_at] = 0x7f;
   fbuf[obs_len_at + 1] = fbuf[obs_len_at + 2] = fbuf[obs_len_at + 3] = 0xff;
-  EXPECT_FALSE(DecodeRequest(fbuf.data(), fbuf.size(), limits_, &error));
+  EXPECT_FALSE(protocol::DecodeRequest(fbuf.data(), fbuf.size(), limits_.max_bytes, &error));
   EXPECT_NE(error.find("malformed"), std::string::npos) << error;
   // a negative string length
   std::vector<uint8_t> neg = buf;
   neg[16] = 0xff;
-  EXPECT_FALSE(DecodeRequest(neg.data(), neg.size(), limits_, &error));
+  EXPECT_FALSE(protocol::DecodeRequest(neg.data(), neg.size(), limits_.max_bytes, &error));
   // over the size cap
   RequestLimits tiny;
   tiny.max_bytes = 100;
-  EXPECT_FALSE(DecodeRequest(buf.data(), buf.size(), tiny, &error));
+  EXPECT_FALSE(protocol::DecodeRequest(buf.data(), buf.size(), tiny.max_bytes, &error));
   EXPECT_NE(error.find("cap"), std::string::npos);
 }
 

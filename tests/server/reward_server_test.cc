@@ -240,7 +240,7 @@ TEST_F(RewardServerTest, QueuedRowsAreBoundedToo) {
     if (reply.status == Reply::STATUS_OK) ++ok;
     if (reply.status == Reply::STATUS_REJECTED_OVERLOADED) {
       ++rejected;
-      EXPECT_NE(reply.error.find("rows queued"), std::string::npos) << reply.error;
+      EXPECT_NE(reply.error.find("over its fair share"), std::string::npos) << reply.error;
     }
   }
   EXPECT_EQ(ok + rejected, n);

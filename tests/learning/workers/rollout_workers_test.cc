@@ -20,9 +20,14 @@
 #include "learning/learner/rollout_pool.h"
 #include "learning/workers/rollout_worker.h"
 #include "learning/workers/wire.h"
+#include "protocol/channel.h"
+#include "protocol/decoders.h"
 
 namespace evb::workers {
 namespace {
+
+using protocol::DecodeRolloutBatch;
+using protocol::Encode;
 
 using namespace evb::learner;  // the pool (the test is the learner)
 

@@ -9,12 +9,18 @@
 #include <set>
 
 #include "core/base/check.h"
+#include "protocol/channel.h"
+#include "protocol/decoders.h"
 #include "protocol/endpoints.h"
 #include "learning/rl/rollout.h"
 #include "learning/workers/rollout_endpoints.h"
 
 namespace evb::workers {
 namespace {
+
+using protocol::DecodePolicyUpdate;
+using protocol::DecodeRolloutBatch;
+using protocol::Encode;
 
 // a hand-made batch of 5 steps: an episode terminates at step 1, one is truncated at 3, the
 // batch cuts the last one at 4
