@@ -15,13 +15,13 @@
 #include <iomanip>
 #include <memory>
 #include <mutex>
-#include <random>
 #include <set>
 #include <sstream>
 #include <thread>
 
 #include "client/reward_client.h"
 #include "core/base/check.h"
+#include "core/base/random.h"
 #include "core/metrics.h"
 #include "core/model.h"
 #include "tools/cli/child_process.h"
@@ -56,8 +56,7 @@ struct Batch {
 
 std::vector<Batch> MakeBatches(const RowMatrix& obs, const RowMatrix& act, int rows, double noise,
                                uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> gauss(0.0, 1.0);
+  Rng rng(seed);
   const Vector sd =
       ((act.rowwise() - act.colwise().mean()).array().square().colwise().mean()).sqrt().matrix().transpose();
   std::vector<Batch> pool(8);
@@ -65,11 +64,11 @@ std::vector<Batch> MakeBatches(const RowMatrix& obs, const RowMatrix& act, int r
     b.obs.resize(rows, obs.cols());
     b.act.resize(rows, act.cols());
     // a random contiguous window, wrapping around the end
-    const Eigen::Index start = static_cast<Eigen::Index>(rng() % static_cast<uint64_t>(obs.rows()));
+    const Eigen::Index start = static_cast<Eigen::Index>(UniformBelow(rng, static_cast<uint64_t>(obs.rows())));
     for (Eigen::Index i = 0; i < rows; ++i) {
       const Eigen::Index src = (start + i) % obs.rows();
       b.obs.row(i) = obs.row(src);
-      for (Eigen::Index j = 0; j < act.cols(); ++j) b.act(i, j) = act(src, j) + noise * sd[j] * gauss(rng);
+      for (Eigen::Index j = 0; j < act.cols(); ++j) b.act(i, j) = act(src, j) + noise * sd[j] * StandardNormal(rng);
     }
     b.rows = ConcatRows(b.obs, b.act);
   }

@@ -32,7 +32,7 @@ RULES = {
     "learning/learner": CORE + WIRE + ["tools/cli", "learning/rl", "learning/sim", "learning/workers"],
     "learning/experts": CORE + ["tools/cli", "learning/rl", "learning/sim"],
     "learning/imitation": CORE + WIRE + ["tools/cli", "learning/rl", "learning/sim", "learning/workers",
-                                         "learning/learner"],
+                                         "learning/learner", "tools"],
     "tools": CORE + WIRE + ["tools/cli", "client"],
     "python": CORE + WIRE + ["tools/cli", "client", "server", "learning/rl", "learning/sim", "learning/workers",
                              "learning/learner"],
