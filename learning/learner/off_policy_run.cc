@@ -49,6 +49,8 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
   const std::string csv = dir + "/progress.csv", checkpoint = dir + "/checkpoint", policy = dir + "/policy";
   EVB_THROW_UNLESS(config.resume || !(Exists(csv) || Exists(checkpoint)),
                    dir << " already holds a run (progress.csv or checkpoint); resume it, or pick another --out");
+  EVB_THROW_UNLESS(!Exists(policy) || Exists(checkpoint),
+                   dir << " holds a finished run (policy, and no checkpoint to continue from); pick another --out");
   MakeDirs(dir);
 
   auto env = sim::MakeEnvironment(config.env);

@@ -62,6 +62,8 @@ TEST(OffPolicyRunTest, ResumesFromTheCheckpointAndFinishesWithThePolicy) {
   EXPECT_TRUE(fs::exists(dir + "/policy"));
   EXPECT_FALSE(fs::exists(dir + "/checkpoint"));
   EXPECT_EQ(b.eval_returns.size(), 1u);
+  // a finished run is not started again from zero
+  EXPECT_THROW(RunOffPolicy(second, nullptr, log), InputError);
 }
 
 TEST(OffPolicyRunTest, RejectsBadSettings) {
