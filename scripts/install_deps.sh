@@ -13,6 +13,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev prometheus-cpp-dev
   ccache
   python3-numpy python3-sklearn python3-matplotlib
+  pybind11-dev python3-pybind11 python3-pytest
   iproute2 nftables
 )
 

@@ -1,0 +1,124 @@
+"""Through a running reward_server (started by the server fixture on a random port): scores equal
+the offline ones bit for bit, sync and async; the status as a dict; refusals and a missing
+server raise; Ctrl-C interrupts a wait."""
+import os
+import pathlib
+import random
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+import evb
+from conftest import BUILD
+
+
+def unused_url():
+    port = random.Random(os.getpid() + 1).randrange(30001, 62000, 4)
+    return f"udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=4194304"
+
+
+def test_scores_through_the_server_equal_offline(server, hopper_model, hopper_demos):
+    rng = np.random.default_rng(8)
+    obs = np.vstack([hopper_demos[0], hopper_demos[0][:96]])  # 4096 rows
+    act = np.vstack([hopper_demos[1], hopper_demos[1][:96]]) + rng.normal(0, 0.2, (4096, 3))
+    expected_omega, expected_reward = hopper_model.score(obs, act)
+    with evb.RewardClient(server.url, deadline_ms=20000) as client:
+        for rows in (1, 64, 4096):
+            omega, reward = client.score("hopper", obs[:rows], act[:rows])
+            assert omega.tobytes() == expected_omega[:rows].tobytes()
+            assert reward.tobytes() == expected_reward[:rows].tobytes()
+        futures = [client.score_async("hopper", obs[k * 512:(k + 1) * 512], act[k * 512:(k + 1) * 512])
+                   for k in range(8)]
+        omega = np.concatenate([f.result(timeout=30)[0] for f in futures])
+        assert omega.tobytes() == expected_omega.tobytes()
+        stats = client.stats()
+        assert stats["sent"] == 11 and stats["replies"] >= 11 and stats["deadline_exceeded"] == 0
+        assert client.client_id
+
+
+def test_status_is_a_dict(server, hopper_model):
+    s = evb.status(server.url)
+    assert s["server_id"] and not s["stopping"]
+    (m,) = s["models"]
+    assert m["name"] == "hopper" and m["estimator"] == "evb" and m["obs_dim"] == 11 and m["act_dim"] == 3
+    assert m["tau"] == hopper_model.tau
+    assert s["requests"] >= 0 and "latency_p50_us" in s and "bad_request" in s
+
+
+def test_refusals_raise_with_the_servers_reason(server, hopper_demos):
+    obs, act = hopper_demos[0][:10], hopper_demos[1][:10]
+    with evb.RewardClient(server.url, deadline_ms=10000) as client:
+        with pytest.raises(LookupError, match="unknown_model"):
+            client.score("walker", obs, act)
+        with pytest.raises(ValueError, match="bad_request"):
+            client.score("hopper", obs[:, :5], act)
+        with pytest.raises(ValueError, match="invalid_argument"):
+            client.score("hopper", obs, act[:9])
+        bad = obs.copy()
+        bad[2, 2] = np.nan
+        with pytest.raises(ValueError, match="invalid_argument"):
+            client.score("hopper", bad, act)
+        future = client.score_async("walker", obs, act)
+        with pytest.raises(LookupError):
+            future.result(timeout=30)
+        # the client still works after refusals
+        assert client.score("hopper", obs, act)[0].shape == (10,)
+
+
+def test_wrapper_through_the_server(server, hopper_model):
+    n = 3
+    with evb.RewardClient(server.url, deadline_ms=20000) as client:
+        env = evb.wrappers.SupportReward(evb.envs.make_vec("Hopper", n, seed=1), client, model="hopper")
+        obs, _ = env.reset()
+        rng = np.random.default_rng(9)
+        for _ in range(20):
+            actions = rng.uniform(-1, 1, (n, 3))
+            nxt, reward, _, _, _ = env.step(actions)
+            assert reward.tobytes() == hopper_model.score(obs, actions)[1].tobytes()
+            obs = nxt
+
+
+def test_missing_server_times_out_with_the_clients_message(hopper_demos):
+    obs, act = hopper_demos[0][:4], hopper_demos[1][:4]
+    with evb.RewardClient(unused_url(), deadline_ms=400, retry_ms=100) as client:
+        with pytest.raises(TimeoutError, match="deadline_exceeded"):
+            client.score("hopper", obs, act)
+        with pytest.raises(TimeoutError):
+            client.score_async("hopper", obs, act).result(timeout=30)
+    with pytest.raises(TimeoutError, match="no server_status on EVB_REWARD_STATUS at .* within 300 ms"):
+        evb.status(unused_url(), timeout_ms=300)
+    with pytest.raises(ValueError, match="deadline_ms must be positive"):
+        evb.RewardClient(unused_url(), deadline_ms=0)
+    client = evb.RewardClient(unused_url())
+    client.close()
+    with pytest.raises(ValueError, match="closed"):
+        client.score("hopper", obs, act)
+
+
+def test_ctrl_c_interrupts_a_wait(tmp_path):
+    # a child waits on a server that is not there with a long deadline; SIGINT must end the wait
+    script = tmp_path / "wait.py"
+    script.write_text(textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(BUILD / 'python')!r})
+        import numpy as np, evb
+        client = evb.RewardClient({unused_url()!r}, deadline_ms=120000)
+        try:
+            print("waiting", flush=True)
+            client.score("hopper", np.zeros((2, 11)), np.zeros((2, 3)))
+        except KeyboardInterrupt:
+            print("interrupted", flush=True)
+            sys.exit(0)
+        sys.exit(1)
+    """))
+    child = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "waiting"
+    time.sleep(1.0)  # into the wait
+    child.send_signal(signal.SIGINT)
+    out, _ = child.communicate(timeout=60)  # well before the 120 s deadline
+    assert child.returncode == 0 and out.strip() == "interrupted"
