@@ -27,6 +27,15 @@ namespace {
 // waits are cut into slices this long so Ctrl-C (a pending signal) is seen between them
 constexpr std::chrono::milliseconds kWaitSlice{50};
 
+// true on the client's reply thread while it completes a score_async future: the future's done
+// callbacks run there, and a blocking score or close from one would wait for that very thread
+thread_local bool completing_future = false;
+
+void RefuseOnReplyThread(const char* what) {
+  EVB_THROW_UNLESS(!completing_future, what << " from a score_async future's callback would wait for the thread "
+                                               "running it; do it outside the callback");
+}
+
 std::shared_ptr<const protocol::AuthKey> KeyFrom(const std::optional<std::string>& auth_key_file) {
   if (!auth_key_file || auth_key_file->empty()) return nullptr;
   return std::make_shared<const protocol::AuthKey>(protocol::AuthKey::FromFile(*auth_key_file));
@@ -92,10 +101,19 @@ class PythonClient {
     py::gil_scoped_release unlocked;
     client_ = std::make_unique<client::RewardClient>(std::move(config));
   }
-  ~PythonClient() { Close(); }
+  ~PythonClient() {
+    // the last reference dropped inside a future's callback, on the client's own reply thread:
+    // that thread cannot join itself, so the client is left running rather than crash the process
+    if (completing_future) {
+      (void)client_.release();
+      return;
+    }
+    Close();
+  }
 
   void Close() {
     if (!client_) return;
+    RefuseOnReplyThread("close()");
     std::unique_ptr<client::RewardClient> closing = std::move(client_);
     if (PyGILState_Check()) {
       py::gil_scoped_release unlocked;
@@ -112,6 +130,7 @@ class PythonClient {
 
   py::tuple Score(const std::string& model, const py::handle& obs, const py::handle& act,
                   const std::optional<long long>& deadline_ms) {
+    RefuseOnReplyThread("score()");
     const RowsView obs_rows(obs, "obs"), act_rows(act, "act");
     const auto deadline = DeadlineOf(deadline_ms);
     client::RewardClient& c = get();
@@ -137,6 +156,7 @@ class PythonClient {
     auto* held = new py::object(future);
     auto done = [held](client::ScoreResult r) {
       py::gil_scoped_acquire locked;
+      completing_future = true;
       try {
         if (r.ok())
           held->attr("set_result")(py::make_tuple(ToNumpy(r.omega), ToNumpy(r.reward)));
@@ -145,6 +165,7 @@ class PythonClient {
       } catch (py::error_already_set&) {
         // the future was cancelled by its owner: nobody waits for the result
       }
+      completing_future = false;
       delete held;
     };
     py::gil_scoped_release unlocked;

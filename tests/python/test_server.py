@@ -94,6 +94,28 @@ def test_missing_server_times_out_with_the_clients_message(hopper_demos):
         evb.status(unused_url(), timeout_ms=300)
     with pytest.raises(ValueError, match="deadline_ms must be positive"):
         evb.RewardClient(unused_url(), deadline_ms=0)
+    # a future's callbacks run on the client's reply thread: a blocking call there is refused
+    refused = []
+    with evb.RewardClient(unused_url(), deadline_ms=200, retry_ms=100) as client:
+        def callback(future):
+            for call in (client.close, lambda: client.score("hopper", obs, act)):
+                try:
+                    call()
+                except ValueError as e:
+                    refused.append(str(e))
+        future = client.score_async("hopper", obs, act)
+        future.add_done_callback(callback)
+        with pytest.raises(TimeoutError):
+            future.result(timeout=30)
+        for _ in range(100):
+            if len(refused) == 2:
+                break
+            time.sleep(0.05)
+        assert client.score_async("hopper", obs, act).exception(timeout=30) is not None  # still open
+    assert refused == ["close() from a score_async future's callback would wait for the thread running it; "
+                       "do it outside the callback",
+                       "score() from a score_async future's callback would wait for the thread running it; "
+                       "do it outside the callback"]
     client = evb.RewardClient(unused_url())
     client.close()
     with pytest.raises(ValueError, match="closed"):

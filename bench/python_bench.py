@@ -1,0 +1,120 @@
+#!/usr/bin/env python3
+"""The Python package against the C++ code it wraps (issue 17, item 9):
+
+- the reward client: one closed-loop caller (one request in flight) scoring Hopper rows through a
+  reward_server, evb.RewardClient.score from Python against reward_load's C++ RewardClient
+  (--processes 1 --concurrency 1), at 64 and 4096 rows per request: rows/s and median latency;
+  the difference of the medians is what Python adds per request;
+- the environments: Hopper steps/s of evb.envs.make (one environment, one step per call) and of
+  evb.envs.make_vec (n environments per call, C++ threads), with zero actions.
+
+    PYTHONPATH=build/python /usr/bin/python3 bench/python_bench.py --build build
+
+Prints a markdown table. Needs reward_server, reward_load in BUILD/bin and UDP multicast.
+"""
+import argparse
+import json
+import os
+import pathlib
+import random
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def python_client(evb, url, obs, act, rows, seconds, rng):
+    """Closed loop: rows/s and mean latency (us) of client.score over `seconds` after a warm-up."""
+    with evb.RewardClient(url, deadline_ms=10000) as client:
+        windows = []
+        for _ in range(16):
+            start = int(rng.integers(0, len(obs) - rows)) if rows < len(obs) else 0
+            o = np.resize(obs[start:], (rows, obs.shape[1]))
+            a = np.resize(act[start:], (rows, act.shape[1])) + rng.normal(0, 0.1 * act.std(0), (rows, act.shape[1]))
+            windows.append((np.ascontiguousarray(o), np.ascontiguousarray(a)))
+        for o, a in windows:  # warm-up
+            client.score("hopper", o, a)
+        latencies = []
+        begin = time.perf_counter()
+        k = 0
+        while time.perf_counter() - begin < seconds:
+            o, a = windows[k % len(windows)]
+            t0 = time.perf_counter()
+            client.score("hopper", o, a)
+            latencies.append(time.perf_counter() - t0)
+            k += 1
+        elapsed = time.perf_counter() - begin
+    return k * rows / elapsed, 1e6 * float(np.mean(latencies)), 1e6 * float(np.median(latencies))
+
+
+def cpp_client(build, url, rows, seconds):
+    p = subprocess.run([str(build / "bin" / "reward_load"), "--model", "hopper", "--obs",
+                        str(ROOT / "data/Hopper-v2.observations.npy"), "--act", str(ROOT / "data/Hopper-v2.actions.npy"),
+                        "--batch-rows", str(rows), "--processes", "1", "--concurrency", "1", "--seconds", str(seconds),
+                        "--lcm-url", url, "--json"], capture_output=True, text=True, timeout=120)
+    if p.returncode != 0:
+        sys.exit(f"reward_load failed: {p.stderr}")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def env_rate(make_env, steps, n):
+    env = make_env()
+    env.reset(seed=0)
+    vector = hasattr(env, "num_envs")
+    zero = np.zeros((n, 3)) if vector else np.zeros(3)
+    begin = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(zero)
+        if not vector and (terminated or truncated):
+            env.reset()
+    return steps * n / (time.perf_counter() - begin)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--build", default=str(ROOT / "build"))
+    p.add_argument("--seconds", type=float, default=3.0)
+    args = p.parse_args()
+    build = pathlib.Path(args.build)
+    sys.path.insert(0, str(build / "python"))
+    import evb
+
+    obs = np.load(ROOT / "data/Hopper-v2.observations.npy")
+    act = np.load(ROOT / "data/Hopper-v2.actions.npy")
+    model_path = build / "python_bench_hopper.evbm"
+    evb.fit("evb", obs, act, traj_len=1000, seed=0).save(str(model_path))
+    port = random.Random(os.getpid()).randrange(30000, 62000, 4)
+    url = f"udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=4194304"
+    server = subprocess.Popen([str(build / "bin" / "reward_server"), "--model", f"hopper={model_path}",
+                               "--lcm-url", url], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        evb.status(url, timeout_ms=10000)
+        rng = np.random.default_rng(0)
+        print("| rows/request | C++ client rows/s | Python client rows/s | Python / C++ | C++ p50 latency us "
+              "| Python p50 latency us | added us/request |")
+        print("|---|---|---|---|---|---|---|")
+        for rows in (64, 4096):
+            c = cpp_client(build, url, rows, args.seconds)
+            c_rows, c_p50 = c["rows_per_s"], c["latency_p50_ms"] * 1e3
+            py_rows, _, py_p50 = python_client(evb, url, obs, act, rows, args.seconds, rng)
+            print(f"| {rows} | {c_rows:.0f} | {py_rows:.0f} | {py_rows / c_rows:.1%} | {c_p50:.0f} | {py_p50:.0f} "
+                  f"| {py_p50 - c_p50:+.0f} |")
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+        model_path.unlink(missing_ok=True)
+
+    print()
+    print("| Hopper environments | steps/s |")
+    print("|---|---|")
+    print(f"| evb.envs.make, one step per call | {env_rate(lambda: evb.envs.make('Hopper'), 20000, 1):.0f} |")
+    for n in (1, 8):
+        rate = env_rate(lambda: evb.envs.make_vec("Hopper", n), 20000 // n, n)
+        print(f"| evb.envs.make_vec, n = {n} | {rate:.0f} |")
+
+
+if __name__ == "__main__":
+    main()
