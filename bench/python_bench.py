@@ -6,7 +6,8 @@
   (--processes 1 --concurrency 1), at 64 and 4096 rows per request: rows/s and median latency;
   the difference of the medians is what Python adds per request;
 - the environments: Hopper steps/s of evb.envs.make (one environment, one step per call) and of
-  evb.envs.make_vec (n environments per call, C++ threads), with zero actions.
+  evb.envs.make_vec (n environments per call, C++ threads), with zero actions, against the same
+  vector stepped in a C++ loop with no Python between steps (VecEnv._time_zero_action_steps).
 
     PYTHONPATH=build/python /usr/bin/python3 bench/python_bench.py --build build
 
@@ -108,12 +109,17 @@ def main():
         model_path.unlink(missing_ok=True)
 
     print()
-    print("| Hopper environments | steps/s |")
-    print("|---|---|")
-    print(f"| evb.envs.make, one step per call | {env_rate(lambda: evb.envs.make('Hopper'), 20000, 1):.0f} |")
+    print("| Hopper, zero actions | Python steps/s | the same stepped from C++ alone | Python / C++ |")
+    print("|---|---|---|---|")
+    single = env_rate(lambda: evb.envs.make("Hopper"), 20000, 1)
     for n in (1, 8):
         rate = env_rate(lambda: evb.envs.make_vec("Hopper", n), 20000 // n, n)
-        print(f"| evb.envs.make_vec, n = {n} | {rate:.0f} |")
+        vec = evb.envs.make_vec("Hopper", n)
+        vec.reset(seed=0)
+        cpp = (20000 // n) * n / vec._env._time_zero_action_steps(20000 // n)
+        if n == 1:
+            print(f"| evb.envs.make (one environment) | {single:.0f} | {cpp:.0f} | {single / cpp:.1%} |")
+        print(f"| evb.envs.make_vec, n = {n} | {rate:.0f} | {cpp:.0f} | {rate / cpp:.1%} |")
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include <chrono>
 #include <cmath>
 #include <memory>
 #include <optional>
@@ -101,24 +102,16 @@ class NativeVecEnv {
                                                                                            << "), got (" << a.count()
                                                                                            << ", " << a.columns()
                                                                                            << ")");
-    RowMatrix obs(n, obs_dim), final_obs = RowMatrix::Constant(n, obs_dim, std::nan(""));
-    Vector reward(n);
-    std::vector<uint8_t> terminated(n), truncated(n);
+    Outcome out(n, obs_dim);
     {
       py::gil_scoped_release unlocked;
-      tbb::parallel_for(0, n, [&](int i) {
-        const Vector action = a.rows().row(i).transpose();
-        sim::StepResult r = envs_[i]->env->Step(action);
-        reward(i) = r.reward;
-        terminated[i] = r.terminated;
-        truncated[i] = r.truncated;
-        if (r.terminated || r.truncated) {
-          final_obs.row(i) = r.observation.transpose();
-          r.observation = envs_[i]->Reset(std::nullopt);
-        }
-        obs.row(i) = r.observation.transpose();
-      });
+      StepAll(a.rows(), &out);
     }
+    const RowMatrix& obs = out.obs;
+    const RowMatrix& final_obs = out.final_obs;
+    const Vector& reward = out.reward;
+    const std::vector<uint8_t>& terminated = out.terminated;
+    const std::vector<uint8_t>& truncated = out.truncated;
     py::array_t<bool> term(n), trunc(n);
     for (int i = 0; i < n; ++i) {
       term.mutable_at(i) = terminated[i] != 0;
@@ -127,10 +120,48 @@ class NativeVecEnv {
     return py::make_tuple(ToNumpy(obs), ToNumpy(reward), term, trunc, ToNumpy(final_obs));
   }
 
+  // the C++ reference of bench/python_bench.py: `steps` vector steps of zero actions taken by
+  // StepAll without Python in between; returns the seconds taken
+  double TimeZeroActionSteps(int steps) {
+    for (const auto& e : envs_) EVB_THROW_UNLESS(e->started, "step before reset: call reset() first");
+    const int n = size();
+    const RowMatrix zero = RowMatrix::Zero(n, envs_[0]->env->act_dim());
+    Outcome out(n, envs_[0]->env->obs_dim());
+    py::gil_scoped_release unlocked;
+    const auto start = std::chrono::steady_clock::now();
+    for (int k = 0; k < steps; ++k) StepAll(zero, &out);
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+
   int size() const { return static_cast<int>(envs_.size()); }
   const sim::Environment& env() const { return *envs_[0]->env; }
 
  private:
+  struct Outcome {
+    Outcome(int n, int obs_dim)
+        : obs(n, obs_dim), final_obs(n, obs_dim), reward(n), terminated(n), truncated(n) {}
+    RowMatrix obs, final_obs;
+    Vector reward;
+    std::vector<uint8_t> terminated, truncated;
+  };
+
+  // one step of every environment on TBB's threads (no GIL needed)
+  void StepAll(RowsRef actions, Outcome* out) {
+    out->final_obs.setConstant(std::nan(""));
+    tbb::parallel_for(0, size(), [&](int i) {
+      const Vector action = actions.row(i).transpose();
+      sim::StepResult r = envs_[i]->env->Step(action);
+      out->reward(i) = r.reward;
+      out->terminated[i] = r.terminated;
+      out->truncated[i] = r.truncated;
+      if (r.terminated || r.truncated) {
+        out->final_obs.row(i) = r.observation.transpose();
+        r.observation = envs_[i]->Reset(std::nullopt);
+      }
+      out->obs.row(i) = r.observation.transpose();
+    });
+  }
+
   std::vector<std::unique_ptr<SeededEnv>> envs_;
 };
 
@@ -158,7 +189,9 @@ void BindEnvs(py::module_& m) {
       .def("reset", &NativeVecEnv::Reset, py::arg("seed") = py::none(), "Starts every episode; (n, obs_dim).")
       .def("step", &NativeVecEnv::Step, py::arg("actions"),
            "(obs, reward, terminated, truncated, final_obs); ended episodes are reset in the same step")
-      .def_property_readonly("num_envs", &NativeVecEnv::size);
+      .def_property_readonly("num_envs", &NativeVecEnv::size)
+      .def("_time_zero_action_steps", &NativeVecEnv::TimeZeroActionSteps, py::arg("steps"),
+           "Seconds for `steps` vector steps of zero actions stepped from C++ alone (the benchmark's reference).");
   DefineShape(vec);
 
   m.def("environment_names", [] { return sim::EnvironmentNames(); }, "The environments make() knows.");
