@@ -123,3 +123,11 @@ set_tests_properties(netns_loss_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 
 add_test(NAME netns_shards_test COMMAND bash ${PROJECT_SOURCE_DIR}/tests/integration/netns_shards_test.sh
                                         ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/data)
 set_tests_properties(netns_shards_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 LABELS integration)
+
+# the Python package (python/, tests/python): pytest with the build's evb module and programs
+if(EVB_BUILD_PYTHON)
+  add_test(NAME python_test COMMAND /usr/bin/python3 -m pytest ${PROJECT_SOURCE_DIR}/tests/python -q
+                                    -p no:cacheprovider)
+  set_tests_properties(python_test PROPERTIES TIMEOUT 900 LABELS integration
+                       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;EVB_BUILD_DIR=${PROJECT_BINARY_DIR}")
+endif()
