@@ -9,17 +9,17 @@
 #include "protocol/endpoints.h"
 #include "protocol/channel.h"
 #include "protocol/server_counters.h"
-#include "tools/cli/args.h"
+#include "tools/cli/flags.h"
+#include "tools/cli/json.h"
 #include "tools/client_commands.h"
 
 namespace evb::tools {
 
 namespace {
-constexpr const char* kUsage =
-    "usage: reward_status [--lcm-url URL] [--reply-lcm-url URL] [--status-channel C] [--timeout-ms MS]\n"
-    "                     [--count N] [--json]\n"
-    "waits for the server's next status message (published every second by default) and prints it;\n"
-    "--count N prints N messages (0: until interrupted). Exit 3 if none arrives within --timeout-ms.\n";
+constexpr const char* kAbout =
+    "reward_status: waits for the server's next status message (published every second by default)\n"
+    "and prints it; --count N prints N messages (0: until interrupted). Exit 3 if none arrives within\n"
+    "--timeout-ms.";
 
 // what the status channel delivered: checked before lcm-gen's decode may size an array from a
 // length field (protocol::Channel)
@@ -31,26 +31,34 @@ struct Received {
 };
 
 std::string Json(const evblcm::server_status& s) {
-  JsonObject o;
-  o.Add("server_id", s.server_id).Add("utime", static_cast<long long>(s.utime));
-  o.Add("uptime_s", static_cast<double>(s.utime - s.start_utime) * 1e-6).Add("stopping", int{s.stopping});
-  std::string models = "[";
-  for (size_t i = 0; i < s.models.size(); ++i) {
-    const auto& m = s.models[i];
-    JsonObject mo;
-    mo.Add("name", m.name).Add("estimator", m.estimator).Add("obs_dim", m.obs_dim).Add("act_dim", m.act_dim);
-    mo.Add("tau", m.tau).Add("power", m.power).Add("loads", m.loads);
-    if (i > 0) models += ",";
-    models += mo.str();
+  cli::Json o;
+  o["server_id"] = s.server_id;
+  o["utime"] = s.utime;
+  o["uptime_s"] = static_cast<double>(s.utime - s.start_utime) * 1e-6;
+  o["stopping"] = int{s.stopping};
+  o["models"] = cli::Json::array();
+  for (const auto& m : s.models) {
+    cli::Json mo;
+    mo["name"] = m.name;
+    mo["estimator"] = m.estimator;
+    mo["obs_dim"] = m.obs_dim;
+    mo["act_dim"] = m.act_dim;
+    mo["tau"] = m.tau;
+    mo["power"] = m.power;
+    mo["loads"] = m.loads;
+    o["models"].push_back(mo);
   }
-  o.AddRaw("models", models + "]");
-  for (const protocol::ServerCounterField& f : protocol::kServerCounterFields)
-    o.Add(f.name, static_cast<long long>(s.*f.status));
-  o.Add("queue_depth", s.queue_depth).Add("in_flight", s.in_flight).Add("max_in_flight", s.max_in_flight);
-  o.Add("latency_window", s.latency_window).Add("latency_p50_us", s.latency_p50_us);
-  o.Add("latency_p90_us", s.latency_p90_us).Add("latency_p99_us", s.latency_p99_us);
-  o.Add("latency_max_us", s.latency_max_us).Add("mean_batch_rows", s.mean_batch_rows);
-  return o.str();
+  for (const protocol::ServerCounterField& f : protocol::kServerCounterFields) o[f.name] = s.*f.status;
+  o["queue_depth"] = s.queue_depth;
+  o["in_flight"] = s.in_flight;
+  o["max_in_flight"] = s.max_in_flight;
+  o["latency_window"] = s.latency_window;
+  o["latency_p50_us"] = s.latency_p50_us;
+  o["latency_p90_us"] = s.latency_p90_us;
+  o["latency_p99_us"] = s.latency_p99_us;
+  o["latency_max_us"] = s.latency_max_us;
+  o["mean_batch_rows"] = s.mean_batch_rows;
+  return cli::JsonLine(o);
 }
 
 std::string Text(const evblcm::server_status& s) {
@@ -77,14 +85,19 @@ std::string Text(const evblcm::server_status& s) {
 }  // namespace
 
 int RunRewardStatus(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
-  return RunTool("reward_status", kUsage, argc, argv, out, err, [&](Args& args) {
-    const std::string url = protocol::ResolveLcmUrl(args.TakeString("lcm-url", ""));
-    const std::string reply_url = args.TakeString("reply-lcm-url", protocol::ReplyUrlFor(url));
-    const std::string channel = args.TakeString("status-channel", protocol::kDefaultStatusChannel);
-    const long long timeout_ms = args.TakeInt("timeout-ms", 3000);
-    const long long count = args.TakeInt("count", 1);
-    const bool json = args.TakeFlag("json");
-    args.RejectRest("reward_status");
+  CLI::App app(kAbout, "reward_status");
+  std::string url, reply_url, channel = protocol::kDefaultStatusChannel;
+  long long timeout_ms = 3000, count = 1;
+  bool json = false;
+  app.add_option("--lcm-url", url, "the server's request URL (default: LCM_DEFAULT_URL, else the host-only default)");
+  app.add_option("--reply-lcm-url", reply_url, "where the status arrives (default: the request URL's port + 1)");
+  app.add_option("--status-channel", channel)->capture_default_str();
+  app.add_option("--timeout-ms", timeout_ms, "waiting for each message")->capture_default_str();
+  app.add_option("--count", count, "messages to print (0: until interrupted)")->capture_default_str();
+  app.add_flag("--json", json, "each message as one JSON line");
+  return cli::RunTool(app, argc, argv, out, err, [&] {
+    url = protocol::ResolveLcmUrl(url);
+    if (reply_url.empty()) reply_url = protocol::ReplyUrlFor(url);
     EVB_THROW_UNLESS(timeout_ms > 0, "--timeout-ms must be positive, got " << timeout_ms);
     EVB_THROW_UNLESS(count >= 0, "--count must be >= 0, got " << count);
 
