@@ -13,6 +13,7 @@
 #include "core/registry.h"
 #include "python/bindings/arrays.h"
 #include "python/bindings/bindings.h"
+#include "tools/cli/flags.h"
 
 namespace py = pybind11;
 
@@ -89,7 +90,7 @@ py::dict InfoDict(const RewardModel& model) {
 }
 
 ModelPtr Fit(const std::string& estimator, const py::handle& obs, const py::handle& act, int traj_len,
-             uint64_t seed, const py::object& tau, double calibration_q, double calibration_r,
+             uint64_t seed, const py::object& tau, double calibration_q, double calibration_r, long long threads,
              const py::kwargs& options) {
   FitConfig config;
   config.estimator = estimator;
@@ -103,6 +104,7 @@ ModelPtr Fit(const std::string& estimator, const py::handle& obs, const py::hand
   // unknown estimator or options fail here, before the data is looked at (as reward_fit)
   MakeEstimator(config.estimator, config.options);
   const RowsView obs_rows(obs, "obs"), act_rows(act, "act");
+  const auto thread_limit = cli::LimitThreads(threads, "threads");
   py::gil_scoped_release unlocked;
   return std::make_shared<RewardModel>(FitRewardModel(obs_rows.rows(), act_rows.rows(), config));
 }
@@ -174,9 +176,10 @@ void BindModel(py::module_& m) {
 
   m.def("fit", &Fit, py::arg("estimator"), py::arg("obs"), py::arg("act"), py::kw_only(),
         py::arg("traj_len") = 1000, py::arg("seed") = 0, py::arg("tau") = py::none(),
-        py::arg("calibration_q") = 0.9, py::arg("calibration_r") = 0.9,
+        py::arg("calibration_q") = 0.9, py::arg("calibration_r") = 0.9, py::arg("threads") = 0,
         "Fits a support model on expert rows [obs, act] (whole trajectories of traj_len rows), as reward_fit.\n"
         "tau: None (the estimator's default rule), a positive number (fixed) or \"calibrate\".\n"
+        "threads: TBB threads for the fit (0: all cores), as reward_fit --threads.\n"
         "Other keyword arguments are the estimator's options (basis=\"rff\", features=256, min_leaf=5, ...).");
   m.def(
       "load",

@@ -119,3 +119,13 @@ def test_other_layouts_and_dtypes_read_the_same_numbers(hopper_model, hopper_dem
     # no rows: empty results
     e_omega, e_reward = hopper_model.score(np.zeros((0, 11)), np.zeros((0, 3)))
     assert e_omega.shape == (0,) and e_reward.shape == (0,)
+
+
+def test_threads_do_not_change_the_model(hopper_demos):
+    obs, act = hopper_demos[0][:2000], hopper_demos[1][:2000]
+    all_cores = evb.fit("ij", obs, act, traj_len=1000, seed=2, trees=4)
+    one = evb.fit("ij", obs, act, traj_len=1000, seed=2, trees=4, threads=1)
+    assert with_fit_seconds(one.to_bytes(), one.info["fit_seconds"], all_cores.info["fit_seconds"]) == \
+        all_cores.to_bytes()
+    with pytest.raises(ValueError, match=r"threads must be >= 0 \(0: all cores\), got -1"):
+        evb.fit("ij", obs, act, traj_len=1000, threads=-1)
