@@ -69,13 +69,16 @@ def server(hopper_model_file, tmp_path_factory):
     process = subprocess.Popen([program("reward_server"), "--model", f"hopper={hopper_model_file}",
                                 "--lcm-url", url], stdout=log, stderr=subprocess.STDOUT)
     try:
-        status = None
+        status, problem = None, ""
         give_up = time.monotonic() + 15
         while status is None and time.monotonic() < give_up and process.poll() is None:
             try:
                 status = evb.status(url, timeout_ms=1000)
-            except TimeoutError:
-                pass
+            except TimeoutError as e:
+                problem = str(e)
+        if status is None and "malformed" in problem:
+            # status messages arrived but did not decode: the server and the module disagree
+            pytest.fail(f"reward_server's status does not decode here (rebuild both): {problem}")
         if status is None:
             reason = "exited" if process.poll() is not None else "published no status within 15 s"
             pytest.skip(f"reward_server on {url} {reason} (UDP multicast does not work here?): "
