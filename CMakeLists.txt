@@ -73,12 +73,18 @@ add_subdirectory(learning)
 add_subdirectory(tools)
 
 # the Python package evb (python/): on by default where pybind11 is installed (pybind11-dev)
-# (python/CMakeLists.txt finds the interpreter before pybind11, so only its header is looked for here)
+# (python/CMakeLists.txt finds the interpreter before pybind11, so only its header is looked for
+# here); off in sanitizer and fuzzing trees: an instrumented extension cannot load into the plain
+# interpreter
 find_path(EVB_PYBIND11_INCLUDE pybind11/pybind11.h)
-if(EVB_PYBIND11_INCLUDE)
+if(EVB_PYBIND11_INCLUDE AND NOT EVB_SANITIZE AND NOT EVB_FUZZ)
   option(EVB_BUILD_PYTHON "Build the Python module evb into build/python (pybind11)" ON)
 else()
   option(EVB_BUILD_PYTHON "Build the Python module evb into build/python (pybind11)" OFF)
+endif()
+if(EVB_BUILD_PYTHON AND (EVB_SANITIZE OR EVB_FUZZ))
+  message(STATUS "EVB_BUILD_PYTHON ignored: not built with EVB_SANITIZE or EVB_FUZZ")
+  set(EVB_BUILD_PYTHON OFF)
 endif()
 if(EVB_BUILD_PYTHON)
   add_subdirectory(python)
