@@ -142,5 +142,10 @@ def test_ctrl_c_interrupts_a_wait(tmp_path):
     assert child.stdout.readline().strip() == "waiting"
     time.sleep(1.0)  # into the wait
     child.send_signal(signal.SIGINT)
-    out, _ = child.communicate(timeout=60)  # well before the 120 s deadline
+    try:
+        out, _ = child.communicate(timeout=60)  # well before the 120 s deadline
+    except subprocess.TimeoutExpired:
+        child.kill()
+        child.communicate()
+        pytest.fail("SIGINT did not interrupt RewardClient.score's wait")
     assert child.returncode == 0 and out.strip() == "interrupted"
