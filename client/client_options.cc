@@ -25,6 +25,11 @@ void AddClientOptions(CLI::App& app, ClientOptions* o, int default_in_flight,
       ->capture_default_str()
       ->group(group);
   app.add_option("--client-id", c.client_id, "this client's id (default: unique per process)")->group(group);
+  app.add_option("--priority", c.priority, "the server's class for these requests: 0 bulk, 1 evaluation, 2 interactive")
+      ->capture_default_str()
+      ->group(group);
+  app.add_option("--group", c.group, "share the server's fair share with the clients naming the same group")
+      ->group(group);
   app.add_option("--max-in-flight", c.max_in_flight, "requests in flight at most")
       ->capture_default_str()
       ->group(group);

@@ -23,6 +23,8 @@ ScoreStatus FromWire(int8_t status) {
       return ScoreStatus::kUnknownModel;
     case Reply::STATUS_TOO_LARGE:
       return ScoreStatus::kTooLarge;
+    case Reply::STATUS_DEADLINE_EXCEEDED:  // the server did not score it in time
+      return ScoreStatus::kDeadlineExceeded;
     default:
       return ScoreStatus::kServerError;
   }
@@ -95,6 +97,10 @@ RewardClient::RewardClient(std::shared_ptr<lcm::LCM> request_lcm, std::shared_pt
 
 void RewardClient::Start() {
   if (config_.client_id.empty()) config_.client_id = protocol::MakeClientId("evb");
+  EVB_THROW_UNLESS(config_.priority >= 0 && config_.priority <= 2,
+                   "--priority must be 0 (bulk), 1 (evaluation) or 2 (interactive), got " << config_.priority);
+  EVB_THROW_UNLESS(config_.group.empty() || protocol::ValidClientId(config_.group),
+                   "--group '" << config_.group << "' must have 1-40 of [A-Za-z0-9_-]");
   EVB_THROW_UNLESS(protocol::ValidClientId(config_.client_id),
                    "client id '" << config_.client_id << "' must be 1-" << protocol::kMaxClientIdLength
                                  << " of [A-Za-z0-9_-]");
@@ -213,6 +219,8 @@ void RewardClient::Submit(const std::string& model, RowsRef obs, RowsRef act, Ca
   r.act.assign(act.data(), act.data() + act.size());
   r.obs_len = static_cast<int32_t>(r.obs.size());
   r.act_len = static_cast<int32_t>(r.act.size());
+  r.priority = static_cast<int8_t>(config_.priority);
+  r.group = config_.group;
 
   std::unique_lock<std::mutex> lock(mutex_);
   const auto deadline_at = start + budget;

@@ -81,6 +81,12 @@ struct ClientConfig {
   /// counted. Null: none (the server must not require it either).
   std::shared_ptr<const protocol::AuthKey> auth_key;
   std::chrono::milliseconds auth_window{10000};
+  /// The server's priority class of this client's requests: 0 bulk (training), 1 evaluation,
+  /// 2 interactive (docs/server.md "Scheduling").
+  int priority = 0;
+  /// Whose fair share the requests count against: "" for this client's own id, or a name that
+  /// several clients share (e.g. one learner's rollout workers). 1-40 of [A-Za-z0-9_-].
+  std::string group;
 };
 
 /// Counters of one client (monotonic).

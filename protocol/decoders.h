@@ -7,6 +7,7 @@
 #include "evblcm/policy_update.hpp"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
+#include "evblcm/reward_request_v1.hpp"
 #include "evblcm/rollout_batch.hpp"
 #include "evblcm/server_status.hpp"
 
@@ -32,5 +33,10 @@ std::optional<evblcm::rollout_batch> DecodeRolloutBatch(const void* data, int64_
 /// The checked decoder of Message with a cap (the channels' entry point): one of the above.
 template <typename Message>
 std::optional<Message> Decode(const void* data, int64_t size, int64_t max_bytes, std::string* error);
+/// A reward_request of version 2, or of version 1 (reward_request_v1's fingerprint: an older
+/// client) with priority 0 (bulk) and no group.
+template <>
+std::optional<evblcm::reward_request> Decode<evblcm::reward_request>(const void* data, int64_t size,
+                                                                     int64_t max_bytes, std::string* error);
 
 }  // namespace evb::protocol

@@ -4,6 +4,8 @@
 #include "evblcm/policy_update.hpp"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
+#include "evblcm/reward_request_v1.hpp"
+#include "evblcm/tenant_status.hpp"
 #include "evblcm/rollout_batch.hpp"
 #include "evblcm/server_status.hpp"
 #include "protocol/lcm_layout.h"
@@ -18,6 +20,18 @@ namespace evb::protocol {
 template <>
 struct LcmLayoutOf<evblcm::reward_request> {
   using M = evblcm::reward_request;
+  static constexpr LcmField<M> kFields[] = {
+      EVB_LCM_SCALAR(M, request_id),  EVB_LCM_STRING(M, client_id), EVB_LCM_SCALAR(M, send_utime),
+      EVB_LCM_SCALAR(M, deadline_us), EVB_LCM_STRING(M, model),     EVB_LCM_SCALAR(M, rows),
+      EVB_LCM_SCALAR(M, obs_dim),     EVB_LCM_SCALAR(M, act_dim),   EVB_LCM_SCALAR(M, obs_len),
+      EVB_LCM_ARRAY(M, obs, obs_len), EVB_LCM_SCALAR(M, act_len),   EVB_LCM_ARRAY(M, act, act_len),
+      EVB_LCM_SCALAR(M, priority),    EVB_LCM_STRING(M, group),
+  };
+};
+
+template <>
+struct LcmLayoutOf<evblcm::reward_request_v1> {
+  using M = evblcm::reward_request_v1;
   static constexpr LcmField<M> kFields[] = {
       EVB_LCM_SCALAR(M, request_id),  EVB_LCM_STRING(M, client_id), EVB_LCM_SCALAR(M, send_utime),
       EVB_LCM_SCALAR(M, deadline_us), EVB_LCM_STRING(M, model),     EVB_LCM_SCALAR(M, rows),
@@ -44,6 +58,16 @@ struct LcmLayoutOf<evblcm::model_info> {
       EVB_LCM_STRING(M, name),    EVB_LCM_STRING(M, estimator), EVB_LCM_SCALAR(M, obs_dim),
       EVB_LCM_SCALAR(M, act_dim), EVB_LCM_SCALAR(M, tau),       EVB_LCM_SCALAR(M, power),
       EVB_LCM_SCALAR(M, loads),
+  };
+};
+
+template <>
+struct LcmLayoutOf<evblcm::tenant_status> {
+  using M = evblcm::tenant_status;
+  static constexpr LcmField<M> kFields[] = {
+      EVB_LCM_STRING(M, name),           EVB_LCM_SCALAR(M, requests),         EVB_LCM_SCALAR(M, rows),
+      EVB_LCM_SCALAR(M, rejected),       EVB_LCM_SCALAR(M, deadline_expired), EVB_LCM_SCALAR(M, in_flight),
+      EVB_LCM_SCALAR(M, latency_p50_us), EVB_LCM_SCALAR(M, latency_p99_us),
   };
 };
 
@@ -82,6 +106,11 @@ struct LcmLayoutOf<evblcm::server_status> {
       EVB_LCM_SCALAR(M, mean_batch_rows),
       EVB_LCM_SCALAR(M, auth_rejected),
       EVB_LCM_STRING(M, auth_key_id),
+      EVB_LCM_SCALAR(M, protocol_version),
+      EVB_LCM_SCALAR(M, recv_buf_bytes),
+      EVB_LCM_SCALAR(M, max_request_bytes),
+      EVB_LCM_SCALAR(M, num_tenants),
+      EVB_LCM_STRUCTS(M, tenants, num_tenants),
   };
 };
 

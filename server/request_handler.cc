@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/base/check.h"
+#include "protocol/endpoints.h"
 
 namespace evb::server {
 
@@ -27,6 +28,12 @@ Validation ValidateRequest(const evblcm::reward_request& r, const ModelStore& mo
     return fail(Reply::STATUS_BAD_REQUEST,
                 "rows " + std::to_string(r.rows) + ", obs_dim " + std::to_string(r.obs_dim) + ", act_dim " +
                     std::to_string(r.act_dim) + ": rows must be >= 0 and dimensions positive");
+  if (r.priority < 0 || r.priority > 2)
+    return fail(Reply::STATUS_BAD_REQUEST, "priority " + std::to_string(int{r.priority}) +
+                                               " is not 0 (bulk), 1 (evaluation) or 2 (interactive)");
+  if (!r.group.empty() && !protocol::ValidClientId(r.group))
+    return fail(Reply::STATUS_BAD_REQUEST,
+                "group '" + r.group.substr(0, 64) + "' must have 1-40 of [A-Za-z0-9_-] (or be empty)");
   if (r.rows > limits.max_rows)
     return fail(Reply::STATUS_TOO_LARGE, std::to_string(r.rows) + " rows exceed the server's cap of " +
                                              std::to_string(limits.max_rows) +

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -62,7 +63,7 @@ RewardServer::RewardServer(lcm::LCM& request_lcm, lcm::LCM& reply_lcm, const Mod
       requests_(request_lcm, config_.request_channel,
                 protocol::KeyedOptions(config_.auth_key, config_.auth_window, config_.limits.max_bytes)),
       replies_(reply_lcm, "", protocol::KeyedOptions(config_.auth_key, config_.auth_window)),
-      status_channel_(reply_lcm, config_.status_channel) {
+      status_channel_(reply_lcm, config_.status_channel, protocol::KeyedOptions(config_.auth_key, config_.auth_window)) {
   if (config_.server_id.empty()) config_.server_id = DefaultServerId();
 }
 
@@ -146,7 +147,70 @@ evblcm::server_status RewardServer::Status(bool stopping) const {
   s.latency_p99_us = l.p99;
   s.latency_max_us = l.max;
   s.mean_batch_rows = c.batches > 0 ? static_cast<double>(c.rows) / static_cast<double>(c.batches) : 0.0;
+  s.protocol_version = kProtocolVersion;
+  s.recv_buf_bytes = recv_buf_bytes_.load();
+  s.max_request_bytes = max_request_bytes_.load();
+  // the clients (or groups), those with the most requests first, at most kStatusTenants
+  std::vector<std::pair<std::string, TenantCounters>> tenants;
+  for (const auto& [name, t] : batcher_.tenants()) tenants.emplace_back(name, t);
+  std::sort(tenants.begin(), tenants.end(),
+            [](const auto& a, const auto& b) { return a.second.requests > b.second.requests; });
+  if (tenants.size() > kStatusTenants) tenants.resize(kStatusTenants);
+  for (const auto& [name, t] : tenants) {
+    evblcm::tenant_status ts;
+    ts.name = name;
+    ts.requests = t.requests;
+    ts.rows = t.rows;
+    ts.rejected = t.rejected;
+    ts.deadline_expired = t.expired;
+    ts.in_flight = t.in_flight;
+    const LatencySummary tl = TenantSummary(name);
+    ts.latency_p50_us = tl.p50;
+    ts.latency_p99_us = tl.p99;
+    s.tenants.push_back(std::move(ts));
+  }
+  s.num_tenants = static_cast<int32_t>(s.tenants.size());
   return s;
+}
+
+LatencyWindow& RewardServer::TenantLatency(const std::string& tenant) {
+  std::lock_guard<std::mutex> lock(tenant_mutex_);
+  auto& w = tenant_latency_[tenant];
+  if (!w) {
+    // bounded like the scheduler's table: forget the least recently created beyond the cap
+    if (tenant_latency_.size() > kMaxTenantWindows) tenant_latency_.erase(tenant_latency_.begin());
+    w = std::make_unique<LatencyWindow>(kTenantLatencyWindow);
+  }
+  return *w;
+}
+
+LatencySummary RewardServer::TenantSummary(const std::string& tenant) const {
+  std::lock_guard<std::mutex> lock(tenant_mutex_);
+  auto it = tenant_latency_.find(tenant);
+  return it == tenant_latency_.end() || !it->second ? LatencySummary{} : it->second->Summary();
+}
+
+void RewardServer::SetReceiveBuffer(int64_t so_rcvbuf, int64_t max_request_bytes) {
+  recv_buf_bytes_ = so_rcvbuf;
+  max_request_bytes_ = max_request_bytes;
+}
+
+MetricsSnapshot RewardServer::Metrics() const {
+  MetricsSnapshot m;
+  const ServerCounters c = counters();
+  for (const protocol::ServerCounterField& f : protocol::kServerCounterFields)
+    m.counters.push_back({f.name, f.description, static_cast<double>(c.*f.value)});
+  m.gauges.push_back({"queue_depth", "admitted requests with rows not yet taken by a batch",
+                      static_cast<double>(batcher_.depth())});
+  m.gauges.push_back({"in_flight", "admitted requests not yet answered", static_cast<double>(batcher_.in_flight())});
+  m.gauges.push_back({"in_flight_rows", "rows of those requests", static_cast<double>(batcher_.in_flight_rows())});
+  m.gauges.push_back({"recv_buf_bytes", "SO_RCVBUF of the request socket", static_cast<double>(recv_buf_bytes_.load())});
+  for (const auto& [name, t] : batcher_.tenants())
+    m.tenants.push_back({name, static_cast<double>(t.requests), static_cast<double>(t.rows),
+                         static_cast<double>(t.rejected), static_cast<double>(t.expired),
+                         static_cast<double>(t.in_flight)});
+  m.latency = histogram_.Read();
+  return m;
 }
 
 void RewardServer::PublishStatus(bool stopping) {
@@ -198,7 +262,12 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
         LogError("internal", Count(&ServerCounters::internal_errors), reply.error);
     }
     PublishReply(reply);
-    latency_.Record(std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.received).count());
+    const double us = std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.received).count();
+    histogram_.Record(us);
+    if (reply.status == Reply::STATUS_OK) {
+      latency_.Record(us);
+      TenantLatency(item.tenant).Record(us);
+    }
   } catch (const std::exception& e) {
     LogError("internal", Count(&ServerCounters::internal_errors), e.what());
   }
@@ -218,6 +287,8 @@ void RewardServer::Admit(evblcm::reward_request request, std::shared_ptr<const R
   Batcher::Item item;
   item.received = Batcher::Clock::now();
   item.deadline = DeadlineOf(request, item.received, NowMicros());
+  item.tenant = request.group.empty() ? request.client_id : request.group;
+  item.priority = static_cast<Priority>(request.priority);  // validated: 0-2
   item.request = std::move(request);
   item.model = std::move(model);
   batcher_.Submit(std::move(item));

@@ -4,18 +4,22 @@
 #include <condition_variable>
 #include <cstdint>
 #include <lcm/lcm-cpp.hpp>
+#include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <string>
 #include <thread>
 
 #include "evblcm/server_status.hpp"
+#include "evblcm/tenant_status.hpp"
 #include "protocol/auth.h"
 #include "protocol/channel.h"
 #include "protocol/endpoints.h"
 #include "protocol/server_counters.h"
 #include "server/batcher.h"
 #include "server/latency_window.h"
+#include "server/metrics.h"
 #include "server/model_store.h"
 #include "server/request_handler.h"
 
@@ -74,6 +78,16 @@ class RewardServer {
   ServerCounters counters() const;
   /// The status message as it would be published now.
   evblcm::server_status Status(bool stopping = false) const;
+  /// What a metrics scrape shows (server/metrics.h), built now.
+  MetricsSnapshot Metrics() const;
+  /// The receive buffer the kernel granted the request socket, and the largest request it holds
+  /// while the server is busy, for the status message (the owner measures them after Start).
+  void SetReceiveBuffer(int64_t so_rcvbuf, int64_t max_request_bytes);
+
+  /// The newest reward_request version answered (version 1 too: protocol/decoders.h).
+  static constexpr int32_t kProtocolVersion = 2;
+  /// Clients listed in the status message, at most (the metrics endpoint lists all it keeps).
+  static constexpr size_t kStatusTenants = 64;
 
  private:
   void OnRequest(evblcm::reward_request&& request);
@@ -83,12 +97,21 @@ class RewardServer {
   void PublishReply(evblcm::reward_reply& reply);
   void PublishStatus(bool stopping);
   void StatusLoop();
+  /// A client's (or group's) window of answered-OK latencies, made on first use.
+  LatencyWindow& TenantLatency(const std::string& tenant);
+  LatencySummary TenantSummary(const std::string& tenant) const;
+  static constexpr size_t kMaxTenantWindows = 1024;
+  static constexpr int kTenantLatencyWindow = 1024;
 
   lcm::LCM& lcm_;  // requests: pumped by the dispatch thread
   const ModelStore& models_;
   ServerConfig config_;
   Batcher batcher_;
   LatencyWindow latency_;
+  LatencyHistogram histogram_;  // every answered request, for the metrics endpoint
+  mutable std::mutex tenant_mutex_;
+  std::map<std::string, std::unique_ptr<LatencyWindow>> tenant_latency_;
+  std::atomic<int64_t> recv_buf_bytes_{0}, max_request_bytes_{0};
   std::thread dispatch_, status_;
   std::atomic<bool> running_{false};
   std::mutex status_mutex_;
@@ -103,7 +126,7 @@ class RewardServer {
   ServerCounters counts_;
   protocol::Channel<evblcm::reward_request> requests_;
   protocol::Channel<evblcm::reward_reply> replies_;          // published to reply_prefix + client_id
-  protocol::Channel<evblcm::server_status> status_channel_;  // never sealed: status is public
+  protocol::Channel<evblcm::server_status> status_channel_;  // sealed like every message when keyed
 };
 
 }  // namespace evb::server

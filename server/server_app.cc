@@ -4,11 +4,16 @@
 #include <signal.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <memory>
+#include <optional>
 #include <sstream>
 
 #include "core/base/check.h"
 #include "protocol/endpoints.h"
+#include "protocol/udp_buffers.h"
+#include "server/metrics.h"
 #include "server/reward_server.h"
 #include "tools/cli/flags.h"
 
@@ -25,6 +30,8 @@ struct Options {
   std::vector<std::string> model_specs;  // NAME=PATH
   std::string url, reply_url, auth_key_file;
   long long auth_window_ms = 0, threads = 0;
+  int metrics_port = -1;  // -1: no metrics endpoint
+  std::string metrics_address = "127.0.0.1";
   ServerConfig config;
 };
 
@@ -49,10 +56,50 @@ void AddOptions(CLI::App& app, Options* o) {
   app.add_option("--batch-delay-us", c.batching.max_queue_delay_us, "a request's wait for others to join it")
       ->capture_default_str();
   app.add_option("--batch-workers", c.batching.workers, "threads scoring batches")->capture_default_str();
+  app.add_option("--max-batch-ms", c.batching.max_batch_ms,
+                 "compute bound of a batch: the model's measured rows/s x this (0: --batch-rows only)")
+      ->capture_default_str();
+  auto& sched = c.batching.scheduling;
+  app.add_option("--client-max-in-flight", sched.tenant_max_in_flight,
+                 "requests one client (or group) may have admitted and unanswered")
+      ->capture_default_str();
+  app.add_option("--client-max-rows", sched.tenant_max_rows, "rows of those requests, at most")->capture_default_str();
+  app.add_option("--quantum-rows", sched.quantum_rows, "rows a client adds to batches per round robin visit")
+      ->capture_default_str();
+  app.add_option("--starvation-batches", sched.starvation_batches,
+                 "batches a waiting lower priority class waits at most")
+      ->capture_default_str();
   cli::AddThreadsOption(app, &o->threads);
   app.add_option("--server-id", c.server_id, "names this server in its status (default: host:pid)");
   app.add_option("--auth-key-file", o->auth_key_file, "answer only requests sealed with this key (docs/security.md)");
   app.add_option("--auth-window-ms", o->auth_window_ms, "how old a sealed request may be")->capture_default_str();
+  app.add_option("--metrics-port", o->metrics_port,
+                 "serve Prometheus metrics on this port (0: any free port, printed at start; default: none)");
+  app.add_option("--metrics-address", o->metrics_address, "the metrics endpoint's address")->capture_default_str();
+}
+
+// the receive buffer the kernel really granted the request socket (LCM does not say), for the
+// status message and the clients' piece size, and a warning when it cannot hold a typical
+// large request (4096 rows of the widest model) or is below what the URL asked for
+void CheckReceiveBuffer(const Options& o, const ModelStore& models, RewardServer& server, std::ostream& err) {
+  const int port = protocol::UdpmPort(o.url);
+  const std::optional<int64_t> got = protocol::BoundUdpReceiveBuffer(port);
+  if (!got) return;  // not udpm, or no socket yet: the status says 0 (unknown)
+  const int64_t largest = protocol::LargestMessageFor(*got);
+  server.SetReceiveBuffer(*got, largest);
+  int widest = 0;
+  for (const auto& held : models.Snapshot())
+    widest = std::max(widest, held.model->info().obs_dim + held.model->info().act_dim);
+  const int64_t typical = int64_t{4096} * widest * 8 + 256;
+  std::string warning = protocol::ReceiveBufferWarning("reward_server", o.url, *got, typical);
+  const int64_t asked = protocol::RequestedRecvBufBytes(o.url);
+  if (warning.empty() && asked > 0 && *got < asked)
+    warning = "reward_server: warning: the URL asks for recv_buf_size=" + std::to_string(asked) +
+              " but the kernel granted " + std::to_string(*got / 2) + " (SO_RCVBUF " + std::to_string(*got) +
+              "): net.core.rmem_max is " + std::to_string(protocol::KernelRmemMax()) +
+              "; raise it with 'sysctl -w net.core.rmem_max=" + std::to_string(asked) + "'";
+  err << "reward_server: event=receive_buffer so_rcvbuf=" << *got << " max_request_bytes=" << largest << "\n";
+  if (!warning.empty()) err << warning << "\n";
 }
 
 // the configuration, checked before anything is loaded
@@ -69,6 +116,9 @@ ServerConfig ConfigFrom(Options& o) {
   EVB_THROW_UNLESS(config.max_in_flight > 0, "--max-in-flight must be positive, got " << config.max_in_flight);
   EVB_THROW_UNLESS(config.max_queued_rows >= config.limits.max_rows,
                    "--max-queued-rows " << config.max_queued_rows << " is below --max-rows "
+                                        << config.limits.max_rows << ": a largest request could never be admitted");
+  EVB_THROW_UNLESS(config.batching.scheduling.tenant_max_rows >= config.limits.max_rows,
+                   "--client-max-rows " << config.batching.scheduling.tenant_max_rows << " is below --max-rows "
                                         << config.limits.max_rows << ": a largest request could never be admitted");
   EVB_THROW_UNLESS(config.status_period_ms >= 0,
                    "--status-period-ms must be >= 0, got " << config.status_period_ms);
@@ -126,6 +176,10 @@ void LogStart(const Options& o, const ServerConfig& config, std::ostream& err) {
       << " max_rows=" << config.limits.max_rows << " max_in_flight=" << config.max_in_flight
       << " max_queued_rows=" << config.max_queued_rows << " batch_rows=" << config.batching.max_batch_rows
       << " batch_delay_us=" << config.batching.max_queue_delay_us << " batch_workers=" << config.batching.workers
+      << " max_batch_ms=" << config.batching.max_batch_ms
+      << " client_max_in_flight=" << config.batching.scheduling.tenant_max_in_flight
+      << " client_max_rows=" << config.batching.scheduling.tenant_max_rows
+      << " quantum_rows=" << config.batching.scheduling.quantum_rows
       << " tbb_threads=" << tbb::this_task_arena::max_concurrency() << std::endl;
 }
 
@@ -175,6 +229,13 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     RewardServer server(lcm, reply_lcm, models, config);
     server.Start();
     LogStart(o, config, err);
+    CheckReceiveBuffer(o, models, server, err);
+    std::unique_ptr<MetricsEndpoint> metrics;
+    if (o.metrics_port >= 0) {
+      metrics = std::make_unique<MetricsEndpoint>(o.metrics_address, o.metrics_port, [&] { return server.Metrics(); });
+      err << "reward_server: event=metrics url=http://" << o.metrics_address << ":" << metrics->port() << "/metrics"
+          << std::endl;
+    }
     ServeUntilStopped(signals, models, err);
     server.Stop();
     LogStop(server.counters(), err);

@@ -57,7 +57,7 @@ evb_add_test(rl_sac_test learning/rl/sac_test.cc learning/rl/sac_trainer_test.cc
 target_link_libraries(rl_sac_test PRIVATE evb::rl)
 evb_add_test(off_policy_run_test learning/learner/off_policy_run_test.cc)
 target_link_libraries(off_policy_run_test PRIVATE evb::off_policy)
-evb_add_test(scheduler_test server/scheduler_test.cc)
+evb_add_test(scheduler_test server/scheduler_test.cc server/metrics_test.cc server/tenants_server_test.cc)
 target_link_libraries(scheduler_test PRIVATE evb::server)
 evb_add_test(batcher_test server/batcher_test.cc)
 target_link_libraries(batcher_test PRIVATE evb::server)
@@ -68,7 +68,7 @@ evb_add_test(sim_environment_test learning/sim/environment_test.cc)
 target_link_libraries(sim_environment_test PRIVATE evb::sim)
 evb_add_test(sim_fidelity_test learning/sim/fidelity_test.cc)
 target_link_libraries(sim_fidelity_test PRIVATE evb::sim evb::sim_tools)
-evb_add_test(reward_client_test client/reward_client_test.cc)
+evb_add_test(reward_client_test client/reward_client_test.cc client/piece_sizer_test.cc)
 target_link_libraries(reward_client_test PRIVATE evb::client)
 
 # integration: the server as a separate process over real UDP multicast (skips without it)
@@ -123,6 +123,11 @@ set_tests_properties(netns_loss_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 
 add_test(NAME netns_shards_test COMMAND bash ${PROJECT_SOURCE_DIR}/tests/integration/netns_shards_test.sh
                                         ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/data)
 set_tests_properties(netns_shards_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 LABELS integration)
+
+# the layering rules of docs/architecture.md over the sources' #include lines (and the one random source)
+add_test(NAME layout_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/layout/check_layout_test.py
+                                  ${PROJECT_SOURCE_DIR})
+set_tests_properties(layout_test PROPERTIES TIMEOUT 60)
 
 # the Python package (python/, tests/python): pytest with the build's evb module and programs
 if(EVB_BUILD_PYTHON)

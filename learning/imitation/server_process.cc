@@ -65,7 +65,9 @@ ServerProcess::ServerProcess(const std::string& server_bin, const std::string& m
   process_ = std::make_unique<ChildProcess>(argv, log_path);
   try {
     const evblcm::server_status status = learner::WaitForRewardServer(
-        protocol::ReplyUrlFor(url), protocol::kDefaultStatusChannel, model_name, obs_dim, act_dim, timeout);
+        protocol::ReplyUrlFor(url), protocol::kDefaultStatusChannel, model_name, obs_dim, act_dim, timeout,
+        auth_key_file.empty() ? nullptr
+                              : std::make_shared<const protocol::AuthKey>(protocol::AuthKey::FromFile(auth_key_file)));
     server_id_ = status.server_id;
   } catch (const InputError& e) {
     const bool running = process_->Running();

@@ -274,7 +274,10 @@ LearnerRunResult RunLearner(const LearnerRunConfig& config, std::ostream& out, s
   // the reward server must be up before anything is spawned
   const evblcm::server_status status =
       WaitForRewardServer(protocol::ReplyUrlFor(config.url), protocol::kDefaultStatusChannel, config.model,
-                          env->obs_dim(), env->act_dim(), config.server_timeout);
+                          env->obs_dim(), env->act_dim(), config.server_timeout,
+                          config.auth_key_file.empty() ? nullptr
+                                                       : std::make_shared<const protocol::AuthKey>(
+                                                             protocol::AuthKey::FromFile(config.auth_key_file)));
   std::unique_ptr<rl::Trainer> trainer = MakeTrainer(config, settings, *env);
   LearnerRunResult result;
   ResumeOrPretrain(config, *trainer, &result, out);

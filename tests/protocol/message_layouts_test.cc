@@ -29,6 +29,8 @@ evblcm::reward_request Request(const std::string& client_id) {
   r.obs_len = 6;
   r.act = {1e10, -0.0};
   r.act_len = 2;
+  r.priority = 2;
+  r.group = "learner-7";
   return r;
 }
 

@@ -17,6 +17,8 @@ inline evblcm::reward_request MakeRequest(const RowMatrix& obs, const RowMatrix&
   r.client_id = client_id;
   r.send_utime = 0;
   r.deadline_us = 0;
+  r.priority = 0;
+  r.group = "";
   r.model = model;
   r.rows = rows;
   r.obs_dim = static_cast<int32_t>(obs.cols());

@@ -1,0 +1,207 @@
+// The server's many-client side in process over memq://: a version-1 request is still answered
+// bit for bit, priority and group are checked, the status lists each client (or group) with its
+// counters, a request past its deadline is answered DEADLINE_EXCEEDED unscored, and a keyed
+// server's status is sealed.
+#include <unistd.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <optional>
+
+#include <gtest/gtest.h>
+
+#include "evblcm/reward_request_v1.hpp"
+#include "protocol/channel.h"
+#include "server/request_handler.h"
+#include "server/reward_server.h"
+#include "tests/support/expert_data.h"
+#include "tests/support/requests.h"
+
+namespace evb::server {
+namespace {
+
+using Reply = evblcm::reward_reply;
+using namespace std::chrono_literals;
+
+int64_t NowMicros() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+class TenantsServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const testing_support::ExpertRows e = testing_support::LoadExpert("Hopper", 1000);
+    obs_ = e.obs;
+    act_ = e.act;
+    const std::string path = ::testing::TempDir() + "tenants_server_test_" + std::to_string(::getpid()) + ".model";
+    testing_support::SaveSmallEvbModel(e, path);
+    models_.Load("hopper", path);
+    ASSERT_TRUE(lcm_.good());
+  }
+
+  // collects the replies of the given client ids
+  void Listen(const std::vector<std::string>& clients) {
+    for (const auto& c : clients) lcm_.subscribe("EVB_REWARD_REPLY_" + c, &TenantsServerTest::OnReply, this);
+  }
+  void OnReply(const lcm::ReceiveBuffer*, const std::string&, const Reply* r) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    replies_[{r->client_id, r->request_id}] = *r;
+    cv_.notify_all();
+  }
+  bool WaitFor(size_t n) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    return cv_.wait_for(lock, 20s, [&] { return replies_.size() >= n; });
+  }
+  Reply At(const std::string& client, int64_t id) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return replies_.at({client, id});
+  }
+
+  evblcm::reward_request Request(const std::string& client, int64_t id, int first, int rows) const {
+    return testing_support::MakeRequest(obs_, act_, id, client, "hopper", first, rows);
+  }
+
+  RowMatrix obs_, act_;
+  ModelStore models_;
+  lcm::LCM lcm_{"memq://"};
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::map<std::pair<std::string, int64_t>, Reply> replies_;
+};
+
+TEST_F(TenantsServerTest, AVersionOneRequestIsStillAnsweredBitForBit) {
+  Listen({"old"});
+  RewardServer dut(lcm_, lcm_, models_, ServerConfig{});
+  dut.Start();
+  // an older client's message: the version-1 type, without priority and group
+  const evblcm::reward_request now = Request("old", 7, 100, 64);
+  evblcm::reward_request_v1 v1;
+  v1.request_id = now.request_id;
+  v1.client_id = now.client_id;
+  v1.send_utime = now.send_utime;
+  v1.deadline_us = now.deadline_us;
+  v1.model = now.model;
+  v1.rows = now.rows;
+  v1.obs_dim = now.obs_dim;
+  v1.act_dim = now.act_dim;
+  v1.obs_len = now.obs_len;
+  v1.obs = now.obs;
+  v1.act_len = now.act_len;
+  v1.act = now.act;
+  ASSERT_NE(evblcm::reward_request_v1::getHash(), evblcm::reward_request::getHash());
+  lcm_.publish("EVB_REWARD_REQUEST", &v1);
+  ASSERT_TRUE(WaitFor(1));
+  dut.Stop();
+  const Reply r = At("old", 7);
+  ASSERT_EQ(r.status, Reply::STATUS_OK) << r.error;
+  const Reply expected = ScoreRequest(now, *models_.Find("hopper"));
+  EXPECT_EQ(r.omega, expected.omega);
+  EXPECT_EQ(r.reward, expected.reward);
+  EXPECT_EQ(dut.counters().decode_errors, 0);
+  // it counts as its own client, at bulk priority
+  const auto status = dut.Status();
+  ASSERT_EQ(status.num_tenants, 1);
+  EXPECT_EQ(status.tenants[0].name, "old");
+  EXPECT_EQ(status.protocol_version, 2);
+}
+
+TEST_F(TenantsServerTest, ABadPriorityOrGroupIsABadRequest) {
+  Listen({"c"});
+  RewardServer dut(lcm_, lcm_, models_, ServerConfig{});
+  dut.Start();
+  auto bad_priority = Request("c", 1, 0, 4);
+  bad_priority.priority = 3;
+  auto bad_group = Request("c", 2, 0, 4);
+  bad_group.group = "no spaces allowed";
+  lcm_.publish("EVB_REWARD_REQUEST", &bad_priority);
+  lcm_.publish("EVB_REWARD_REQUEST", &bad_group);
+  ASSERT_TRUE(WaitFor(2));
+  dut.Stop();
+  EXPECT_EQ(At("c", 1).status, Reply::STATUS_BAD_REQUEST);
+  EXPECT_NE(At("c", 1).error.find("priority 3"), std::string::npos) << At("c", 1).error;
+  EXPECT_EQ(At("c", 2).status, Reply::STATUS_BAD_REQUEST);
+  EXPECT_NE(At("c", 2).error.find("group"), std::string::npos) << At("c", 2).error;
+}
+
+TEST_F(TenantsServerTest, TheStatusListsEachClientOrGroupWithItsCounters) {
+  Listen({"w1", "w2", "eval"});
+  RewardServer dut(lcm_, lcm_, models_, ServerConfig{});
+  dut.Start();
+  // two workers of one learner share a group; an evaluator is its own client
+  for (int k = 0; k < 3; ++k) {
+    auto a = Request("w1", k, 10 * k, 10);
+    a.group = "learner-A";
+    auto b = Request("w2", k, 10 * k, 20);
+    b.group = "learner-A";
+    auto e = Request("eval", k, 10 * k, 5);
+    e.priority = 1;
+    lcm_.publish("EVB_REWARD_REQUEST", &a);
+    lcm_.publish("EVB_REWARD_REQUEST", &b);
+    lcm_.publish("EVB_REWARD_REQUEST", &e);
+  }
+  ASSERT_TRUE(WaitFor(9));
+  dut.Stop();
+  const auto s = dut.Status();
+  std::map<std::string, evblcm::tenant_status> by;
+  for (const auto& t : s.tenants) by[t.name] = t;
+  ASSERT_EQ(by.size(), 2u);
+  EXPECT_EQ(by.at("learner-A").requests, 6);
+  EXPECT_EQ(by.at("learner-A").rows, 3 * (10 + 20));
+  EXPECT_EQ(by.at("eval").requests, 3);
+  EXPECT_EQ(by.at("eval").rows, 15);
+  EXPECT_EQ(by.at("eval").in_flight, 0);
+  EXPECT_GT(by.at("eval").latency_p99_us, 0);
+  EXPECT_EQ(s.tenants[0].name, "learner-A");  // the busiest first
+}
+
+TEST_F(TenantsServerTest, ARequestPastItsDeadlineIsAnsweredUnscoredAndCounted) {
+  Listen({"late", "fine"});
+  ServerConfig config;
+  config.batching.workers = 1;
+  config.batching.max_queue_delay_us = 300'000;  // a lone request waits 300 ms for company
+  RewardServer dut(lcm_, lcm_, models_, config);
+  dut.Start();
+  auto late = Request("late", 1, 0, 8);
+  late.send_utime = NowMicros();
+  late.deadline_us = 20'000;  // expires while it waits
+  auto fine = Request("fine", 1, 8, 8);
+  fine.send_utime = NowMicros();
+  fine.deadline_us = 10'000'000;
+  lcm_.publish("EVB_REWARD_REQUEST", &late);
+  lcm_.publish("EVB_REWARD_REQUEST", &fine);
+  ASSERT_TRUE(WaitFor(2));
+  dut.Stop();
+  EXPECT_EQ(At("late", 1).status, Reply::STATUS_DEADLINE_EXCEEDED) << At("late", 1).error;
+  EXPECT_EQ(At("late", 1).rows, 0);
+  EXPECT_EQ(At("fine", 1).status, Reply::STATUS_OK);
+  EXPECT_EQ(dut.counters().deadline_expired, 1);
+  EXPECT_EQ(dut.counters().rows, 8);  // only the live request's rows were scored
+}
+
+TEST_F(TenantsServerTest, AKeyedServerSealsItsStatus) {
+  ServerConfig config;
+  config.auth_key = std::make_shared<const protocol::AuthKey>(protocol::AuthKey::FromBytes(std::string(32, 'k')));
+  config.status_period_ms = 0;  // only at start and stop
+  std::optional<evblcm::server_status> open_with_key, open_without;
+  std::string refused;
+  protocol::Channel<evblcm::server_status> keyed(lcm_, "EVB_REWARD_STATUS",
+                                                 protocol::KeyedOptions(config.auth_key, 10s));
+  protocol::Channel<evblcm::server_status> keyless(lcm_, "EVB_REWARD_STATUS");
+  keyed.Subscribe([&](evblcm::server_status&& s) { open_with_key = std::move(s); });
+  keyless.Subscribe([&](evblcm::server_status&& s) { open_without = std::move(s); },
+                    [&](const protocol::Rejection& r) { refused = r.detail; });
+  RewardServer dut(lcm_, lcm_, models_, config);
+  dut.Start();
+  for (int i = 0; i < 20 && !open_with_key; ++i) lcm_.handleTimeout(50);
+  dut.Stop();
+  ASSERT_TRUE(open_with_key.has_value());
+  EXPECT_EQ(open_with_key->num_models, 1);
+  EXPECT_FALSE(open_without.has_value());
+  EXPECT_NE(refused.find("sealed_but_no_key"), std::string::npos) << refused;
+}
+
+}  // namespace
+}  // namespace evb::server
