@@ -7,11 +7,15 @@
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
 #include "protocol/message_layouts.h"
+#include "protocol/udp_buffers.h"
 
 namespace evb::client {
 
 namespace {
 using Reply = evblcm::reward_reply;
+
+// the least a piece is cut to: below it per-message costs dominate and loss is not the size's
+constexpr int64_t kMinPieceBytes = 16 << 10;
 
 ScoreStatus FromWire(int8_t status) {
   switch (status) {
@@ -120,6 +124,20 @@ void RewardClient::Start() {
       *reply_lcm_, config_.reply_prefix + config_.client_id, options);
   // bounded by max_in_flight; LCM's silent drop is worse (capacity 0: unbounded)
   replies_->Subscribe([this](evblcm::reward_reply&& r) { OnReply(std::move(r)); }, {}, 0);
+  // pieces: what the URL's buffer holds until the server's status says what it got
+  EVB_THROW_UNLESS(config_.max_request_bytes >= 0,
+                   "max_request_bytes must be >= 0, got " << config_.max_request_bytes);
+  const int64_t asked = protocol::RequestedRecvBufBytes(config_.lcm_url);
+  const int64_t initial = config_.max_request_bytes > 0 ? config_.max_request_bytes
+                          : asked > 0                   ? protocol::LargestMessageFor(2 * asked)
+                                                        : protocol::LargestMessageFor(2 * protocol::kDefaultRecvBufBytes);
+  sizer_ = std::make_unique<PieceSizer>(std::max<int64_t>(initial, kMinPieceBytes), kMinPieceBytes);
+  if (config_.max_request_bytes == 0) {
+    status_ = std::make_unique<protocol::Channel<evblcm::server_status>>(*reply_lcm_, config_.status_channel, options);
+    status_->Subscribe([this](evblcm::server_status&& s) {
+      if (s.max_request_bytes > 0) sizer_->SetLimit(std::max<int64_t>(s.max_request_bytes, kMinPieceBytes));
+    });
+  }
   pump_ = std::thread([this] { Pump(); });
 }
 
@@ -144,6 +162,9 @@ ClientStats RewardClient::stats() const {
   s.auth_rejected = ch.auth_rejected;
   s.malformed_replies += ch.decode_errors;
   s.rto_ms = static_cast<double>(Rto().count());
+  s.pieces = pieces_.load();
+  s.piece_bytes = sizer_->rows();
+  s.piece_shrinks = sizer_->shrinks();
   return s;
 }
 
@@ -185,6 +206,70 @@ void RewardClient::ScoreAsync(const std::string& model, RowsRef obs, RowsRef act
 
 void RewardClient::Submit(const std::string& model, RowsRef obs, RowsRef act, Callback done,
                           std::optional<std::chrono::milliseconds> deadline) {
+  const int64_t row_bytes = 8 * std::max<int64_t>(1, obs.cols() + act.cols());
+  const int64_t piece_rows = std::max<int64_t>(1, sizer_->rows() / row_bytes);
+  // a lost send says the piece did not fit the path while the server was busy
+  const auto learn = [this](const ScoreResult& r) {
+    if (r.status == ScoreStatus::kOk) sizer_->OnPieceDone(std::max(0, r.attempts - 1 - r.overloaded_replies));
+  };
+  if (obs.rows() <= piece_rows || obs.rows() != act.rows()) {
+    SubmitOne(model, obs, act, [learn, done = std::move(done)](ScoreResult r) {
+      learn(r);
+      done(std::move(r));
+    }, deadline);
+    return;
+  }
+  // pieces, reassembled in order; the first failure is the call's
+  struct Gather {
+    std::mutex mutex;
+    std::vector<ScoreResult> parts;
+    std::vector<std::pair<int64_t, int64_t>> ranges;
+    size_t left = 0;
+    Callback done;
+  };
+  auto g = std::make_shared<Gather>();
+  g->ranges = SplitRows(obs.rows(), piece_rows);
+  g->parts.resize(g->ranges.size());
+  g->left = g->ranges.size();
+  g->done = std::move(done);
+  pieces_ += static_cast<int64_t>(g->ranges.size());
+  const int64_t n = obs.rows();
+  for (size_t k = 0; k < g->ranges.size(); ++k) {
+    const auto [b, e] = g->ranges[k];
+    SubmitOne(model, obs.middleRows(b, e - b), act.middleRows(b, e - b), [g, k, n, learn](ScoreResult r) {
+      learn(r);
+      std::unique_lock<std::mutex> lock(g->mutex);
+      g->parts[k] = std::move(r);
+      if (--g->left > 0) return;
+      lock.unlock();
+      ScoreResult all;
+      for (const ScoreResult& p : g->parts) {
+        all.attempts += p.attempts;
+        all.overloaded_replies += p.overloaded_replies;
+        all.latency_us = std::max(all.latency_us, p.latency_us);
+        all.queue_us = std::max(all.queue_us, p.queue_us);
+        all.compute_us = std::max(all.compute_us, p.compute_us);
+        if (!p.ok() && all.ok()) {
+          all.status = p.status;
+          all.error = p.error;
+        }
+      }
+      if (all.ok()) {
+        all.omega.resize(n);
+        all.reward.resize(n);
+        for (size_t j = 0; j < g->ranges.size(); ++j) {
+          const auto [pb, pe] = g->ranges[j];
+          all.omega.segment(pb, pe - pb) = g->parts[j].omega;
+          all.reward.segment(pb, pe - pb) = g->parts[j].reward;
+        }
+      }
+      g->done(std::move(all));
+    }, deadline);
+  }
+}
+
+void RewardClient::SubmitOne(const std::string& model, RowsRef obs, RowsRef act, Callback done,
+                             std::optional<std::chrono::milliseconds> deadline) {
   const auto start = Clock::now();
   const auto budget = deadline.value_or(config_.deadline);
   // refuse locally what the server would refuse anyway

@@ -18,6 +18,8 @@
 #include "core/base/types.h"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
+#include "client/piece_sizer.h"
+#include "evblcm/server_status.hpp"
 #include "protocol/auth.h"
 #include "protocol/channel.h"
 #include "protocol/endpoints.h"
@@ -87,6 +89,14 @@ struct ClientConfig {
   /// Whose fair share the requests count against: "" for this client's own id, or a name that
   /// several clients share (e.g. one learner's rollout workers). 1-40 of [A-Za-z0-9_-].
   std::string group;
+  /// The largest request sent in one message, in bytes: a call with more rows is sent as pieces
+  /// that fit (replies reassembled in order; rows are scored independently, so the scores are
+  /// the same bits). 0: what the server's status says it holds (its granted receive buffer),
+  /// and until a status arrives what the URL's recv_buf_size holds. The piece size halves after
+  /// a piece's sends were lost and grows back after clean ones (client/piece_sizer.h).
+  int64_t max_request_bytes = 0;
+  /// Where the server's status is read (on the reply URL) for its max_request_bytes.
+  std::string status_channel = protocol::kDefaultStatusChannel;
 };
 
 /// Counters of one client (monotonic).
@@ -100,6 +110,9 @@ struct ClientStats {
   int64_t deadline_exceeded = 0;
   int64_t auth_rejected = 0;  ///< replies refused by authentication (AuthError): discarded
   double rto_ms = 0;          ///< the current retransmission timeout
+  int64_t pieces = 0;         ///< requests sent as pieces of a larger call
+  int64_t piece_bytes = 0;    ///< the piece size now
+  int64_t piece_shrinks = 0;  ///< times it halved after lost sends
 };
 
 /// A client of reward_server: scores batches of state-action rows, synchronously or
@@ -156,8 +169,11 @@ class RewardClient {
     Callback done;
   };
 
+  /// Sends a call as one request, or as pieces that fit (SubmitOne each, results reassembled).
   void Submit(const std::string& model, RowsRef obs, RowsRef act, Callback done,
               std::optional<std::chrono::milliseconds> deadline);
+  void SubmitOne(const std::string& model, RowsRef obs, RowsRef act, Callback done,
+                 std::optional<std::chrono::milliseconds> deadline);
   void OnReply(evblcm::reward_reply&& reply);
   void Pump();
   /// Resends what is due and fails what is past its deadline.
@@ -175,6 +191,9 @@ class RewardClient {
   std::shared_ptr<lcm::LCM> request_lcm_, reply_lcm_;
   std::unique_ptr<protocol::Channel<evblcm::reward_request>> requests_;
   std::unique_ptr<protocol::Channel<evblcm::reward_reply>> replies_;  // reply_prefix + client_id
+  std::unique_ptr<protocol::Channel<evblcm::server_status>> status_;  // the server's max_request_bytes
+  std::unique_ptr<PieceSizer> sizer_;                                  // in bytes
+  std::atomic<int64_t> pieces_{0};
   std::thread pump_;
   std::atomic<bool> running_{true};
 

@@ -126,9 +126,10 @@ class FakeServer {
 class RewardClientTest : public ::testing::Test {
  protected:
   std::unique_ptr<RewardClient> MakeClient(FakeServer::Script script, int max_in_flight = 8,
-                                           int max_retry_ms = 40, int retry_ms = 10) {
+                                           int max_retry_ms = 40, int retry_ms = 10, int64_t max_request_bytes = 0) {
     fake_ = std::make_unique<FakeServer>(*lcm_, std::move(script));
     ClientConfig config;
+    config.max_request_bytes = max_request_bytes;
     config.client_id = "test-client";
     config.retry_interval = std::chrono::milliseconds(retry_ms);
     config.max_retry_interval = std::chrono::milliseconds(max_retry_ms);
@@ -332,6 +333,52 @@ TEST_F(RewardClientTest, SeveralCallerThreadsOverALossyServerEachGetTheirOwnRows
   EXPECT_EQ(good, threads * per_thread);
   EXPECT_GT(dut->stats().resent, 0);
   EXPECT_GT(dut->stats().stale_replies, 0);
+}
+
+// rows of 5 doubles are 40 bytes: 16384 bytes hold 409 of them
+TEST_F(RewardClientTest, ALargeCallIsSentInPiecesThatFitAndReassembledInOrder) {
+  auto dut = MakeClient([](int64_t, int) { return Act::kReply; }, 8, 40, 10, 16384);
+  const auto [obs, act] = Rows(3, 1000);
+  const ScoreResult r = dut->Score("m", obs, act);
+  ExpectScoresOf(r, 3, 1000);
+  EXPECT_EQ(dut->stats().pieces, 3);  // 334 + 333 + 333 rows
+  EXPECT_EQ(dut->stats().sent, 3);
+  for (int64_t id = 1; id <= 3; ++id) EXPECT_EQ(fake_->arrivals(id), 1);
+  // a small call is one request
+  const auto [o2, a2] = Rows(4, 100);
+  ExpectScoresOf(dut->Score("m", o2, a2), 4, 100);
+  EXPECT_EQ(dut->stats().pieces, 3);
+}
+
+TEST_F(RewardClientTest, PiecesShrinkWhenTheirSendsAreLostAndTheCallStillSucceeds) {
+  // every first send is lost (a message too big for a busy server's buffer), its retry answered
+  auto dut = MakeClient([](int64_t, int attempt) { return attempt == 1 ? Act::kDrop : Act::kReply; }, 8, 40, 10,
+                        65536);
+  const auto [obs, act] = Rows(5, 5000);
+  ExpectScoresOf(dut->Score("m", obs, act), 5, 5000);
+  const ClientStats s = dut->stats();
+  EXPECT_EQ(s.pieces, 4);  // 65536 / 40 = 1638 rows a piece at first
+  EXPECT_EQ(s.piece_shrinks, 2);  // 64 KB -> 32 KB -> 16 KB, the floor
+  EXPECT_EQ(s.piece_bytes, 16384);
+  // the next call goes in the smaller pieces
+  const auto [o2, a2] = Rows(6, 1000);
+  ExpectScoresOf(dut->Score("m", o2, a2), 6, 1000);
+  EXPECT_EQ(dut->stats().pieces, 4 + 3);
+}
+
+TEST_F(RewardClientTest, TheServersStatusSetsThePieceSize) {
+  auto dut = MakeClient([](int64_t, int) { return Act::kReply; });
+  // what a server whose kernel granted a small buffer says it holds
+  evblcm::server_status status{};
+  status.server_id = "s";
+  status.max_request_bytes = 20000;  // 500 rows of 40 bytes
+  lcm_->publish("EVB_REWARD_STATUS", &status);
+  for (int i = 0; i < 100 && dut->stats().piece_bytes != 20000; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_EQ(dut->stats().piece_bytes, 20000);
+  const auto [obs, act] = Rows(7, 1000);
+  ExpectScoresOf(dut->Score("m", obs, act), 7, 1000);
+  EXPECT_EQ(dut->stats().pieces, 2);
 }
 
 }  // namespace
