@@ -1,6 +1,6 @@
 # evb_rl: Gaussian MLP policies, value functions, GAE, TRPO, PPO, behaviour cloning, rollouts and the
 # training loop, and SAC (float32 networks, replay buffer, its off-policy loop), programmed against
-# sim/environment.h (no MuJoCo dependency).
+# learning/sim/environment.h (no MuJoCo dependency).
 evb_library(rl
   SOURCES
   agent.cc
@@ -14,7 +14,6 @@ evb_library(rl
   observation_normalizer.cc
   policy_updater.cc
   ppo.cc
-  random.cc
   replay_buffer.cc
   rollout.cc
   sac.cc
