@@ -29,8 +29,10 @@ bool Exists(const std::string& path) {
 
 rl::SacTrainerOptions DefaultSacTrainerOptions() {
   rl::SacTrainerOptions o;
-  o.sac.hidden = {64, 64};
-  o.sac.batch_size = 256;
+  // 2 x 128 and batch 128: 1M Hopper or Walker2d steps in about 30 minutes of one core
+  // (scripts/sac_speed.py; SAC's usual 2 x 256 would take about 2.7 hours)
+  o.sac.hidden = {128, 128};
+  o.sac.batch_size = 128;
   o.updates_per_step = 1.0;
   o.random_steps = 10000;
   o.update_after = 1000;

@@ -49,7 +49,8 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
                "train_sac");
   OffPolicyRunConfig c;
   rl::SacTrainerOptions& t = c.trainer;
-  std::string model_file, hidden = "64,64";
+  std::string model_file, hidden;
+  for (int w : t.sac.hidden) hidden += (hidden.empty() ? "" : ",") + std::to_string(w);
   app.add_option("--env", c.env, "the environment: Hopper, Walker2d or HalfCheetah")->required();
   app.add_option("--out", c.dir, "the run's directory")->required();
   app.add_option("--model-file", model_file, "a fitted model (reward_fit, imitate); none: the true reward");
