@@ -149,8 +149,10 @@ TEST_F(ImitateTest, RunsEndToEndThroughItsOwnServerAndResumesAfterAKill) {
 
 TEST_F(ImitateTest, BadOptionsAreRefusedNamingTheProblem) {
   std::string err;
-  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--algo", "sac", "--out", dir_ + "a"}, &err), 2);
-  EXPECT_NE(err.find("--algo must be trpo or ppo, got 'sac'"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--algo", "ddpg", "--out", dir_ + "a"}, &err), 2);
+  EXPECT_NE(err.find("--algo must be trpo, ppo or sac, got 'ddpg'"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--algo", "sac", "--bc-epochs", "2", "--out", dir_ + "a"}, &err), 2);
+  EXPECT_NE(err.find("--algo sac learns from scratch"), std::string::npos) << err;
   EXPECT_EQ(
       RunInProcess({"--env", "Hopper", "--estimator", "evb", "--bogus", "1", "--out", dir_ + "b"}, &err), 2);
   EXPECT_NE(err.find("bogus"), std::string::npos) << err;
