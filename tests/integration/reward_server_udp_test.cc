@@ -82,7 +82,7 @@ class RewardServerUdpTest : public ::testing::Test {
  protected:
   void SetUp() override {
     // a port pair of this process's own, so parallel test runs never hear each other; below
-    // 30000, where imitate's servers and workers never are (imitation/server_process.cc), so a
+    // 30000, where imitate's servers and workers never are (learning/imitation/server_process.cc), so a
     // running experiment grid is not heard either
     port_ = 20000 + static_cast<int>(::getpid() % 2000) * 4 + next_port_offset_++ * 2 % 4;
     url_ = "udpm://239.255.76.67:" + std::to_string(port_) + "?ttl=0&recv_buf_size=4194304";
@@ -210,6 +210,84 @@ TEST_F(RewardServerUdpTest, ClientsRideOutAServerKilledAndRestartedMidRun) {
       [&](const auto& s) { return s.server_id != before.server_id && s.replies_ok > 0; }, 5s, &after));
   EXPECT_LT(after.replies_ok, 3 * 50);
   EXPECT_GT(TotalRetries(clients), 0);
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
+// a user's URL without recv_buf_size (docs/security.md's LAN form): both ends add the default
+// buffer, the server says what the kernel granted, and every row still comes back exact through a
+// server killed and restarted mid-run
+TEST_F(RewardServerUdpTest, AUserUrlWithoutABufferSizeGetsEveryRowThroughARestart) {
+  const std::string bare = "udpm://239.255.76.67:" + std::to_string(port_) + "?ttl=0";
+  StatusWatcher status(reply_url_);  // the same ports: the defaults change no port
+  auto start = [&](const std::string& log, std::vector<std::string> extra) {
+    std::vector<std::string> argv{Bin("bin/reward_server"), "--model", "hopper=" + model_path_, "--lcm-url", bare,
+                                  "--status-period-ms", "20"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return std::make_unique<ChildProcess>(argv, dir_ + log);
+  };
+  auto server = start("server1.log", {"--batch-delay-us", "20000"});
+  evblcm::server_status first;
+  // the buffer the kernel granted (measured once the server runs), in the status and the start-up
+  // log (with a warning when short)
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1 && s.recv_buf_bytes > 0; }, 10s, &first))
+      << Log(*server);
+  EXPECT_GT(first.recv_buf_bytes, 212992) << Log(*server);
+  EXPECT_GT(first.max_request_bytes, 0);
+  EXPECT_EQ(first.protocol_version, 2);
+  const std::string log1 = Log(*server);
+  EXPECT_NE(log1.find("event=receive_buffer so_rcvbuf=" + std::to_string(first.recv_buf_bytes)), std::string::npos)
+      << log1;
+  if (first.recv_buf_bytes < 2 * protocol::kDefaultRecvBufBytes) {
+    EXPECT_NE(log1.find("net.core.rmem_max"), std::string::npos) << "a short buffer must be named: " << log1;
+  }
+  std::vector<std::unique_ptr<ChildProcess>> clients;
+  for (int c = 0; c < kClients; ++c) clients.push_back(StartClient(c, 250, bare));
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.requests >= 3; }, 20s)) << Log(*server);
+  server->Signal(SIGKILL);
+  ASSERT_EQ(server->Wait(5s), 128 + SIGKILL);
+  std::this_thread::sleep_for(300ms);
+  server = start("server2.log", {});
+  for (int c = 0; c < kClients; ++c) ASSERT_EQ(clients[c]->Wait(60s), 0) << Log(*clients[c]);
+  ExpectExactOutputs();
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
+// a greedy bulk client (reward_load, 4096-row requests, 8 in flight) beside a polite one sending
+// 64-row requests: the polite client gets exact scores, is never refused, and the status lists both
+TEST_F(RewardServerUdpTest, APoliteClientBesideAGreedyOneIsServedExactlyAndNeverRefused) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log");
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
+  ChildProcess greedy({Bin("bin/reward_load"), "--model", "hopper", "--obs", Path("obs", 1), "--act", Path("act", 1),
+                       "--batch-rows", "4096", "--concurrency", "8", "--lcm-url", url_, "--seconds", "3",
+                       "--client-id", "greedy-load", "--json"},
+                      dir_ + "greedy.log");
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.rows >= 4096; }, 20s)) << Log(*server);
+  auto polite = std::make_unique<ChildProcess>(
+      std::vector<std::string>{Bin("bin/reward_client"), "--model", "hopper", "--obs", Path("obs", 0), "--act",
+                               Path("act", 0), "--out", Path("out", 0), "--batch-rows", "64", "--lcm-url", url_,
+                               "--max-in-flight", "1", "--client-id", "polite-client", "--deadline-ms", "30000"},
+      dir_ + "polite.log");
+  ASSERT_EQ(polite->Wait(60s), 0) << Log(*polite);
+  ExpectExactOutputsOf(0);
+  EXPECT_EQ(greedy.Wait(60s), 0) << Log(greedy);
+  evblcm::server_status s;
+  ASSERT_TRUE(status.WaitFor(
+      [](const auto& st) {
+        int found = 0;
+        for (const auto& t : st.tenants) found += t.name == "polite-client" || t.name == "greedy-load";
+        return found == 2;
+      },
+      10s, &s));
+  for (const auto& t : s.tenants) {
+    if (t.name != "polite-client") continue;
+    EXPECT_EQ(t.requests, 16);  // 1000 rows in 64-row requests
+    EXPECT_EQ(t.rows, 1000);
+    EXPECT_EQ(t.rejected, 0);
+    EXPECT_EQ(t.deadline_expired, 0);
+  }
   server->Signal(SIGTERM);
   EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
 }
