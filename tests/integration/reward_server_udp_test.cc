@@ -11,6 +11,8 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <sys/stat.h>
+
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
 #include <mutex>
@@ -290,6 +292,40 @@ TEST_F(RewardServerUdpTest, APoliteClientBesideAGreedyOneIsServedExactlyAndNever
   }
   server->Signal(SIGTERM);
   EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
+// reward_status --health for systemd and container checks: 0 ready, 1 not (the model missing), 3
+// silent; a keyed server's status is sealed, so only the key opens it
+TEST_F(RewardServerUdpTest, TheHealthCheckSaysReadyNotReadyOrSilent) {
+  const std::string key = dir_ + "evb.key";
+  {
+    std::ofstream k(key);
+    k << "0123456789abcdef0123456789abcdef\n";
+  }
+  ASSERT_EQ(::chmod(key.c_str(), 0600), 0);  // a key file must be private
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log", {"--auth-key-file", key});
+  const auto health = [&](std::vector<std::string> extra, const std::string& log) {
+    std::vector<std::string> argv{Bin("bin/reward_status"), "--health", "--lcm-url", url_};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    ChildProcess p(argv, dir_ + log);
+    const int code = p.Wait(30s);
+    return std::make_pair(code, Log(p));
+  };
+  const auto [ready, ready_log] = health({"--auth-key-file", key, "--timeout-ms", "5000"}, "h1.log");
+  EXPECT_EQ(ready, 0) << ready_log << Log(*server);
+  EXPECT_NE(ready_log.find(" ready"), std::string::npos) << ready_log;
+  const auto [missing, missing_log] = health({"--auth-key-file", key, "--model", "cheetah"}, "h2.log");
+  EXPECT_EQ(missing, 1) << missing_log;
+  EXPECT_NE(missing_log.find("holds no model 'cheetah'"), std::string::npos) << missing_log;
+  // without the key the status is refused, and the message says why
+  const auto [keyless, keyless_log] = health({}, "h3.log");
+  EXPECT_EQ(keyless, 3) << keyless_log;
+  EXPECT_NE(keyless_log.find("sealed_but_no_key"), std::string::npos) << keyless_log;
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+  const auto [gone, gone_log] = health({"--auth-key-file", key, "--timeout-ms", "500"}, "h4.log");
+  EXPECT_EQ(gone, 3) << gone_log;
 }
 
 TEST_F(RewardServerUdpTest, ClientsRideOutAPausedServer) {
