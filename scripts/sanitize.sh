@@ -14,7 +14,7 @@ main_build=${EVB_BUILD_DIR:-$root/build}
 for kind in $kinds; do
   case "$kind" in
     asan) san=address,undefined; filter="" ;;
-    tsan) san=thread; filter="RewardServer|RewardClient|ShardedClient|Batcher|RolloutWorker|RoundTrip|FaultRelay|Auth" ;;
+    tsan) san=thread; filter="RewardServer|RewardClient|ShardedClient|Batcher|Scheduler|TenantsServer|RolloutWorker|RoundTrip|FaultRelay|Auth" ;;
     *) echo "sanitize.sh: unknown kind $kind (asan or tsan)" >&2; exit 2 ;;
   esac
   build=$root/build-$kind

@@ -5,7 +5,7 @@
 #include <utility>
 
 #include "core/base/check.h"
-#include "learning/rl/random.h"
+#include "core/base/random.h"
 
 namespace evb::rl {
 

@@ -5,7 +5,7 @@
 
 #include "core/base/serialize.h"
 #include "learning/rl/float_mlp.h"
-#include "learning/rl/random.h"
+#include "core/base/random.h"
 
 namespace evb::rl {
 

@@ -8,7 +8,7 @@
 #include "core/base/serialize.h"
 #include "learning/rl/float_adam.h"
 #include "learning/rl/float_mlp.h"
-#include "learning/rl/random.h"
+#include "core/base/random.h"
 #include "learning/rl/replay_buffer.h"
 #include "learning/rl/squashed_gaussian_policy.h"
 

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "learning/rl/csv_log.h"
-#include "learning/rl/random.h"
+#include "core/base/random.h"
 #include "learning/rl/replay_buffer.h"
 #include "learning/rl/rollout.h"
 #include "learning/rl/sac.h"
