@@ -196,13 +196,8 @@ void ServeUntilStopped(sigset_t signals, ModelStore& models, std::ostream& err) 
 }
 
 void LogStop(const ServerCounters& c, std::ostream& err) {
-  err << "reward_server: event=stop requests=" << c.requests << " replies_ok=" << c.replies_ok << " rows=" << c.rows
-      << " batches=" << c.batches << " rejected_overloaded=" << c.rejected_overloaded
-      << " duplicate_requests=" << c.duplicate_requests << " decode_errors=" << c.decode_errors
-      << " client_id_errors=" << c.client_id_errors << " bad_request=" << c.bad_request
-      << " unknown_model=" << c.unknown_model << " too_large=" << c.too_large
-      << " internal_errors=" << c.internal_errors << " publish_errors=" << c.publish_errors
-      << " auth_rejected=" << c.auth_rejected << std::endl;
+  // every counter of the table, in its order (protocol/server_counters.h)
+  err << "reward_server: event=stop " << protocol::FormatCounters(c) << std::endl;
 }
 
 }  // namespace

@@ -165,6 +165,9 @@ TEST_F(RewardServerTest, StatusReportsModelsCountersAndLatency) {
   ServerConfig config;
   config.status_period_ms = 20;
   config.server_id = "test-server";
+  // batches bounded by rows only, so each 100-row request is at most one batch however slowly
+  // this build scores (a sanitizer's, under the time bound, would slice them)
+  config.batching.max_batch_ms = 0;
   RewardServer dut(lcm_, lcm_, models_, config);
   dut.Start();
   for (int k = 0; k < 5; ++k) {
@@ -276,6 +279,7 @@ TEST_P(RoundTripTest, ServerRepliesEqualOfflineScoring) {
   lcm.subscribe("EVB_REWARD_REPLY_rt", &ReplyCollector::Handle, &collector);
   ServerConfig config;
   config.batching.max_queue_delay_us = 3000;
+  config.batching.max_batch_ms = 0;  // the row cap alone: coalescing, not slicing, is under test
   RewardServer dut(lcm, lcm, models, config);
   dut.Start();
   std::vector<std::pair<int, int>> spans;  // (first, rows), uneven
