@@ -6,6 +6,7 @@
 
 #include <unistd.h>
 
+#include <functional>
 #include <map>
 #include <mutex>
 
@@ -64,6 +65,24 @@ class BatcherTest : public ::testing::Test {
     return seen;
   }
 
+  // each reply OK with exactly its request's rows, the bits of that request scored on its own
+  // (requests k of sizes[k] rows, consecutive from row 0), whatever it was batched or sliced with
+  void ExpectEachReplyIsItsRequestAlone(const std::map<int64_t, Seen>& seen, const std::vector<int>& sizes,
+                                        const std::function<const RewardModel&(int)>& model_of) const {
+    ASSERT_EQ(seen.size(), sizes.size());
+    int first = 0;
+    for (int k = 0; k < static_cast<int>(sizes.size()); ++k) {
+      const Reply& reply = seen.at(k).reply;
+      ASSERT_EQ(reply.status, Reply::STATUS_OK) << reply.error;
+      ASSERT_EQ(reply.rows, sizes[k]);
+      const Reply alone =
+          ScoreRequest(testing_support::MakeRequest(e_.obs, e_.act, k, "c", "m", first, sizes[k]), model_of(k));
+      EXPECT_EQ(reply.omega, alone.omega) << "request " << k;
+      EXPECT_EQ(reply.reward, alone.reward) << "request " << k;
+      first += sizes[k];
+    }
+  }
+
   testing_support::ExpertRows e_;
   std::shared_ptr<const RewardModel> model_a_, model_b_;
   int64_t batches_ = 0;
@@ -101,26 +120,14 @@ TEST_F(BatcherTest, EveryReplyHoldsExactlyItsOwnRows) {
   config.max_batch_ms = 0;
   config.workers = 1;
   std::vector<Batcher::Item> items;
-  const int sizes[] = {1, 17, 240, 3, 100, 0, 239};
+  const std::vector<int> sizes = {1, 17, 240, 3, 100, 0, 239};
   int first = 0;
   for (int k = 0; k < 7; ++k) {
     items.push_back(Item(k, first, sizes[k], k == 3 ? model_b_ : model_a_));
     first += sizes[k];
   }
-  const auto seen = Run(config, std::move(items));
-  ASSERT_EQ(seen.size(), 7u);
-  first = 0;
-  for (int k = 0; k < 7; ++k) {
-    const Reply& reply = seen.at(k).reply;
-    ASSERT_EQ(reply.status, Reply::STATUS_OK) << reply.error;
-    ASSERT_EQ(reply.rows, sizes[k]);
-    // the same bits as the request scored on its own, whatever it was batched with
-    const auto& model = k == 3 ? *model_b_ : *model_a_;
-    const Reply alone = ScoreRequest(testing_support::MakeRequest(e_.obs, e_.act, k, "c", "m", first, sizes[k]), model);
-    EXPECT_EQ(reply.omega, alone.omega) << "request " << k;
-    EXPECT_EQ(reply.reward, alone.reward) << "request " << k;
-    first += sizes[k];
-  }
+  ExpectEachReplyIsItsRequestAlone(Run(config, std::move(items)), sizes,
+                                   [&](int k) -> const RewardModel& { return k == 3 ? *model_b_ : *model_a_; });
   // one client's requests in arrival order: model a's first three, b's, a's last three (the
   // empty one answered at once)
   EXPECT_EQ(batches_, 3);
@@ -133,24 +140,15 @@ TEST_F(BatcherTest, SlicesOfEveryShapeGiveTheBitsOfTheRequestScoredAlone) {
   config.scheduling.quantum_rows = 3;
   config.workers = 2;  // slices of one request on both workers at once
   std::vector<Batcher::Item> items;
-  const int sizes[] = {1, 17, 240, 5, 100, 239};
+  const std::vector<int> sizes = {1, 17, 240, 5, 100, 239};
   int first = 0;
   for (int k = 0; k < 6; ++k) {
     items.push_back(Item(k, first, sizes[k], model_a_, "client" + std::to_string(k % 3)));
     first += sizes[k];
   }
   const auto seen = Run(config, std::move(items));
-  ASSERT_EQ(seen.size(), 6u);
-  first = 0;
-  for (int k = 0; k < 6; ++k) {
-    const Reply& reply = seen.at(k).reply;
-    ASSERT_EQ(reply.status, Reply::STATUS_OK) << reply.error;
-    const Reply alone = ScoreRequest(testing_support::MakeRequest(e_.obs, e_.act, k, "c", "m", first, sizes[k]), *model_a_);
-    EXPECT_EQ(reply.omega, alone.omega) << "request " << k;
-    EXPECT_EQ(reply.reward, alone.reward) << "request " << k;
-    EXPECT_LE(seen.at(k).batch_rows, 7);
-    first += sizes[k];
-  }
+  ExpectEachReplyIsItsRequestAlone(seen, sizes, [&](int) -> const RewardModel& { return *model_a_; });
+  for (const auto& [id, s] : seen) EXPECT_LE(s.batch_rows, 7) << "request " << id;
 }
 
 TEST_F(BatcherTest, ASmallClientIsAnsweredBeforeABigClientsBacklog) {
