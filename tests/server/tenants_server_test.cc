@@ -187,15 +187,18 @@ TEST_F(TenantsServerTest, AKeyedServerSealsItsStatus) {
   config.status_period_ms = 0;  // only at start and stop
   std::optional<evblcm::server_status> open_with_key, open_without;
   std::string refused;
-  protocol::Channel<evblcm::server_status> keyed(lcm_, "EVB_REWARD_STATUS",
+  // the status on an LCM of its own, pumped only here (the server's dispatch thread pumps lcm_:
+  // two threads handling one memq instance race for its notifications and one blocks)
+  lcm::LCM status_lcm("memq://");
+  protocol::Channel<evblcm::server_status> keyed(status_lcm, "EVB_REWARD_STATUS",
                                                  protocol::KeyedOptions(config.auth_key, 10s));
-  protocol::Channel<evblcm::server_status> keyless(lcm_, "EVB_REWARD_STATUS");
+  protocol::Channel<evblcm::server_status> keyless(status_lcm, "EVB_REWARD_STATUS");
   keyed.Subscribe([&](evblcm::server_status&& s) { open_with_key = std::move(s); });
   keyless.Subscribe([&](evblcm::server_status&& s) { open_without = std::move(s); },
                     [&](const protocol::Rejection& r) { refused = r.detail; });
-  RewardServer dut(lcm_, lcm_, models_, config);
+  RewardServer dut(lcm_, status_lcm, models_, config);
   dut.Start();
-  for (int i = 0; i < 20 && !open_with_key; ++i) lcm_.handleTimeout(50);
+  for (int i = 0; i < 20 && !open_with_key; ++i) status_lcm.handleTimeout(50);
   dut.Stop();
   ASSERT_TRUE(open_with_key.has_value());
   EXPECT_EQ(open_with_key->num_models, 1);
