@@ -117,7 +117,7 @@ ServerCounters RewardServer::counters() const {
 }
 
 evblcm::server_status RewardServer::Status(bool stopping) const {
-  evblcm::server_status s;
+  evblcm::server_status s{};
   s.utime = NowMicros();
   s.server_id = config_.server_id;
   s.start_utime = start_utime_;

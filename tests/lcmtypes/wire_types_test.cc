@@ -14,7 +14,7 @@ namespace evb {
 namespace {
 
 evblcm::reward_request MakeRequest() {
-  evblcm::reward_request r;
+  evblcm::reward_request r{};
   r.request_id = 42;
   r.client_id = "worker-3";
   r.send_utime = 1234567;
@@ -65,7 +65,7 @@ TEST(WireTypesTest, ReplyAndStatusRoundTrip) {
   EXPECT_EQ(back.error, "queue full");
   EXPECT_EQ(back.reward, std::vector<double>{0.9});
 
-  evblcm::server_status status;
+  evblcm::server_status status{};  // value-initialised: every count field 0 (lcm-gen loops over them)
   status.server_id = "s";
   status.num_models = 1;
   status.models.resize(1);

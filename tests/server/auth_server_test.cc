@@ -95,7 +95,9 @@ TEST_F(AuthServerTest, SealedRequestsAreAnsweredExactlyAndTheRestAreRefusedAndCo
   EXPECT_EQ(c.replies_ok, 2);  // the client's request and the one accepted copy
   EXPECT_EQ(server->Status().auth_key_id, key_a_->IdHex());
 
-  // a client without the key gets nothing back
+  // a client without the key gets nothing back (the keyed client gone first: two clients' threads
+  // handling one memq LCM race for its notifications, and the loser blocks in LCM's read)
+  client.reset();
   auto outsider = MakeClient(nullptr, 500ms);
   const auto refused = outsider->Score("hopper", obs_.topRows(10), act_.topRows(10));
   EXPECT_EQ(refused.status, client::ScoreStatus::kDeadlineExceeded);
