@@ -48,21 +48,29 @@ class BatcherTest : public ::testing::Test {
     int order;
   };
 
-  // submits every item before the (single) worker starts, so the batches are deterministic
-  std::map<int64_t, Seen> Run(BatchingConfig config, std::vector<Batcher::Item> items) {
+  // every reply the sink gets, by request id, in the order they came (replies come on workers)
+  struct Recorder {
     std::mutex mutex;
     std::map<int64_t, Seen> seen;
     int order = 0;
-    Batcher dut(config, [&](Reply& reply, const Batcher::Item&, int batch_rows) {
-      std::lock_guard<std::mutex> lock(mutex);
-      seen[reply.request_id] = Seen{reply, batch_rows, order++};
-    });
-      for (auto& it : items) EXPECT_TRUE(dut.Submit(std::move(it)).admitted);
-    EXPECT_EQ(dut.depth() + static_cast<int>(seen.size()), static_cast<int>(items.size()));
+    Batcher::ReplySink Sink() {
+      return [this](Reply& reply, const Batcher::Item&, int batch_rows) {
+        std::lock_guard<std::mutex> lock(mutex);
+        seen[reply.request_id] = Seen{reply, batch_rows, order++};
+      };
+    }
+  };
+
+  // submits every item before the (single) worker starts, so the batches are deterministic
+  std::map<int64_t, Seen> Run(BatchingConfig config, std::vector<Batcher::Item> items) {
+    Recorder rec;
+    Batcher dut(config, rec.Sink());
+    for (auto& it : items) EXPECT_TRUE(dut.Submit(std::move(it)).admitted);
+    EXPECT_EQ(dut.depth() + static_cast<int>(rec.seen.size()), static_cast<int>(items.size()));
     dut.Start();
     dut.Stop();
     batches_ = dut.batches();
-    return seen;
+    return rec.seen;
   }
 
   // each reply OK with exactly its request's rows, the bits of that request scored on its own
@@ -175,21 +183,16 @@ TEST_F(BatcherTest, ARequestPastItsDeadlineIsAnsweredUnscored) {
   items.back().deadline = Batcher::Clock::now() - std::chrono::milliseconds(1);
   items.push_back(Item(1, 50, 50, model_a_));
   items.back().deadline = Batcher::Clock::now() + std::chrono::hours(1);
-  std::mutex mutex;
-  std::map<int64_t, Seen> seen;
-  int order = 0;
-  Batcher dut(config, [&](Reply& reply, const Batcher::Item&, int rows) {
-    std::lock_guard<std::mutex> lock(mutex);
-    seen[reply.request_id] = Seen{reply, rows, order++};
-  });
+  Recorder rec;
+  Batcher dut(config, rec.Sink());
   for (auto& it : items) ASSERT_TRUE(dut.Submit(std::move(it)).admitted);
   dut.Start();
   dut.Stop();
-  ASSERT_EQ(seen.size(), 2u);
-  EXPECT_EQ(seen.at(0).reply.status, Reply::STATUS_DEADLINE_EXCEEDED);
-  EXPECT_EQ(seen.at(0).reply.rows, 0);
-  EXPECT_NE(seen.at(0).reply.error.find("deadline"), std::string::npos);
-  EXPECT_EQ(seen.at(1).reply.status, Reply::STATUS_OK);
+  ASSERT_EQ(rec.seen.size(), 2u);
+  EXPECT_EQ(rec.seen.at(0).reply.status, Reply::STATUS_DEADLINE_EXCEEDED);
+  EXPECT_EQ(rec.seen.at(0).reply.rows, 0);
+  EXPECT_NE(rec.seen.at(0).reply.error.find("deadline"), std::string::npos);
+  EXPECT_EQ(rec.seen.at(1).reply.status, Reply::STATUS_OK);
   EXPECT_EQ(dut.expired(), 1);
   EXPECT_EQ(dut.batches(), 1);  // only the live request was scored
   EXPECT_EQ(dut.tenants().at("c").expired, 1);
@@ -201,13 +204,8 @@ TEST_F(BatcherTest, AClientWithinItsShareTakesTheRoomOfAnOverShareClientsQueuedR
   config.workers = 1;
   config.scheduling.max_in_flight = 2;
   config.scheduling.tenant_max_in_flight = 4;
-  std::mutex mutex;
-  std::map<int64_t, Seen> seen;
-  int order = 0;
-  Batcher dut(config, [&](Reply& reply, const Batcher::Item&, int rows) {
-    std::lock_guard<std::mutex> lock(mutex);
-    seen[reply.request_id] = Seen{reply, rows, order++};
-  });
+  Recorder rec;
+  Batcher dut(config, rec.Sink());
   ASSERT_TRUE(dut.Submit(Item(0, 0, 10, model_a_, "greedy")).admitted);
   ASSERT_TRUE(dut.Submit(Item(1, 10, 10, model_a_, "greedy")).admitted);
   const Admission refused = dut.Submit(Item(2, 20, 10, model_a_, "greedy"));
@@ -217,17 +215,17 @@ TEST_F(BatcherTest, AClientWithinItsShareTakesTheRoomOfAnOverShareClientsQueuedR
   EXPECT_TRUE(polite.admitted) << polite.reason;
   // the greedy client's newest queued request was answered at once
   {
-    std::lock_guard<std::mutex> lock(mutex);
-    ASSERT_EQ(seen.count(1), 1u);
-    EXPECT_EQ(seen.at(1).reply.status, Reply::STATUS_REJECTED_OVERLOADED);
-    EXPECT_NE(seen.at(1).reply.error.find("preempted"), std::string::npos);
+    std::lock_guard<std::mutex> lock(rec.mutex);
+    ASSERT_EQ(rec.seen.count(1), 1u);
+    EXPECT_EQ(rec.seen.at(1).reply.status, Reply::STATUS_REJECTED_OVERLOADED);
+    EXPECT_NE(rec.seen.at(1).reply.error.find("preempted"), std::string::npos);
   }
   dut.Start();
   dut.Stop();
-  EXPECT_EQ(seen.at(0).reply.status, Reply::STATUS_OK);
-  EXPECT_EQ(seen.at(3).reply.status, Reply::STATUS_OK);
-  EXPECT_EQ(seen.at(2).reply.status, Reply::STATUS_REJECTED_OVERLOADED);  // refused at Submit
-  EXPECT_NE(seen.at(2).reply.error.find("fair share"), std::string::npos) << seen.at(2).reply.error;
+  EXPECT_EQ(rec.seen.at(0).reply.status, Reply::STATUS_OK);
+  EXPECT_EQ(rec.seen.at(3).reply.status, Reply::STATUS_OK);
+  EXPECT_EQ(rec.seen.at(2).reply.status, Reply::STATUS_REJECTED_OVERLOADED);  // refused at Submit
+  EXPECT_NE(rec.seen.at(2).reply.error.find("fair share"), std::string::npos) << rec.seen.at(2).reply.error;
   EXPECT_EQ(dut.preempted(), 1);
 }
 
