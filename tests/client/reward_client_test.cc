@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <map>
 #include <mutex>
 #include <random>
@@ -249,11 +250,18 @@ TEST_F(RewardClientTest, ServerErrorsAreTypedResults) {
 TEST_F(RewardClientTest, DeadlineEndsARequestNobodyAnswers) {
   auto dut = MakeClient([](int64_t, int) { return Act::kDrop; });
   const auto [obs, act] = Rows(6, 2);
+  const auto called = std::chrono::steady_clock::now();
   const ScoreResult r = dut->Score("m", obs, act, std::chrono::milliseconds(150));
+  const double call_us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - called).count();
   EXPECT_EQ(r.status, ScoreStatus::kDeadlineExceeded);
   EXPECT_GE(r.attempts, 2);  // resent after 10 ms, then about 20 and 40 ms apart
   EXPECT_NE(r.error.find("attempts"), std::string::npos) << r.error;
-  EXPECT_GE(r.latency_us, 150e3);
+  // not given up before the deadline, counted from the call; the reported latency counts from
+  // the first send (after the checks and the encoding), so it is a little shorter than the call
+  EXPECT_GE(call_us, 150e3);
+  EXPECT_GT(r.latency_us, 140e3);
+  EXPECT_LE(r.latency_us, call_us);
   EXPECT_EQ(dut->stats().deadline_exceeded, 1);
 }
 
