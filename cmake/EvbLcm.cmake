@@ -29,3 +29,39 @@ function(evb_lcm_types target)
   target_include_directories(${target} SYSTEM INTERFACE ${out_dir})
   target_link_libraries(${target} INTERFACE PkgConfig::LCM)
 endfunction()
+
+# evb_lcm_java_types(target FILES a.lcm ...): the same types as Java classes in
+# ${CMAKE_BINARY_DIR}/java/${target}.jar, for LCM's Java tools (lcm-spy decodes the traffic with
+# them: scripts/lcm_spy.sh). Built only where a JDK (javac, jar) and Debian's liblcm-java
+# (/usr/share/java/lcm.jar) are present; elsewhere it says so once and defines nothing.
+function(evb_lcm_java_types target)
+  cmake_parse_arguments(ARG "" "" "FILES" ${ARGN})
+  find_package(Java COMPONENTS Development QUIET)
+  find_file(EVB_LCM_JAR lcm.jar PATHS /usr/share/java NO_DEFAULT_PATH)
+  if(NOT Java_JAVAC_EXECUTABLE OR NOT Java_JAR_EXECUTABLE OR NOT EVB_LCM_JAR)
+    message(STATUS "EVB: no JDK or no /usr/share/java/lcm.jar (default-jdk-headless, liblcm-java): "
+                   "the Java message types for lcm-spy are not built")
+    return()
+  endif()
+  set(src_dir ${CMAKE_CURRENT_BINARY_DIR}/java_src)
+  set(class_dir ${CMAKE_CURRENT_BINARY_DIR}/java_classes)
+  set(jar ${CMAKE_BINARY_DIR}/java/${target}.jar)
+  set(sources)
+  foreach(f ${ARG_FILES})
+    list(APPEND sources ${CMAKE_CURRENT_SOURCE_DIR}/${f})
+  endforeach()
+  # lcm-gen writes one .java per type under src_dir/evblcm; javac takes the folder's files
+  add_custom_command(
+    OUTPUT ${jar}
+    COMMAND ${CMAKE_COMMAND} -E rm -rf ${src_dir} ${class_dir}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${src_dir} ${class_dir} ${CMAKE_BINARY_DIR}/java
+    COMMAND ${LCM_GEN} --java --jpath=${src_dir} ${sources}
+    COMMAND ${CMAKE_COMMAND} -DJAVAC=${Java_JAVAC_EXECUTABLE} -DLCM_JAR=${EVB_LCM_JAR} -DSRC=${src_dir}
+            -DOUT=${class_dir} -P ${PROJECT_SOURCE_DIR}/cmake/EvbJavac.cmake
+    COMMAND ${Java_JAR_EXECUTABLE} cf ${jar} -C ${class_dir} .
+    DEPENDS ${sources} ${PROJECT_SOURCE_DIR}/cmake/EvbJavac.cmake
+    COMMENT "lcm-gen --java ${ARG_FILES}, javac, jar: ${jar}"
+    VERBATIM)
+  add_custom_target(${target} ALL DEPENDS ${jar})
+  set(EVB_LCM_TYPES_JAR ${jar} PARENT_SCOPE)
+endfunction()

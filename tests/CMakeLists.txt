@@ -136,3 +136,9 @@ if(EVB_BUILD_PYTHON)
   set_tests_properties(python_test PROPERTIES TIMEOUT 900 LABELS integration
                        ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;EVB_BUILD_DIR=${PROJECT_BINARY_DIR}")
 endif()
+# integration: reward traffic recorded by lcm-logger, replayed by lcm-logplayer at a fresh server
+# (answered bit for bit), and decoded by the Java types where they were built (skipped without
+# multicast or the LCM tools)
+add_test(NAME lcm_log_replay_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/integration/lcm_log_replay_test.py
+                                          ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(lcm_log_replay_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 LABELS integration)
