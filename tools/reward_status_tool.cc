@@ -4,13 +4,13 @@
 #include <lcm/lcm-cpp.hpp>
 #include <sstream>
 
+#include "client/status_json.h"
 #include "core/base/check.h"
 #include "evblcm/server_status.hpp"
 #include "protocol/endpoints.h"
 #include "protocol/channel.h"
 #include "protocol/server_counters.h"
 #include "tools/cli/flags.h"
-#include "tools/cli/json.h"
 #include "tools/client_commands.h"
 
 namespace evb::tools {
@@ -32,53 +32,6 @@ struct Received {
   int malformed = 0;
   std::string last_problem;
 };
-
-std::string Json(const evblcm::server_status& s) {
-  cli::Json o;
-  o["server_id"] = s.server_id;
-  o["utime"] = s.utime;
-  o["uptime_s"] = static_cast<double>(s.utime - s.start_utime) * 1e-6;
-  o["stopping"] = int{s.stopping};
-  o["models"] = cli::Json::array();
-  for (const auto& m : s.models) {
-    cli::Json mo;
-    mo["name"] = m.name;
-    mo["estimator"] = m.estimator;
-    mo["obs_dim"] = m.obs_dim;
-    mo["act_dim"] = m.act_dim;
-    mo["tau"] = m.tau;
-    mo["power"] = m.power;
-    mo["loads"] = m.loads;
-    o["models"].push_back(mo);
-  }
-  for (const protocol::ServerCounterField& f : protocol::kServerCounterFields) o[f.name] = s.*f.status;
-  o["queue_depth"] = s.queue_depth;
-  o["in_flight"] = s.in_flight;
-  o["max_in_flight"] = s.max_in_flight;
-  o["latency_window"] = s.latency_window;
-  o["latency_p50_us"] = s.latency_p50_us;
-  o["latency_p90_us"] = s.latency_p90_us;
-  o["latency_p99_us"] = s.latency_p99_us;
-  o["latency_max_us"] = s.latency_max_us;
-  o["mean_batch_rows"] = s.mean_batch_rows;
-  o["protocol_version"] = s.protocol_version;
-  o["recv_buf_bytes"] = s.recv_buf_bytes;
-  o["max_request_bytes"] = s.max_request_bytes;
-  o["clients"] = cli::Json::array();
-  for (const auto& c : s.tenants) {
-    cli::Json co;
-    co["name"] = c.name;
-    co["requests"] = c.requests;
-    co["rows"] = c.rows;
-    co["rejected"] = c.rejected;
-    co["deadline_expired"] = c.deadline_expired;
-    co["in_flight"] = c.in_flight;
-    co["latency_p50_us"] = c.latency_p50_us;
-    co["latency_p99_us"] = c.latency_p99_us;
-    o["clients"].push_back(co);
-  }
-  return cli::JsonLine(o);
-}
 
 std::string Text(const evblcm::server_status& s) {
   std::ostringstream t;
@@ -191,7 +144,7 @@ int RunRewardStatus(int argc, const char* const* argv, std::ostream& out, std::o
         out << "reward_status: " << receiver.latest.server_id << (ready ? " ready" : " not ready: " + why) << "\n";
         return ready ? 0 : 1;
       }
-      out << (json ? Json(receiver.latest) + "\n" : Text(receiver.latest)) << std::flush;
+      out << (json ? client::StatusJson(receiver.latest) + "\n" : Text(receiver.latest)) << std::flush;
     }
     return 0;
   });

@@ -10,12 +10,12 @@
 #include <string>
 
 #include "client/reward_client.h"
+#include "client/status_json.h"
 #include "core/base/check.h"
 #include "evblcm/server_status.hpp"
 #include "protocol/auth.h"
 #include "protocol/channel.h"
 #include "protocol/endpoints.h"
-#include "protocol/server_counters.h"
 #include "python/bindings/arrays.h"
 #include "python/bindings/bindings.h"
 
@@ -216,39 +216,27 @@ std::unique_ptr<PythonClient> MakeClient(const std::optional<std::string>& lcm_u
   return std::make_unique<PythonClient>(std::move(config));
 }
 
-// reward_status --json's fields, models as a list of dicts
-py::dict StatusDict(const evblcm::server_status& s) {
-  py::dict d;
-  d["server_id"] = s.server_id;
-  d["utime"] = s.utime;
-  d["uptime_s"] = static_cast<double>(s.utime - s.start_utime) * 1e-6;
-  d["stopping"] = s.stopping != 0;
-  py::list models;
-  for (const auto& m : s.models) {
-    py::dict md;
-    md["name"] = m.name;
-    md["estimator"] = m.estimator;
-    md["obs_dim"] = m.obs_dim;
-    md["act_dim"] = m.act_dim;
-    md["tau"] = m.tau;
-    md["power"] = m.power;
-    md["loads"] = m.loads;
-    models.append(md);
+// a JSON value as Python objects (doubles exact: no text in between)
+py::object ToPython(const cli::Json& j) {
+  if (j.is_object()) {
+    py::dict d;
+    for (const auto& [key, value] : j.items()) d[py::str(key)] = ToPython(value);
+    return d;
   }
-  d["models"] = models;
-  for (const protocol::ServerCounterField& f : protocol::kServerCounterFields) d[f.name] = s.*f.status;
-  d["queue_depth"] = s.queue_depth;
-  d["in_flight"] = s.in_flight;
-  d["max_in_flight"] = s.max_in_flight;
-  d["latency_window"] = s.latency_window;
-  d["latency_p50_us"] = s.latency_p50_us;
-  d["latency_p90_us"] = s.latency_p90_us;
-  d["latency_p99_us"] = s.latency_p99_us;
-  d["latency_max_us"] = s.latency_max_us;
-  d["mean_batch_rows"] = s.mean_batch_rows;
-  d["auth_key_id"] = s.auth_key_id;
-  return d;
+  if (j.is_array()) {
+    py::list l;
+    for (const auto& value : j) l.append(ToPython(value));
+    return l;
+  }
+  if (j.is_string()) return py::str(j.get<std::string>());
+  if (j.is_boolean()) return py::bool_(j.get<bool>());
+  if (j.is_number_integer()) return py::int_(j.get<int64_t>());
+  if (j.is_number_float()) return py::float_(j.get<double>());
+  return py::none();
 }
+
+// reward_status --json's object, the same fields (client/status_json.h)
+py::dict StatusDict(const evblcm::server_status& s) { return ToPython(client::StatusObject(s)).cast<py::dict>(); }
 
 py::dict Status(const std::optional<std::string>& lcm_url, const std::optional<std::string>& reply_lcm_url,
                 long long timeout_ms, const std::string& channel, const std::optional<std::string>& auth_key_file) {

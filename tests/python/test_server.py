@@ -50,6 +50,21 @@ def test_status_is_a_dict(server, hopper_model):
     assert s["requests"] >= 0 and "latency_p50_us" in s and "bad_request" in s
 
 
+def test_status_has_reward_status_json_fields(server):
+    """evb.status and reward_status --json are one definition (client/status_json.h): same keys,
+    same order, the same per-client table."""
+    import json
+    out = subprocess.run([str(BUILD / "bin" / "reward_status"), "--lcm-url", server.url, "--json", "--count", "1"],
+                         capture_output=True, text=True, timeout=30)
+    assert out.returncode == 0, out.stderr
+    tool = json.loads(out.stdout.strip().splitlines()[-1])
+    s = evb.status(server.url)
+    assert list(s) == list(tool)
+    assert [list(m) for m in s["models"]] == [list(m) for m in tool["models"]]
+    assert s["protocol_version"] == tool["protocol_version"] == 2
+    assert isinstance(s["clients"], list) and s["recv_buf_bytes"] > 0
+
+
 def test_refusals_raise_with_the_servers_reason(server, hopper_demos):
     obs, act = hopper_demos[0][:10], hopper_demos[1][:10]
     with evb.RewardClient(server.url, deadline_ms=10000) as client:
