@@ -187,12 +187,17 @@ void Batcher::WorkerLoop() {
       for (;;) {
         const auto now = Clock::now();
         // wait for company while the oldest waiting request is inside its delay (not when stopping)
+        // (the rest of a request already started never waits; with only such rest queued there
+        // is no oldest waiting request)
         if (!stopping_ && config_.max_queue_delay_us > 0 && scheduler_.queued() > 0) {
           int64_t waiting_rows = 0;
-          const auto due = OldestWaiting(&waiting_rows) + std::chrono::microseconds(config_.max_queue_delay_us);
-          if (now < due && waiting_rows < config_.max_batch_rows) {
-            cv_.wait_until(lock, due);
-            continue;
+          const auto oldest = OldestWaiting(&waiting_rows);
+          if (oldest != Clock::time_point::max()) {
+            const auto due = oldest + std::chrono::microseconds(config_.max_queue_delay_us);
+            if (now < due && waiting_rows < config_.max_batch_rows) {
+              cv_.wait_until(lock, due);
+              continue;
+            }
           }
         }
         batch = scheduler_.Next(now, slice_rows);

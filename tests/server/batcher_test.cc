@@ -6,6 +6,8 @@
 
 #include <unistd.h>
 
+#include <chrono>
+#include <condition_variable>
 #include <functional>
 #include <map>
 #include <mutex>
@@ -249,6 +251,40 @@ TEST_F(BatcherTest, QueueDelayLetsALoneRequestWaitForCompany) {
   EXPECT_EQ(batch_rows[0], 1000);
   EXPECT_EQ(batch_rows[1], 1000);
   EXPECT_EQ(batch_rows[2], 5);
+}
+
+// the remaining slices of a request already being scored do not wait for company: the delay is
+// for requests nobody has started (with only started ones queued there is no "oldest waiting";
+// the worker once added the delay to time_point::max(), a signed overflow UBSan stops on)
+TEST_F(BatcherTest, QueueDelayDoesNotHoldTheRestOfARequestBeingScoredInSlices) {
+  BatchingConfig config;
+  config.max_batch_rows = 100;
+  config.max_batch_ms = 0;
+  config.max_queue_delay_us = 30'000'000;  // 30 s: were the later slices held, the reply would wait that long
+  config.workers = 1;
+  std::mutex mutex;
+  std::condition_variable answered;
+  std::vector<int> batch_rows;
+  bool done = false;
+  Batcher dut(config, [&](Reply& reply, const Batcher::Item&, int rows) {
+    std::lock_guard<std::mutex> lock(mutex);
+    EXPECT_EQ(reply.status, Reply::STATUS_OK) << reply.error;
+    EXPECT_EQ(reply.rows, 250);
+    batch_rows.push_back(rows);
+    done = true;
+    answered.notify_all();
+  });
+  dut.Start();
+  ASSERT_TRUE(dut.Submit(Item(0, 0, 250, model_a_)).admitted);  // over the cap: no wait, three slices
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    EXPECT_TRUE(answered.wait_for(lock, std::chrono::seconds(10), [&] { return done; }))
+        << "the request's later slices waited for company";
+  }
+  dut.Stop();
+  EXPECT_EQ(dut.batches(), 3);
+  ASSERT_EQ(batch_rows.size(), 1u);
+  EXPECT_EQ(batch_rows[0], 100);  // the largest batch the request was part of
 }
 
 TEST_F(BatcherTest, RejectsBadConfiguration) {
