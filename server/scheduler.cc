@@ -143,10 +143,10 @@ Admission Scheduler::Admit(const JobSpec& job) {
   jobs_.emplace(job.id, Job{job});
   Tenant& t = TenantOf(job.tenant, cls);
   t.queue.push_back(job.id);
-  if (!t.active) {
+  if (!t.active) {  // a tenant with nothing queued becomes active: served before the rotation
     t.active = true;
     t.deficit = 0;
-    rotation_[cls].push_back(&t);
+    fresh_[cls].push_back(&t);
   }
   ++c.requests;
   ++c.in_flight;
@@ -170,8 +170,7 @@ void Scheduler::Drop(uint64_t id) {
   if (t.queue.empty() && t.active) {
     t.active = false;
     t.deficit = 0;
-    auto& r = rotation_[cls];
-    r.erase(std::remove(r.begin(), r.end(), &t), r.end());
+    for (auto* list : {&rotation_[cls], &fresh_[cls]}) list->erase(std::remove(list->begin(), list->end(), &t), list->end());
   }
 }
 
@@ -191,26 +190,72 @@ void Scheduler::Expire(Clock::time_point now, ScheduledBatch* batch) {
 }
 
 int Scheduler::PickClass() {
+  const auto queued = [this](int c) { return !rotation_[c].empty() || !fresh_[c].empty(); };
   int pick = -1;
   for (int c = kPriorities - 1; c >= 0; --c)
-    if (!rotation_[c].empty()) {
+    if (queued(c)) {
       pick = c;
       break;
     }
   if (pick < 0) return -1;
   // a lower class that has waited long enough goes first (the highest such)
   for (int c = pick - 1; c >= 0; --c)
-    if (!rotation_[c].empty() && waited_[c] >= config_.starvation_batches) {
+    if (queued(c) && waited_[c] >= config_.starvation_batches) {
       pick = c;
       break;
     }
-  for (int c = 0; c < kPriorities; ++c) waited_[c] = (c == pick || rotation_[c].empty()) ? 0 : waited_[c] + 1;
+  for (int c = 0; c < kPriorities; ++c) waited_[c] = (c == pick || !queued(c)) ? 0 : waited_[c] + 1;
   return pick;
+}
+
+Scheduler::Visit Scheduler::Serve(Tenant* t, const SliceRows& slice_rows, int64_t* limit, int64_t* taken,
+                                  ScheduledBatch* batch) {
+  const Job& head = jobs_.at(t->queue.front());
+  if (batch->model == nullptr) {
+    batch->model = head.spec.model;
+    *limit = std::max<int64_t>(1, slice_rows(batch->model));
+  }
+  if (head.spec.model != batch->model) return Visit::kOtherModel;  // next batch (not charged)
+  if (t->deficit <= 0) t->deficit += config_.quantum_rows;
+  // its oldest jobs' rows, up to its deficit and the batch's room
+  while (t->deficit > 0 && *taken < *limit && !t->queue.empty()) {
+    Job& j = jobs_.at(t->queue.front());
+    if (j.spec.model != batch->model) break;
+    const int64_t n_rows = std::min({j.spec.rows - j.next_row, t->deficit, *limit - *taken});
+    batch->slices.push_back(Slice{j.spec.id, j.next_row, j.next_row + n_rows});
+    j.next_row += n_rows;
+    t->deficit -= n_rows;
+    *taken += n_rows;
+    counters_[t->name].rows += n_rows;
+    if (j.next_row == j.spec.rows) t->queue.pop_front();
+  }
+  if (t->queue.empty()) {
+    t->active = false;
+    t->deficit = 0;
+    return Visit::kEmptied;
+  }
+  return *taken >= *limit && t->deficit > 0 ? Visit::kCutShort : Visit::kServed;
 }
 
 void Scheduler::FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBatch* batch) {
   auto& rotation = rotation_[cls];
+  auto& fresh = fresh_[cls];
   int64_t limit = 0, taken = 0;
+  // tenants that just became active first, each up to one quantum (a sparse client, whose queue
+  // empties at every turn, so waits for one batch, not for a whole round of the backlogged
+  // ones); then the rotation
+  for (size_t visit = 0, n = fresh.size(); visit < n && !fresh.empty() && (batch->model == nullptr || taken < limit);
+       ++visit) {
+    Tenant* t = fresh.front();
+    fresh.pop_front();
+    switch (Serve(t, slice_rows, &limit, &taken, batch)) {
+      case Visit::kEmptied: break;
+      case Visit::kCutShort: fresh.push_front(t); return;  // the batch is full: it goes on next time
+      case Visit::kOtherModel: fresh.push_back(t); break;
+      case Visit::kServed: rotation.push_back(t); break;   // more than a quantum: one of the rotation now
+    }
+    if (batch->model != nullptr && taken >= limit) return;
+  }
   bool progressed = true;
   while (progressed && !rotation.empty() && (batch->model == nullptr || taken < limit)) {
     progressed = false;
@@ -218,38 +263,14 @@ void Scheduler::FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBat
     for (size_t visit = 0, n = rotation.size(); visit < n && !rotation.empty(); ++visit) {
       Tenant* t = rotation.front();
       rotation.pop_front();
-      const Job& head = jobs_.at(t->queue.front());
-      if (batch->model == nullptr) {
-        batch->model = head.spec.model;
-        limit = std::max<int64_t>(1, slice_rows(batch->model));
-      }
-      if (head.spec.model != batch->model) {  // another model: next batch (not charged)
-        rotation.push_back(t);
-        continue;
-      }
-      if (t->deficit <= 0) t->deficit += config_.quantum_rows;
-      // its oldest jobs' rows, up to its deficit and the batch's room
-      while (t->deficit > 0 && taken < limit && !t->queue.empty()) {
-        Job& j = jobs_.at(t->queue.front());
-        if (j.spec.model != batch->model) break;
-        const int64_t n_rows = std::min({j.spec.rows - j.next_row, t->deficit, limit - taken});
-        batch->slices.push_back(Slice{j.spec.id, j.next_row, j.next_row + n_rows});
-        j.next_row += n_rows;
-        t->deficit -= n_rows;
-        taken += n_rows;
-        counters_[t->name].rows += n_rows;
-        progressed = true;
-        if (j.next_row == j.spec.rows) t->queue.pop_front();
-      }
-      if (t->queue.empty()) {
-        t->active = false;
-        t->deficit = 0;
-      } else if (taken >= limit && t->deficit > 0) {
+      const int64_t before = taken;
+      const Visit v = Serve(t, slice_rows, &limit, &taken, batch);
+      progressed = progressed || taken > before;
+      if (v == Visit::kCutShort) {
         rotation.push_front(t);  // the batch is full: it goes on with its deficit next time
         return;
-      } else {
-        rotation.push_back(t);
       }
+      if (v != Visit::kEmptied) rotation.push_back(t);
       if (taken >= limit) return;
     }
   }

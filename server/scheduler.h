@@ -76,6 +76,11 @@ struct TenantCounters {
 /// waited starvation_batches batches; within a class, tenants in rotation each add up to their
 /// deficit (quantum_rows per visit) of their oldest jobs' rows until the batch holds the model's
 /// slice rows; only the model of the first served tenant's head job is taken into one batch.
+/// A tenant that had nothing queued and gets a job is served before the rotation, up to one
+/// quantum, then joins the rotation's tail if it still has rows (the sparse-flow rule of
+/// FQ-CoDel): a client with a small window, whose queue empties at each turn, waits for the next
+/// batch rather than a whole round, and can never take more than a quantum per time it comes
+/// back from idle.
 ///
 /// Admission: a tenant over its own bounds is refused. When the global bounds are full, a tenant
 /// within its fair share (the global bounds divided by the tenants with work in flight) is still
@@ -141,12 +146,18 @@ class Scheduler {
   void Expire(Clock::time_point now, ScheduledBatch* batch);
   int PickClass();
   void FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBatch* batch);
+  /// One visit of a tenant while a batch is formed: kEmptied (nothing left: no longer active),
+  /// kCutShort (the batch filled before its deficit ran out), kOtherModel (its head job is of
+  /// another model: untouched), kServed (its deficit is used up, rows remain).
+  enum class Visit { kEmptied, kCutShort, kOtherModel, kServed };
+  Visit Serve(Tenant* t, const SliceRows& slice_rows, int64_t* limit, int64_t* taken, ScheduledBatch* batch);
   void Drop(uint64_t id);
 
   SchedulerConfig config_;
   std::map<uint64_t, Job> jobs_;
   std::map<TenantKey, Tenant> tenant_queues_;
   std::deque<Tenant*> rotation_[kPriorities];
+  std::deque<Tenant*> fresh_[kPriorities];  // active since they last had nothing queued, not yet served
   int waited_[kPriorities] = {};
   std::map<std::string, TenantCounters> counters_;
   int in_flight_ = 0;

@@ -87,6 +87,38 @@ TEST_F(SchedulerTest, ASmallRequestIsInTheNextBatchBesideAGreedyBacklog) {
   EXPECT_TRUE(whole);
 }
 
+// the sparse-flow rule: a tenant coming back from idle goes before the backlogged rotation, for
+// one quantum; with more than that it joins the rotation's tail like everyone else
+TEST_F(SchedulerTest, ATenantBackFromIdleIsServedBeforeTheRotationForOneQuantum) {
+  SchedulerConfig c;
+  c.quantum_rows = 256;
+  Scheduler s(c);
+  for (const char* t : {"a", "b", "c"})
+    for (int i = 0; i < 8; ++i) ASSERT_TRUE(Add(s, t, 1024).admitted);
+  // one quantum per batch: a, b, c (each new, so each first from the fresh list), then the rotation
+  for (const char* t : {"a", "b", "c"}) EXPECT_EQ(RowsByTenant(s.Next(t0_, Fixed(256)))[t], 256);
+  // a small job of an idle tenant is in the very next batch, first, not after a, b and c's turns
+  ASSERT_TRUE(Add(s, "sparse", 16).admitted);
+  ScheduledBatch next = s.Next(t0_, Fixed(256));
+  ASSERT_FALSE(next.slices.empty());
+  EXPECT_EQ(tenant_of_.at(next.slices.front().job), "sparse");
+  auto by = RowsByTenant(next);
+  EXPECT_EQ(by["sparse"], 16);
+  EXPECT_EQ(by["a"], 240);  // the rotation fills the rest, in its order
+  // back from idle again, now with 600 rows: one quantum first, the rest from the rotation's tail
+  ASSERT_TRUE(Add(s, "sparse", 600).admitted);
+  by = RowsByTenant(s.Next(t0_, Fixed(256)));
+  EXPECT_EQ(by["sparse"], 256);
+  EXPECT_EQ(by.size(), 1u);
+  // the rotation is now a (16 rows of its quantum left), b, c, sparse: sparse's next rows come
+  // in the third batch, after a's, b's and c's turns
+  EXPECT_EQ(RowsByTenant(s.Next(t0_, Fixed(256))).count("sparse"), 0u);
+  EXPECT_EQ(RowsByTenant(s.Next(t0_, Fixed(256))).count("sparse"), 0u);
+  by = RowsByTenant(s.Next(t0_, Fixed(256)));
+  EXPECT_EQ(by["c"], 16);
+  EXPECT_EQ(by["sparse"], 240);
+}
+
 TEST_F(SchedulerTest, LargeJobsAreHandedOutInContiguousSlicesCoveringEveryRowOnce) {
   SchedulerConfig c;
   c.quantum_rows = 300;  // not a divisor of anything below: slices of odd sizes
