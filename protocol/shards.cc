@@ -15,6 +15,30 @@ uint64_t StableHash(const std::string& key) {
   return h;
 }
 
+size_t JumpBucket(uint64_t key, size_t buckets) {
+  EVB_DEMAND(buckets >= 1);
+  // the bucket a key is in changes only when a new bucket j is drawn for it; the draws come from a
+  // 64-bit linear congruential sequence seeded by the key, and the jumps between draws are sized
+  // so that each new bucket takes its fair share from all the old ones
+  int64_t bucket = -1, next = 0;
+  while (next < static_cast<int64_t>(buckets)) {
+    bucket = next;
+    key = key * 2862933555777941757ULL + 1;
+    next = static_cast<int64_t>(static_cast<double>(bucket + 1) *
+                                (static_cast<double>(1LL << 31) / static_cast<double>((key >> 33) + 1)));
+  }
+  return static_cast<size_t>(bucket);
+}
+
+std::vector<ShardMove> MovesBetween(const ShardMap& from, const ShardMap& to, const std::vector<std::string>& keys) {
+  std::vector<ShardMove> moves;
+  for (const auto& key : keys) {
+    const size_t a = from.ShardOf(key), b = to.ShardOf(key);
+    if (a != b) moves.push_back({key, a, b});
+  }
+  return moves;
+}
+
 ShardMap::ShardMap(std::vector<std::string> urls, ShardBy by) : urls_(std::move(urls)), by_(by) {
   EVB_THROW_UNLESS(!urls_.empty(), "a shard map needs at least one server URL");
   std::set<std::string> seen;
@@ -38,7 +62,7 @@ ShardMap ShardMap::Parse(const std::string& urls, const std::string& by) {
 }
 
 size_t ShardMap::ShardOf(const std::string& key) const {
-  return static_cast<size_t>(StableHash(key) % urls_.size());
+  return JumpBucket(StableHash(key), urls_.size());
 }
 
 }  // namespace evb::protocol

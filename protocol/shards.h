@@ -10,8 +10,10 @@ namespace evb::protocol {
 /// shard is a server on its own URL (its own port quartet). By model: shard k holds the models
 /// whose name hashes to k, and a client sends each request to its model's shard. By client: every
 /// shard holds every model, and a client sends everything to the shard its client id hashes to.
-/// The hash is FNV-1a 64 of the name, modulo the shard count: the same on every host, in every
-/// process and run, so servers and clients agree without talking.
+/// The placement is jump consistent hashing (Lamping and Veach 2014) of the key's FNV-1a 64 hash:
+/// the same on every host, in every process and run, so servers and clients agree without
+/// talking; and going from n to n + 1 shards moves only the keys the new shard takes (about
+/// 1 / (n + 1) of them), where a modulo would move about n / (n + 1).
 enum class ShardBy : uint8_t { kModel = 0, kClient = 1 };
 
 class ShardMap {
@@ -38,5 +40,16 @@ class ShardMap {
 
 /// FNV-1a, 64 bits.
 uint64_t StableHash(const std::string& key);
+
+/// Jump consistent hash: the bucket in [0, buckets) of a 64-bit key. A key's bucket for n + 1
+/// buckets is either its bucket for n or the new bucket n. Requires buckets >= 1.
+size_t JumpBucket(uint64_t key, size_t buckets);
+
+/// The keys whose shard differs between two layouts (a key's shard in each is ShardOf).
+struct ShardMove {
+  std::string key;
+  size_t from = 0, to = 0;
+};
+std::vector<ShardMove> MovesBetween(const ShardMap& from, const ShardMap& to, const std::vector<std::string>& keys);
 
 }  // namespace evb::protocol

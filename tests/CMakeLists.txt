@@ -34,7 +34,7 @@ evb_add_test(separation_test core/separation_test.cc)
 evb_add_test(fit_test core/fit_test.cc)
 
 evb_add_test(reward_tools_test tools/reward_tools_test.cc)
-target_link_libraries(reward_tools_test PRIVATE evb::tools)
+target_link_libraries(reward_tools_test PRIVATE evb::tools evb::client_tools)
 evb_add_test(cli_test tools/cli/flags_test.cc)
 target_link_libraries(cli_test PRIVATE evb::cli)
 

@@ -10,6 +10,7 @@
 #include "core/model.h"
 #include "core/model_file.h"
 #include "core/io/npy.h"
+#include "tools/client_commands.h"
 #include "tools/commands.h"
 #include "tools/fit_flags.h"
 
@@ -155,6 +156,50 @@ int ParseFitOptions(std::vector<std::string> args, FitConfig* config, std::strin
   });
   *err_text = err.str();
   return code;
+}
+
+TEST(RewardShardTest, PrintsEachKeysShardAndTheMovesBetweenTwoLayouts) {
+  const ToolRun placed = Call(RunRewardShard, {"--shards", "u0,u1", "--keys", "hopper,walker,cheetah"});
+  ASSERT_EQ(placed.code, 0) << placed.err;
+  std::istringstream lines(placed.out);
+  std::string key, url;
+  size_t index = 0;
+  int count = 0;
+  while (lines >> key >> index >> url) {
+    EXPECT_LT(index, 2u) << key;
+    EXPECT_EQ(url, "u" + std::to_string(index)) << key;
+    ++count;
+  }
+  EXPECT_EQ(count, 3);
+  // two shards to three: only keys the new shard takes are listed, then the count
+  std::string many;
+  for (int k = 0; k < 300; ++k) {
+    if (k > 0) many.push_back(',');
+    many.append("m").append(std::to_string(k));
+  }
+  const ToolRun moved = Call(RunRewardShard, {"--shards", "u0,u1,u2", "--from-shards", "u0,u1", "--keys", many});
+  ASSERT_EQ(moved.code, 0) << moved.err;
+  std::istringstream rows(moved.out);
+  std::string line;
+  int moves = 0;
+  std::string summary;
+  while (std::getline(rows, line)) {
+    if (line.find(" keys move ") != std::string::npos) {
+      summary = line;
+      continue;
+    }
+    std::istringstream f(line);
+    size_t from = 0, to = 0;
+    ASSERT_TRUE(f >> key >> from >> to >> url) << line;
+    EXPECT_EQ(to, 2u) << line;
+    EXPECT_EQ(url, "u2");
+    EXPECT_LT(from, 2u);
+    ++moves;
+  }
+  EXPECT_GT(moves, 60);  // about a third of 300
+  EXPECT_LT(moves, 140);
+  EXPECT_EQ(summary, std::to_string(moves) + " of 300 keys move (2 -> 3 shards)");
+  EXPECT_EQ(Call(RunRewardShard, {"--shards", "u0", "--keys", "a,,b"}).code, 2);
 }
 
 TEST(FitFlagsTest, TauOptionsFillTheFitConfig) {
