@@ -9,9 +9,11 @@
   evb.envs.make_vec (n environments per call, C++ threads), with zero actions, against the same
   vector stepped in a C++ loop with no Python between steps (VecEnv._time_zero_action_steps).
 
-    PYTHONPATH=build/python /usr/bin/python3 bench/python_bench.py --build build
+    /usr/bin/python3 bench/python_bench.py [--build build] [--out results/bench] [--seconds 3]
 
-Prints a markdown table. Needs reward_server, reward_load in BUILD/bin and UDP multicast.
+Prints markdown tables and writes OUT/python.jsonl atomically (records "kind" python_client and
+python_env, and one python_run with the time and load average); bench/report.py renders it in
+bench/RESULTS.md. Needs reward_server, reward_load in BUILD/bin, BUILD/python, UDP multicast.
 """
 import argparse
 import json
@@ -77,8 +79,12 @@ def env_rate(make_env, steps, n):
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--build", default=str(ROOT / "build"))
+    p.add_argument("--out", default=str(ROOT / "results/bench"), help="directory of python.jsonl")
     p.add_argument("--seconds", type=float, default=3.0)
+    p.add_argument("--env-steps", type=int, default=20000, help="environment steps per stepping measurement")
     args = p.parse_args()
+    records = [{"kind": "python_run", "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                "loadavg_1min": os.getloadavg()[0], "seconds": args.seconds}]
     build = pathlib.Path(args.build)
     sys.path.insert(0, str(build / "python"))
     import evb
@@ -103,6 +109,8 @@ def main():
             py_rows, _, py_p50 = python_client(evb, url, obs, act, rows, args.seconds, rng)
             print(f"| {rows} | {c_rows:.0f} | {py_rows:.0f} | {py_rows / c_rows:.1%} | {c_p50:.0f} | {py_p50:.0f} "
                   f"| {py_p50 - c_p50:+.0f} |")
+            records.append({"kind": "python_client", "rows": rows, "cpp_rows_per_s": c_rows,
+                            "python_rows_per_s": py_rows, "cpp_p50_us": c_p50, "python_p50_us": py_p50})
     finally:
         server.terminate()
         server.wait(timeout=10)
@@ -111,15 +119,27 @@ def main():
     print()
     print("| Hopper, zero actions | Python steps/s | the same stepped from C++ alone | Python / C++ |")
     print("|---|---|---|---|")
-    single = env_rate(lambda: evb.envs.make("Hopper"), 20000, 1)
+    steps = args.env_steps
+    single = env_rate(lambda: evb.envs.make("Hopper"), steps, 1)
     for n in (1, 8):
-        rate = env_rate(lambda: evb.envs.make_vec("Hopper", n), 20000 // n, n)
+        rate = env_rate(lambda: evb.envs.make_vec("Hopper", n), steps // n, n)
         vec = evb.envs.make_vec("Hopper", n)
         vec.reset(seed=0)
-        cpp = (20000 // n) * n / vec._env._time_zero_action_steps(20000 // n)
+        cpp = (steps // n) * n / vec._env._time_zero_action_steps(steps // n)
         if n == 1:
             print(f"| evb.envs.make (one environment) | {single:.0f} | {cpp:.0f} | {single / cpp:.1%} |")
+            records.append({"kind": "python_env", "what": "evb.envs.make", "n": 1, "python_steps_per_s": single,
+                            "cpp_steps_per_s": cpp})
         print(f"| evb.envs.make_vec, n = {n} | {rate:.0f} | {cpp:.0f} | {rate / cpp:.1%} |")
+        records.append({"kind": "python_env", "what": "evb.envs.make_vec", "n": n, "python_steps_per_s": rate,
+                        "cpp_steps_per_s": cpp})
+    os.makedirs(args.out, exist_ok=True)
+    path = os.path.join(args.out, "python.jsonl")
+    with open(path + ".tmp", "w") as f:
+        for r in records:
+            f.write(json.dumps(r) + "\n")
+    os.replace(path + ".tmp", path)
+    print(f"python_bench: wrote {path}")
 
 
 if __name__ == "__main__":

@@ -154,6 +154,53 @@ def tenant_section(records, figs, link):
     return lines
 
 
+def python_section(records):
+    """The Python package against the C++ code it wraps (bench/python_bench.py): the client at 64 and
+    4096 rows per request, the environments' steps/s, and the three targets of issue 17."""
+    run = next((r for r in records if r.get("kind") == "python_run"), {})
+    clients = {r["rows"]: r for r in records if r.get("kind") == "python_client"}
+    envs = [r for r in records if r.get("kind") == "python_env"]
+    lines = ["## The Python package against C++", "",
+             f"`bench/python_bench.py` (run {run.get('date', '?')}, load average {run.get('loadavg_1min', float('nan')):.2f} "
+             "at its start): one closed-loop caller, one request in flight, through one `reward_server` (EVB rff 256 "
+             "on Hopper): `evb.RewardClient.score` from Python against `reward_load --processes 1 --concurrency 1` "
+             "(the C++ `RewardClient`); latencies are medians, \"added\" is their difference. Environment steps "
+             "are Hopper with zero actions: `evb.envs.make` and `make_vec` called from Python against the same "
+             "vector stepped by a C++ loop with no Python between steps.", ""]
+    if clients or envs:
+        lines += ["| target | measured | verdict |", "|---|---|---|"]
+        big, small = clients.get(4096), clients.get(64)
+        if big:
+            f = big["python_rows_per_s"] / big["cpp_rows_per_s"]
+            lines.append(f"| Python client at 4096 rows: >= 90% of the C++ client's rows/s | {100 * f:.0f}% | {verdict(f, 0.9)} |")
+        for rows, r in sorted(clients.items()):
+            added = r["python_p50_us"] - r["cpp_p50_us"]
+            lines.append(f"| Python client at {rows} rows: < 50 us added per request | {added:+.0f} us | "
+                         f"{verdict(added, 50.0, False)} |")
+        vec = [r for r in envs if r["what"] == "evb.envs.make_vec"]
+        if vec:
+            r = max(vec, key=lambda r: r["n"])
+            f = r["python_steps_per_s"] / r["cpp_steps_per_s"]
+            lines.append(f"| make_vec (n = {r['n']}): >= 90% of the C++ loop's steps/s | {100 * f:.0f}% | {verdict(f, 0.9)} |")
+        lines.append("")
+    if clients:
+        lines += ["| rows/request | C++ client rows/s | Python client rows/s | Python / C++ | C++ p50 us | Python p50 us "
+                  "| added us |", "|---|---|---|---|---|---|---|"]
+        for rows, r in sorted(clients.items()):
+            lines.append(f"| {rows} | {r['cpp_rows_per_s']:.0f} | {r['python_rows_per_s']:.0f} | "
+                         f"{100 * r['python_rows_per_s'] / r['cpp_rows_per_s']:.1f}% | {r['cpp_p50_us']:.0f} | "
+                         f"{r['python_p50_us']:.0f} | {r['python_p50_us'] - r['cpp_p50_us']:+.0f} |")
+        lines.append("")
+    if envs:
+        lines += ["| Hopper, zero actions | Python steps/s | the C++ loop | Python / C++ |", "|---|---|---|---|"]
+        for r in envs:
+            what = r["what"] + ("" if r["what"] == "evb.envs.make" else f", n = {r['n']}")
+            lines.append(f"| {what} | {r['python_steps_per_s']:.0f} | {r['cpp_steps_per_s']:.0f} | "
+                         f"{100 * r['python_steps_per_s'] / r['cpp_steps_per_s']:.1f}% |")
+        lines.append("")
+    return lines
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--kernels", nargs="+", required=True, help="kernels_bench JSON files (merged)")
@@ -161,6 +208,7 @@ def main():
     p.add_argument("--peers", nargs="+", required=True)
     p.add_argument("--e2e", default=None)
     p.add_argument("--tenants", default=None, help="bench/tenants.py output (mixed tenants on one server)")
+    p.add_argument("--python", default=None, help="bench/python_bench.py output (the Python package)")
     p.add_argument("--out", required=True)
     p.add_argument("--figures", default=None)
     p.add_argument("--analysis", default=None)
@@ -181,6 +229,7 @@ def main():
     blas_variants = sorted({"@openblas" if r.get("blas") == "openblas" else "" for r in peer_rows})
     e2e = load_jsonl([a.e2e]) if a.e2e else []
     tenants = load_jsonl([a.tenants]) if a.tenants and os.path.exists(a.tenants) else []
+    python = load_jsonl([a.python]) if a.python and os.path.exists(a.python) else []
     figs = a.figures
     if figs:
         os.makedirs(figs, exist_ok=True)
@@ -462,6 +511,9 @@ def main():
     # ---- mixed tenants (bench/tenants.py)
     if tenants:
         lines += tenant_section(tenants, figs, link)
+    # ---- the Python package (bench/python_bench.py)
+    if python:
+        lines += python_section(python)
 
     if a.analysis and os.path.exists(a.analysis):
         with open(a.analysis) as f:

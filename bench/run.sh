@@ -2,7 +2,8 @@
 # The benchmark run behind bench/RESULTS.md: every scoring kernel with its GEMM and memory limits
 # (Google Benchmark, medians of 3), fitting times, the NumPy/scikit-learn peers at 1 and all
 # threads, the server end to end (bench/e2e.py), then the report. Run it on a quiet machine (stop
-# long jobs first: the imitation grid resumes afterwards). About 30-40 minutes on 2 cores.
+# long jobs first: the imitation grid resumes afterwards), then the Python package against C++
+# (bench/python_bench.py, when build/python holds the module). About 30-40 minutes on 2 cores.
 #
 #   bench/run.sh [--smoke] [--out DIR] [--build DIR]     (default DIR: results/bench, build)
 #
@@ -26,12 +27,14 @@ if [ $smoke = 1 ]; then
   fit_filter='BM_Fit_Evb_Rff256'
   peer_args=(--rows 500 --batches 1,16 --repeats 1)
   e2e_args=(--smoke)
+  py_args=(--seconds 0.3 --env-steps 400)
 else
   kb_args=(--benchmark_repetitions=3 --benchmark_report_aggregates_only=true)
   score_filter='BM_Score_|BM_Gemm_|BM_Limit_'
   fit_filter='BM_Fit_'
   peer_args=(--batches 1,16,256,4096,65536 --repeats 5)
   e2e_args=()
+  py_args=()
 fi
 echo "== kernels ($cores cores)"
 "$build/bin/kernels_bench" "${kb_args[@]}" --benchmark_filter="$score_filter" --benchmark_format=json \
@@ -58,6 +61,13 @@ echo "== end to end"
 /usr/bin/python3 "$root/bench/e2e.py" --build "$build" --out "$out" "${e2e_args[@]}"
 echo "== mixed tenants"
 /usr/bin/python3 "$root/bench/tenants.py" --build "$build" --out "$out" "${e2e_args[@]}"
+rm -f "$out/python.jsonl"
+if [ -f "$build/python/evb/__init__.py" ] || ls "$build"/python/evb*.so > /dev/null 2>&1; then
+  echo "== the Python package against C++"
+  /usr/bin/python3 "$root/bench/python_bench.py" --build "$build" --out "$out" "${py_args[@]}"
+else
+  echo "== the Python package: no module in $build/python (built without pybind11), skipped"
+fi
 /usr/bin/python3 "$root/bench/report.py" --kernels "$out/kernels.json" --fits "$out/fits.json" \
-  --peers "$out"/peers_*.jsonl --e2e "$out/e2e.jsonl" --tenants "$out/tenants.jsonl" --out "${RESULTS_MD:-$root/bench/RESULTS.md}" \
+  --peers "$out"/peers_*.jsonl --e2e "$out/e2e.jsonl" --tenants "$out/tenants.jsonl" --python "$out/python.jsonl" --out "${RESULTS_MD:-$root/bench/RESULTS.md}" \
   --figures "${FIGURES:-$root/bench/figures}" --analysis "$root/bench/analysis.md"

@@ -97,8 +97,8 @@ class Bench:
             port = random.Random(os.getpid() * 7).randrange(30000, 62000, 4)
             url = f"udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=8388608"
             log = open(os.path.join(work, "server.log"), "w")
-            server = subprocess.Popen([self.bin("reward_server"), "--model", f"hopper={model}", "--lcm-url", url],
-                                      stdout=log, stderr=log)
+            server = subprocess.Popen([self.bin("reward_server"), "--model", f"hopper={model}", "--lcm-url", url]
+                                      + a.server_args.split(), stdout=log, stderr=log)
             try:
                 subprocess.run([self.bin("reward_status"), "--lcm-url", url, "--timeout-ms", "10000", "--json"],
                                check=True, stdout=subprocess.DEVNULL)
@@ -118,7 +118,7 @@ class Bench:
                 alone_g = scenario("greedy alone", [greedy])["greedy"]
                 alone_p = scenario("polite alone", [polite])["polite"]
                 both = scenario("greedy + polite", [greedy, polite])
-                records.append(dict(kind="tenants_summary", scenario="greedy + polite",
+                records.append(dict(kind="tenants_summary", scenario="greedy + polite", server_args=a.server_args,
                                     polite_p99_ms=both["polite"]["latency_p99_ms"],
                                     polite_p99_alone_ms=alone_p["latency_p99_ms"],
                                     greedy_fraction_of_alone=both["greedy"]["rows_per_s"] / max(alone_g["rows_per_s"], 1e-9),
@@ -137,7 +137,7 @@ class Bench:
                 xs = [together[l]["rows_per_s"] / f if f > 0 else 0.0 for l, f in zip(labels, fair)]
                 for l, f, x in zip(labels, fair, xs):
                     together[l].update(demand_rows_per_s=demand[l], fair_rows_per_s=f, fair_fraction=x)
-                records.append(dict(kind="tenants_summary", scenario="eight mixed", jain=jain(xs),
+                records.append(dict(kind="tenants_summary", scenario="eight mixed", server_args=a.server_args, jain=jain(xs),
                                     jain_raw_rows=jain([together[l]["rows_per_s"] for l in labels]),
                                     total_rows_per_s=total, lost=sum(together[l]["lost"] for l in labels)))
                 status = subprocess.run([self.bin("reward_status"), "--lcm-url", url, "--timeout-ms", "5000",
@@ -171,6 +171,7 @@ def main():
     ap.add_argument("--out", default=os.path.join(ROOT, "results", "bench"))
     ap.add_argument("--seconds", type=float, default=5.0)
     ap.add_argument("--smoke", action="store_true", help="short runs, fewer clients (ctest); the numbers mean nothing")
+    ap.add_argument("--server-args", default="", help="more reward_server flags, e.g. '--quantum-rows 64' (recorded)")
     a = ap.parse_args()
     if a.smoke:
         a.seconds = 0.5
