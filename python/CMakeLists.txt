@@ -14,6 +14,11 @@ find_package(pybind11 CONFIG REQUIRED)
 
 set(EVB_PYTHON_PACKAGE_DIR ${PROJECT_BINARY_DIR}/python/evb)
 
+# no link-time optimisation of the module: pybind11 adds -flto to a Release module unless this is
+# defined, and GCC then links it in serial LTRANS jobs (about a minute of every clean build); the
+# module is glue around the static libraries, which are not LTO objects anyway
+set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
+
 pybind11_add_module(evb_native
   evb_module.cc
   bindings/arrays.cc
