@@ -41,7 +41,9 @@ if(EVB_NATIVE)
 endif()
 
 if(EVB_SANITIZE)
-  add_compile_options(-fsanitize=${EVB_SANITIZE} -fno-omit-frame-pointer -g)
+  # -g1: line tables and function names, enough for the sanitizers' reports; full -g made the
+  # sanitizer trees' compile about 1.5x slower (scripts/sanitize.sh also builds them at -O1)
+  add_compile_options(-fsanitize=${EVB_SANITIZE} -fno-omit-frame-pointer -g1)
   add_link_options(-fsanitize=${EVB_SANITIZE})
   if(EVB_SANITIZE MATCHES "thread")
     # oneTBB capped at one thread in every program of this build (tests/support/tsan_serial_tbb.cc)

@@ -78,6 +78,10 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
     // a log without a checkpoint is from a run that never reached one: start it again
     rl::TrimCsvLog(csv, 0);
   }
+  if (!result.resumed && config.demo_obs.rows() > 0) {
+    const int64_t n = trainer.AddDemonstrations(config.demo_obs, config.demo_act, config.demo_traj_len);
+    out << "demonstration replay: " << n << " expert transitions in the replay buffer" << std::endl;
+  }
   const rl::SacOptions& so = options.sac;
   out << "learner: " << config.env << ", sac in process (hidden";
   for (int h : so.hidden) out << " " << h;

@@ -30,6 +30,11 @@ struct OffPolicyRunConfig {
   /// Delete the checkpoint (it holds the replay buffer, ~100-170 MB at 1M steps) once the run
   /// is finished and the final policy is saved as dir/policy.
   bool drop_finished_checkpoint = true;
+  /// Demonstration replay (SacTrainer::AddDemonstrations) on a fresh run: the expert's rows
+  /// (environment units) and their trajectory length; empty: none. A resumed run has them in
+  /// its checkpointed buffer already.
+  RowMatrix demo_obs, demo_act;
+  int demo_traj_len = 1000;
 };
 
 /// Runs SAC in process on config.env with the learned reward from rewards (the environment's

@@ -73,6 +73,10 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
   app.add_option("--eval-every", t.eval_every, "iterations between evaluations (0: none)")->capture_default_str();
   app.add_option("--eval-episodes", c.eval_episodes, "final evaluation episodes")->capture_default_str();
   app.add_flag("--resume", c.resume, "continue the run in --out from its checkpoint");
+  std::string demo_obs, demo_act;
+  app.add_option("--demo-obs", demo_obs, "demonstration replay: the expert's observations (.npy; with --demo-act)");
+  app.add_option("--demo-act", demo_act, "demonstration replay: the expert's actions (.npy)");
+  app.add_option("--demo-traj-len", c.demo_traj_len, "rows per demonstration trajectory")->capture_default_str();
   bool keep_checkpoint = false;
   app.add_flag("--keep-checkpoint", keep_checkpoint, "keep the checkpoint (with the replay buffer) after the run");
   return cli::RunTool(app, argc, argv, out, err, [&]() {
@@ -84,6 +88,11 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
     if (!model_file.empty()) {
       model = std::make_unique<const RewardModel>(LoadModel(model_file));
       rewards = std::make_unique<ModelRewardSource>(model_file, *model);
+    }
+    EVB_THROW_UNLESS(demo_obs.empty() == demo_act.empty(), "--demo-obs and --demo-act go together");
+    if (!demo_obs.empty()) {
+      c.demo_obs = ReadNpy(demo_obs);
+      c.demo_act = ReadNpy(demo_act);
     }
     const LearnerRunResult r = RunOffPolicy(c, rewards.get(), out);
     cli::Json summary;
@@ -100,6 +109,7 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
     summary["eval_returns"] = r.eval_returns;
     summary["train_seconds"] = r.logged_seconds;
     summary["resumed"] = r.resumed ? 1 : 0;
+    summary["demo_replay"] = demo_obs.empty() ? 0 : 1;
     WriteFileAtomically(c.dir + "/final.json", cli::JsonLine(summary) + "\n");
     return 0;
   });

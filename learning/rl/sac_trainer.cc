@@ -1,5 +1,6 @@
 #include "learning/rl/sac_trainer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -76,6 +77,35 @@ Eigen::VectorXd SacTrainer::ToEnvAction(const FloatRows& a) const {
   // (-1, 1) onto [low, high]
   const Eigen::VectorXd u = a.row(0).transpose().cast<double>();
   return low_.array() + 0.5 * (u.array() + 1.0) * (high_ - low_).array();
+}
+
+int64_t SacTrainer::AddDemonstrations(const RowMatrix& obs, const RowMatrix& act, int traj_len) {
+  EVB_THROW_UNLESS(rewards_ != nullptr, "demonstration replay needs a learned reward (the demonstrations' true reward is unknown)");
+  EVB_THROW_UNLESS(total_steps_ == 0 && buffer_.size() == 0, "demonstrations go into a fresh replay buffer only");
+  EVB_THROW_UNLESS(obs.rows() == act.rows() && obs.cols() == env_.obs_dim() && act.cols() == env_.act_dim(),
+                   "demonstrations of " << obs.rows() << " x " << obs.cols() << " observations and " << act.rows()
+                                        << " x " << act.cols() << " actions do not fit this environment ("
+                                        << env_.obs_dim() << ", " << env_.act_dim() << ")");
+  EVB_THROW_UNLESS(traj_len >= 2 && obs.rows() % traj_len == 0,
+                   "--demo-traj-len " << traj_len << " must be >= 2 and divide the " << obs.rows() << " rows");
+  Vector reward;
+  rewards_->Rewards(obs, act, &reward);
+  EVB_THROW_UNLESS(reward.size() == obs.rows() && reward.allFinite(),
+                   rewards_->name() << " gave no finite reward for every demonstration row");
+  if (options_.log_reward_floor > 0) reward = reward.array().max(options_.log_reward_floor).log().matrix();
+  const int act_dim = env_.act_dim();
+  int64_t added = 0;
+  for (Eigen::Index i = 0; i < obs.rows(); ++i) {
+    if ((i + 1) % traj_len == 0) continue;  // a trajectory's last row: no successor
+    FloatRows a(1, act_dim);
+    for (int j = 0; j < act_dim; ++j) {
+      const double u = 2.0 * (act(i, j) - low_[j]) / (high_[j] - low_[j]) - 1.0;  // onto (-1, 1)
+      a(0, j) = static_cast<float>(std::clamp(u, -1.0, 1.0));
+    }
+    buffer_.Add(obs.row(i).cast<float>(), a, static_cast<float>(reward[i]), obs.row(i + 1).cast<float>(), false);
+    ++added;
+  }
+  return added;
 }
 
 SacIterationStats SacTrainer::RunIteration() {

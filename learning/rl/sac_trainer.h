@@ -69,6 +69,15 @@ class SacTrainer {
   /// Runs one iteration (steps_per_iteration environment steps) and logs it.
   SacIterationStats RunIteration();
 
+  /// Demonstration replay: the expert's transitions (consecutive rows of each traj_len-row
+  /// trajectory of obs and act, environment units; the last row of a trajectory has no successor
+  /// and is left out; none is terminal) enter the replay buffer with the reward source's reward
+  /// (the true reward is unknown for them: with no source this is refused), before any step of
+  /// the agent. The critic then values the expert's states and actions from the first update;
+  /// the actor is trained only through the critic (no behaviour-cloning loss). Actions are
+  /// mapped into the actor's (-1, 1) and clipped there. Returns the transitions added; call once,
+  /// on a fresh trainer (InputError otherwise, or for mismatched shapes).
+  int64_t AddDemonstrations(const RowMatrix& obs, const RowMatrix& act, int traj_len);
   /// True returns of episodes with the mean action, episode e reset with seed + e.
   std::vector<double> Evaluate(int episodes, uint64_t seed);
 

@@ -105,6 +105,53 @@ TEST(SacTrainerTest, LogRewardIsStoredFlooredAndSetsTheAbsorbingReward) {
   EXPECT_THROW(SacTrainer(env, eval_env, &rewards, o, 5), InputError);
 }
 
+// demonstration replay: each trajectory's consecutive rows become transitions (the last row has
+// no successor), with the source's reward, the action mapped from the bounds onto (-1, 1) and
+// clipped, none terminal; refused without a learned reward, after the first step or for shapes
+// that do not fit
+TEST(SacTrainerTest, DemonstrationsEnterTheBufferAsTransitionsWithTheLearnedReward) {
+  testing::CountingEnv env(4, 3), eval_env(4, 3);  // obs 2 wide, one action in [-0.5, 0.5]
+  SacTrainerOptions o = SmallOptions();
+  o.sac.hidden = {4};
+  o.steps_per_iteration = 50;
+  CallbackRewardSource rewards("test", [](RowsRef obs, RowsRef, Vector* r) { *r = 0.01 * obs.col(0); });
+  RowMatrix obs(6, 2), act(6, 1);
+  for (int i = 0; i < 6; ++i) {
+    obs(i, 0) = (i < 3 ? 0 : 10) + i % 3;  // trajectories 0, 1, 2 and 10, 11, 12
+    obs(i, 1) = -1;
+    act(i, 0) = 0.25 * (i % 3) - 0.25 + (i == 5 ? 1.0 : 0.0);  // -0.25, 0, 0.25; the last beyond the bound
+  }
+  SacTrainer trainer(env, eval_env, &rewards, o, 5);
+  EXPECT_EQ(trainer.AddDemonstrations(obs, act, 3), 4);
+  EXPECT_EQ(trainer.buffer().size(), 4);
+  ReplayBatch b;
+  Rng rng(6);
+  trainer.buffer().Sample(100, rng, &b);
+  for (int i = 0; i < 100; ++i) {
+    const float k = b.obs(i, 0);
+    ASSERT_TRUE(k == 0 || k == 1 || k == 10 || k == 11) << k;  // 2 and 12 end their trajectories
+    EXPECT_EQ(b.next_obs(i, 0), k + 1);
+    EXPECT_FLOAT_EQ(b.reward[i], 0.01f * k);
+    EXPECT_EQ(b.terminal[i], 0.0f);
+    const int step = static_cast<int>(k) % 10;
+    EXPECT_FLOAT_EQ(b.act(i, 0), step == 0 ? -0.5f : 0.0f);  // -0.25 and 0 in [-0.5, 0.5] onto (-1, 1)
+  }
+  EXPECT_THROW(trainer.AddDemonstrations(obs, act, 3), InputError);  // once, on a fresh buffer
+  SacTrainer no_model(env, eval_env, nullptr, o, 5);
+  EXPECT_THROW(no_model.AddDemonstrations(obs, act, 3), InputError);
+  SacTrainer fresh(env, eval_env, &rewards, o, 5);
+  EXPECT_THROW(fresh.AddDemonstrations(obs, act, 4), InputError);  // 4 does not divide 6
+  EXPECT_THROW(fresh.AddDemonstrations(obs, RowMatrix(5, 1), 3), InputError);
+  EXPECT_THROW(fresh.AddDemonstrations(RowMatrix(6, 3), act, 3), InputError);
+  // an action beyond the bound (row 5: 1.25) is stored at the bound; row 5 ends its trajectory
+  // above, so here rows 5 and 4 make a trajectory of two rows, 5 first
+  RowMatrix obs2 = obs.bottomRows(2).colwise().reverse(), act2 = act.bottomRows(2).colwise().reverse();
+  EXPECT_EQ(fresh.AddDemonstrations(obs2, act2, 2), 1);
+  fresh.buffer().Sample(1, rng, &b);
+  EXPECT_EQ(b.obs(0, 0), 12.0f);
+  EXPECT_FLOAT_EQ(b.act(0, 0), 1.0f);
+}
+
 TEST(SacTrainerTest, CheckpointRoundTripsTheLearnerAndTheBuffer) {
   const std::string dir = FreshDir("checkpoint");
   testing::PointMass env, eval_env;
