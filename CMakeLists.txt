@@ -42,7 +42,7 @@ endif()
 
 if(EVB_SANITIZE)
   # -g1: line tables and function names, enough for the sanitizers' reports; full -g made the
-  # sanitizer trees' compile about 1.5x slower (scripts/sanitize.sh also builds them at -O1)
+  # sanitizer trees' compile about 1.5x slower
   add_compile_options(-fsanitize=${EVB_SANITIZE} -fno-omit-frame-pointer -g1)
   add_link_options(-fsanitize=${EVB_SANITIZE})
   if(EVB_SANITIZE MATCHES "thread")

@@ -20,11 +20,11 @@ for kind in $kinds; do
   build=$root/build-$kind
   start=$SECONDS
   echo "== sanitize.sh: building $build ($san)"
-  # -O1 -g1 (the sanitizers' usual level, line tables only): measured on core/estimators/ij_forest.cc
-  # under ASan, 19 s against 44 s at RelWithDebInfo's -O2 -g; the sanitizer trees are for finding
-  # bugs, not for speed
+  # -g1 (line tables and function names, enough for the reports): core/estimators/ij_forest.cc
+  # under ASan compiles in 29 s against 44 s at RelWithDebInfo's -O2 -g. Not -O1 (19 s): without
+  # -O2's contraction into FMA, FastExp misses its 1e-14 bound (fast_math_test: 6.5e-14)
   cmake -S "$root" -B "$build" -DEVB_SANITIZE="$san" -DEVB_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" > /dev/null
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" > /dev/null
   if [ -n "$filter" ] && [ -f "$main_build/CTestTestfile.cmake" ]; then
     # only the test binaries whose tests the filter selects (as the main build's ctest lists
     # them), and what they depend on; the programs they start come through add_dependencies
