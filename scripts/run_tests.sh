@@ -8,6 +8,8 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 start=$SECONDS
+# ccache's counters from here on, so the closing line counts this run's hits only
+if command -v ccache > /dev/null; then ccache --zero-stats > /dev/null 2>&1 || true; fi
 "$root/scripts/build.sh" -DEVB_WERROR=ON
 built=$SECONDS
 echo "== run_tests.sh: main build $((built - start)) s"
