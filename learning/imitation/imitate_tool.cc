@@ -70,6 +70,7 @@ struct Settings {
   uint64_t seed = 1;
   int workers = 2;
   int bc_epochs = 0;
+  bool demo_replay = false;  // --algo sac: the demonstrations in the replay buffer from the start
   // what a resumed run must repeat (the budget may grow; workers, paths and ports may change)
   std::string Describe() const {
     std::ostringstream s;
@@ -79,6 +80,7 @@ struct Settings {
       << " r " << fit.calibration_r << "\ntraj_len " << fit.traj_len << "\nobs " << obs_path << "\nact "
       << act_path << "\nalgo " << algo << "\nsteps_per_iteration " << steps_per_iteration << "\nseed " << seed
       << "\nbc_epochs " << bc_epochs << "\n";
+    if (demo_replay) s << "demo_replay 1\n";  // only when on: runs from before the flag still resume
     return s.str();
   }
 };
@@ -111,6 +113,9 @@ void AddOptions(CLI::App& app, Options* o) {
   app.add_option("--seed", s.seed, "seeds the fit, the networks and the episodes")->capture_default_str();
   app.add_option("--workers", s.workers, "rollout_worker processes")->capture_default_str();
   app.add_option("--bc-epochs", s.bc_epochs, "behaviour-cloning epochs before RL")->capture_default_str();
+  app.add_flag("--demo-replay", s.demo_replay,
+               "with --algo sac: the demonstrations' transitions in the replay buffer from the start, with their "
+               "learned reward (no behaviour-cloning loss)");
   app.add_option("--out", o->dir, "the run's directory DIR");
   app.add_option("--lcm-url", o->url_flag, "the server's URL (default: a quiet port)");
   o->server_bin = SiblingProgram("reward_server");
@@ -138,6 +143,7 @@ void Complete(const CLI::App& app, Options* o) {
   MakeEstimator(s.fit.estimator, s.fit.options);  // unknown estimator or options fail here
   EVB_THROW_UNLESS(s.algo == "trpo" || s.algo == "ppo" || s.algo == "sac",
                    "--algo must be trpo, ppo or sac, got '" << s.algo << "'");
+  EVB_THROW_UNLESS(!s.demo_replay || s.algo == "sac", "--demo-replay needs --algo sac (a replay buffer)");
   EVB_THROW_UNLESS(s.algo != "sac" || s.bc_epochs == 0, "--algo sac learns from scratch: no --bc-epochs");
   EVB_THROW_UNLESS(s.env_steps >= 0, "--env-steps must be >= 0, got " << s.env_steps);
   EVB_THROW_UNLESS(
@@ -338,8 +344,10 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
     const RewardModel model = FitModelOnce(o, demos, out);
     // the off-policy learner scores with the model in process: no server, no workers
     if (o.s.algo == "sac") {
-      const learner::LearnerRunResult r = learner::RunOffPolicyImitation(o.s.env, o.dir, o.s.seed, o.s.env_steps,
-                                                                         o.eval_episodes, model, out);
+      const RowMatrix none;
+      const learner::LearnerRunResult r = learner::RunOffPolicyImitation(
+          o.s.env, o.dir, o.s.seed, o.s.env_steps, o.eval_episodes, model, o.s.demo_replay ? demos.obs : none,
+          o.s.demo_replay ? demos.act : none, o.s.fit.traj_len, out);
       WriteSummary(o, demos, model, r,
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count(), out);
       return 0;

@@ -137,8 +137,12 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
 
 LearnerRunResult RunOffPolicyImitation(const std::string& env, const std::string& dir, uint64_t seed,
                                        int64_t env_steps, int eval_episodes, const RewardModel& model,
+                                       const RowMatrix& demo_obs, const RowMatrix& demo_act, int demo_traj_len,
                                        std::ostream& out) {
   OffPolicyRunConfig c;
+  c.demo_obs = demo_obs;
+  c.demo_act = demo_act;
+  c.demo_traj_len = demo_traj_len;
   c.env = env;
   c.dir = dir;
   c.seed = seed;

@@ -166,6 +166,26 @@ TEST_F(ImitateTest, BadOptionsAreRefusedNamingTheProblem) {
   EXPECT_NE(err.find("missing.npy"), std::string::npos) << err;
   EXPECT_EQ(RunInProcess({"--env", "Hopper", "--tau", "1", "--calibrate", "--out", dir_ + "f"}, &err), 2);
   EXPECT_NE(err.find("--tau and --calibrate exclude each other"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--demo-replay", "--out", dir_ + "g"}, &err), 2);
+  EXPECT_NE(err.find("--demo-replay needs --algo sac"), std::string::npos) << err;
+}
+
+// --algo sac --demo-replay: the four demonstrations' transitions (1000-row trajectories, the last
+// row of each without a successor) enter the buffer before the first step; the setting is part
+// of the run's identity (run.txt)
+TEST_F(ImitateTest, SacWithDemoReplayStartsWithTheDemonstrationsInItsBuffer) {
+  std::vector<std::string> args{"imitate", "--env", "Hopper", "--estimator", "evb", "--basis", "paper-linear",
+                                "--obs", Data("Hopper-v2.observations.npy"), "--act", Data("Hopper-v2.actions.npy"),
+                                "--algo", "sac", "--demo-replay", "--env-steps", "1000", "--eval-episodes", "1",
+                                "--out", dir_ + "sac"};
+  std::vector<const char*> argv;
+  for (const auto& a : args) argv.push_back(a.c_str());
+  std::ostringstream out, err;
+  ASSERT_EQ(RunImitate(static_cast<int>(argv.size()), argv.data(), out, err), 0) << err.str();
+  EXPECT_NE(out.str().find("demonstration replay: 3996 expert transitions in the replay buffer"), std::string::npos)
+      << out.str();
+  EXPECT_TRUE(Exists(dir_ + "sac/final.json"));
+  EXPECT_NE(Read(dir_ + "sac/run.txt").find("demo_replay 1"), std::string::npos);
 }
 
 TEST_F(ImitateTest, BehaviourCloningAloneIsEvaluatedWithoutAServer) {
