@@ -10,10 +10,7 @@ function(evb_lcm_types target)
   cmake_parse_arguments(ARG "" "" "FILES" ${ARGN})
   set(out_dir ${CMAKE_CURRENT_BINARY_DIR}/generated)
   set(stamp ${out_dir}/${target}.stamp)
-  set(sources)
-  foreach(f ${ARG_FILES})
-    list(APPEND sources ${CMAKE_CURRENT_SOURCE_DIR}/${f})
-  endforeach()
+  list(TRANSFORM ARG_FILES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE sources)
   add_custom_command(
     OUTPUT ${stamp}
     COMMAND ${CMAKE_COMMAND} -E make_directory ${out_dir}
@@ -46,10 +43,7 @@ function(evb_lcm_java_types target)
   set(src_dir ${CMAKE_CURRENT_BINARY_DIR}/java_src)
   set(class_dir ${CMAKE_CURRENT_BINARY_DIR}/java_classes)
   set(jar ${CMAKE_BINARY_DIR}/java/${target}.jar)
-  set(sources)
-  foreach(f ${ARG_FILES})
-    list(APPEND sources ${CMAKE_CURRENT_SOURCE_DIR}/${f})
-  endforeach()
+  list(TRANSFORM ARG_FILES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE sources)
   # lcm-gen writes one .java per type under src_dir/evblcm; javac takes the folder's files
   add_custom_command(
     OUTPUT ${jar}

@@ -178,9 +178,8 @@ def run(procs, work, url, reply_url):
 
     def logger(name, on_url, channel):
         # LCM 1.3.1's lcm-logger lists -l in its help but refuses it: only --lcm-url= works
-        p = procs.start(name, ["lcm-logger", "--lcm-url=" + on_url, "--channel=" + channel, "--force",
-                               "--flush-interval=20", "--quiet", path(name + ".lcmlog")])
-        return p
+        return procs.start(name, ["lcm-logger", "--lcm-url=" + on_url, "--channel=" + channel, "--force",
+                                  "--flush-interval=20", "--quiet", path(name + ".lcmlog")])
 
     # 1. the run, recorded; the reply logger records the status too, so its file growing says it listens
     first = serve("server1")
