@@ -71,6 +71,7 @@ struct Settings {
   int workers = 2;
   int bc_epochs = 0;
   bool demo_replay = false;  // --algo sac: the demonstrations in the replay buffer from the start
+  double demo_share = 0;     // with demo_replay: their fixed share of every minibatch (0: none)
   // what a resumed run must repeat (the budget may grow; workers, paths and ports may change)
   std::string Describe() const {
     std::ostringstream s;
@@ -81,6 +82,7 @@ struct Settings {
       << act_path << "\nalgo " << algo << "\nsteps_per_iteration " << steps_per_iteration << "\nseed " << seed
       << "\nbc_epochs " << bc_epochs << "\n";
     if (demo_replay) s << "demo_replay 1\n";  // only when on: runs from before the flag still resume
+    if (demo_share > 0) s << "demo_share " << demo_share << "\n";
     return s.str();
   }
 };
@@ -116,6 +118,10 @@ void AddOptions(CLI::App& app, Options* o) {
   app.add_flag("--demo-replay", s.demo_replay,
                "with --algo sac: the demonstrations' transitions in the replay buffer from the start, with their "
                "learned reward (no behaviour-cloning loss)");
+  app.add_option("--demo-share", s.demo_share,
+                 "with --demo-replay: S in (0, 1) keeps the demonstrations apart and takes S of every minibatch from "
+                 "them (0: they join the agent's buffer)")
+      ->capture_default_str();
   app.add_option("--out", o->dir, "the run's directory DIR");
   app.add_option("--lcm-url", o->url_flag, "the server's URL (default: a quiet port)");
   o->server_bin = SiblingProgram("reward_server");
@@ -144,6 +150,8 @@ void Complete(const CLI::App& app, Options* o) {
   EVB_THROW_UNLESS(s.algo == "trpo" || s.algo == "ppo" || s.algo == "sac",
                    "--algo must be trpo, ppo or sac, got '" << s.algo << "'");
   EVB_THROW_UNLESS(!s.demo_replay || s.algo == "sac", "--demo-replay needs --algo sac (a replay buffer)");
+  EVB_THROW_UNLESS(s.demo_share == 0 || s.demo_replay, "--demo-share needs --demo-replay");
+  EVB_THROW_UNLESS(s.demo_share >= 0 && s.demo_share < 1, "--demo-share must be in [0, 1), got " << s.demo_share);
   EVB_THROW_UNLESS(s.algo != "sac" || s.bc_epochs == 0, "--algo sac learns from scratch: no --bc-epochs");
   EVB_THROW_UNLESS(s.env_steps >= 0, "--env-steps must be >= 0, got " << s.env_steps);
   EVB_THROW_UNLESS(
@@ -347,7 +355,7 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
       const RowMatrix none;
       const learner::LearnerRunResult r = learner::RunOffPolicyImitation(
           o.s.env, o.dir, o.s.seed, o.s.env_steps, o.eval_episodes, model, o.s.demo_replay ? demos.obs : none,
-          o.s.demo_replay ? demos.act : none, o.s.fit.traj_len, out);
+          o.s.demo_replay ? demos.act : none, o.s.fit.traj_len, o.s.demo_share, out);
       WriteSummary(o, demos, model, r,
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count(), out);
       return 0;

@@ -80,7 +80,11 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
   }
   if (!result.resumed && config.demo_obs.rows() > 0) {
     const int64_t n = trainer.AddDemonstrations(config.demo_obs, config.demo_act, config.demo_traj_len);
-    out << "demonstration replay: " << n << " expert transitions in the replay buffer" << std::endl;
+    out << "demonstration replay: " << n << " expert transitions "
+        << (options.demo_share > 0 ? "in a buffer of their own, " + std::to_string(std::lround(100 * options.demo_share)) +
+                                         "% of every minibatch"
+                                   : std::string("in the replay buffer"))
+        << std::endl;
   }
   const rl::SacOptions& so = options.sac;
   out << "learner: " << config.env << ", sac in process (hidden";
@@ -138,8 +142,9 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
 LearnerRunResult RunOffPolicyImitation(const std::string& env, const std::string& dir, uint64_t seed,
                                        int64_t env_steps, int eval_episodes, const RewardModel& model,
                                        const RowMatrix& demo_obs, const RowMatrix& demo_act, int demo_traj_len,
-                                       std::ostream& out) {
+                                       double demo_share, std::ostream& out) {
   OffPolicyRunConfig c;
+  c.trainer.demo_share = demo_share;
   c.demo_obs = demo_obs;
   c.demo_act = demo_act;
   c.demo_traj_len = demo_traj_len;

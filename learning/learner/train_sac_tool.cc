@@ -77,6 +77,9 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
   app.add_option("--demo-obs", demo_obs, "demonstration replay: the expert's observations (.npy; with --demo-act)");
   app.add_option("--demo-act", demo_act, "demonstration replay: the expert's actions (.npy)");
   app.add_option("--demo-traj-len", c.demo_traj_len, "rows per demonstration trajectory")->capture_default_str();
+  app.add_option("--demo-share", t.demo_share,
+                 "0: demonstrations join the agent's buffer; S in (0, 1): a buffer of their own, S of every minibatch")
+      ->capture_default_str();
   bool keep_checkpoint = false;
   app.add_flag("--keep-checkpoint", keep_checkpoint, "keep the checkpoint (with the replay buffer) after the run");
   return cli::RunTool(app, argc, argv, out, err, [&]() {
@@ -90,6 +93,7 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
       rewards = std::make_unique<ModelRewardSource>(model_file, *model);
     }
     EVB_THROW_UNLESS(demo_obs.empty() == demo_act.empty(), "--demo-obs and --demo-act go together");
+    EVB_THROW_UNLESS(t.demo_share == 0 || !demo_obs.empty(), "--demo-share needs --demo-obs and --demo-act");
     if (!demo_obs.empty()) {
       c.demo_obs = ReadNpy(demo_obs);
       c.demo_act = ReadNpy(demo_act);
@@ -110,6 +114,7 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
     summary["train_seconds"] = r.logged_seconds;
     summary["resumed"] = r.resumed ? 1 : 0;
     summary["demo_replay"] = demo_obs.empty() ? 0 : 1;
+    summary["demo_share"] = t.demo_share;
     WriteFileAtomically(c.dir + "/final.json", cli::JsonLine(summary) + "\n");
     return 0;
   });

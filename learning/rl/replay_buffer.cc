@@ -66,15 +66,26 @@ void ReplayBuffer::Add(const Eigen::Ref<const FloatRows>& obs, const Eigen::Ref<
 }
 
 void ReplayBuffer::Sample(int n, Rng& rng, ReplayBatch* out) const {
-  EVB_THROW_UNLESS(size_ > 0, "sampling from an empty replay buffer");
   EVB_THROW_UNLESS(n >= 1, "a replay batch needs at least one row, got " << n);
   out->obs.resize(n, obs_dim_);
   out->next_obs.resize(n, obs_dim_);
   out->act.resize(n, act_dim_);
   out->reward.resize(n);
   out->terminal.resize(n);
+  SampleRows(n, rng, out, 0);
+}
+
+void ReplayBuffer::SampleRows(int n, Rng& rng, ReplayBatch* out, int first) const {
+  EVB_THROW_UNLESS(size_ > 0, "sampling from an empty replay buffer");
+  EVB_THROW_UNLESS(n >= 0 && first >= 0 && first + n <= out->obs.rows() && out->obs.rows() == out->act.rows() &&
+                       out->obs.rows() == out->next_obs.rows() && out->obs.rows() == out->reward.size() &&
+                       out->obs.rows() == out->terminal.size() && out->obs.cols() == obs_dim_ &&
+                       out->next_obs.cols() == obs_dim_ && out->act.cols() == act_dim_,
+                   "replay rows [" << first << ", " << first + n << ") do not fit a batch of " << out->obs.rows()
+                                   << " rows of " << out->obs.cols() << " + " << out->act.cols()
+                                   << " columns (this buffer: " << obs_dim_ << " + " << act_dim_ << ")");
   const uint64_t size = static_cast<uint64_t>(size_);
-  for (int i = 0; i < n; ++i) {
+  for (int i = first; i < first + n; ++i) {
     // modulo bias is below size / 2^64: nothing at any capacity this buffer accepts
     const Eigen::Index k = static_cast<Eigen::Index>(rng() % size);
     out->obs.row(i) = obs_.row(k);
@@ -83,6 +94,21 @@ void ReplayBuffer::Sample(int n, Rng& rng, ReplayBatch* out) const {
     out->reward[i] = reward_[k];
     out->terminal[i] = terminal_[k];
   }
+}
+
+void SampleMixed(const ReplayBuffer& first, int first_n, const ReplayBuffer& second, int n, Rng& rng,
+                 ReplayBatch* out) {
+  EVB_THROW_UNLESS(n >= 1 && first_n >= 0 && first_n <= n,
+                   "a mixed replay batch of " << first_n << " of " << n << " rows from the first buffer");
+  EVB_THROW_UNLESS(first.obs_dim() == second.obs_dim() && first.act_dim() == second.act_dim(),
+                   "mixing replay buffers of different widths");
+  out->obs.resize(n, first.obs_dim());
+  out->next_obs.resize(n, first.obs_dim());
+  out->act.resize(n, first.act_dim());
+  out->reward.resize(n);
+  out->terminal.resize(n);
+  if (first_n > 0) first.SampleRows(first_n, rng, out, 0);
+  if (first_n < n) second.SampleRows(n - first_n, rng, out, first_n);
 }
 
 void ReplayBuffer::Save(ByteWriter& out) const {

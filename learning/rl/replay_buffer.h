@@ -38,6 +38,9 @@ class ReplayBuffer {
   /// n transitions drawn uniformly with replacement by rng (the same generator state gives the
   /// same batch); InputError when the buffer is empty.
   void Sample(int n, Rng& rng, ReplayBatch* out) const;
+  /// Fills rows [first, first + n) of out, already sized for them (Sample's rows, drawn the same
+  /// way): a minibatch mixed from two buffers; InputError when empty or out is too small.
+  void SampleRows(int n, Rng& rng, ReplayBatch* out, int first) const;
 
   int64_t size() const { return size_; }
   int64_t capacity() const { return capacity_; }
@@ -56,5 +59,11 @@ class ReplayBuffer {
   FloatRows obs_, act_, next_obs_;
   FloatVector reward_, terminal_;
 };
+
+/// A minibatch of first_n rows from first, then n - first_n rows from second (the same widths),
+/// each part drawn as Sample draws; InputError when a part's buffer is empty or first_n is
+/// outside [0, n]. Demonstration replay at a fixed share (SacTrainerOptions::demo_share).
+void SampleMixed(const ReplayBuffer& first, int first_n, const ReplayBuffer& second, int n, Rng& rng,
+                 ReplayBatch* out);
 
 }  // namespace evb::rl

@@ -18,7 +18,8 @@ namespace evb::rl {
 namespace {
 
 constexpr char kMagic[8] = {'E', 'V', 'B', 'S', 'A', 'C', 'C', 'K'};
-constexpr uint32_t kFormatVersion = 1;
+// 2: the demonstrations' own buffer (demo_share) after the counters
+constexpr uint32_t kFormatVersion = 2;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 using Clock = std::chrono::steady_clock;
@@ -37,6 +38,8 @@ void Validate(const SacTrainerOptions& o) {
                                            << o.chunk_steps << ")");
   EVB_THROW_UNLESS(o.log_reward_floor >= 0 && o.log_reward_floor < 1,
                    "the log-reward floor must be in [0, 1), got " << o.log_reward_floor);
+  EVB_THROW_UNLESS(o.demo_share >= 0 && o.demo_share < 1, "the demonstrations' minibatch share must be in [0, 1), got "
+                                                             << o.demo_share);
   EVB_THROW_UNLESS(o.eval_every >= 0 && o.eval_episodes >= 1,
                    "eval-every must be >= 0 and eval episodes >= 1, got " << o.eval_every << " and "
                                                                           << o.eval_episodes);
@@ -81,7 +84,8 @@ Eigen::VectorXd SacTrainer::ToEnvAction(const FloatRows& a) const {
 
 int64_t SacTrainer::AddDemonstrations(const RowMatrix& obs, const RowMatrix& act, int traj_len) {
   EVB_THROW_UNLESS(rewards_ != nullptr, "demonstration replay needs a learned reward (the demonstrations' true reward is unknown)");
-  EVB_THROW_UNLESS(total_steps_ == 0 && buffer_.size() == 0, "demonstrations go into a fresh replay buffer only");
+  EVB_THROW_UNLESS(total_steps_ == 0 && buffer_.size() == 0 && demos_.size() == 0,
+                   "demonstrations go into a fresh replay buffer only");
   EVB_THROW_UNLESS(obs.rows() == act.rows() && obs.cols() == env_.obs_dim() && act.cols() == env_.act_dim(),
                    "demonstrations of " << obs.rows() << " x " << obs.cols() << " observations and " << act.rows()
                                         << " x " << act.cols() << " actions do not fit this environment ("
@@ -94,6 +98,9 @@ int64_t SacTrainer::AddDemonstrations(const RowMatrix& obs, const RowMatrix& act
                    rewards_->name() << " gave no finite reward for every demonstration row");
   if (options_.log_reward_floor > 0) reward = reward.array().max(options_.log_reward_floor).log().matrix();
   const int act_dim = env_.act_dim();
+  const bool apart = options_.demo_share > 0;
+  if (apart) demos_ = ReplayBuffer(obs.rows(), env_.obs_dim(), act_dim);
+  ReplayBuffer& into = apart ? demos_ : buffer_;
   int64_t added = 0;
   for (Eigen::Index i = 0; i < obs.rows(); ++i) {
     if ((i + 1) % traj_len == 0) continue;  // a trajectory's last row: no successor
@@ -102,10 +109,18 @@ int64_t SacTrainer::AddDemonstrations(const RowMatrix& obs, const RowMatrix& act
       const double u = 2.0 * (act(i, j) - low_[j]) / (high_[j] - low_[j]) - 1.0;  // onto (-1, 1)
       a(0, j) = static_cast<float>(std::clamp(u, -1.0, 1.0));
     }
-    buffer_.Add(obs.row(i).cast<float>(), a, static_cast<float>(reward[i]), obs.row(i + 1).cast<float>(), false);
+    into.Add(obs.row(i).cast<float>(), a, static_cast<float>(reward[i]), obs.row(i + 1).cast<float>(), false);
     ++added;
   }
   return added;
+}
+
+SacUpdateStats SacTrainer::Update() {
+  if (demos_.size() == 0) return sac_.Update(buffer_, rng_);
+  const int n = sac_.options().batch_size;
+  const int from_demos = std::clamp(static_cast<int>(std::lround(options_.demo_share * n)), 0, n);
+  SampleMixed(demos_, from_demos, buffer_, n, rng_, &batch_);
+  return sac_.Update(batch_, rng_);
 }
 
 SacIterationStats SacTrainer::RunIteration() {
@@ -180,7 +195,7 @@ SacIterationStats SacTrainer::RunIteration() {
     if (buffer_.size() >= options_.update_after) {
       update_debt_ += chunk * options_.updates_per_step;
       while (update_debt_ >= 1.0) {
-        s.update = sac_.Update(buffer_, rng_);
+        s.update = Update();
         update_debt_ -= 1.0;
         ++updates;
       }
@@ -263,6 +278,8 @@ void SacTrainer::SaveCheckpoint(const std::string& path) const {
   payload.Put<int64_t>(total_steps_);
   payload.Put<int64_t>(total_episodes_);
   payload.Put<double>(update_debt_);
+  payload.Put<uint8_t>(demos_.size() > 0 ? 1 : 0);
+  if (demos_.size() > 0) demos_.Save(payload);
   const std::vector<uint8_t> bytes = FrameWithChecksum(kMagic, kFormatVersion, payload.bytes());
   WriteFileAtomically(path, std::string(bytes.begin(), bytes.end()));
 }
@@ -273,19 +290,24 @@ void SacTrainer::LoadCheckpoint(const std::string& path) {
   const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   try {
     // the frame's reader checks the version too (core/base/serialize.h)
-    const FramePayload frame = ReadFrame(bytes, kMagic, "SAC checkpoint", kFormatVersion);
+    const FramePayload frame = ReadFrame(bytes, kMagic, "SAC checkpoint", kFormatVersion,
+                                         "; start the run again with this build (its progress is in the log)");
     ByteReader r(frame.data, frame.size);
     Sac sac = Sac::Load(r);
     ReplayBuffer buffer = ReplayBuffer::Load(r);
     Rng rng = RngFromState(r.GetString());
     const int64_t iteration = r.Get<int64_t>(), steps = r.Get<int64_t>(), episodes = r.Get<int64_t>();
     const double debt = r.Get<double>();
+    ReplayBuffer demos;
+    if (r.Get<uint8_t>() != 0) demos = ReplayBuffer::Load(r);
     r.ExpectEnd();
     if (sac.obs_dim() != env_.obs_dim() || sac.act_dim() != env_.act_dim() ||
-        buffer.obs_dim() != env_.obs_dim() || buffer.act_dim() != env_.act_dim())
+        buffer.obs_dim() != env_.obs_dim() || buffer.act_dim() != env_.act_dim() ||
+        (demos.size() > 0 && (demos.obs_dim() != env_.obs_dim() || demos.act_dim() != env_.act_dim())))
       throw FormatError("widths do not match " + env_.name());
     sac_ = std::move(sac);
     buffer_ = std::move(buffer);
+    demos_ = std::move(demos);
     rng_ = rng;
     iteration_ = iteration;
     total_steps_ = steps;

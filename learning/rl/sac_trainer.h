@@ -34,6 +34,12 @@ struct SacTrainerOptions {
   /// absorbing state gets log(floor), the value of a state off the expert's support (this
   /// replaces sac.absorbing_reward). Must be in [0, 1).
   double log_reward_floor = 0;
+  /// Demonstration replay (AddDemonstrations). 0: the expert's transitions join the agent's
+  /// buffer, so their share of a minibatch falls as the agent's arrive (0.4% of a 1M buffer).
+  /// In (0, 1): they are kept in a buffer of their own and every minibatch takes
+  /// round(demo_share x batch) rows from it, the rest from the agent's (0.5: symmetric
+  /// sampling, as RLPD does); updates start once the agent's buffer holds update_after.
+  double demo_share = 0;
 };
 
 /// One iteration's figures (a progress row).
@@ -75,7 +81,8 @@ class SacTrainer {
   /// (the true reward is unknown for them: with no source this is refused), before any step of
   /// the agent. The critic then values the expert's states and actions from the first update;
   /// the actor is trained only through the critic (no behaviour-cloning loss). Actions are
-  /// mapped into the actor's (-1, 1) and clipped there. Returns the transitions added; call once,
+  /// mapped into the actor's (-1, 1) and clipped there. With options.demo_share > 0 they go into
+  /// a buffer of their own (demonstrations()). Returns the transitions added; call once,
   /// on a fresh trainer (InputError otherwise, or for mismatched shapes).
   int64_t AddDemonstrations(const RowMatrix& obs, const RowMatrix& act, int traj_len);
   /// True returns of episodes with the mean action, episode e reset with seed + e.
@@ -86,6 +93,8 @@ class SacTrainer {
   const Sac& sac() const { return sac_; }
   Sac& mutable_sac() { return sac_; }
   const ReplayBuffer& buffer() const { return buffer_; }
+  /// The demonstrations' own buffer (empty unless demo_share > 0 and AddDemonstrations ran).
+  const ReplayBuffer& demonstrations() const { return demos_; }
 
   /// Writes / reads learner, buffer, generator and counters, atomically; a loaded run starts a
   /// new episode (the environment's state is not saved). InputError naming the file on failure.
@@ -99,6 +108,7 @@ class SacTrainer {
 
  private:
   Eigen::VectorXd ToEnvAction(const FloatRows& a) const;
+  SacUpdateStats Update();  // one gradient update on a minibatch of the buffer(s)
 
   sim::Environment& env_;
   sim::Environment& eval_env_;
@@ -106,6 +116,8 @@ class SacTrainer {
   SacTrainerOptions options_;
   Sac sac_;
   ReplayBuffer buffer_;
+  ReplayBuffer demos_;  // demo_share > 0: the expert's transitions
+  ReplayBatch batch_;   // a mixed minibatch's rows
   Rng rng_;
   std::unique_ptr<CsvLog> csv_;
   Eigen::VectorXd low_, high_;

@@ -268,6 +268,33 @@ TEST(ReplayBufferTest, SamplingIsDeterministicAndOnlyReturnsStoredTransitions) {
                InputError);
 }
 
+// a mixed batch: exactly first_n rows from the first buffer, at the top, the rest from the
+// second; the same generator gives the same batch; empty parts and bad counts refused
+TEST(ReplayBufferTest, MixedBatchesTakeAFixedCountFromEachBuffer) {
+  ReplayBuffer demos(3, 1, 1), agent(10, 1, 1);
+  for (int k = 0; k < 3; ++k)
+    demos.Add(FloatRows::Constant(1, 1, -1.0f - k), FloatRows::Zero(1, 1), 1.0f, FloatRows::Zero(1, 1), false);
+  for (int k = 0; k < 10; ++k)
+    agent.Add(FloatRows::Constant(1, 1, 1.0f + k), FloatRows::Zero(1, 1), 0.0f, FloatRows::Zero(1, 1), false);
+  Rng a(11), b(11);
+  ReplayBatch x, y;
+  for (const int first_n : {0, 16, 64}) {
+    SampleMixed(demos, first_n, agent, 64, a, &x);
+    SampleMixed(demos, first_n, agent, 64, b, &y);
+    ASSERT_EQ(x.obs.rows(), 64);
+    EXPECT_EQ(x.obs, y.obs);
+    for (int i = 0; i < 64; ++i) {
+      EXPECT_EQ(x.obs(i, 0) < 0, i < first_n) << "row " << i << " of a batch with " << first_n << " demonstrations";
+      EXPECT_EQ(x.reward[i], i < first_n ? 1.0f : 0.0f);
+    }
+  }
+  EXPECT_THROW(SampleMixed(demos, 65, agent, 64, a, &x), InputError);
+  EXPECT_THROW(SampleMixed(demos, -1, agent, 64, a, &x), InputError);
+  EXPECT_THROW(SampleMixed(ReplayBuffer(3, 1, 1), 8, agent, 64, a, &x), InputError);  // empty first part
+  EXPECT_NO_THROW(SampleMixed(ReplayBuffer(3, 1, 1), 0, agent, 64, a, &x));        // no row from it
+  EXPECT_THROW(SampleMixed(ReplayBuffer(3, 2, 1), 8, agent, 64, a, &x), InputError);  // widths differ
+}
+
 TEST(SacTest, TargetsBootstrapTruncationsAndGiveTerminationsTheAbsorbingValue) {
   SacOptions o;
   o.hidden = {8};

@@ -152,6 +152,52 @@ TEST(SacTrainerTest, DemonstrationsEnterTheBufferAsTransitionsWithTheLearnedRewa
   EXPECT_FLOAT_EQ(b.act(0, 0), 1.0f);
 }
 
+// with a demonstration share the expert's transitions stay in a buffer of their own (the agent's
+// buffer gets only the agent's steps, however long it runs) and a checkpoint keeps them
+TEST(SacTrainerTest, ADemonstrationShareKeepsTheExpertApartAndThroughACheckpoint) {
+  const std::string dir = FreshDir("demo_share");
+  // episodes of 4 steps (truncated), so an iteration of 40 ends one and a resumed run (which
+  // starts a new episode) steps exactly as the original does
+  testing::CountingEnv env(4, 0), eval_env(4, 0);
+  SacTrainerOptions o = SmallOptions();
+  o.sac.hidden = {4};
+  o.chunk_steps = 10;
+  o.steps_per_iteration = 40;
+  o.update_after = 20;
+  o.demo_share = 0.25;
+  CallbackRewardSource rewards("test", [](RowsRef obs, RowsRef, Vector* r) { *r = 0.01 * obs.col(0); });
+  RowMatrix obs(6, 2), act(6, 1);
+  for (int i = 0; i < 6; ++i) {
+    obs(i, 0) = 10 + i;  // 10..15, never an observation of CountingEnv (0..4)
+    obs(i, 1) = -1;
+    act(i, 0) = 0;
+  }
+  SacTrainer trainer(env, eval_env, &rewards, o, 5);
+  EXPECT_EQ(trainer.AddDemonstrations(obs, act, 3), 4);
+  EXPECT_EQ(trainer.buffer().size(), 0);
+  EXPECT_EQ(trainer.demonstrations().size(), 4);
+  trainer.RunIteration();
+  EXPECT_EQ(trainer.buffer().size(), 40);
+  EXPECT_GT(trainer.sac().updates(), 0);
+  ReplayBatch b;
+  Rng rng(6);
+  trainer.buffer().Sample(200, rng, &b);
+  EXPECT_TRUE((b.obs.col(0).array() < 5).all()) << "a demonstration in the agent's buffer";
+  trainer.demonstrations().Sample(50, rng, &b);
+  EXPECT_TRUE((b.obs.col(0).array() >= 10).all());
+  trainer.SaveCheckpoint(dir + "/checkpoint");
+  SacTrainer back(env, eval_env, &rewards, o, 99);
+  back.LoadCheckpoint(dir + "/checkpoint");
+  EXPECT_EQ(back.demonstrations().size(), 4);
+  EXPECT_EQ(back.buffer().size(), 40);
+  // the resumed run draws the same mixed minibatches: same parameters after one more iteration
+  trainer.RunIteration();
+  back.RunIteration();
+  EXPECT_EQ(back.sac().actor().net().params(), trainer.sac().actor().net().params());
+  o.demo_share = 1.0;
+  EXPECT_THROW(SacTrainer(env, eval_env, &rewards, o, 5), InputError);
+}
+
 TEST(SacTrainerTest, CheckpointRoundTripsTheLearnerAndTheBuffer) {
   const std::string dir = FreshDir("checkpoint");
   testing::PointMass env, eval_env;
