@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <tbb/task_arena.h>
+
 #include "core/base/check.h"
 #include "server/request_handler.h"
 
@@ -165,7 +167,9 @@ void Batcher::Score(const ScheduledBatch& batch, const RewardModel& model) {
     at += n;
   }
   Vector omega, reward;
-  model.Score(rows, &omega, &reward);
+  // isolated: while this call waits for its own parallel work, its thread takes no task of
+  // another worker's batch (a small batch would otherwise finish only with a large one's chunk)
+  tbb::this_task_arena::isolate([&] { model.Score(rows, &omega, &reward); });
   // each slice's scores into its reply, at its rows (slices of one job never overlap)
   at = 0;
   for (size_t k = 0; k < batch.slices.size(); ++k) {
@@ -224,53 +228,96 @@ void Batcher::WorkerLoop() {
              "deadline exceeded: the request's deadline passed before it was scored (server busy); not scored");
     if (batch.slices.empty()) continue;
 
-    // score, then hand out the replies whose last slice this was
-    const auto start = Clock::now();
-    std::string failure;
-    try {
-      Score(batch, *model);
-    } catch (const std::exception& e) {
-      // models turn bad rows into errors at validation; this is allocation failure and the like
-      failure = std::string("scoring failed: ") + e.what();
-    }
-    const auto end = Clock::now();
-    const double us = std::chrono::duration<double, std::micro>(end - start).count();
-    const auto rows = static_cast<int>(batch.rows());
-    std::vector<uint64_t> finished;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++batches_;
-      if (failure.empty() && us > 0) {
-        auto [it, fresh] = rows_per_us_.try_emplace(model.get(), rows / us);
-        if (!fresh) it->second += kRateSmoothing * (rows / us - it->second);
-      }
-      for (const Slice& s : batch.slices) {
-        Job& j = jobs_.at(s.job);
-        j.compute_us += us;
-        j.batch_rows = std::max(j.batch_rows, rows);
-        j.rows_done += s.end - s.begin;
-        if (!failure.empty()) j.failure = failure;
-        // answered once every slice is done, so no worker still writes into its reply
-        if (j.rows_done == j.item.request.rows) finished.push_back(s.job);
-      }
-    }
-    for (uint64_t id : finished) {
-      Job job;
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        auto it = jobs_.find(id);
-        if (it == jobs_.end()) continue;
-        job = std::move(it->second);
-        jobs_.erase(it);
-        scheduler_.Release(id);
-      }
-      if (!job.failure.empty()) job.reply = ErrorReply(job.item.request, Reply::STATUS_INTERNAL_ERROR, job.failure);
-      job.reply.queue_us = Micros(job.start - job.item.received);
-      job.reply.compute_us = static_cast<int32_t>(job.compute_us);
-      sink_(job.reply, job.item, job.batch_rows);
-    }
+    // small requests first, in a Score call of their own (their replies go out without waiting
+    // for the large requests' rows of the same batch), then the rest
+    ScheduledBatch small, rest;
+    SplitSmallRequests(batch, &small, &rest);
+    double head_us = 0;
+    if (!small.slices.empty()) head_us = ScoreAndAnswer(small, *model, 0, /*measure_rate=*/false);
+    if (!rest.slices.empty()) ScoreAndAnswer(rest, *model, head_us, /*measure_rate=*/true);
     cv_.notify_one();  // admission room freed
   }
+}
+
+void Batcher::SplitSmallRequests(const ScheduledBatch& batch, ScheduledBatch* small, ScheduledBatch* rest) {
+  small->model = rest->model = batch.model;
+  // the whole small requests, smallest first (stable: in batch order within a size)
+  std::vector<std::pair<int64_t, size_t>> candidates;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (size_t k = 0; k < batch.slices.size(); ++k) {
+      const Slice& s = batch.slices[k];
+      const int64_t n = s.end - s.begin;
+      if (s.begin == 0 && s.end == jobs_.at(s.job).item.request.rows && n <= kSmallRequestRows)
+        candidates.emplace_back(n, k);
+    }
+  }
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<bool> in_head(batch.slices.size(), false);
+  int64_t head_rows = 0;
+  for (const auto& [n, k] : candidates) {
+    if (head_rows + n > kSmallHeadRows) break;
+    in_head[k] = true;
+    head_rows += n;
+  }
+  for (size_t k = 0; k < batch.slices.size(); ++k)
+    (in_head[k] ? small : rest)->slices.push_back(batch.slices[k]);
+  // nothing to gain from a split without both parts
+  if (small->slices.empty() || rest->slices.empty()) {
+    small->slices.clear();
+    rest->slices = batch.slices;
+  }
+}
+
+double Batcher::ScoreAndAnswer(const ScheduledBatch& batch, const RewardModel& model, double waited_us,
+                               bool measure_rate) {
+  const auto start = Clock::now();
+  std::string failure;
+  try {
+    Score(batch, model);
+  } catch (const std::exception& e) {
+    // models turn bad rows into errors at validation; this is allocation failure and the like
+    failure = std::string("scoring failed: ") + e.what();
+  }
+  const auto end = Clock::now();
+  const double us = std::chrono::duration<double, std::micro>(end - start).count();
+  const auto rows = static_cast<int>(batch.rows());
+  std::vector<uint64_t> finished;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++batches_;
+    // a small head's rate is mostly per-call overhead: it would shrink the slices of every batch
+    if (measure_rate && failure.empty() && us > 0) {
+      auto [it, fresh] = rows_per_us_.try_emplace(&model, rows / us);
+      if (!fresh) it->second += kRateSmoothing * (rows / us - it->second);
+    }
+    for (const Slice& s : batch.slices) {
+      Job& j = jobs_.at(s.job);
+      j.compute_us += us + waited_us;  // the head scored first is part of this batch's compute
+      j.batch_rows = std::max(j.batch_rows, rows);
+      j.rows_done += s.end - s.begin;
+      if (!failure.empty()) j.failure = failure;
+      // answered once every slice is done, so no worker still writes into its reply
+      if (j.rows_done == j.item.request.rows) finished.push_back(s.job);
+    }
+  }
+  for (uint64_t id : finished) {
+    Job job;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      auto it = jobs_.find(id);
+      if (it == jobs_.end()) continue;
+      job = std::move(it->second);
+      jobs_.erase(it);
+      scheduler_.Release(id);
+    }
+    if (!job.failure.empty()) job.reply = ErrorReply(job.item.request, Reply::STATUS_INTERNAL_ERROR, job.failure);
+    job.reply.queue_us = Micros(job.start - job.item.received);
+    job.reply.compute_us = static_cast<int32_t>(job.compute_us);
+    sink_(job.reply, job.item, job.batch_rows);
+  }
+  return us;
 }
 
 int Batcher::depth() const {

@@ -38,6 +38,12 @@ struct BatchingConfig {
 /// Rows of a batch before the model's rate is measured, and the least a time bound can give.
 inline constexpr int64_t kMinSliceRows = 64;
 inline constexpr int64_t kFirstSliceRows = 1024;
+/// A request of at most this many rows, whole in a batch beside larger work, is scored first in
+/// a Score call of its own (up to kSmallHeadRows rows of such requests, the smallest first) and
+/// answered before the batch's larger requests are scored: a 1-row request does not wait for
+/// 2 ms of other clients' rows.
+inline constexpr int64_t kSmallRequestRows = 64;
+inline constexpr int64_t kSmallHeadRows = 128;
 
 /// The batcher: admitted requests go to the Scheduler (per-client deficit round robin on rows,
 /// priorities, deadlines, per-client admission); worker threads take its batches (row slices of
@@ -108,6 +114,14 @@ class Batcher {
   void WorkerLoop();
   /// Scores one batch's slices into their jobs' replies (outside the lock).
   void Score(const ScheduledBatch& batch, const RewardModel& model);
+  /// The batch's whole small requests (kSmallRequestRows, smallest first, up to kSmallHeadRows) into
+  /// small and the other slices into rest; small stays empty unless both parts have slices.
+  void SplitSmallRequests(const ScheduledBatch& batch, ScheduledBatch* small, ScheduledBatch* rest);
+  /// Scores batch, adds its time (plus waited_us, a head scored before it) to its jobs' compute,
+  /// answers the jobs whose last slice it held; measure_rate: the time updates the model's rate.
+  /// Returns the Score call's microseconds.
+  double ScoreAndAnswer(const ScheduledBatch& batch, const RewardModel& model, double waited_us,
+                        bool measure_rate);
   /// Under the lock: the rows of a batch of this model (its compute bound).
   int64_t SliceRows(const RewardModel* model) const;
   /// Under the lock: the oldest queued request not started yet (max() if none) and the rows of

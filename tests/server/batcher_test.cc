@@ -113,15 +113,19 @@ TEST_F(BatcherTest, OneClientsRequestsAreSlicedInArrivalOrderUnderTheRowCap) {
   const auto seen = Run(config, std::move(items));
   ASSERT_EQ(seen.size(), 6u);
   // one client: its requests in arrival order, a batch ending at the cap or at a model change:
-  // [0, 1 (40 rows)] [1 (20)] [2 (model b)] [3, 4 (70)] [4 (100)] [4 (80), 5]
-  for (int k = 1; k < 6; ++k) EXPECT_LT(seen.at(k - 1).order, seen.at(k).order) << k;
-  EXPECT_EQ(seen.at(0).batch_rows, 100);
-  EXPECT_EQ(seen.at(1).batch_rows, 100);
+  // [0, 1 (40 rows)] [1 (20)] [2 (model b)] [3, 4 (70)] [4 (100)] [4 (80), 5]. Within a batch the
+  // whole small requests (0, 3, 5: at most kSmallRequestRows) are scored first, in a call of their
+  // own, so 5 is answered before the last slice of 4; a batch of small requests alone (2) is one
+  // call: 9 Score calls
+  for (int k = 1; k < 5; ++k) EXPECT_LT(seen.at(k - 1).order, seen.at(k).order) << k;
+  EXPECT_LT(seen.at(5).order, seen.at(4).order);
+  EXPECT_EQ(seen.at(0).batch_rows, 60);
+  EXPECT_EQ(seen.at(1).batch_rows, 40);
   EXPECT_EQ(seen.at(2).batch_rows, 30);
-  EXPECT_EQ(seen.at(3).batch_rows, 100);
+  EXPECT_EQ(seen.at(3).batch_rows, 30);
   EXPECT_EQ(seen.at(4).batch_rows, 100);
-  EXPECT_EQ(seen.at(5).batch_rows, 90);
-  EXPECT_EQ(batches_, 6);
+  EXPECT_EQ(seen.at(5).batch_rows, 10);
+  EXPECT_EQ(batches_, 9);
 }
 
 TEST_F(BatcherTest, EveryReplyHoldsExactlyItsOwnRows) {
@@ -138,9 +142,9 @@ TEST_F(BatcherTest, EveryReplyHoldsExactlyItsOwnRows) {
   }
   ExpectEachReplyIsItsRequestAlone(Run(config, std::move(items)), sizes,
                                    [&](int k) -> const RewardModel& { return k == 3 ? *model_b_ : *model_a_; });
-  // one client's requests in arrival order: model a's first three, b's, a's last three (the
-  // empty one answered at once)
-  EXPECT_EQ(batches_, 3);
+  // one client's requests in arrival order: model a's first three (the small 1 and 17 rows in a
+  // call of their own, then 240), b's, a's last three (the empty one answered at once)
+  EXPECT_EQ(batches_, 4);
 }
 
 TEST_F(BatcherTest, SlicesOfEveryShapeGiveTheBitsOfTheRequestScoredAlone) {
@@ -171,10 +175,43 @@ TEST_F(BatcherTest, ASmallClientIsAnsweredBeforeABigClientsBacklog) {
   items.push_back(Item(100, 900, 64, model_a_, "polite"));
   const auto seen = Run(config, std::move(items));
   ASSERT_EQ(seen.size(), 9u);
-  // deficit round robin: the polite rows go into the first batch beside the greedy ones
+  // deficit round robin: the polite rows go into the first batch beside the greedy ones, and are
+  // scored there first, in a call of their own (64 rows), so they do not wait for 960 greedy rows
   EXPECT_EQ(seen.at(100).order, 0);
-  EXPECT_EQ(seen.at(100).batch_rows, 1024);
+  EXPECT_EQ(seen.at(100).batch_rows, 64);
   for (int k = 0; k < 8; ++k) EXPECT_EQ(seen.at(k).reply.status, Reply::STATUS_OK);
+}
+
+// the split of a batch: whole small requests, the smallest first up to kSmallHeadRows rows, are
+// scored in a call of their own and answered before the batch's other rows are scored; a small
+// request's rows beyond the head, and slices of large requests, stay in the rest; bits as alone
+TEST_F(BatcherTest, SmallRequestsOfABatchAreScoredAndAnsweredBeforeItsLargeRows) {
+  BatchingConfig config;
+  config.max_batch_rows = 4096;
+  config.max_batch_ms = 0;
+  config.scheduling.quantum_rows = 4096;  // one batch takes every queue whole
+  config.workers = 1;
+  // a large request, small ones of 64, 1, 40 and 30 rows (smallest first, 1 + 30 + 40 = 71 rows
+  // fit the 128-row head and 64 does not) and one of 65 rows (not small)
+  const std::vector<int> sizes = {600, 64, 1, 40, 30, 65};  // 800 of the 1000 expert rows
+  static_assert(kSmallRequestRows == 64 && kSmallHeadRows == 128, "the sizes above assume these bounds");
+  std::vector<Batcher::Item> items;
+  int first = 0;
+  for (int k = 0; k < static_cast<int>(sizes.size()); ++k) {
+    items.push_back(Item(k, first, sizes[k], model_a_, "client" + std::to_string(k)));
+    first += sizes[k];
+  }
+  const auto seen = Run(config, std::move(items));
+  ExpectEachReplyIsItsRequestAlone(seen, sizes, [&](int) -> const RewardModel& { return *model_a_; });
+  // the head (1, 30, 40 rows) answered first, then the rest (600, 64, 65) in one call
+  for (const int small : {2, 3, 4}) {
+    EXPECT_EQ(seen.at(small).batch_rows, 71) << small;
+    for (const int large : {0, 1, 5}) EXPECT_LT(seen.at(small).order, seen.at(large).order) << small << " " << large;
+  }
+  for (const int large : {0, 1, 5}) EXPECT_EQ(seen.at(large).batch_rows, 600 + 64 + 65) << large;
+  EXPECT_EQ(batches_, 2);
+  // the rest's compute includes the head it waited for
+  EXPECT_GE(seen.at(0).reply.compute_us, seen.at(2).reply.compute_us);
 }
 
 TEST_F(BatcherTest, ARequestPastItsDeadlineIsAnsweredUnscored) {
