@@ -190,7 +190,13 @@ void Scheduler::Expire(Clock::time_point now, ScheduledBatch* batch) {
 }
 
 int Scheduler::PickClass() {
-  const auto queued = [this](int c) { return !rotation_[c].empty() || !fresh_[c].empty(); };
+  // a class with work: a tenant with a queued job (the rotation may hold emptied tenants)
+  const auto queued = [this](int c) {
+    for (const auto* list : {&rotation_[c], &fresh_[c]})
+      for (const Tenant* t : *list)
+        if (!t->queue.empty()) return true;
+    return false;
+  };
   int pick = -1;
   for (int c = kPriorities - 1; c >= 0; --c)
     if (queued(c)) {
@@ -210,6 +216,7 @@ int Scheduler::PickClass() {
 
 Scheduler::Visit Scheduler::Serve(Tenant* t, const SliceRows& slice_rows, int64_t* limit, int64_t* taken,
                                   ScheduledBatch* batch) {
+  if (t->queue.empty()) return Visit::kEmptied;  // emptied in the fresh list, met in the rotation
   const Job& head = jobs_.at(t->queue.front());
   if (batch->model == nullptr) {
     batch->model = head.spec.model;
@@ -229,11 +236,7 @@ Scheduler::Visit Scheduler::Serve(Tenant* t, const SliceRows& slice_rows, int64_
     counters_[t->name].rows += n_rows;
     if (j.next_row == j.spec.rows) t->queue.pop_front();
   }
-  if (t->queue.empty()) {
-    t->active = false;
-    t->deficit = 0;
-    return Visit::kEmptied;
-  }
+  if (t->queue.empty()) return Visit::kEmptied;  // the caller decides whether it stays active
   return *taken >= *limit && t->deficit > 0 ? Visit::kCutShort : Visit::kServed;
 }
 
@@ -243,13 +246,16 @@ void Scheduler::FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBat
   int64_t limit = 0, taken = 0;
   // tenants that just became active first, each up to one quantum (a sparse client, whose queue
   // empties at every turn, so waits for one batch, not for a whole round of the backlogged
-  // ones); then the rotation
+  // ones); then the rotation. A fresh tenant that empties joins the rotation's tail with what is
+  // left of its quantum and stays active until the rotation meets it empty (RFC 8290's rule):
+  // so it is fresh at most once per round, and a client whose window is under a quantum cannot
+  // take a quantum in every batch
   for (size_t visit = 0, n = fresh.size(); visit < n && !fresh.empty() && (batch->model == nullptr || taken < limit);
        ++visit) {
     Tenant* t = fresh.front();
     fresh.pop_front();
     switch (Serve(t, slice_rows, &limit, &taken, batch)) {
-      case Visit::kEmptied: break;
+      case Visit::kEmptied: rotation.push_back(t); break;
       case Visit::kCutShort: fresh.push_front(t); return;  // the batch is full: it goes on next time
       case Visit::kOtherModel: fresh.push_back(t); break;
       case Visit::kServed: rotation.push_back(t); break;   // more than a quantum: one of the rotation now
@@ -270,7 +276,12 @@ void Scheduler::FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBat
         rotation.push_front(t);  // the batch is full: it goes on with its deficit next time
         return;
       }
-      if (v != Visit::kEmptied) rotation.push_back(t);
+      if (v == Visit::kEmptied) {
+        t->active = false;  // met empty in the rotation: gone until its next request
+        t->deficit = 0;
+      } else {
+        rotation.push_back(t);
+      }
       if (taken >= limit) return;
     }
   }

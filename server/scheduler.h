@@ -133,7 +133,7 @@ class Scheduler {
     std::string name;
     std::deque<uint64_t> queue;  // jobs with rows left, oldest first
     int64_t deficit = 0;
-    bool active = false;         // in its class's rotation
+    bool active = false;         // in its class's fresh list or rotation (maybe emptied, until the rotation meets it)
   };
   struct TenantKey {
     std::string name;
@@ -146,7 +146,8 @@ class Scheduler {
   void Expire(Clock::time_point now, ScheduledBatch* batch);
   int PickClass();
   void FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBatch* batch);
-  /// One visit of a tenant while a batch is formed: kEmptied (nothing left: no longer active),
+  /// One visit of a tenant while a batch is formed: kEmptied (nothing left; the caller keeps it
+  /// in the rotation once, or deactivates it),
   /// kCutShort (the batch filled before its deficit ran out), kOtherModel (its head job is of
   /// another model: untouched), kServed (its deficit is used up, rows remain).
   enum class Visit { kEmptied, kCutShort, kOtherModel, kServed };

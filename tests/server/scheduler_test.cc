@@ -105,18 +105,53 @@ TEST_F(SchedulerTest, ATenantBackFromIdleIsServedBeforeTheRotationForOneQuantum)
   auto by = RowsByTenant(next);
   EXPECT_EQ(by["sparse"], 16);
   EXPECT_EQ(by["a"], 240);  // the rotation fills the rest, in its order
-  // back from idle again, now with 600 rows: one quantum first, the rest from the rotation's tail
+  // sparse emptied in the fresh list, so it went to the rotation's tail with the 240 rows left of
+  // its quantum and is still active there: a new job now waits for its turn in the rotation
+  // (a with 16 rows left, b, c, sparse), it is not fresh again before the round is over
   ASSERT_TRUE(Add(s, "sparse", 600).admitted);
   by = RowsByTenant(s.Next(t0_, Fixed(256)));
-  EXPECT_EQ(by["sparse"], 256);
-  EXPECT_EQ(by.size(), 1u);
-  // the rotation is now a (16 rows of its quantum left), b, c, sparse: sparse's next rows come
-  // in the third batch, after a's, b's and c's turns
-  EXPECT_EQ(RowsByTenant(s.Next(t0_, Fixed(256))).count("sparse"), 0u);
-  EXPECT_EQ(RowsByTenant(s.Next(t0_, Fixed(256))).count("sparse"), 0u);
+  EXPECT_EQ(by["a"], 16);
+  EXPECT_EQ(by["b"], 240);
+  EXPECT_EQ(by.count("sparse"), 0u);
+  by = RowsByTenant(s.Next(t0_, Fixed(256)));
+  EXPECT_EQ(by["b"], 16);
+  EXPECT_EQ(by["c"], 240);
   by = RowsByTenant(s.Next(t0_, Fixed(256)));
   EXPECT_EQ(by["c"], 16);
-  EXPECT_EQ(by["sparse"], 240);
+  EXPECT_EQ(by["sparse"], 240);  // the rest of its quantum, no fresh quantum on top
+}
+
+// a client whose window is under a quantum and who sends again as soon as its rows are handed
+// out empties its queue at every turn; were it fresh each time, it would take its window in
+// every batch (twice a's rows here). It is fresh at most once per round and its fresh rows count
+// against its quantum: over many batches it gets about what each backlogged client gets
+TEST_F(SchedulerTest, AClientRefillingASmallWindowGetsNoMoreThanAQuantumPerRound) {
+  SchedulerConfig c;
+  c.quantum_rows = 256;
+  Scheduler s(c);
+  for (const char* t : {"a", "b"})
+    for (int i = 0; i < 64; ++i) ASSERT_TRUE(Add(s, t, 1024).admitted);
+  std::map<std::string, int64_t> total;
+  uint64_t small_job = 0;
+  bool small_queued = false;
+  for (int batch = 0; batch < 60; ++batch) {
+    if (!small_queued) {
+      ASSERT_TRUE(Add(s, "small", 128).admitted);
+      small_job = last_id();
+      small_queued = true;
+    }
+    const ScheduledBatch next = s.Next(t0_, Fixed(256));
+    for (const auto& [t, rows] : RowsByTenant(next)) total[t] += rows;
+    for (const Slice& sl : next.slices)
+      if (sl.job == small_job && sl.end == 128) {
+        s.Release(small_job);  // answered: the client sends its next one before the next batch
+        small_queued = false;
+      }
+  }
+  // 60 batches of 256 rows: a quantum per round each (small's in two 128-row turns)
+  EXPECT_EQ(total["a"] + total["b"] + total["small"], 60 * 256);
+  EXPECT_LE(total["small"], total["a"] + 256) << "small took a fresh turn in more than one batch per round";
+  EXPECT_GT(total["small"], 0);
 }
 
 TEST_F(SchedulerTest, LargeJobsAreHandedOutInContiguousSlicesCoveringEveryRowOnce) {
