@@ -94,6 +94,30 @@ def verdict(value, target, higher_is_better=True, unit=""):
     return f"**missed** by {value - target:.3g}{unit} ({value / target:.1f}x the bound)"
 
 
+def tenant_compare_section(base, shared):
+    """The eight-client run with a reply port per client (base) beside the same run with every
+    client on the shared reply URL (bench/tenants.py --client-args '--reply-port 0')."""
+    def mixed(records):
+        summary = next((r for r in records if r.get("kind") == "tenants_summary" and r["scenario"] == "eight mixed"), None)
+        clients = {r["label"]: r for r in records if r.get("kind") == "tenant" and r["scenario"] == "eight mixed"}
+        return summary, clients
+    (sb, cb), (ss, cs) = mixed(base), mixed(shared)
+    if not sb or not ss:
+        return []
+    lines = ["### Reply ports against one shared reply URL", "",
+             "The eight-client run twice: each client on a reply port of its own (the default; the run above), "
+             "and every client on the shared reply URL (`bench/tenants.py --client-args '--reply-port 0' --tag "
+             "shared-reply`). On the shared URL each client process receives every client's replies and drops "
+             "those of the others.", "",
+             "| replies | rows/s in all | Jain | 1-row client rows/s | clients' CPU, core-s | server's CPU, core-s |",
+             "|---|---|---|---|---|---|"]
+    for name, s, c in (("a port per client", sb, cb), ("one shared reply URL", ss, cs)):
+        one = c.get("b1", {}).get("rows_per_s", float("nan"))
+        lines.append(f"| {name} | {s['total_rows_per_s']:.3g} | {s['jain']:.3f} | {one:.3g} | "
+                     f"{s.get('clients_cpu_s', float('nan')):.2f} | {s.get('server_cpu_s', float('nan')):.2f} |")
+    return lines + [""]
+
+
 def tenant_section(records, figs, link):
     """Mixed tenants on one server: each client's latency and rows/s per scenario, the targets,
     and a plot of the eight-client run's fair fractions and every scenario's p99."""
@@ -119,15 +143,19 @@ def tenant_section(records, figs, link):
         lost = sum(r.get("lost", 0) + r.get("failures", 0) for r in clients)
         lines += [f"| 0 lost in every scenario | {lost} | {'met' if lost == 0 else 'missed'} |", ""]
     lines += ["| scenario | client | batch | in flight | rows/s | requests/s | p50 ms | p99 ms | queue p99 | "
-              "compute p99 | fair share rows/s | of fair | overloaded | retries | lost |", "|" + "---|" * 15]
+              "compute p99 | fair share rows/s | of fair | overloaded | retries | lost | CPU s |", "|" + "---|" * 16]
     for r in clients:
         fair = r.get("fair_rows_per_s")
         fair_cells = f"{fmt(fair)} | {100 * r['fair_fraction']:.0f}%" if fair else "- | -"
         lines.append(f"| {r['scenario']} | {r['label']} | {r['batch_rows']} | {r['concurrency']} | {r['rows_per_s']:.3g} | "
                      f"{r['requests_per_s']:.3g} | {r['latency_p50_ms']:.2f} | {r['latency_p99_ms']:.2f} | "
                      f"{r['queue_p99_ms']:.2f} | {r['compute_p99_ms']:.2f} | {fair_cells} | "
-                     f"{r['overloaded']} | {r['retries']} | {r['lost'] + r['failures']} |")
+                     f"{r['overloaded']} | {r['retries']} | {r['lost'] + r['failures']} | "
+                     f"{fmt(r['cpu_s']) if 'cpu_s' in r else '-'} |")
     lines.append("")
+    if em and "clients_cpu_s" in em:
+        lines += [f"CPU of the eight-client run (5 s counted, plus warm-up): the clients {em['clients_cpu_s']:.2f} "
+                  f"core-seconds, the server {em['server_cpu_s']:.2f}, of the {os.cpu_count()} cores the host has.", ""]
     if figs and clients:
         fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
         mixed = [r for r in clients if r["scenario"] == "eight mixed"]
@@ -208,6 +236,8 @@ def main():
     p.add_argument("--peers", nargs="+", required=True)
     p.add_argument("--e2e", default=None)
     p.add_argument("--tenants", default=None, help="bench/tenants.py output (mixed tenants on one server)")
+    p.add_argument("--tenants-shared-reply", default=None,
+                   help="bench/tenants.py --client-args '--reply-port 0' output (every client on the reply URL)")
     p.add_argument("--python", default=None, help="bench/python_bench.py output (the Python package)")
     p.add_argument("--out", required=True)
     p.add_argument("--figures", default=None)
@@ -229,6 +259,8 @@ def main():
     blas_variants = sorted({"@openblas" if r.get("blas") == "openblas" else "" for r in peer_rows})
     e2e = load_jsonl([a.e2e]) if a.e2e else []
     tenants = load_jsonl([a.tenants]) if a.tenants and os.path.exists(a.tenants) else []
+    tenants_shared = (load_jsonl([a.tenants_shared_reply])
+                      if a.tenants_shared_reply and os.path.exists(a.tenants_shared_reply) else [])
     python = load_jsonl([a.python]) if a.python and os.path.exists(a.python) else []
     figs = a.figures
     if figs:
@@ -511,6 +543,8 @@ def main():
     # ---- mixed tenants (bench/tenants.py)
     if tenants:
         lines += tenant_section(tenants, figs, link)
+        if tenants_shared:
+            lines += tenant_compare_section(tenants, tenants_shared)
     # ---- the Python package (bench/python_bench.py)
     if python:
         lines += python_section(python)

@@ -61,6 +61,9 @@ echo "== end to end"
 /usr/bin/python3 "$root/bench/e2e.py" --build "$build" --out "$out" "${e2e_args[@]}"
 echo "== mixed tenants"
 /usr/bin/python3 "$root/bench/tenants.py" --build "$build" --out "$out" "${e2e_args[@]}"
+echo "== mixed tenants, every client on the shared reply URL"
+/usr/bin/python3 "$root/bench/tenants.py" --build "$build" --out "$out" --client-args "--reply-port 0" \
+  --tag shared-reply "${e2e_args[@]}"
 rm -f "$out/python.jsonl"
 if [ -f "$build/python/evb/__init__.py" ] || ls "$build"/python/evb*.so > /dev/null 2>&1; then
   echo "== the Python package against C++"
@@ -69,5 +72,6 @@ else
   echo "== the Python package: no module in $build/python (built without pybind11), skipped"
 fi
 /usr/bin/python3 "$root/bench/report.py" --kernels "$out/kernels.json" --fits "$out/fits.json" \
-  --peers "$out"/peers_*.jsonl --e2e "$out/e2e.jsonl" --tenants "$out/tenants.jsonl" --python "$out/python.jsonl" --out "${RESULTS_MD:-$root/bench/RESULTS.md}" \
+  --peers "$out"/peers_*.jsonl --e2e "$out/e2e.jsonl" --tenants "$out/tenants.jsonl" \
+  --tenants-shared-reply "$out/tenants-shared-reply.jsonl" --python "$out/python.jsonl" --out "${RESULTS_MD:-$root/bench/RESULTS.md}" \
   --figures "${FIGURES:-$root/bench/figures}" --analysis "$root/bench/analysis.md"

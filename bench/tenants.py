@@ -16,8 +16,11 @@ driven by reward_load processes, each its own client id (so its own queue and sh
    the demands (a client that wants less than an equal share is owed only its demand), so 1.0
    means every client got its fair share whatever its batch size; the target is >= 0.95.
 
-Every run also reports lost requests and retries (0 lost is a target in every scenario).
-Writes OUT/tenants.jsonl atomically (one record per client and scenario, "kind" tenant, and one
+Every run also reports lost requests and retries (0 lost is a target in every scenario), each
+client's CPU seconds (user + system, from wait4) and the server's per scenario (from /proc).
+--client-args adds reward_load flags to every client (e.g. '--reply-port 0': every client on the
+shared reply URL, against the default of a reply port each; recorded), --tag names the output
+(tenants-TAG.jsonl). Writes OUT/tenants.jsonl atomically (one record per client and scenario, "kind" tenant, and one
 "kind" tenants_summary per scenario); bench/report.py renders it in bench/RESULTS.md.
 """
 import argparse
@@ -70,7 +73,7 @@ class Bench:
         return [self.bin("reward_load"), "--model", "hopper", "--obs", self.obs, "--act", self.act, "--json",
                 "--lcm-url", url, "--seconds", str(seconds), "--batch-rows", str(rows),
                 "--concurrency", str(concurrency), "--label", label, "--seed", str(seed),
-                "--client-id", f"{label}-{os.getpid()}"]
+                "--client-id", f"{label}-{os.getpid()}"] + self.a.client_args.split()
 
     def run_clients(self, url, clients, seconds):
         """Starts every (label, rows, concurrency) client at once; returns their reports."""
@@ -80,10 +83,15 @@ class Bench:
                                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)))
         out = []
         for label, p in procs:
-            stdout, stderr = p.communicate(timeout=seconds * 4 + 120)
+            # the output is a line or two: read it whole, then reap the process with its rusage
+            stdout, stderr = p.stdout.read(), p.stderr.read()
+            _, status, usage = os.wait4(p.pid, 0)
+            p.returncode = os.waitstatus_to_exitcode(status)
             if p.returncode != 0:
                 sys.exit(f"bench/tenants: error: client {label} failed (exit {p.returncode}): {stderr.strip()}")
-            out.append(json.loads([l for l in stdout.splitlines() if l.startswith("{")][-1]))
+            report = json.loads([l for l in stdout.splitlines() if l.startswith("{")][-1])
+            report["cpu_s"] = usage.ru_utime + usage.ru_stime
+            out.append(report)
         return out
 
     def main(self):
@@ -105,12 +113,19 @@ class Bench:
                 greedy = ("greedy", 4096, 2 if a.smoke else 32)
                 polite = ("polite", 64, 1)
 
+                def server_cpu_s():
+                    with open(f"/proc/{server.pid}/stat") as f:
+                        fields = f.read().rsplit(")", 1)[1].split()
+                    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime
+
                 def scenario(name, clients):
                     print(f"== {name}: " + ", ".join(f"{l} {r} rows x {c}" for l, r, c in clients),
                           file=sys.stderr, flush=True)
+                    before = server_cpu_s()
                     reports = self.run_clients(url, clients, seconds)
+                    used = server_cpu_s() - before
                     for r in reports:
-                        r.update(kind="tenant", scenario=name)
+                        r.update(kind="tenant", scenario=name, server_cpu_s=used, client_args=a.client_args)
                         records.append(r)
                     time.sleep(0.5)  # let the server drain before the next scenario
                     return {r["label"]: r for r in reports}
@@ -137,9 +152,12 @@ class Bench:
                 xs = [together[l]["rows_per_s"] / f if f > 0 else 0.0 for l, f in zip(labels, fair)]
                 for l, f, x in zip(labels, fair, xs):
                     together[l].update(demand_rows_per_s=demand[l], fair_rows_per_s=f, fair_fraction=x)
-                records.append(dict(kind="tenants_summary", scenario="eight mixed", server_args=a.server_args, jain=jain(xs),
+                records.append(dict(kind="tenants_summary", scenario="eight mixed", server_args=a.server_args,
+                                    client_args=a.client_args, jain=jain(xs),
                                     jain_raw_rows=jain([together[l]["rows_per_s"] for l in labels]),
-                                    total_rows_per_s=total, lost=sum(together[l]["lost"] for l in labels)))
+                                    total_rows_per_s=total, lost=sum(together[l]["lost"] for l in labels),
+                                    clients_cpu_s=sum(together[l]["cpu_s"] for l in labels),
+                                    server_cpu_s=together[labels[0]]["server_cpu_s"]))
                 status = subprocess.run([self.bin("reward_status"), "--lcm-url", url, "--timeout-ms", "5000",
                                          "--json"], capture_output=True, text=True)
                 if status.returncode == 0 and status.stdout.strip():
@@ -152,7 +170,7 @@ class Bench:
                 log.close()
 
         os.makedirs(a.out, exist_ok=True)
-        path = os.path.join(a.out, "tenants.jsonl")
+        path = os.path.join(a.out, f"tenants-{a.tag}.jsonl" if a.tag else "tenants.jsonl")
         with open(path + ".tmp", "w") as f:
             for r in records:
                 r["cores"] = os.cpu_count()
@@ -172,6 +190,8 @@ def main():
     ap.add_argument("--seconds", type=float, default=5.0)
     ap.add_argument("--smoke", action="store_true", help="short runs, fewer clients (ctest); the numbers mean nothing")
     ap.add_argument("--server-args", default="", help="more reward_server flags, e.g. '--quantum-rows 64' (recorded)")
+    ap.add_argument("--client-args", default="", help="more reward_load flags for every client, e.g. '--reply-port 0'")
+    ap.add_argument("--tag", default="", help="write OUT/tenants-TAG.jsonl instead of OUT/tenants.jsonl")
     a = ap.parse_args()
     if a.smoke:
         a.seconds = 0.5

@@ -18,6 +18,11 @@ void AddClientOptions(CLI::App& app, ClientOptions* o, int default_in_flight,
       ->group(group);
   app.add_option("--reply-lcm-url", c.reply_lcm_url, "the reply URL (default: the request URL's port + 1)")
       ->group(group);
+  app.add_option("--reply-port", c.reply_port,
+                 "where the server sends this client's replies: -1 a free port of this host (its own), 0 the reply "
+                 "URL (shared with every client), N the reply URL with port N")
+      ->capture_default_str()
+      ->group(group);
   app.add_option("--request-channel", c.request_channel, "the server's request channel")
       ->capture_default_str()
       ->group(group);

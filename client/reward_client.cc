@@ -1,5 +1,7 @@
 #include "client/reward_client.h"
 
+#include <poll.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -89,6 +91,21 @@ RewardClient::RewardClient(ClientConfig config) : config_(std::move(config)) {
     reply_lcm_ = std::make_shared<lcm::LCM>(config_.reply_lcm_url);
     EVB_THROW_UNLESS(reply_lcm_->good(), protocol::LcmOpenError(config_.reply_lcm_url) << " for replies");
   }
+  // a reply port of this client's own: the reply URL with that port
+  const int url_port = protocol::UdpmPort(config_.reply_lcm_url);
+  EVB_THROW_UNLESS(config_.reply_port >= ClientConfig::kAutoReplyPort && config_.reply_port <= 65535,
+                   "--reply-port must be -1 (a free port), 0 (the reply URL) or a port 1-65535, got "
+                       << config_.reply_port);
+  reply_port_ = config_.reply_port == ClientConfig::kAutoReplyPort ? (url_port > 0 ? protocol::FreeUdpPort() : 0)
+                                                                    : config_.reply_port;
+  EVB_THROW_UNLESS(reply_port_ == 0 || url_port > 0,
+                   "--reply-port " << reply_port_ << " needs a udpm reply URL, got " << config_.reply_lcm_url);
+  if (reply_port_ == url_port) reply_port_ = 0;  // that is the reply URL itself
+  if (reply_port_ > 0) {
+    const std::string url = protocol::UrlWithPortOffset(config_.reply_lcm_url, reply_port_ - url_port);
+    port_lcm_ = std::make_unique<lcm::LCM>(url);
+    EVB_THROW_UNLESS(port_lcm_->good(), protocol::LcmOpenError(url) << " for replies on this client's own port");
+  }
   Start();
 }
 
@@ -96,6 +113,10 @@ RewardClient::RewardClient(std::shared_ptr<lcm::LCM> request_lcm, std::shared_pt
                            ClientConfig config)
     : config_(std::move(config)), request_lcm_(std::move(request_lcm)), reply_lcm_(std::move(reply_lcm)) {
   EVB_THROW_UNLESS(request_lcm_ && reply_lcm_, "RewardClient needs two LCM instances (or one twice)");
+  // the given instances decide where replies arrive: no port of its own
+  EVB_THROW_UNLESS(config_.reply_port <= 0,
+                   "a reply port needs the client to open its URLs (the constructor from a ClientConfig)");
+  reply_port_ = 0;
   Start();
 }
 
@@ -124,6 +145,11 @@ void RewardClient::Start() {
       *reply_lcm_, config_.reply_prefix + config_.client_id, options);
   // bounded by max_in_flight; LCM's silent drop is worse (capacity 0: unbounded)
   replies_->Subscribe([this](evblcm::reward_reply&& r) { OnReply(std::move(r)); }, {}, 0);
+  if (port_lcm_) {
+    port_replies_ = std::make_unique<protocol::Channel<evblcm::reward_reply>>(
+        *port_lcm_, config_.reply_prefix + config_.client_id, options);
+    port_replies_->Subscribe([this](evblcm::reward_reply&& r) { OnReply(std::move(r)); }, {}, 0);
+  }
   // pieces: what the URL's buffer holds until the server's status says what it got
   EVB_THROW_UNLESS(config_.max_request_bytes >= 0,
                    "max_request_bytes must be >= 0, got " << config_.max_request_bytes);
@@ -145,6 +171,7 @@ RewardClient::~RewardClient() {
   running_ = false;
   if (pump_.joinable()) pump_.join();
   replies_->Unsubscribe();
+  if (port_replies_) port_replies_->Unsubscribe();
   std::vector<int64_t> ids;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -157,10 +184,14 @@ RewardClient::~RewardClient() {
 ClientStats RewardClient::stats() const {
   std::lock_guard<std::mutex> lock(mutex_);
   ClientStats s = stats_;
-  const protocol::ChannelCounters ch = replies_->counters();
-  s.replies = ch.received;
-  s.auth_rejected = ch.auth_rejected;
-  s.malformed_replies += ch.decode_errors;
+  // the reply URL's channel and, with a port of its own, that port's
+  for (const auto* channel : {replies_.get(), port_replies_.get()}) {
+    if (channel == nullptr) continue;
+    const protocol::ChannelCounters ch = channel->counters();
+    s.replies += ch.received;
+    s.auth_rejected += ch.auth_rejected;
+    s.malformed_replies += ch.decode_errors;
+  }
   s.rto_ms = static_cast<double>(Rto().count());
   s.pieces = pieces_.load();
   s.piece_bytes = sizer_->rows();
@@ -306,6 +337,7 @@ void RewardClient::SubmitOne(const std::string& model, RowsRef obs, RowsRef act,
   r.act_len = static_cast<int32_t>(r.act.size());
   r.priority = static_cast<int8_t>(config_.priority);
   r.group = config_.group;
+  r.reply_port = reply_port_;
 
   std::unique_lock<std::mutex> lock(mutex_);
   const auto deadline_at = start + budget;
@@ -356,7 +388,16 @@ void RewardClient::Publish(const std::vector<uint8_t>& encoded) {
 
 void RewardClient::Pump() {
   while (running_) {
-    reply_lcm_->handleTimeout(5);
+    if (!port_lcm_) {
+      reply_lcm_->handleTimeout(5);
+    } else {
+      // both: the own port (replies) and the reply URL (status, replies sent there instead)
+      pollfd fds[2] = {{port_lcm_->getFileno(), POLLIN, 0}, {reply_lcm_->getFileno(), POLLIN, 0}};
+      if (::poll(fds, 2, 5) > 0) {
+        if (fds[0].revents & POLLIN) port_lcm_->handle();
+        if (fds[1].revents & POLLIN) reply_lcm_->handle();
+      }
+    }
     RunTimers(Clock::now());
   }
 }

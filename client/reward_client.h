@@ -97,6 +97,14 @@ struct ClientConfig {
   int64_t max_request_bytes = 0;
   /// Where the server's status is read (on the reply URL) for its max_request_bytes.
   std::string status_channel = protocol::kDefaultStatusChannel;
+  /// Where the server sends this client's replies (docs/protocol.md "Reply ports"):
+  /// kAutoReplyPort picks a UDP port free on this host for a udpm reply URL (any other provider:
+  /// 0); 0 is the reply URL itself, shared with every client on it; N is the reply URL with port
+  /// N. On a port of its own a client's process receives only its own replies, not every
+  /// client's. It listens on the reply URL too, for the status and for a reply the server could
+  /// not send to the port. A server of protocol version 3 or later is needed for a port.
+  int reply_port = kAutoReplyPort;
+  static constexpr int kAutoReplyPort = -1;
 };
 
 /// Counters of one client (monotonic).
@@ -153,6 +161,8 @@ class RewardClient {
                   std::optional<std::chrono::milliseconds> deadline = std::nullopt);
 
   const std::string& client_id() const { return config_.client_id; }
+  /// The port the server sends replies to (0: the reply URL), resolved at construction.
+  int reply_port() const { return reply_port_; }
   const ClientConfig& config() const { return config_; }
   ClientStats stats() const;
 
@@ -189,8 +199,11 @@ class RewardClient {
 
   ClientConfig config_;
   std::shared_ptr<lcm::LCM> request_lcm_, reply_lcm_;
+  std::unique_ptr<lcm::LCM> port_lcm_;  // the reply URL with reply_port_ (null when 0)
+  int reply_port_ = 0;
   std::unique_ptr<protocol::Channel<evblcm::reward_request>> requests_;
   std::unique_ptr<protocol::Channel<evblcm::reward_reply>> replies_;  // reply_prefix + client_id
+  std::unique_ptr<protocol::Channel<evblcm::reward_reply>> port_replies_;  // the same, on port_lcm_
   std::unique_ptr<protocol::Channel<evblcm::server_status>> status_;  // the server's max_request_bytes
   std::unique_ptr<PieceSizer> sizer_;                                  // in bytes
   std::atomic<int64_t> pieces_{0};

@@ -10,34 +10,62 @@ std::optional<Message> Decode(const void* data, int64_t size, int64_t max_bytes,
   return DecodeChecked<Message>(data, size, max_bytes, error);
 }
 
-// a request decodes as version 2, or as version 1 (an older client, recognised by its
-// fingerprint): answered as bulk priority under its own client id
+namespace {
+
+uint64_t Fingerprint(const void* data) {
+  uint64_t f = 0;
+  for (int i = 0; i < 8; ++i) f = (f << 8) | static_cast<const uint8_t*>(data)[i];
+  return f;
+}
+
+// the fields every version has, from an older version's message into the current one
+template <typename Old>
+evblcm::reward_request Upgrade(Old&& old) {
+  evblcm::reward_request r;
+  r.request_id = old.request_id;
+  r.client_id = std::move(old.client_id);
+  r.send_utime = old.send_utime;
+  r.deadline_us = old.deadline_us;
+  r.model = std::move(old.model);
+  r.rows = old.rows;
+  r.obs_dim = old.obs_dim;
+  r.act_dim = old.act_dim;
+  r.obs_len = old.obs_len;
+  r.obs = std::move(old.obs);
+  r.act_len = old.act_len;
+  r.act = std::move(old.act);
+  r.priority = 0;
+  r.group = "";
+  r.reply_port = 0;  // older clients listen on the server's reply URL
+  return r;
+}
+
+}  // namespace
+
+// a request decodes as version 3, or as version 2 or 1 (an older client, recognised by its
+// fingerprint): answered on the server's reply URL; a version-1 request as bulk priority under
+// its own client id
 template <>
 std::optional<evblcm::reward_request> Decode<evblcm::reward_request>(const void* data, int64_t size,
                                                                      int64_t max_bytes, std::string* error) {
   if (size >= 8) {
-    uint64_t fingerprint = 0;
-    for (int i = 0; i < 8; ++i) fingerprint = (fingerprint << 8) | static_cast<const uint8_t*>(data)[i];
+    const uint64_t fingerprint = Fingerprint(data);
+    if (fingerprint == static_cast<uint64_t>(evblcm::reward_request_v2::getHash())) {
+      std::optional<evblcm::reward_request_v2> v2 =
+          DecodeChecked<evblcm::reward_request_v2>(data, size, max_bytes, error);
+      if (!v2) return std::nullopt;
+      const int8_t priority = v2->priority;
+      std::string group = std::move(v2->group);
+      evblcm::reward_request r = Upgrade(std::move(*v2));
+      r.priority = priority;
+      r.group = std::move(group);
+      return r;
+    }
     if (fingerprint == static_cast<uint64_t>(evblcm::reward_request_v1::getHash())) {
       std::optional<evblcm::reward_request_v1> v1 =
           DecodeChecked<evblcm::reward_request_v1>(data, size, max_bytes, error);
       if (!v1) return std::nullopt;
-      evblcm::reward_request r;
-      r.request_id = v1->request_id;
-      r.client_id = std::move(v1->client_id);
-      r.send_utime = v1->send_utime;
-      r.deadline_us = v1->deadline_us;
-      r.model = std::move(v1->model);
-      r.rows = v1->rows;
-      r.obs_dim = v1->obs_dim;
-      r.act_dim = v1->act_dim;
-      r.obs_len = v1->obs_len;
-      r.obs = std::move(v1->obs);
-      r.act_len = v1->act_len;
-      r.act = std::move(v1->act);
-      r.priority = 0;
-      r.group = "";
-      return r;
+      return Upgrade(std::move(*v1));
     }
   }
   return DecodeChecked<evblcm::reward_request>(data, size, max_bytes, error);

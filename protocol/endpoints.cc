@@ -1,5 +1,7 @@
 #include "protocol/endpoints.h"
 
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <cctype>
@@ -53,6 +55,21 @@ std::string UrlWithPortOffset(const std::string& url, int offset) {
   EVB_THROW_UNLESS(!port.empty() && *stop == '\0' && p > 0 && p + offset > 0 && p + offset <= 65535,
                    "udpm URL " << url << " has a bad port (or none left for +" << offset << ")");
   return url.substr(0, colon + 1) + std::to_string(p + offset) + url.substr(end);
+}
+
+int FreeUdpPort() {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  EVB_THROW_UNLESS(fd >= 0, "cannot open a UDP socket to find a free reply port");
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_ANY);
+  addr.sin_port = 0;  // the kernel picks
+  socklen_t len = sizeof(addr);
+  const bool ok = ::bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) == 0 &&
+                  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) == 0;
+  ::close(fd);
+  EVB_THROW_UNLESS(ok && ntohs(addr.sin_port) != 0, "the kernel gave no free UDP port for a reply port");
+  return ntohs(addr.sin_port);
 }
 
 bool ValidClientId(const std::string& id) {

@@ -42,6 +42,10 @@ std::string ReplyUrlFor(const std::string& request_url);
 /// when the shifted port leaves 1-65535.
 std::string UrlWithPortOffset(const std::string& url, int offset);
 
+/// A UDP port no socket of this host is bound to at this moment (the kernel's choice from its
+/// ephemeral range), for a client's own reply port; InputError if the kernel gives none.
+int FreeUdpPort();
+
 /// Whether a client id can name a reply channel: 1-40 of [A-Za-z0-9_-].
 bool ValidClientId(const std::string& id);
 

@@ -31,6 +31,9 @@ Validation ValidateRequest(const evblcm::reward_request& r, const ModelStore& mo
   if (r.priority < 0 || r.priority > 2)
     return fail(Reply::STATUS_BAD_REQUEST, "priority " + std::to_string(int{r.priority}) +
                                                " is not 0 (bulk), 1 (evaluation) or 2 (interactive)");
+  if (r.reply_port < 0 || r.reply_port > 65535)
+    return fail(Reply::STATUS_BAD_REQUEST, "reply_port " + std::to_string(r.reply_port) +
+                                               " is not 0 (the server's reply URL) or a port 1-65535");
   if (!r.group.empty() && !protocol::ValidClientId(r.group))
     return fail(Reply::STATUS_BAD_REQUEST,
                 "group '" + r.group.substr(0, 64) + "' must have 1-40 of [A-Za-z0-9_-] (or be empty)");

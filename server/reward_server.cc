@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cstdio>
 
+#include "protocol/udp_buffers.h"
+
 namespace evb::server {
 
 namespace {
@@ -62,9 +64,11 @@ RewardServer::RewardServer(lcm::LCM& request_lcm, lcm::LCM& reply_lcm, const Mod
                [this](Reply& reply, const Batcher::Item& item, int) { OnReply(reply, item); }),
       requests_(request_lcm, config_.request_channel,
                 protocol::KeyedOptions(config_.auth_key, config_.auth_window, config_.limits.max_bytes)),
-      replies_(reply_lcm, "", protocol::KeyedOptions(config_.auth_key, config_.auth_window)),
+      replies_(reply_lcm, config_.reply_url, protocol::KeyedOptions(config_.auth_key, config_.auth_window),
+               config_.max_reply_ports),
       status_channel_(reply_lcm, config_.status_channel, protocol::KeyedOptions(config_.auth_key, config_.auth_window)) {
   if (config_.server_id.empty()) config_.server_id = DefaultServerId();
+  request_port_ = protocol::UdpmPort(config_.request_url);
 }
 
 int64_t RewardServer::Count(int64_t ServerCounters::*counter) {
@@ -232,11 +236,16 @@ void RewardServer::StatusLoop() {
   }
 }
 
-void RewardServer::PublishReply(Reply& reply) {
+void RewardServer::PublishReply(Reply& reply, int32_t reply_port) {
   reply.server_utime = NowMicros();
-  if (replies_.Publish(config_.reply_prefix + reply.client_id, reply) != 0)
+  bool fell_back = false;
+  if (replies_.Publish(config_.reply_prefix + reply.client_id, reply, reply_port, &fell_back) != 0)
     LogError("publish", Count(&ServerCounters::publish_errors),
              "reply to " + reply.client_id + " request " + std::to_string(reply.request_id));
+  if (fell_back)
+    LogError("publish", Count(&ServerCounters::publish_errors),
+             "reply port " + std::to_string(reply_port) + " of " + reply.client_id +
+                 " could not be opened: replied on the reply URL instead");
 }
 
 void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
@@ -261,7 +270,7 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
       default:
         LogError("internal", Count(&ServerCounters::internal_errors), reply.error);
     }
-    PublishReply(reply);
+    PublishReply(reply, item.request.reply_port);
     const double us = std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.received).count();
     histogram_.Record(us);
     if (reply.status == Reply::STATUS_OK) {
@@ -318,6 +327,11 @@ void RewardServer::OnRequest(evblcm::reward_request&& request) {
     return;
   }
   Validation v = ValidateRequest(request, models_, config_.limits);
+  if (v.status == Reply::STATUS_OK && request_port_ != 0 && request.reply_port == request_port_) {
+    v.status = Reply::STATUS_BAD_REQUEST;
+    v.error = "reply_port " + std::to_string(request.reply_port) +
+              " is the server's request port: a client's replies need a port of its own";
+  }
   if (v.status != Reply::STATUS_OK) {
     const char* kind = v.status == Reply::STATUS_UNKNOWN_MODEL ? "unknown_model"
                        : v.status == Reply::STATUS_TOO_LARGE   ? "too_large"
@@ -328,7 +342,10 @@ void RewardServer::OnRequest(evblcm::reward_request&& request) {
     LogError(kind, Count(counter),
              request.client_id + " request " + std::to_string(request.request_id) + ": " + v.error);
     Reply reply = ErrorReply(request, v.status, v.error);
-    PublishReply(reply);
+    // a port the request names is used unless it is what made the request bad
+    const bool port_ok = request.reply_port >= 0 && request.reply_port <= 65535 &&
+                         (request_port_ == 0 || request.reply_port != request_port_);
+    PublishReply(reply, port_ok ? request.reply_port : 0);
     return;
   }
   Admit(std::move(request), std::move(v.model));

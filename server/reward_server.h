@@ -18,6 +18,7 @@
 #include "protocol/endpoints.h"
 #include "protocol/server_counters.h"
 #include "server/batcher.h"
+#include "server/reply_lanes.h"
 #include "server/latency_window.h"
 #include "server/metrics.h"
 #include "server/model_store.h"
@@ -49,6 +50,13 @@ struct ServerConfig {
   /// auth_rejected and get no reply); replies are sealed with it. Null: none.
   std::shared_ptr<const protocol::AuthKey> auth_key;
   std::chrono::milliseconds auth_window{10000};
+  /// The URLs of the request and reply LCM instances, for reply ports (a request's reply_port:
+  /// its replies on reply_url with that port, server/reply_lanes.h); empty when the instances
+  /// come from elsewhere (then every reply goes on the reply instance). A reply port equal to
+  /// the request URL's port is refused.
+  std::string request_url, reply_url;
+  /// Reply ports kept open at once (least recently used closed first).
+  int max_reply_ports = 256;
 };
 
 /// Counters since start (monotonic), errors by kind: the table in protocol/server_counters.h.
@@ -84,8 +92,8 @@ class RewardServer {
   /// while the server is busy, for the status message (the owner measures them after Start).
   void SetReceiveBuffer(int64_t so_rcvbuf, int64_t max_request_bytes);
 
-  /// The newest reward_request version answered (version 1 too: protocol/decoders.h).
-  static constexpr int32_t kProtocolVersion = 2;
+  /// The newest reward_request version answered (versions 1 and 2 too: protocol/decoders.h).
+  static constexpr int32_t kProtocolVersion = 3;
   /// Clients listed in the status message, at most (the metrics endpoint lists all it keeps).
   static constexpr size_t kStatusTenants = 64;
 
@@ -94,7 +102,8 @@ class RewardServer {
   void OnRejected(const protocol::Rejection& rejection);
   void Admit(evblcm::reward_request request, std::shared_ptr<const RewardModel> model);
   void OnReply(evblcm::reward_reply& reply, const Batcher::Item& item);
-  void PublishReply(evblcm::reward_reply& reply);
+  /// On the client's reply port (0: the reply URL).
+  void PublishReply(evblcm::reward_reply& reply, int32_t reply_port);
   void PublishStatus(bool stopping);
   void StatusLoop();
   /// A client's (or group's) window of answered-OK latencies, made on first use.
@@ -125,7 +134,8 @@ class RewardServer {
   /// decode_errors and auth_rejected are the request channel's, batches the batcher's).
   ServerCounters counts_;
   protocol::Channel<evblcm::reward_request> requests_;
-  protocol::Channel<evblcm::reward_reply> replies_;          // published to reply_prefix + client_id
+  int request_port_ = 0;  // the request URL's udpm port (0: unknown or another provider)
+  ReplyLanes replies_;  // published to reply_prefix + client_id, on the client's reply port
   protocol::Channel<evblcm::server_status> status_channel_;  // sealed like every message when keyed
 };
 

@@ -45,6 +45,9 @@ void AddOptions(CLI::App& app, Options* o) {
   app.add_option("--request-channel", c.request_channel)->capture_default_str();
   app.add_option("--reply-prefix", c.reply_prefix, "replies go to PREFIX + client id")->capture_default_str();
   app.add_option("--status-channel", c.status_channel)->capture_default_str();
+  app.add_option("--max-reply-ports", c.max_reply_ports,
+                 "clients' own reply ports kept open at once (least recently used closed first)")
+      ->capture_default_str();
   app.add_option("--status-period-ms", c.status_period_ms, "0: status only at start and stop")
       ->capture_default_str();
   app.add_option("--max-rows", c.limits.max_rows, "rows of one request, at most")->capture_default_str();
@@ -107,6 +110,10 @@ ServerConfig ConfigFrom(Options& o) {
   ServerConfig config = o.config;
   o.url = protocol::ResolveLcmUrl(o.url);
   if (o.reply_url.empty()) o.reply_url = protocol::ReplyUrlFor(o.url);
+  config.request_url = o.url;
+  config.reply_url = o.reply_url;
+  EVB_THROW_UNLESS(config.max_reply_ports >= 1 && config.max_reply_ports <= 65535,
+                   "--max-reply-ports must be in [1, 65535], got " << config.max_reply_ports);
   config.auth_window = std::chrono::milliseconds(o.auth_window_ms);
   EVB_THROW_UNLESS(config.auth_window.count() > 0, "--auth-window-ms must be positive");
   if (!o.auth_key_file.empty())

@@ -197,7 +197,7 @@ std::unique_ptr<PythonClient> MakeClient(const std::optional<std::string>& lcm_u
                                          const std::optional<std::string>& auth_key_file,
                                          const std::optional<std::string>& client_id, int max_in_flight,
                                          long long retry_ms, const std::string& request_channel,
-                                         const std::string& reply_prefix, long long auth_window_ms) {
+                                         const std::string& reply_prefix, long long auth_window_ms, int reply_port) {
   EVB_THROW_UNLESS(deadline_ms > 0, "deadline_ms must be positive, got " << deadline_ms);
   EVB_THROW_UNLESS(retry_ms > 0, "retry_ms must be positive, got " << retry_ms);
   EVB_THROW_UNLESS(auth_window_ms > 0, "--auth-window-ms must be positive");
@@ -213,6 +213,7 @@ std::unique_ptr<PythonClient> MakeClient(const std::optional<std::string>& lcm_u
   if (config.max_retry_interval < config.retry_interval) config.max_retry_interval = config.retry_interval;
   config.auth_window = std::chrono::milliseconds(auth_window_ms);
   config.auth_key = KeyFrom(auth_key_file);
+  config.reply_port = reply_port;
   return std::make_unique<PythonClient>(std::move(config));
 }
 
@@ -285,7 +286,8 @@ void BindClient(py::module_& m) {
            py::kw_only(), py::arg("deadline_ms") = 30000, py::arg("auth_key_file") = py::none(),
            py::arg("client_id") = py::none(), py::arg("max_in_flight") = 8, py::arg("retry_ms") = 250,
            py::arg("request_channel") = protocol::kDefaultRequestChannel,
-           py::arg("reply_prefix") = protocol::kDefaultReplyPrefix, py::arg("auth_window_ms") = 10000)
+           py::arg("reply_prefix") = protocol::kDefaultReplyPrefix, py::arg("auth_window_ms") = 10000,
+           py::arg("reply_port") = client::ClientConfig::kAutoReplyPort)
       .def("score", &PythonClient::Score, py::arg("model"), py::arg("obs"), py::arg("act"), py::kw_only(),
            py::arg("deadline_ms") = py::none(),
            "(omega, reward) for the rows [obs, act] scored by the named model; waits (Ctrl-C interrupts).\n"
@@ -296,6 +298,8 @@ void BindClient(py::module_& m) {
       .def("stats", &PythonClient::Stats, "The client's counters.")
       .def("close", &PythonClient::Close, "Ends the client; pending requests fail with RuntimeError (closed).")
       .def_property_readonly("client_id", [](PythonClient& c) { return c.get().client_id(); })
+      .def_property_readonly("reply_port", [](PythonClient& c) { return c.get().reply_port(); },
+                             "where the server sends this client's replies (0: the reply URL)")
       .def("__enter__", [](py::object self) { return self; })
       .def("__exit__", [](PythonClient& c, const py::args&) { c.Close(); });
 

@@ -188,9 +188,12 @@ def run(procs, work, url, reply_url):
     wait_until(lambda: os.path.exists(path("replies1.lcmlog")) and os.path.getsize(path("replies1.lcmlog")) > 0,
                10, "lcm-logger to record the server's status")
     time.sleep(0.3)  # the request logger started beside it: give it the same time to subscribe
+    # replies on the shared reply URL (--reply-port 0), where the loggers listen; a replayed request
+    # is answered on the port it names, so a client's own port would take the replay's replies
     client = subprocess.run([os.path.join(BIN, "reward_client"), "--model", "hopper", "--obs", path("obs.npy"),
                              "--act", path("act.npy"), "--out", path("out.npy"), "--batch-rows", "100",
-                             "--lcm-url", url, "--client-id", "replayed", "--deadline-ms", "20000"],
+                             "--lcm-url", url, "--client-id", "replayed", "--deadline-ms", "20000",
+                             "--reply-port", "0"],
                             capture_output=True, text=True)
     if client.returncode != 0:
         fail(f"reward_client: {client.stderr}")

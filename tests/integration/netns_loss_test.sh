@@ -56,7 +56,10 @@ table inet evbloss {
 EOF
 }
 drop_rule "$cli" "$port" || skip "nft could not load a rule in a namespace"
-drop_rule "$srv" "$((port + 1))" || skip "nft could not load a rule in a namespace"
+# replies: each client on a reply port of its own (port + 100 + c), and the shared reply port
+reply_ports="$((port + 1))"
+for c in $(seq 1 $CLIENTS); do reply_ports="$reply_ports, $((port + 100 + c))"; done
+drop_rule "$srv" "{ $reply_ports }" || skip "nft could not load a rule in a namespace"
 
 # a model and the expected scores, offline
 "$BUILD/bin/reward_fit" --estimator evb --obs "$DATA/Hopper-v2.observations.npy" \
@@ -72,7 +75,8 @@ pids=()
 for c in $(seq 1 $CLIENTS); do
   ip netns exec "$cli" "$BUILD/bin/reward_client" --model h --obs "$DATA/Hopper-v2.observations.npy" \
     --act "$DATA/Hopper-v2.actions.npy" --out "$work/out$c.npy" --batch-rows 100 --lcm-url "$url" \
-    --max-in-flight 2 --retry-ms 100 --deadline-ms 30000 > "$work/client$c.log" 2>&1 &
+    --max-in-flight 2 --retry-ms 100 --deadline-ms 30000 --reply-port $((port + 100 + c)) \
+    > "$work/client$c.log" 2>&1 &
   pids+=($!)
 done
 status=0

@@ -14,6 +14,8 @@
 #include <sys/stat.h>
 
 #include <fstream>
+#include <map>
+#include <thread>
 #include <lcm/lcm-cpp.hpp>
 #include <mutex>
 #include <random>
@@ -26,6 +28,7 @@
 #include "core/model_file.h"
 #include "core/io/npy.h"
 #include "protocol/endpoints.h"
+#include "protocol/udp_buffers.h"
 #include "tests/support/expert_data.h"
 #include "tests/support/process.h"
 
@@ -132,13 +135,14 @@ class RewardServerUdpTest : public ::testing::Test {
     return p;
   }
 
-  std::unique_ptr<ChildProcess> StartClient(int c, int batch_rows, const std::string& url = "") {
-    return std::make_unique<ChildProcess>(
-        std::vector<std::string>{Bin("bin/reward_client"), "--model", "hopper", "--obs", Path("obs", c),
-                                 "--act", Path("act", c), "--out", Path("out", c), "--batch-rows",
-                                 std::to_string(batch_rows), "--lcm-url", url.empty() ? url_ : url,
-                                 "--max-in-flight", "2", "--retry-ms", "100", "--deadline-ms", "30000"},
-        dir_ + "client" + std::to_string(c) + ".log");
+  std::unique_ptr<ChildProcess> StartClient(int c, int batch_rows, const std::string& url = "",
+                                            const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> argv{Bin("bin/reward_client"), "--model", "hopper", "--obs", Path("obs", c),
+                                  "--act", Path("act", c), "--out", Path("out", c), "--batch-rows",
+                                  std::to_string(batch_rows), "--lcm-url", url.empty() ? url_ : url,
+                                  "--max-in-flight", "2", "--retry-ms", "100", "--deadline-ms", "30000"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return std::make_unique<ChildProcess>(argv, dir_ + "client" + std::to_string(c) + ".log");
   }
 
   static std::string Log(const ChildProcess& p) {
@@ -236,7 +240,7 @@ TEST_F(RewardServerUdpTest, AUserUrlWithoutABufferSizeGetsEveryRowThroughARestar
       << Log(*server);
   EXPECT_GT(first.recv_buf_bytes, 212992) << Log(*server);
   EXPECT_GT(first.max_request_bytes, 0);
-  EXPECT_EQ(first.protocol_version, 2);
+  EXPECT_EQ(first.protocol_version, 3);
   const std::string log1 = Log(*server);
   EXPECT_NE(log1.find("event=receive_buffer so_rcvbuf=" + std::to_string(first.recv_buf_bytes)), std::string::npos)
       << log1;
@@ -330,6 +334,64 @@ TEST_F(RewardServerUdpTest, TheHealthCheckSaysReadyNotReadyOrSilent) {
   EXPECT_EQ(gone, 3) << gone_log;
 }
 
+// counts the messages of each reply channel arriving on one URL
+class ReplyChannelCounter {
+ public:
+  explicit ReplyChannelCounter(const std::string& url) : lcm_(url) {
+    if (!lcm_.good()) return;
+    lcm_.subscribeFunction(std::string(protocol::kDefaultReplyPrefix) + ".*", &ReplyChannelCounter::Handle, this);
+    pump_ = std::thread([this] {
+      while (running_) lcm_.handleTimeout(20);
+    });
+  }
+  ~ReplyChannelCounter() {
+    running_ = false;
+    if (pump_.joinable()) pump_.join();
+  }
+  bool good() { return lcm_.good(); }
+  std::map<std::string, int> counts() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return counts_;
+  }
+
+ private:
+  static void Handle(const lcm::ReceiveBuffer*, const std::string& channel, ReplyChannelCounter* me) {
+    std::lock_guard<std::mutex> lock(me->mutex_);
+    ++me->counts_[channel];
+  }
+  lcm::LCM lcm_;
+  std::mutex mutex_;
+  std::map<std::string, int> counts_;
+  std::atomic<bool> running_{true};
+  std::thread pump_;
+};
+
+// reply ports: a client on a port of its own receives its replies there and nobody else's, and
+// nothing of theirs goes on the shared reply URL; the scores are reward_score's bit for bit
+TEST_F(RewardServerUdpTest, EachClientsRepliesArriveOnlyOnItsOwnPort) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log");
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
+  const int own_port = protocol::FreeUdpPort();
+  ReplyChannelCounter on_own_port(protocol::UrlWithPortOffset(reply_url_, own_port - protocol::UdpmPort(reply_url_)));
+  ReplyChannelCounter on_shared(reply_url_);
+  ASSERT_TRUE(on_own_port.good() && on_shared.good());
+  auto a = StartClient(0, 100, "", {"--client-id", "port-a", "--reply-port", std::to_string(own_port)});
+  auto b = StartClient(1, 100, "", {"--client-id", "port-b"});  // a free port of its own
+  ASSERT_EQ(a->Wait(60s), 0) << Log(*a);
+  ASSERT_EQ(b->Wait(60s), 0) << Log(*b);
+  ExpectExactOutputsOf(0);
+  ExpectExactOutputsOf(1);
+  std::this_thread::sleep_for(100ms);  // the counters' pumps catch up
+  const auto own = on_own_port.counts();
+  const std::string a_channel = std::string(protocol::kDefaultReplyPrefix) + "port-a";
+  ASSERT_EQ(own.size(), 1u) << "another client's replies reached a's port";
+  EXPECT_GE(own.at(a_channel), 10);  // 1000 rows in 100-row requests
+  EXPECT_TRUE(on_shared.counts().empty()) << "a reply went on the shared URL: " << on_shared.counts().begin()->first;
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
 TEST_F(RewardServerUdpTest, ClientsRideOutAPausedServer) {
   StatusWatcher status(reply_url_);
   auto server = StartServer("server.log", {"--batch-delay-us", "20000"});
@@ -349,7 +411,9 @@ TEST_F(RewardServerUdpTest, ClientsRideOutAPausedServer) {
 }
 
 TEST_F(RewardServerUdpTest, ClientsGetExactScoresThroughALossyDuplicatingReorderingRelay) {
-  // the clients talk to the relay's side of the quartet, the server listens on its own pair
+  // the clients talk to the relay's side of the quartet, the server listens on its own pair; the
+  // relay forwards the reply URL, so the clients take their replies there (--reply-port 0), not
+  // on ports of their own the server would reach past the relay
   const int client_port = port_ ^ 2;
   const std::string client_url =
       "udpm://239.255.76.67:" + std::to_string(client_port) + "?ttl=0&recv_buf_size=4194304";
@@ -361,7 +425,7 @@ TEST_F(RewardServerUdpTest, ClientsGetExactScoresThroughALossyDuplicatingReorder
                      dir_ + "relay.log");
   ASSERT_TRUE(relay.started());
   std::vector<std::unique_ptr<ChildProcess>> clients;
-  for (int c = 0; c < kClients; ++c) clients.push_back(StartClient(c, 50, client_url));
+  for (int c = 0; c < kClients; ++c) clients.push_back(StartClient(c, 50, client_url, {"--reply-port", "0"}));
   for (int c = 0; c < kClients; ++c) ASSERT_EQ(clients[c]->Wait(60s), 0) << Log(*clients[c]);
   ExpectExactOutputs();
   relay.Signal(SIGTERM);

@@ -31,6 +31,7 @@ evblcm::reward_request Request(const std::string& client_id) {
   r.act_len = 2;
   r.priority = 2;
   r.group = "learner-7";
+  r.reply_port = 40123;
   return r;
 }
 

@@ -39,6 +39,12 @@ def test_scores_through_the_server_equal_offline(server, hopper_model, hopper_de
         stats = client.stats()
         assert stats["sent"] == 11 and stats["replies"] >= 11 and stats["deadline_exceeded"] == 0
         assert client.client_id
+        assert client.reply_port > 0  # a port of its own by default (a udpm URL)
+    # on the reply URL shared with every client: the same bits
+    with evb.RewardClient(server.url, deadline_ms=20000, reply_port=0) as client:
+        assert client.reply_port == 0
+        omega, reward = client.score("hopper", obs, act)
+        assert omega.tobytes() == expected_omega.tobytes() and reward.tobytes() == expected_reward.tobytes()
 
 
 def test_status_is_a_dict(server, hopper_model):
@@ -61,7 +67,7 @@ def test_status_has_reward_status_json_fields(server):
     s = evb.status(server.url)
     assert list(s) == list(tool)
     assert [list(m) for m in s["models"]] == [list(m) for m in tool["models"]]
-    assert s["protocol_version"] == tool["protocol_version"] == 2
+    assert s["protocol_version"] == tool["protocol_version"] == 3
     assert isinstance(s["clients"], list) and s["recv_buf_bytes"] > 0
 
 

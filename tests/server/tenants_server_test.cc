@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "evblcm/reward_request_v1.hpp"
+#include "evblcm/reward_request_v2.hpp"
 #include "protocol/channel.h"
 #include "server/request_handler.h"
 #include "server/reward_server.h"
@@ -60,6 +61,22 @@ class TenantsServerTest : public ::testing::Test {
     return replies_.at({client, id});
   }
 
+  // the reply to (client, id) is OK with the bits of `now` scored offline
+  void ExpectScoredAs(const std::string& client, int64_t id, const evblcm::reward_request& now) {
+    const Reply r = At(client, id);
+    ASSERT_EQ(r.status, Reply::STATUS_OK) << r.error;
+    const Reply expected = ScoreRequest(now, *models_.Find("hopper"));
+    EXPECT_EQ(r.omega, expected.omega);
+    EXPECT_EQ(r.reward, expected.reward);
+  }
+
+  // the reply to (client, id) is BAD_REQUEST with an error naming `what`
+  void ExpectBadRequestNaming(const std::string& client, int64_t id, const std::string& what) {
+    const Reply r = At(client, id);
+    EXPECT_EQ(r.status, Reply::STATUS_BAD_REQUEST) << r.error;
+    EXPECT_NE(r.error.find(what), std::string::npos) << r.error;
+  }
+
   evblcm::reward_request Request(const std::string& client, int64_t id, int first, int rows) const {
     return testing_support::MakeRequest(obs_, act_, id, client, "hopper", first, rows);
   }
@@ -72,40 +89,85 @@ class TenantsServerTest : public ::testing::Test {
   std::map<std::pair<std::string, int64_t>, Reply> replies_;
 };
 
+// an older version's message with the fields every version has, from a current request
+template <typename Old>
+Old OlderRequest(const evblcm::reward_request& now) {
+  Old old;
+  old.request_id = now.request_id;
+  old.client_id = now.client_id;
+  old.send_utime = now.send_utime;
+  old.deadline_us = now.deadline_us;
+  old.model = now.model;
+  old.rows = now.rows;
+  old.obs_dim = now.obs_dim;
+  old.act_dim = now.act_dim;
+  old.obs_len = now.obs_len;
+  old.obs = now.obs;
+  old.act_len = now.act_len;
+  old.act = now.act;
+  return old;
+}
+
 TEST_F(TenantsServerTest, AVersionOneRequestIsStillAnsweredBitForBit) {
   Listen({"old"});
   RewardServer dut(lcm_, lcm_, models_, ServerConfig{});
   dut.Start();
   // an older client's message: the version-1 type, without priority and group
   const evblcm::reward_request now = Request("old", 7, 100, 64);
-  evblcm::reward_request_v1 v1;
-  v1.request_id = now.request_id;
-  v1.client_id = now.client_id;
-  v1.send_utime = now.send_utime;
-  v1.deadline_us = now.deadline_us;
-  v1.model = now.model;
-  v1.rows = now.rows;
-  v1.obs_dim = now.obs_dim;
-  v1.act_dim = now.act_dim;
-  v1.obs_len = now.obs_len;
-  v1.obs = now.obs;
-  v1.act_len = now.act_len;
-  v1.act = now.act;
+  const auto v1 = OlderRequest<evblcm::reward_request_v1>(now);
   ASSERT_NE(evblcm::reward_request_v1::getHash(), evblcm::reward_request::getHash());
   lcm_.publish("EVB_REWARD_REQUEST", &v1);
   ASSERT_TRUE(WaitFor(1));
   dut.Stop();
-  const Reply r = At("old", 7);
-  ASSERT_EQ(r.status, Reply::STATUS_OK) << r.error;
-  const Reply expected = ScoreRequest(now, *models_.Find("hopper"));
-  EXPECT_EQ(r.omega, expected.omega);
-  EXPECT_EQ(r.reward, expected.reward);
+  ExpectScoredAs("old", 7, now);
   EXPECT_EQ(dut.counters().decode_errors, 0);
   // it counts as its own client, at bulk priority
   const auto status = dut.Status();
   ASSERT_EQ(status.num_tenants, 1);
   EXPECT_EQ(status.tenants[0].name, "old");
-  EXPECT_EQ(status.protocol_version, 2);
+  EXPECT_EQ(status.protocol_version, 3);
+}
+
+TEST_F(TenantsServerTest, AVersionTwoRequestIsStillAnsweredBitForBitWithItsPriorityAndGroup) {
+  Listen({"old2"});
+  RewardServer dut(lcm_, lcm_, models_, ServerConfig{});
+  dut.Start();
+  // a client of the build before reply ports: the version-2 type
+  const evblcm::reward_request now = Request("old2", 8, 200, 48);
+  auto v2 = OlderRequest<evblcm::reward_request_v2>(now);
+  v2.priority = 1;
+  v2.group = "learner-old";
+  ASSERT_NE(evblcm::reward_request_v2::getHash(), evblcm::reward_request::getHash());
+  ASSERT_NE(evblcm::reward_request_v2::getHash(), evblcm::reward_request_v1::getHash());
+  lcm_.publish("EVB_REWARD_REQUEST", &v2);
+  ASSERT_TRUE(WaitFor(1));
+  dut.Stop();
+  ExpectScoredAs("old2", 8, now);  // on the shared reply instance: the old client listens there
+  EXPECT_EQ(dut.counters().decode_errors, 0);
+  const auto status = dut.Status();
+  ASSERT_EQ(status.num_tenants, 1);
+  EXPECT_EQ(status.tenants[0].name, "learner-old");  // its group kept
+}
+
+TEST_F(TenantsServerTest, AReplyPortOutOfRangeOrTheRequestPortIsABadRequest) {
+  Listen({"c"});
+  ServerConfig config;
+  config.request_url = "udpm://239.255.76.67:24000?ttl=0";  // only its port is read: 24000
+  RewardServer dut(lcm_, lcm_, models_, config);
+  dut.Start();
+  auto negative = Request("c", 1, 0, 4);
+  negative.reply_port = -5;
+  auto too_big = Request("c", 2, 0, 4);
+  too_big.reply_port = 70000;
+  auto request_port = Request("c", 3, 0, 4);
+  request_port.reply_port = 24000;
+  for (auto* r : {&negative, &too_big, &request_port}) lcm_.publish("EVB_REWARD_REQUEST", r);
+  ASSERT_TRUE(WaitFor(3));
+  dut.Stop();
+  // answered on the shared reply instance (memq here), naming the port
+  ExpectBadRequestNaming("c", 1, "reply_port -5");
+  ExpectBadRequestNaming("c", 2, "reply_port 70000");
+  ExpectBadRequestNaming("c", 3, "request port");
 }
 
 TEST_F(TenantsServerTest, ABadPriorityOrGroupIsABadRequest) {
@@ -120,10 +182,8 @@ TEST_F(TenantsServerTest, ABadPriorityOrGroupIsABadRequest) {
   lcm_.publish("EVB_REWARD_REQUEST", &bad_group);
   ASSERT_TRUE(WaitFor(2));
   dut.Stop();
-  EXPECT_EQ(At("c", 1).status, Reply::STATUS_BAD_REQUEST);
-  EXPECT_NE(At("c", 1).error.find("priority 3"), std::string::npos) << At("c", 1).error;
-  EXPECT_EQ(At("c", 2).status, Reply::STATUS_BAD_REQUEST);
-  EXPECT_NE(At("c", 2).error.find("group"), std::string::npos) << At("c", 2).error;
+  ExpectBadRequestNaming("c", 1, "priority 3");
+  ExpectBadRequestNaming("c", 2, "group");
 }
 
 TEST_F(TenantsServerTest, TheStatusListsEachClientOrGroupWithItsCounters) {

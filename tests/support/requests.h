@@ -19,6 +19,7 @@ inline evblcm::reward_request MakeRequest(const RowMatrix& obs, const RowMatrix&
   r.deadline_us = 0;
   r.priority = 0;
   r.group = "";
+  r.reply_port = 0;
   r.model = model;
   r.rows = rows;
   r.obs_dim = static_cast<int32_t>(obs.cols());

@@ -1,0 +1,62 @@
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "evblcm/reward_reply.hpp"
+#include "protocol/channel.h"
+
+namespace evb::server {
+
+/// Where replies go. A reward_request names a reply_port: 0 is the server's reply URL, shared
+/// by every client on it; a port is that URL with this port instead, the client's own. LCM
+/// delivers every datagram of a port to every socket bound to it, and each receiver reads the
+/// channel name of each one, so on the shared URL every client's process receives (and drops)
+/// every other client's replies; on its own port it receives only its own.
+///
+/// A lane is an LCM instance (a send socket) on the reply URL with the client's port, opened on
+/// first use and kept for the next replies; at most max_lanes are kept, the least recently used
+/// closed first. Lanes exist only for a udpm reply URL; for another provider (memq, tests) every
+/// reply goes on the shared instance. A lane that cannot be opened sends on the shared URL
+/// instead (the client listens there too) and says so through Publish's fell_back.
+///
+/// Threading: Publish and lanes() from any thread (LCM's publish is thread-safe; a lane closed
+/// by eviction stays open until its last publish returns).
+class ReplyLanes {
+ public:
+  /// shared must outlive this; reply_url is its URL (the lanes' template).
+  ReplyLanes(lcm::LCM& shared, std::string reply_url, protocol::ChannelOptions options, int max_lanes);
+
+  /// Publishes reply on channel, through port's lane (0: the shared instance); returns LCM's
+  /// publish result. fell_back (may be null) is set when a port's lane could not be opened.
+  int Publish(const std::string& channel, const evblcm::reward_reply& reply, int32_t port, bool* fell_back);
+
+  /// Lanes open now.
+  int lanes() const;
+  /// Whether replies can go to a client's port at all (a udpm reply URL).
+  bool enabled() const { return udpm_port_ > 0; }
+
+ private:
+  struct Lane {
+    std::unique_ptr<lcm::LCM> lcm;
+    std::unique_ptr<protocol::Channel<evblcm::reward_reply>> channel;
+    uint64_t last_use = 0;
+  };
+  std::shared_ptr<Lane> LaneFor(int32_t port);
+
+  protocol::Channel<evblcm::reward_reply> shared_;
+  const std::string reply_url_;
+  const int udpm_port_;  // the reply URL's port, 0 when it is not udpm
+  const protocol::ChannelOptions options_;
+  const int max_lanes_;
+  mutable std::mutex mutex_;
+  std::map<int32_t, std::shared_ptr<Lane>> lanes_;
+  uint64_t uses_ = 0;
+};
+
+}  // namespace evb::server
