@@ -45,7 +45,7 @@ inline constexpr int64_t kFirstSliceRows = 1024;
 inline constexpr int64_t kSmallRequestRows = 64;
 inline constexpr int64_t kSmallHeadRows = 128;
 
-/// The batcher: admitted requests go to the Scheduler (per-client deficit round robin on rows,
+/// The batcher: admitted requests go to the Scheduler (per-client fair queuing on rows,
 /// priorities, deadlines, per-client admission); worker threads take its batches (row slices of
 /// requests of one model), score each with one Score call, and hand each request's reply to the
 /// sink when its last slice is scored. A request whose deadline passed before its turn is

@@ -143,10 +143,13 @@ Admission Scheduler::Admit(const JobSpec& job) {
   jobs_.emplace(job.id, Job{job});
   Tenant& t = TenantOf(job.tenant, cls);
   t.queue.push_back(job.id);
-  if (!t.active) {  // a tenant with nothing queued becomes active: served before the rotation
+  if (!t.active) {
+    // a tenant with nothing queued becomes active at the class's virtual clock: it has no
+    // credit for its idle time, and no debt either
     t.active = true;
-    t.deficit = 0;
-    fresh_[cls].push_back(&t);
+    t.vtime = std::max(t.vtime, vclock_[cls]);
+    t.since = ++activations_;
+    active_[cls].push_back(&t);
   }
   ++c.requests;
   ++c.in_flight;
@@ -167,11 +170,13 @@ void Scheduler::Drop(uint64_t id) {
   auto q = std::find(t.queue.begin(), t.queue.end(), id);
   if (q == t.queue.end()) return;
   t.queue.erase(q);
-  if (t.queue.empty() && t.active) {
-    t.active = false;
-    t.deficit = 0;
-    for (auto* list : {&rotation_[cls], &fresh_[cls]}) list->erase(std::remove(list->begin(), list->end(), &t), list->end());
-  }
+  if (t.queue.empty() && t.active) Deactivate(&t, cls);
+}
+
+void Scheduler::Deactivate(Tenant* t, int cls) {
+  t->active = false;
+  auto& list = active_[cls];
+  list.erase(std::remove(list.begin(), list.end(), t), list.end());
 }
 
 void Scheduler::Expire(Clock::time_point now, ScheduledBatch* batch) {
@@ -190,13 +195,7 @@ void Scheduler::Expire(Clock::time_point now, ScheduledBatch* batch) {
 }
 
 int Scheduler::PickClass() {
-  // a class with work: a tenant with a queued job (the rotation may hold emptied tenants)
-  const auto queued = [this](int c) {
-    for (const auto* list : {&rotation_[c], &fresh_[c]})
-      for (const Tenant* t : *list)
-        if (!t->queue.empty()) return true;
-    return false;
-  };
+  const auto queued = [this](int c) { return !active_[c].empty(); };  // active: jobs queued
   int pick = -1;
   for (int c = kPriorities - 1; c >= 0; --c)
     if (queued(c)) {
@@ -214,76 +213,45 @@ int Scheduler::PickClass() {
   return pick;
 }
 
-Scheduler::Visit Scheduler::Serve(Tenant* t, const SliceRows& slice_rows, int64_t* limit, int64_t* taken,
-                                  ScheduledBatch* batch) {
-  if (t->queue.empty()) return Visit::kEmptied;  // emptied in the fresh list, met in the rotation
-  const Job& head = jobs_.at(t->queue.front());
-  if (batch->model == nullptr) {
-    batch->model = head.spec.model;
-    *limit = std::max<int64_t>(1, slice_rows(batch->model));
-  }
-  if (head.spec.model != batch->model) return Visit::kOtherModel;  // next batch (not charged)
-  if (t->deficit <= 0) t->deficit += config_.quantum_rows;
-  // its oldest jobs' rows, up to its deficit and the batch's room
-  while (t->deficit > 0 && *taken < *limit && !t->queue.empty()) {
-    Job& j = jobs_.at(t->queue.front());
-    if (j.spec.model != batch->model) break;
-    const int64_t n_rows = std::min({j.spec.rows - j.next_row, t->deficit, *limit - *taken});
-    batch->slices.push_back(Slice{j.spec.id, j.next_row, j.next_row + n_rows});
-    j.next_row += n_rows;
-    t->deficit -= n_rows;
-    *taken += n_rows;
-    counters_[t->name].rows += n_rows;
-    if (j.next_row == j.spec.rows) t->queue.pop_front();
-  }
-  if (t->queue.empty()) return Visit::kEmptied;  // the caller decides whether it stays active
-  return *taken >= *limit && t->deficit > 0 ? Visit::kCutShort : Visit::kServed;
-}
-
 void Scheduler::FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBatch* batch) {
-  auto& rotation = rotation_[cls];
-  auto& fresh = fresh_[cls];
+  // fair queuing on rows: the next rows come from the active tenant whose turn (at most a
+  // quantum of its head job) would end at the least virtual time (its virtual time: rows it was
+  // served since it last became active, from the class's clock then; the earliest activated on a
+  // tie) and whose head job is of the batch's model; the clock moves to each served tenant's
+  // virtual time before its rows
   int64_t limit = 0, taken = 0;
-  // tenants that just became active first, each up to one quantum (a sparse client, whose queue
-  // empties at every turn, so waits for one batch, not for a whole round of the backlogged
-  // ones); then the rotation. A fresh tenant that empties joins the rotation's tail with what is
-  // left of its quantum and stays active until the rotation meets it empty (RFC 8290's rule):
-  // so it is fresh at most once per round, and a client whose window is under a quantum cannot
-  // take a quantum in every batch
-  for (size_t visit = 0, n = fresh.size(); visit < n && !fresh.empty() && (batch->model == nullptr || taken < limit);
-       ++visit) {
-    Tenant* t = fresh.front();
-    fresh.pop_front();
-    switch (Serve(t, slice_rows, &limit, &taken, batch)) {
-      case Visit::kEmptied: rotation.push_back(t); break;
-      case Visit::kCutShort: fresh.push_front(t); return;  // the batch is full: it goes on next time
-      case Visit::kOtherModel: fresh.push_back(t); break;
-      case Visit::kServed: rotation.push_back(t); break;   // more than a quantum: one of the rotation now
-    }
-    if (batch->model != nullptr && taken >= limit) return;
-  }
-  bool progressed = true;
-  while (progressed && !rotation.empty() && (batch->model == nullptr || taken < limit)) {
-    progressed = false;
-    // one pass over the rotation as it stands
-    for (size_t visit = 0, n = rotation.size(); visit < n && !rotation.empty(); ++visit) {
-      Tenant* t = rotation.front();
-      rotation.pop_front();
-      const int64_t before = taken;
-      const Visit v = Serve(t, slice_rows, &limit, &taken, batch);
-      progressed = progressed || taken > before;
-      if (v == Visit::kCutShort) {
-        rotation.push_front(t);  // the batch is full: it goes on with its deficit next time
-        return;
+  while (batch->model == nullptr || taken < limit) {
+    Tenant* best = nullptr;
+    int64_t best_finish = 0;
+    for (Tenant* t : active_[cls]) {
+      const Job& head = jobs_.at(t->queue.front());
+      if (batch->model != nullptr && head.spec.model != batch->model) continue;
+      // the virtual time its turn would end at: of two tenants level in virtual time, the one
+      // with the smaller turn (a few rows against a quantum) goes first
+      const int64_t finish = t->vtime + std::min(head.spec.rows - head.next_row, config_.quantum_rows);
+      if (best == nullptr || finish < best_finish || (finish == best_finish && t->since < best->since)) {
+        best = t;
+        best_finish = finish;
       }
-      if (v == Visit::kEmptied) {
-        t->active = false;  // met empty in the rotation: gone until its next request
-        t->deficit = 0;
-      } else {
-        rotation.push_back(t);
-      }
-      if (taken >= limit) return;
     }
+    if (best == nullptr) return;  // nothing of this model left
+    Job& j = jobs_.at(best->queue.front());
+    if (batch->model == nullptr) {
+      batch->model = j.spec.model;
+      limit = std::max<int64_t>(1, slice_rows(batch->model));
+    }
+    const int64_t n = std::min({j.spec.rows - j.next_row, config_.quantum_rows, limit - taken});
+    if (!batch->slices.empty() && batch->slices.back().job == j.spec.id && batch->slices.back().end == j.next_row)
+      batch->slices.back().end += n;  // the same job again: one contiguous slice
+    else
+      batch->slices.push_back(Slice{j.spec.id, j.next_row, j.next_row + n});
+    j.next_row += n;
+    taken += n;
+    counters_[best->name].rows += n;
+    vclock_[cls] = best->vtime;
+    best->vtime += n;
+    if (j.next_row == j.spec.rows) best->queue.pop_front();
+    if (best->queue.empty()) Deactivate(best, cls);
   }
 }
 
@@ -308,9 +276,17 @@ void Scheduler::Release(uint64_t id) {
   const std::string tenant = s.tenant;
   const int cls = static_cast<int>(s.priority);
   jobs_.erase(j);
-  // forget idle queues, and idle tenants beyond the table's size
+  // forget idle queues the clock has caught up with (one ahead of the clock keeps what it was
+  // served ahead, or coming back it would start level with the others), and idle tenants beyond
+  // the table's size
+  const auto forgettable = [this](const TenantKey& key, const Tenant& t) {
+    return t.queue.empty() && !t.active && t.vtime <= vclock_[key.priority];
+  };
   auto q = tenant_queues_.find(TenantKey{tenant, cls});
-  if (q != tenant_queues_.end() && q->second.queue.empty() && !q->second.active) tenant_queues_.erase(q);
+  if (q != tenant_queues_.end() && forgettable(q->first, q->second)) tenant_queues_.erase(q);
+  if (tenant_queues_.size() > kMaxTenantsKept)
+    for (auto it = tenant_queues_.begin(); it != tenant_queues_.end();)
+      it = forgettable(it->first, it->second) ? tenant_queues_.erase(it) : std::next(it);
   if (counters_.size() > kMaxTenantsKept && c.in_flight == 0) counters_.erase(tenant);
 }
 

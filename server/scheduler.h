@@ -24,7 +24,7 @@ struct SchedulerConfig {
   /// Per-tenant bounds (a tenant is a client id, or the group it names): one more is refused.
   int tenant_max_in_flight = 64;
   int64_t tenant_max_rows = int64_t{1} << 18;
-  /// Deficit round robin quantum: rows a tenant may add to batches per round.
+  /// Rows a tenant's turn adds to a batch at most (the granularity of the fair queuing).
   int64_t quantum_rows = 256;
   /// A non-empty lower class waits at most this many batches of higher classes in a row.
   int starvation_batches = 8;
@@ -66,21 +66,23 @@ struct TenantCounters {
   int64_t in_flight_rows = 0;
 };
 
-/// Per-client queues served by deficit round robin on rows, with priorities, deadlines and
+/// Per-client queues served by start-time fair queuing on rows, with priorities, deadlines and
 /// per-tenant admission. Jobs are opaque ids with a tenant, a model identity, a row count, a
 /// priority and a deadline; the scheduler hands out row slices of them, so a large request is
 /// scored in slices between other tenants' work (rows are scored independently, so slicing
 /// changes no bit of a reply: tests/core/row_independence_test.cc).
 ///
 /// Batches: the next class is the highest with queued work, unless a lower non-empty class has
-/// waited starvation_batches batches; within a class, tenants in rotation each add up to their
-/// deficit (quantum_rows per visit) of their oldest jobs' rows until the batch holds the model's
-/// slice rows; only the model of the first served tenant's head job is taken into one batch.
-/// A tenant that had nothing queued and gets a job is served before the rotation, up to one
-/// quantum, then joins the rotation's tail if it still has rows (the sparse-flow rule of
-/// FQ-CoDel): a client with a small window, whose queue empties at each turn, waits for the next
-/// batch rather than a whole round, and can never take more than a quantum per time it comes
-/// back from idle.
+/// waited starvation_batches batches. Within a class every tenant with queued work has a virtual
+/// time: the rows it was served since it became active, counted from the class's virtual clock
+/// at that moment. A batch takes the tenant whose turn, up to quantum_rows of its head job's
+/// rows, would end at the least virtual time (WFQ's finish tag), then again, until it holds the
+/// model's slice rows; only the model of
+/// the first tenant's head job goes into one batch. Backlogged tenants so get equal rows whatever
+/// their request sizes; a tenant that uses less than its share (a small window, one request at
+/// a time) is behind the others whenever it sends, so it goes first in the next batch; and a
+/// tenant coming back from idle starts at the clock, with no credit for the time it was idle, so
+/// it cannot take more than the others by sending in bursts.
 ///
 /// Admission: a tenant over its own bounds is refused. When the global bounds are full, a tenant
 /// within its fair share (the global bounds divided by the tenants with work in flight) is still
@@ -132,8 +134,9 @@ class Scheduler {
   struct Tenant {
     std::string name;
     std::deque<uint64_t> queue;  // jobs with rows left, oldest first
-    int64_t deficit = 0;
-    bool active = false;         // in its class's fresh list or rotation (maybe emptied, until the rotation meets it)
+    int64_t vtime = 0;           // virtual time: rows served since activation, from the clock then
+    uint64_t since = 0;          // activation order (ties of virtual time)
+    bool active = false;         // has queued jobs: in its class's active list
   };
   struct TenantKey {
     std::string name;
@@ -146,19 +149,15 @@ class Scheduler {
   void Expire(Clock::time_point now, ScheduledBatch* batch);
   int PickClass();
   void FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBatch* batch);
-  /// One visit of a tenant while a batch is formed: kEmptied (nothing left; the caller keeps it
-  /// in the rotation once, or deactivates it),
-  /// kCutShort (the batch filled before its deficit ran out), kOtherModel (its head job is of
-  /// another model: untouched), kServed (its deficit is used up, rows remain).
-  enum class Visit { kEmptied, kCutShort, kOtherModel, kServed };
-  Visit Serve(Tenant* t, const SliceRows& slice_rows, int64_t* limit, int64_t* taken, ScheduledBatch* batch);
+  void Deactivate(Tenant* t, int cls);
   void Drop(uint64_t id);
 
   SchedulerConfig config_;
   std::map<uint64_t, Job> jobs_;
   std::map<TenantKey, Tenant> tenant_queues_;
-  std::deque<Tenant*> rotation_[kPriorities];
-  std::deque<Tenant*> fresh_[kPriorities];  // active since they last had nothing queued, not yet served
+  std::vector<Tenant*> active_[kPriorities];  // tenants with queued jobs, per class
+  int64_t vclock_[kPriorities] = {};          // virtual time of the last tenant served
+  uint64_t activations_ = 0;
   int waited_[kPriorities] = {};
   std::map<std::string, TenantCounters> counters_;
   int in_flight_ = 0;

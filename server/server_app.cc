@@ -67,7 +67,7 @@ void AddOptions(CLI::App& app, Options* o) {
                  "requests one client (or group) may have admitted and unanswered")
       ->capture_default_str();
   app.add_option("--client-max-rows", sched.tenant_max_rows, "rows of those requests, at most")->capture_default_str();
-  app.add_option("--quantum-rows", sched.quantum_rows, "rows a client adds to batches per round robin visit")
+  app.add_option("--quantum-rows", sched.quantum_rows, "rows one turn of a client adds to a batch at most")
       ->capture_default_str();
   app.add_option("--starvation-batches", sched.starvation_batches,
                  "batches a waiting lower priority class waits at most")

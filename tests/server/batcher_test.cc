@@ -175,7 +175,7 @@ TEST_F(BatcherTest, ASmallClientIsAnsweredBeforeABigClientsBacklog) {
   items.push_back(Item(100, 900, 64, model_a_, "polite"));
   const auto seen = Run(config, std::move(items));
   ASSERT_EQ(seen.size(), 9u);
-  // deficit round robin: the polite rows go into the first batch beside the greedy ones, and are
+  // fair queuing: the polite rows go into the first batch beside the greedy ones, and are
   // scored there first, in a call of their own (64 rows), so they do not wait for 960 greedy rows
   EXPECT_EQ(seen.at(100).order, 0);
   EXPECT_EQ(seen.at(100).batch_rows, 64);

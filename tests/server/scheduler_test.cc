@@ -1,4 +1,4 @@
-// The scheduler on its own, with a fake clock: deficit round robin on rows across tenants, row
+// The scheduler on its own, with a fake clock: fair queuing on rows across tenants, row
 // slices of large jobs, one model per batch, deadlines, priorities with their starvation bound,
 // and per-tenant admission with preemption of over-share tenants.
 #include "server/scheduler.h"
@@ -87,44 +87,42 @@ TEST_F(SchedulerTest, ASmallRequestIsInTheNextBatchBesideAGreedyBacklog) {
   EXPECT_TRUE(whole);
 }
 
-// the sparse-flow rule: a tenant coming back from idle goes before the backlogged rotation, for
-// one quantum; with more than that it joins the rotation's tail like everyone else
-TEST_F(SchedulerTest, ATenantBackFromIdleIsServedBeforeTheRotationForOneQuantum) {
+// fair queuing by virtual time: a tenant coming back from idle starts at the class's clock, so a
+// small job of it goes first in the next batch (the backlogged tenants are ahead of the clock by
+// what they were just served); with more than a quantum it takes its turns like the others, a
+// quantum at a time, and gets no credit for having been idle
+TEST_F(SchedulerTest, ATenantBackFromIdleGoesFirstOnlyAsFarAsItIsBehind) {
   SchedulerConfig c;
   c.quantum_rows = 256;
   Scheduler s(c);
   for (const char* t : {"a", "b", "c"})
     for (int i = 0; i < 8; ++i) ASSERT_TRUE(Add(s, t, 1024).admitted);
-  // one quantum per batch: a, b, c (each new, so each first from the fresh list), then the rotation
+  // one quantum per batch: a, b, c (virtual times 0, ties in activation order), each then at 256
   for (const char* t : {"a", "b", "c"}) EXPECT_EQ(RowsByTenant(s.Next(t0_, Fixed(256)))[t], 256);
-  // a small job of an idle tenant is in the very next batch, first, not after a, b and c's turns
+  // a small job of an idle tenant (virtual time: the clock, 0) is in the very next batch, first
   ASSERT_TRUE(Add(s, "sparse", 16).admitted);
   ScheduledBatch next = s.Next(t0_, Fixed(256));
   ASSERT_FALSE(next.slices.empty());
   EXPECT_EQ(tenant_of_.at(next.slices.front().job), "sparse");
   auto by = RowsByTenant(next);
   EXPECT_EQ(by["sparse"], 16);
-  EXPECT_EQ(by["a"], 240);  // the rotation fills the rest, in its order
-  // sparse emptied in the fresh list, so it went to the rotation's tail with the 240 rows left of
-  // its quantum and is still active there: a new job now waits for its turn in the rotation
-  // (a with 16 rows left, b, c, sparse), it is not fresh again before the round is over
+  EXPECT_EQ(by["a"], 240);  // then the least virtual time, a (the first activated of a, b, c)
+  // back again with 600 rows: it starts at the clock (256, where a's last turn started), beside
+  // b and c at 256 and a at 496, and activated last it goes after b and c, a quantum at a time
   ASSERT_TRUE(Add(s, "sparse", 600).admitted);
+  EXPECT_EQ(RowsByTenant(s.Next(t0_, Fixed(256)))["b"], 256);
+  EXPECT_EQ(RowsByTenant(s.Next(t0_, Fixed(256)))["c"], 256);
   by = RowsByTenant(s.Next(t0_, Fixed(256)));
-  EXPECT_EQ(by["a"], 16);
-  EXPECT_EQ(by["b"], 240);
-  EXPECT_EQ(by.count("sparse"), 0u);
-  by = RowsByTenant(s.Next(t0_, Fixed(256)));
-  EXPECT_EQ(by["b"], 16);
-  EXPECT_EQ(by["c"], 240);
-  by = RowsByTenant(s.Next(t0_, Fixed(256)));
-  EXPECT_EQ(by["c"], 16);
-  EXPECT_EQ(by["sparse"], 240);  // the rest of its quantum, no fresh quantum on top
+  EXPECT_EQ(by["sparse"], 256);
+  EXPECT_EQ(by.size(), 1u);
+  // a (496) is now the furthest behind
+  EXPECT_EQ(RowsByTenant(s.Next(t0_, Fixed(256)))["a"], 256);
 }
 
 // a client whose window is under a quantum and who sends again as soon as its rows are handed
-// out empties its queue at every turn; were it fresh each time, it would take its window in
-// every batch (twice a's rows here). It is fresh at most once per round and its fresh rows count
-// against its quantum: over many batches it gets about what each backlogged client gets
+// out empties its queue at every turn; were it first in every batch it came back to, it would
+// take its window in every batch (twice a's rows here). Coming back, it starts at the clock,
+// not before: over many batches it gets about what each backlogged client gets
 TEST_F(SchedulerTest, AClientRefillingASmallWindowGetsNoMoreThanAQuantumPerRound) {
   SchedulerConfig c;
   c.quantum_rows = 256;
@@ -148,10 +146,29 @@ TEST_F(SchedulerTest, AClientRefillingASmallWindowGetsNoMoreThanAQuantumPerRound
         small_queued = false;
       }
   }
-  // 60 batches of 256 rows: a quantum per round each (small's in two 128-row turns)
+  // 60 batches of 256 rows: about a third each
   EXPECT_EQ(total["a"] + total["b"] + total["small"], 60 * 256);
   EXPECT_LE(total["small"], total["a"] + 256) << "small took a fresh turn in more than one batch per round";
   EXPECT_GT(total["small"], 0);
+}
+
+// a light client (one row at a time, far below its share) that sends again as soon as its row
+// is handed out is in every batch, first: its virtual time stays behind the backlogged tenants'
+// (a round robin that lets it go first once per round would make it wait a round in between)
+TEST_F(SchedulerTest, ALightClientBelowItsShareIsInEveryBatch) {
+  SchedulerConfig c;
+  c.quantum_rows = 256;
+  Scheduler s(c);
+  for (const char* t : {"a", "b", "c"})
+    for (int i = 0; i < 16; ++i) ASSERT_TRUE(Add(s, t, 1024).admitted);
+  for (int batch = 0; batch < 40; ++batch) {
+    ASSERT_TRUE(Add(s, "light", 1).admitted);
+    const uint64_t job = last_id();
+    const ScheduledBatch next = s.Next(t0_, Fixed(512));
+    ASSERT_FALSE(next.slices.empty());
+    EXPECT_EQ(next.slices.front().job, job) << "batch " << batch;
+    s.Release(job);
+  }
 }
 
 TEST_F(SchedulerTest, LargeJobsAreHandedOutInContiguousSlicesCoveringEveryRowOnce) {
@@ -197,7 +214,7 @@ TEST_F(SchedulerTest, BacklogedTenantsGetEqualRowsWhateverTheirRequestSizes) {
     lo = std::min(lo, n);
     hi = std::max(hi, n);
   }
-  // deficit round robin: shares differ by at most a quantum plus the largest carried slice
+  // fair queuing: shares differ by at most a quantum plus the largest carried slice
   EXPECT_LE(hi - lo, 2 * c.quantum_rows) << "rows served from " << lo << " to " << hi;
   double sum = 0, sq = 0;
   for (auto& [t, n] : served) {
