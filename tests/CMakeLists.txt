@@ -124,6 +124,11 @@ add_test(NAME netns_shards_test COMMAND bash ${PROJECT_SOURCE_DIR}/tests/integra
                                         ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/data)
 set_tests_properties(netns_shards_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 LABELS integration)
 
+# the traffic model of docs/scaling.md (scripts/traffic_model.py) against lcm-gen's encoder
+add_test(NAME traffic_model_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/traffic_model_test.py
+                                         ${PROJECT_SOURCE_DIR})
+set_tests_properties(traffic_model_test PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
+
 # the layering rules of docs/architecture.md over the sources' #include lines (and the one random source)
 add_test(NAME layout_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/layout/check_layout_test.py
                                   ${PROJECT_SOURCE_DIR})
