@@ -12,6 +12,8 @@ namespace evb {
 
 namespace {
 constexpr double kPaperScale = 5.0;  // the paper code's multiplier in place of the t quantile
+// columns of the triangular factor's product taken at a time (Sieve::ScoreBlock)
+constexpr Eigen::Index kFactorBlock = 64;
 }  // namespace
 
 std::unique_ptr<SupportEstimator> MakeSieve(const EstimatorOptions& options) {
@@ -79,9 +81,20 @@ void Sieve::Fit(const RowMatrix& rows, uint64_t seed) {
 void Sieve::ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const {
   RowMatrix xi;
   basis_.Apply(rows, &xi);
-  // z = xi A^T, Omega = ||z|| per row
-  RowMatrix z(xi.rows(), xi.cols());
-  z.noalias() = xi * scaled_inverse_factor_.transpose();
+  // z = xi A^T, Omega = ||z|| per row. A is lower triangular, so A^T is upper: the columns
+  // [j, j + w) of z need only the first j + w features. Column blocks of kFactorBlock skip the
+  // zero part (62% of the dense multiply-adds at p = 256), each a dense product of a shape fixed
+  // by p (not by the rows), so a row's score stays the same bits whatever rows share its block
+  const Eigen::Index p = xi.cols();
+  RowMatrix z(xi.rows(), p);
+  if (p <= kFactorBlock) {
+    z.noalias() = xi * scaled_inverse_factor_.transpose();
+  } else {
+    for (Eigen::Index j = 0; j < p; j += kFactorBlock) {
+      const Eigen::Index w = std::min<Eigen::Index>(kFactorBlock, p - j);
+      z.middleCols(j, w).noalias() = xi.leftCols(j + w) * scaled_inverse_factor_.transpose().block(0, j, j + w, w);
+    }
+  }
   omega = z.rowwise().norm();
 }
 

@@ -42,10 +42,15 @@ double Quadratic(const Sieve& dut, const RowMatrix& x, const Eigen::RowVectorXd&
 TEST(SieveTest, Eq9MatchesDirectDenseComputation) {
   const RowMatrix x = Gaussian(600, 5, 1);
   const RowMatrix queries = 2.0 * Gaussian(40, 5, 2);
-  for (auto basis : {SieveBasisKind::kLinear, SieveBasisKind::kPoly2, SieveBasisKind::kRff, SieveBasisKind::kRelu}) {
+  // 64 features: the factor's product in one piece; 200: in column blocks of 64 over the
+  // triangle (the last one partial), which must give the same Omega
+  const std::pair<SieveBasisKind, int> cases[] = {{SieveBasisKind::kLinear, 64}, {SieveBasisKind::kPoly2, 64},
+                                                  {SieveBasisKind::kRff, 64},    {SieveBasisKind::kRelu, 64},
+                                                  {SieveBasisKind::kRff, 200},   {SieveBasisKind::kRelu, 130}};
+  for (const auto& [basis, features] : cases) {
     SieveOptions o;
     o.basis = basis;
-    o.features = 64;
+    o.features = features;
     o.lambda = 1e-3;
     const auto dut = FitSieve(o, x);
     const int p = dut->basis().output_dim();
@@ -53,7 +58,7 @@ TEST(SieveTest, Eq9MatchesDirectDenseComputation) {
     const Vector omega = dut->Score(queries);
     for (Eigen::Index i = 0; i < queries.rows(); ++i) {
       const double expected = t * dut->sigma_hat() * std::sqrt(Quadratic(*dut, x, queries.row(i)));
-      EXPECT_NEAR(omega[i], expected, 1e-9 * expected) << SieveBasisName(basis) << " row " << i;
+      EXPECT_NEAR(omega[i], expected, 1e-9 * expected) << SieveBasisName(basis) << " p " << p << " row " << i;
     }
   }
 }
