@@ -56,7 +56,7 @@ struct ServerConfig {
   /// the request URL's port is refused.
   std::string request_url, reply_url;
   /// Reply ports kept open at once (least recently used closed first).
-  int max_reply_ports = 256;
+  int max_reply_ports = 128;  // each costs three descriptors (LCM's send socket and notify pipe)
 };
 
 /// Counters since start (monotonic), errors by kind: the table in protocol/server_counters.h.

@@ -57,7 +57,8 @@ evb_add_test(rl_sac_test learning/rl/sac_test.cc learning/rl/sac_trainer_test.cc
 target_link_libraries(rl_sac_test PRIVATE evb::rl)
 evb_add_test(off_policy_run_test learning/learner/off_policy_run_test.cc)
 target_link_libraries(off_policy_run_test PRIVATE evb::off_policy)
-evb_add_test(scheduler_test server/scheduler_test.cc server/metrics_test.cc server/tenants_server_test.cc)
+evb_add_test(scheduler_test server/scheduler_test.cc server/metrics_test.cc server/tenants_server_test.cc
+             server/reply_lanes_test.cc)
 target_link_libraries(scheduler_test PRIVATE evb::server)
 evb_add_test(batcher_test server/batcher_test.cc)
 target_link_libraries(batcher_test PRIVATE evb::server)

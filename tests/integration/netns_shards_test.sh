@@ -29,22 +29,9 @@ cleanup() {
   rm -rf "$work"
 }
 trap cleanup EXIT
-ip netns add "$hub" 2> "$work/err" || skip "ip netns add failed: $(cat "$work/err")"
-ip -n "$hub" link add br0 type bridge mcast_snooping 0 || skip "cannot create a bridge"
-ip -n "$hub" link set br0 up
-i=1
-for ns in "${hosts[@]}"; do
-  ip netns add "$ns"
-  ip link add "${tag}v$i" type veth peer name "${tag}p$i" || skip "cannot create a veth pair"
-  ip link set "${tag}v$i" netns "$ns"
-  ip link set "${tag}p$i" netns "$hub"
-  ip -n "$hub" link set "${tag}p$i" master br0 up
-  ip -n "$ns" addr add "10.78.0.$i/24" dev "${tag}v$i"
-  ip -n "$ns" link set "${tag}v$i" up
-  ip -n "$ns" link set lo up
-  ip -n "$ns" route add 224.0.0.0/4 dev "${tag}v$i"
-  i=$((i + 1))
-done
+# shellcheck source=../../scripts/lib/netns.sh
+. "$(dirname "$0")/../../scripts/lib/netns.sh"
+netns_star "$tag" 10.78.0 "${hosts[@]}" 2> "$work/err" || skip "$(cat "$work/err")"
 
 base=$((46000 + ($$ % 500) * 8))
 url0="udpm://239.255.76.67:${base}?ttl=1&recv_buf_size=4194304"

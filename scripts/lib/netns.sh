@@ -1,0 +1,29 @@
+# Network namespaces joined as one LAN, for the tests and scripts that play several hosts on one
+# machine (tests/integration/netns_shards_test.sh, scripts/soak.sh). Source it, then:
+#
+#   netns_star TAG SUBNET NS...
+#
+# makes a namespace TAGhub holding a bridge (multicast snooping off, so every group reaches every
+# port), and each NS joined to it by a veth pair (TAGvI in NS, TAGpI on the bridge) with the address
+# SUBNET.I/24 and the multicast route, I counting from 1. Needs root and iproute2. On a failed
+# step it says which on stderr and returns 1; the caller deletes the namespaces (ip netns del).
+netns_star() {
+  local tag=$1 subnet=$2
+  shift 2
+  local hub=${tag}hub i=1 ns
+  ip netns add "$hub" || { echo "ip netns add failed" >&2; return 1; }
+  ip -n "$hub" link add br0 type bridge mcast_snooping 0 || { echo "cannot create a bridge" >&2; return 1; }
+  ip -n "$hub" link set br0 up
+  for ns in "$@"; do
+    ip netns add "$ns" || { echo "ip netns add $ns failed" >&2; return 1; }
+    ip link add "${tag}v$i" type veth peer name "${tag}p$i" || { echo "cannot create a veth pair" >&2; return 1; }
+    ip link set "${tag}v$i" netns "$ns"
+    ip link set "${tag}p$i" netns "$hub"
+    ip -n "$hub" link set "${tag}p$i" master br0 up
+    ip -n "$ns" addr add "$subnet.$i/24" dev "${tag}v$i"
+    ip -n "$ns" link set "${tag}v$i" up
+    ip -n "$ns" link set lo up
+    ip -n "$ns" route add 224.0.0.0/4 dev "${tag}v$i"
+    i=$((i + 1))
+  done
+}

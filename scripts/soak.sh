@@ -1,0 +1,119 @@
+#!/bin/bash
+# The soak (issue 20, item 5; not a CI test): one reward_server in a network namespace, two
+# worker-host namespaces with four reward_load clients each, all on one bridge (multicast TTL=1),
+# at half the load that saturates the server, for MINUTES minutes. Every minute each client
+# reports its latency percentiles, retries and losses (a 60 s reward_load run, open loop), and the
+# server's RSS and open descriptors are sampled. Writes results/soak/RUN/ (samples.jsonl,
+# clients.jsonl, the server log) and, at the end, summary.json (atomically): the RSS growth from
+# the first minute to the last, the drift of the clients' median p99 between the first and the
+# last minute, retries and lost requests in all, against the targets (growth < 5%, drift < 20%,
+# 0 lost).
+#
+#   scripts/soak.sh [--minutes 60] [--out results/soak] [--build build]
+#
+# Needs root and iproute2 (ip netns); says so and exits 2 without them.
+set -u
+root=$(cd "$(dirname "$0")/.." && pwd)
+minutes=60 out=$root/results/soak build=$root/build
+while [ $# -gt 0 ]; do
+  case $1 in
+    --minutes) minutes=$2; shift 2 ;;
+    --out) out=$2; shift 2 ;;
+    --build) build=$2; shift 2 ;;
+    *) echo "soak.sh: unknown argument $1 (see the header)" >&2; exit 2 ;;
+  esac
+done
+fail() { echo "soak.sh: error: $*" >&2; exit 2; }
+[ "$(id -u)" = 0 ] || fail "needs root for network namespaces"
+command -v ip > /dev/null || fail "needs ip (Debian iproute2)"
+[[ "$minutes" =~ ^[1-9][0-9]*$ ]] || fail "--minutes takes a positive whole number, got '$minutes'"
+for b in reward_fit reward_server reward_load; do
+  [ -x "$build/bin/$b" ] || fail "$build/bin/$b is missing (build the project first)"
+done
+data=$root/data
+obs=$data/Hopper-v2.observations.npy act=$data/Hopper-v2.actions.npy
+run=$out/$(date -u +%Y%m%dT%H%M%SZ)
+mkdir -p "$run" || fail "cannot create $run"
+
+tag=evs$$
+hub=${tag}hub
+hosts=("${tag}srv" "${tag}wa" "${tag}wb")
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill "$p" 2> /dev/null; done
+  wait 2> /dev/null
+  for ns in "${hosts[@]}" "$hub"; do ip netns del "$ns" 2> /dev/null; done
+}
+trap cleanup EXIT
+# shellcheck source=lib/netns.sh
+. "$root/scripts/lib/netns.sh"
+netns_star "$tag" 10.79.0 "${hosts[@]}" || fail "could not set up the namespaces"
+
+port=$((47000 + ($$ % 500) * 4))
+url="udpm://239.255.76.67:${port}?ttl=1&recv_buf_size=4194304"
+"$build/bin/reward_fit" --estimator evb --obs "$obs" --act "$act" --traj-len 1000 --out "$run/hopper.model" \
+  --quiet > /dev/null || fail "reward_fit failed"
+ip netns exec "${hosts[0]}" "$build/bin/reward_server" --model "hopper=$run/hopper.model" --lcm-url "$url" \
+  > "$run/server.log" 2>&1 &
+server=$!
+pids+=($server)
+for _ in $(seq 1 100); do grep -q "event=start" "$run/server.log" && break; sleep 0.1; done
+grep -q "event=start" "$run/server.log" || fail "the server did not start: $(tail -3 "$run/server.log")"
+
+rows=256
+# eight clients, four per worker host, each its own process and client id
+client() {  # client K SECONDS [reward_load flags...]: one run, its JSON report on stdout
+  local k=$1 seconds=$2
+  shift 2
+  local ns=${hosts[$((1 + k % 2))]}
+  ip netns exec "$ns" "$build/bin/reward_load" --model hopper --obs "$obs" --act "$act" --json --lcm-url "$url" \
+    --batch-rows $rows --concurrency 4 --seconds "$seconds" --seed $((100 + k)) --label "c$k" \
+    --client-id "soak-c$k-$$" "$@" 2>> "$run/client$k.log" | grep '^{'
+}
+echo "soak.sh: measuring the saturating load (8 closed-loop clients, 10 s)"
+sat=$(for k in 0 1 2 3 4 5 6 7; do client $k 10 & done; wait)
+rate=$(echo "$sat" | /usr/bin/python3 -c "import json,sys; print(sum(json.loads(l)['requests_per_s'] for l in sys.stdin) / 2 / 8)")
+echo "soak.sh: saturating $(echo "$sat" | /usr/bin/python3 -c "import json,sys; print(round(sum(json.loads(l)['rows_per_s'] for l in sys.stdin)))") rows/s; each client now offers $rate requests/s for $minutes minutes"
+
+sample() {  # the server's RSS (KB) and open descriptors
+  local rss fds
+  rss=$(awk '/^VmRSS/ {print $2}' "/proc/$server/status" 2> /dev/null)
+  fds=$(ls "/proc/$server/fd" 2> /dev/null | wc -l)
+  echo "{\"minute\": $1, \"utc\": \"$(date -u +%FT%TZ)\", \"rss_kb\": ${rss:-0}, \"fds\": $fds}" >> "$run/samples.jsonl"
+}
+: > "$run/samples.jsonl"
+: > "$run/clients.jsonl"
+for minute in $(seq 1 "$minutes"); do
+  reports=$(for k in 0 1 2 3 4 5 6 7; do client $k 60 --rate "$rate" --warmup-ms 0 & done; wait)
+  kill -0 "$server" 2> /dev/null || fail "the server died in minute $minute: $(tail -3 "$run/server.log")"
+  echo "$reports" | /usr/bin/python3 -c "
+import json, sys
+for line in sys.stdin:
+    r = json.loads(line); r['minute'] = $minute
+    print(json.dumps(r))" >> "$run/clients.jsonl"
+  sample "$minute"
+  echo "soak.sh: minute $minute of $minutes: $(tail -1 "$run/samples.jsonl")"
+done
+
+/usr/bin/python3 - "$run" "$minutes" << 'EOF'
+import json, os, statistics, sys
+run, minutes = sys.argv[1], int(sys.argv[2])
+samples = [json.loads(l) for l in open(os.path.join(run, "samples.jsonl"))]
+clients = [json.loads(l) for l in open(os.path.join(run, "clients.jsonl"))]
+def p99_of(m):
+    return statistics.median(c["latency_p99_ms"] for c in clients if c["minute"] == m)
+first, last = samples[0], samples[-1]
+s = {"minutes": minutes, "rss_kb_first": first["rss_kb"], "rss_kb_last": last["rss_kb"],
+     "rss_growth": last["rss_kb"] / first["rss_kb"] - 1, "fds_first": first["fds"], "fds_last": last["fds"],
+     "p99_ms_first": p99_of(1), "p99_ms_last": p99_of(minutes), "retries": sum(c["retries"] for c in clients),
+     "lost": sum(c["lost"] + c["failures"] for c in clients),
+     "rows": sum(c["rows"] for c in clients)}
+s["p99_drift"] = s["p99_ms_last"] / s["p99_ms_first"] - 1
+s["targets"] = {"rss_growth_below_5pct": s["rss_growth"] < 0.05, "p99_drift_below_20pct": abs(s["p99_drift"]) < 0.2,
+                "zero_lost": s["lost"] == 0}
+tmp = os.path.join(run, "summary.json.tmp")
+with open(tmp, "w") as f:
+    f.write(json.dumps(s, indent=1) + "\n")
+os.replace(tmp, os.path.join(run, "summary.json"))
+print("soak.sh: " + json.dumps(s))
+EOF
