@@ -87,13 +87,9 @@ void Sieve::ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const {
   // by p (not by the rows), so a row's score stays the same bits whatever rows share its block
   const Eigen::Index p = xi.cols();
   RowMatrix z(xi.rows(), p);
-  if (p <= kFactorBlock) {
-    z.noalias() = xi * scaled_inverse_factor_.transpose();
-  } else {
-    for (Eigen::Index j = 0; j < p; j += kFactorBlock) {
-      const Eigen::Index w = std::min<Eigen::Index>(kFactorBlock, p - j);
-      z.middleCols(j, w).noalias() = xi.leftCols(j + w) * scaled_inverse_factor_.transpose().block(0, j, j + w, w);
-    }
+  for (Eigen::Index j = 0; j < p; j += kFactorBlock) {
+    const Eigen::Index w = std::min<Eigen::Index>(kFactorBlock, p - j);
+    z.middleCols(j, w).noalias() = xi.leftCols(j + w) * scaled_inverse_factor_.transpose().block(0, j, j + w, w);
   }
   omega = z.rowwise().norm();
 }

@@ -39,6 +39,16 @@ class SchedulerTest : public ::testing::Test {
   }
   uint64_t last_id() const { return next_id_ - 1; }
 
+  // a, b and c each with `jobs` queued jobs of 1024 rows, and a scheduler of 256-row quanta
+  Scheduler Backlogged(int jobs) {
+    SchedulerConfig c;
+    c.quantum_rows = 256;
+    Scheduler s(c);
+    for (const char* t : {"a", "b", "c"})
+      for (int i = 0; i < jobs; ++i) EXPECT_TRUE(Add(s, t, 1024).admitted);
+    return s;
+  }
+
   // rows per tenant in one batch
   std::map<std::string, int64_t> RowsByTenant(const ScheduledBatch& b) const {
     std::map<std::string, int64_t> m;
@@ -92,11 +102,7 @@ TEST_F(SchedulerTest, ASmallRequestIsInTheNextBatchBesideAGreedyBacklog) {
 // what they were just served); with more than a quantum it takes its turns like the others, a
 // quantum at a time, and gets no credit for having been idle
 TEST_F(SchedulerTest, ATenantBackFromIdleGoesFirstOnlyAsFarAsItIsBehind) {
-  SchedulerConfig c;
-  c.quantum_rows = 256;
-  Scheduler s(c);
-  for (const char* t : {"a", "b", "c"})
-    for (int i = 0; i < 8; ++i) ASSERT_TRUE(Add(s, t, 1024).admitted);
+  Scheduler s = Backlogged(8);
   // one quantum per batch: a, b, c (virtual times 0, ties in activation order), each then at 256
   for (const char* t : {"a", "b", "c"}) EXPECT_EQ(RowsByTenant(s.Next(t0_, Fixed(256)))[t], 256);
   // a small job of an idle tenant (virtual time: the clock, 0) is in the very next batch, first
@@ -156,11 +162,7 @@ TEST_F(SchedulerTest, AClientRefillingASmallWindowGetsNoMoreThanAQuantumPerRound
 // is handed out is in every batch, first: its virtual time stays behind the backlogged tenants'
 // (a round robin that lets it go first once per round would make it wait a round in between)
 TEST_F(SchedulerTest, ALightClientBelowItsShareIsInEveryBatch) {
-  SchedulerConfig c;
-  c.quantum_rows = 256;
-  Scheduler s(c);
-  for (const char* t : {"a", "b", "c"})
-    for (int i = 0; i < 16; ++i) ASSERT_TRUE(Add(s, t, 1024).admitted);
+  Scheduler s = Backlogged(16);
   for (int batch = 0; batch < 40; ++batch) {
     ASSERT_TRUE(Add(s, "light", 1).admitted);
     const uint64_t job = last_id();
