@@ -179,6 +179,13 @@ RewardClient::~RewardClient() {
   }
   for (int64_t id : ids)
     Finish(id, Failure(ScoreStatus::kClosed, "the client was closed before a reply arrived"));
+  std::deque<Deferred> deferred;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    deferred.swap(deferred_);
+  }
+  for (Deferred& d : deferred)
+    RunCallback(d.done, Failure(ScoreStatus::kClosed, "the client was closed before the request was sent"));
 }
 
 ClientStats RewardClient::stats() const {
@@ -341,6 +348,13 @@ void RewardClient::SubmitOne(const std::string& model, RowsRef obs, RowsRef act,
 
   std::unique_lock<std::mutex> lock(mutex_);
   const auto deadline_at = start + budget;
+  // from a callback, on the client's own thread: waiting for a slot would block the thread that
+  // frees them, so the request waits in line instead (sent by SendDeferred)
+  if (std::this_thread::get_id() == pump_id_.load() && running_ &&
+      (!deferred_.empty() || static_cast<int>(pending_.size()) >= config_.max_in_flight)) {
+    deferred_.push_back(Deferred{std::move(r), deadline_at, std::move(done)});
+    return;
+  }
   if (!slot_free_.wait_until(lock, deadline_at, [&] {
         return !running_ || static_cast<int>(pending_.size()) < config_.max_in_flight;
       })) {
@@ -356,23 +370,54 @@ void RewardClient::SubmitOne(const std::string& model, RowsRef obs, RowsRef act,
     RunCallback(done, Failure(ScoreStatus::kClosed, "the client is closing"));
     return;
   }
+  const auto encoded = SendLocked(&r, deadline_at, std::move(done));
+  lock.unlock();
+  Publish(*encoded);  // outside the lock: a large message must not stall the reply thread
+}
+
+std::shared_ptr<const std::vector<uint8_t>> RewardClient::SendLocked(evblcm::reward_request* r,
+                                                                     Clock::time_point deadline, Callback done) {
   const int64_t id = next_id_++;
-  r.request_id = id;
-  r.send_utime = NowMicros();
-  auto encoded = std::make_shared<std::vector<uint8_t>>(static_cast<size_t>(r.getEncodedSize()));
-  r.encode(encoded->data(), 0, static_cast<int>(encoded->size()));
+  r->request_id = id;
+  r->send_utime = NowMicros();
+  auto encoded = std::make_shared<std::vector<uint8_t>>(static_cast<size_t>(r->getEncodedSize()));
+  r->encode(encoded->data(), 0, static_cast<int>(encoded->size()));
   Pending& p = pending_[id];
   p.encoded = encoded;
-  p.rows = r.rows;
+  p.rows = r->rows;
   p.first_send = Clock::now();
-  p.deadline = deadline_at;
+  p.deadline = deadline;
   p.interval = Rto();
   p.next_send = p.first_send + p.interval;
   p.attempts = 1;
   p.done = std::move(done);
   ++stats_.sent;
-  lock.unlock();
-  Publish(*encoded);  // outside the lock: a large message must not stall the reply thread
+  return encoded;
+}
+
+void RewardClient::SendDeferred(Clock::time_point now) {
+  std::vector<std::shared_ptr<const std::vector<uint8_t>>> send;
+  std::vector<Callback> late;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    while (!deferred_.empty()) {
+      Deferred& d = deferred_.front();
+      if (now >= d.deadline) {
+        late.push_back(std::move(d.done));
+      } else if (static_cast<int>(pending_.size()) < config_.max_in_flight) {
+        send.push_back(SendLocked(&d.request, d.deadline, std::move(d.done)));
+      } else {
+        break;  // in order: the rest waits for a slot
+      }
+      deferred_.pop_front();
+    }
+    stats_.deadline_exceeded += static_cast<int64_t>(late.size());
+  }
+  for (const auto& bytes : send) Publish(*bytes);
+  for (Callback& done : late)
+    RunCallback(done, Failure(ScoreStatus::kDeadlineExceeded,
+                              "no in-flight slot freed within the deadline (" +
+                                  std::to_string(config_.max_in_flight) + " requests pending)"));
 }
 
 void RewardClient::Resend(const std::vector<uint8_t>& encoded) {
@@ -387,6 +432,7 @@ void RewardClient::Publish(const std::vector<uint8_t>& encoded) {
 }
 
 void RewardClient::Pump() {
+  pump_id_ = std::this_thread::get_id();
   while (running_) {
     if (!port_lcm_) {
       reply_lcm_->handleTimeout(5);
@@ -398,7 +444,9 @@ void RewardClient::Pump() {
         if (fds[1].revents & POLLIN) reply_lcm_->handle();
       }
     }
-    RunTimers(Clock::now());
+    const auto now = Clock::now();
+    RunTimers(now);
+    SendDeferred(now);
   }
 }
 

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <deque>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -133,7 +134,9 @@ struct ClientStats {
 ///
 /// Threading: every method is safe for concurrent callers. One internal thread receives replies
 /// and runs retries; callbacks of ScoreAsync run on it (keep them short, and never call the
-/// blocking Score from one).
+/// blocking Score from one). ScoreAsync from a callback never blocks: with every in-flight slot
+/// taken the request waits in line, in order, and is sent when a slot frees, so a callback may
+/// send the next request (a closed loop on one thread, as reward_load's).
 class RewardClient {
  public:
   using Callback = std::function<void(ScoreResult)>;
@@ -179,6 +182,15 @@ class RewardClient {
     Callback done;
   };
 
+  /// A request submitted on the client's own thread (from a callback) while every in-flight slot
+  /// is taken: it waits here rather than block the thread that frees slots, and is sent when one
+  /// frees (or fails at its deadline).
+  struct Deferred {
+    evblcm::reward_request request;
+    Clock::time_point deadline;
+    Callback done;
+  };
+
   /// Sends a call as one request, or as pieces that fit (SubmitOne each, results reassembled).
   void Submit(const std::string& model, RowsRef obs, RowsRef act, Callback done,
               std::optional<std::chrono::milliseconds> deadline);
@@ -188,6 +200,13 @@ class RewardClient {
   void Pump();
   /// Resends what is due and fails what is past its deadline.
   void RunTimers(Clock::time_point now);
+  /// Under mutex_: gives the request its id and send time, encodes it and records it pending;
+  /// the caller publishes the bytes once the lock is released.
+  std::shared_ptr<const std::vector<uint8_t>> SendLocked(evblcm::reward_request* r, Clock::time_point deadline,
+                                                         Callback done);
+  /// On the client's thread: sends deferred requests while slots are free, and fails those past
+  /// their deadline.
+  void SendDeferred(Clock::time_point now);
   /// Removes a pending request and runs its callback with the result (outside the lock).
   void Finish(int64_t id, ScoreResult result);
   void Publish(const std::vector<uint8_t>& encoded);
@@ -208,11 +227,13 @@ class RewardClient {
   std::unique_ptr<PieceSizer> sizer_;                                  // in bytes
   std::atomic<int64_t> pieces_{0};
   std::thread pump_;
+  std::atomic<std::thread::id> pump_id_{};  // set by the pump thread itself
   std::atomic<bool> running_{true};
 
   mutable std::mutex mutex_;
   std::condition_variable slot_free_;
   std::map<int64_t, Pending> pending_;
+  std::deque<Deferred> deferred_;
   int64_t next_id_ = 1;
   ClientStats stats_;  ///< replies, auth_rejected and malformed decodes are the reply channel's
   uint64_t jitter_state_ = 0;

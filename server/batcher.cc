@@ -32,6 +32,9 @@ Batcher::Batcher(BatchingConfig config, ReplySink sink)
                    "--batch-delay-us must be >= 0, got " << config_.max_queue_delay_us);
   EVB_THROW_UNLESS(config_.workers > 0 && config_.workers <= 64,
                    "--batch-workers must be in [1, 64], got " << config_.workers);
+  EVB_THROW_UNLESS(config_.express_rows >= 0 && config_.express_rows <= kSmallHeadRows,
+                   "--express-rows must be in [0, " << kSmallHeadRows << "] (0: no express lane), got "
+                                                    << config_.express_rows);
 }
 
 Batcher::~Batcher() { Stop(); }
@@ -43,6 +46,8 @@ void Batcher::Start() {
     stopping_ = false;
   }
   for (int i = 0; i < config_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
+  // a positive queue delay asks small requests to wait for company: no express lane then
+  if (config_.express_rows > 0 && config_.max_queue_delay_us == 0) express_ = std::thread([this] { ExpressLoop(); });
 }
 
 void Batcher::Stop() {
@@ -51,6 +56,8 @@ void Batcher::Stop() {
     stopping_ = true;
   }
   cv_.notify_all();
+  express_cv_.notify_all();
+  if (express_.joinable()) express_.join();
   for (auto& t : workers_) t.join();
   workers_.clear();
 }
@@ -76,6 +83,7 @@ Admission Batcher::Submit(Item item) {
   }
   std::vector<Job> preempted;
   Admission a;
+  const int64_t spec_rows = item.request.rows;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     Scheduler::JobSpec spec;
@@ -101,9 +109,11 @@ Admission Batcher::Submit(Item item) {
       job.reply.reward.resize(static_cast<size_t>(item.request.rows));
       job.item = std::move(item);
       jobs_.emplace(spec.id, std::move(job));
+      if (spec.rows <= config_.express_rows) express_wake_ = true;
     }
   }
   if (a.admitted) {
+    if (spec_rows <= config_.express_rows) express_cv_.notify_one();
     cv_.notify_one();
   } else {
     Reply r = ErrorReply(item.request, Reply::STATUS_REJECTED_OVERLOADED, a.reason + "; retry later");
@@ -209,23 +219,12 @@ void Batcher::WorkerLoop() {
         if (stopping_ && scheduler_.queued() == 0) return;
         cv_.wait(lock);
       }
-      for (const Slice& s : batch.slices) {
-        Job& j = jobs_.at(s.job);
-        if (!j.started) {
-          j.started = true;
-          j.start = Clock::now();
-        }
-        if (!model) model = j.item.model;
-      }
-      expired_ += static_cast<int64_t>(batch.expired.size());
+      Started(batch, &model);
     }
     // more may be queued than this batch took: let another worker start on it
     cv_.notify_one();
 
-    // past their deadline before their turn: answered, not scored
-    for (uint64_t id : batch.expired)
-      Answer(id, Reply::STATUS_DEADLINE_EXCEEDED,
-             "deadline exceeded: the request's deadline passed before it was scored (server busy); not scored");
+    AnswerExpired(batch);
     if (batch.slices.empty()) continue;
 
     // small requests first, in a Score call of their own (their replies go out without waiting
@@ -235,6 +234,48 @@ void Batcher::WorkerLoop() {
     double head_us = 0;
     if (!small.slices.empty()) head_us = ScoreAndAnswer(small, *model, 0, /*measure_rate=*/false);
     if (!rest.slices.empty()) ScoreAndAnswer(rest, *model, head_us, /*measure_rate=*/true);
+    cv_.notify_one();  // admission room freed
+  }
+}
+
+void Batcher::Started(const ScheduledBatch& batch, std::shared_ptr<const RewardModel>* model) {
+  for (const Slice& s : batch.slices) {
+    Job& j = jobs_.at(s.job);
+    if (!j.started) {
+      j.started = true;
+      j.start = Clock::now();
+    }
+    if (!*model) *model = j.item.model;
+  }
+  expired_ += static_cast<int64_t>(batch.expired.size());
+}
+
+void Batcher::AnswerExpired(const ScheduledBatch& batch) {
+  // past their deadline before their turn: answered, not scored
+  for (uint64_t id : batch.expired)
+    Answer(id, Reply::STATUS_DEADLINE_EXCEEDED,
+           "deadline exceeded: the request's deadline passed before it was scored (server busy); not scored");
+}
+
+void Batcher::ExpressLoop() {
+  for (;;) {
+    ScheduledBatch batch;
+    std::shared_ptr<const RewardModel> model;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      for (;;) {
+        // stopping: the workers drain what is left
+        if (stopping_) return;
+        // the queue's next turns while they are small requests (none: the workers serve it)
+        batch = scheduler_.NextExpress(Clock::now(), config_.express_rows, kSmallHeadRows);
+        if (!batch.slices.empty()) break;
+        express_cv_.wait(lock, [this] { return stopping_ || express_wake_; });
+        express_wake_ = false;
+      }
+      Started(batch, &model);
+      ++express_batches_;
+    }
+    ScoreAndAnswer(batch, *model, 0, /*measure_rate=*/false);
     cv_.notify_one();  // admission room freed
   }
 }
@@ -338,6 +379,11 @@ int64_t Batcher::in_flight_rows() const {
 int64_t Batcher::batches() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return batches_;
+}
+
+int64_t Batcher::express_batches() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return express_batches_;
 }
 
 int64_t Batcher::expired() const {

@@ -31,6 +31,11 @@ struct BatchingConfig {
   int max_queue_delay_us = 0;
   /// Threads forming and scoring batches (each Score call is itself parallel on TBB).
   int workers = 2;
+  /// The express lane: a thread of its own that scores the fair queue's next turns while each
+  /// is a whole request of at most this many rows (kSmallHeadRows in one Score call), so a
+  /// light client's request does not wait for a worker busy with a 2 ms batch. 0: no express
+  /// lane; none either with a positive max_queue_delay_us (requests asked to wait for company).
+  int express_rows = 16;
   /// Per-client queues, fairness, priorities and admission.
   SchedulerConfig scheduling;
 };
@@ -91,8 +96,9 @@ class Batcher {
   /// Requests admitted and not yet answered, and their rows.
   int in_flight() const;
   int64_t in_flight_rows() const;
-  /// Batches scored so far.
+  /// Batches scored so far, and of them the express lane's.
   int64_t batches() const;
+  int64_t express_batches() const;
   /// Requests answered STATUS_DEADLINE_EXCEEDED, and preempted, so far.
   int64_t expired() const;
   int64_t preempted() const;
@@ -112,6 +118,13 @@ class Batcher {
   };
 
   void WorkerLoop();
+  /// The express lane's thread: waits for a small request, then scores the queue's next turns
+  /// while they are small requests (Scheduler::NextExpress).
+  void ExpressLoop();
+  /// Marks the batch's jobs started and counts its expired jobs (under the lock).
+  void Started(const ScheduledBatch& batch, std::shared_ptr<const RewardModel>* model);
+  /// Answers the batch's expired jobs STATUS_DEADLINE_EXCEEDED (outside the lock).
+  void AnswerExpired(const ScheduledBatch& batch);
   /// Scores one batch's slices into their jobs' replies (outside the lock).
   void Score(const ScheduledBatch& batch, const RewardModel& model);
   /// The batch's whole small requests (kSmallRequestRows, smallest first, up to kSmallHeadRows) into
@@ -133,13 +146,16 @@ class Batcher {
   ReplySink sink_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
+  std::condition_variable express_cv_;
+  bool express_wake_ = false;  // a small request was admitted since the express lane last looked
   Scheduler scheduler_;
   std::map<uint64_t, Job> jobs_;
   uint64_t next_id_ = 1;
   std::map<const RewardModel*, double> rows_per_us_;  // measured, smoothed
   bool stopping_ = false;
-  int64_t batches_ = 0, expired_ = 0, preempted_ = 0;
+  int64_t batches_ = 0, express_batches_ = 0, expired_ = 0, preempted_ = 0;
   std::vector<std::thread> workers_;
+  std::thread express_;
 };
 
 }  // namespace evb::server

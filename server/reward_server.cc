@@ -204,6 +204,8 @@ MetricsSnapshot RewardServer::Metrics() const {
   const ServerCounters c = counters();
   for (const protocol::ServerCounterField& f : protocol::kServerCounterFields)
     m.counters.push_back({f.name, f.description, static_cast<double>(c.*f.value)});
+  m.counters.push_back({"express_batches", "Score calls of the express lane (whole small requests, next in the fair queue)",
+                        static_cast<double>(batcher_.express_batches())});
   m.gauges.push_back({"queue_depth", "admitted requests with rows not yet taken by a batch",
                       static_cast<double>(batcher_.depth())});
   m.gauges.push_back({"in_flight", "admitted requests not yet answered", static_cast<double>(batcher_.in_flight())});

@@ -194,7 +194,7 @@ void Scheduler::Expire(Clock::time_point now, ScheduledBatch* batch) {
   }
 }
 
-int Scheduler::PickClass() {
+int Scheduler::PeekClass() const {
   const auto queued = [this](int c) { return !active_[c].empty(); };  // active: jobs queued
   int pick = -1;
   for (int c = kPriorities - 1; c >= 0; --c)
@@ -205,53 +205,66 @@ int Scheduler::PickClass() {
   if (pick < 0) return -1;
   // a lower class that has waited long enough goes first (the highest such)
   for (int c = pick - 1; c >= 0; --c)
-    if (queued(c) && waited_[c] >= config_.starvation_batches) {
-      pick = c;
-      break;
-    }
-  for (int c = 0; c < kPriorities; ++c) waited_[c] = (c == pick || !queued(c)) ? 0 : waited_[c] + 1;
+    if (queued(c) && waited_[c] >= config_.starvation_batches) return c;
   return pick;
+}
+
+int Scheduler::PickClass() {
+  const int pick = PeekClass();
+  if (pick < 0) return -1;
+  for (int c = 0; c < kPriorities; ++c) waited_[c] = (c == pick || active_[c].empty()) ? 0 : waited_[c] + 1;
+  return pick;
+}
+
+Scheduler::Tenant* Scheduler::NextTurn(int cls, const void* model) const {
+  Tenant* best = nullptr;
+  int64_t best_finish = 0;
+  for (Tenant* t : active_[cls]) {
+    const Job& head = jobs_.at(t->queue.front());
+    if (model != nullptr && head.spec.model != model) continue;
+    // the virtual time its turn would end at: of two tenants level in virtual time, the one
+    // with the smaller turn (a few rows against a quantum) goes first
+    const int64_t finish = t->vtime + std::min(head.spec.rows - head.next_row, config_.quantum_rows);
+    if (best == nullptr || finish < best_finish || (finish == best_finish && t->since < best->since)) {
+      best = t;
+      best_finish = finish;
+    }
+  }
+  return best;
+}
+
+void Scheduler::Serve(Tenant* t, int cls, int64_t n, ScheduledBatch* batch) {
+  Job& j = jobs_.at(t->queue.front());
+  if (!batch->slices.empty() && batch->slices.back().job == j.spec.id && batch->slices.back().end == j.next_row)
+    batch->slices.back().end += n;  // the same job again: one contiguous slice
+  else
+    batch->slices.push_back(Slice{j.spec.id, j.next_row, j.next_row + n});
+  j.next_row += n;
+  counters_[t->name].rows += n;
+  // the clock moves to the served tenant's virtual time before its rows
+  vclock_[cls] = t->vtime;
+  t->vtime += n;
+  if (j.next_row == j.spec.rows) t->queue.pop_front();
+  if (t->queue.empty()) Deactivate(t, cls);
 }
 
 void Scheduler::FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBatch* batch) {
   // fair queuing on rows: the next rows come from the active tenant whose turn (at most a
   // quantum of its head job) would end at the least virtual time (its virtual time: rows it was
   // served since it last became active, from the class's clock then; the earliest activated on a
-  // tie) and whose head job is of the batch's model; the clock moves to each served tenant's
-  // virtual time before its rows
+  // tie) and whose head job is of the batch's model
   int64_t limit = 0, taken = 0;
   while (batch->model == nullptr || taken < limit) {
-    Tenant* best = nullptr;
-    int64_t best_finish = 0;
-    for (Tenant* t : active_[cls]) {
-      const Job& head = jobs_.at(t->queue.front());
-      if (batch->model != nullptr && head.spec.model != batch->model) continue;
-      // the virtual time its turn would end at: of two tenants level in virtual time, the one
-      // with the smaller turn (a few rows against a quantum) goes first
-      const int64_t finish = t->vtime + std::min(head.spec.rows - head.next_row, config_.quantum_rows);
-      if (best == nullptr || finish < best_finish || (finish == best_finish && t->since < best->since)) {
-        best = t;
-        best_finish = finish;
-      }
-    }
+    Tenant* best = NextTurn(cls, batch->model);
     if (best == nullptr) return;  // nothing of this model left
-    Job& j = jobs_.at(best->queue.front());
+    const Job& j = jobs_.at(best->queue.front());
     if (batch->model == nullptr) {
       batch->model = j.spec.model;
       limit = std::max<int64_t>(1, slice_rows(batch->model));
     }
     const int64_t n = std::min({j.spec.rows - j.next_row, config_.quantum_rows, limit - taken});
-    if (!batch->slices.empty() && batch->slices.back().job == j.spec.id && batch->slices.back().end == j.next_row)
-      batch->slices.back().end += n;  // the same job again: one contiguous slice
-    else
-      batch->slices.push_back(Slice{j.spec.id, j.next_row, j.next_row + n});
-    j.next_row += n;
+    Serve(best, cls, n, batch);
     taken += n;
-    counters_[best->name].rows += n;
-    vclock_[cls] = best->vtime;
-    best->vtime += n;
-    if (j.next_row == j.spec.rows) best->queue.pop_front();
-    if (best->queue.empty()) Deactivate(best, cls);
   }
 }
 
@@ -260,6 +273,25 @@ ScheduledBatch Scheduler::Next(Clock::time_point now, const SliceRows& slice_row
   Expire(now, &batch);
   const int cls = PickClass();
   if (cls >= 0) FillFromClass(cls, slice_rows, &batch);
+  return batch;
+}
+
+ScheduledBatch Scheduler::NextExpress(Clock::time_point now, int64_t max_job_rows, int64_t max_rows) {
+  ScheduledBatch batch;
+  int64_t taken = 0;
+  for (;;) {
+    // the turn Next would serve first: of the class it would pick, the least finish tag of any model
+    const int cls = PeekClass();
+    if (cls < 0) break;
+    Tenant* t = NextTurn(cls, nullptr);
+    const Job& j = jobs_.at(t->queue.front());
+    const bool small_whole = j.next_row == 0 && j.spec.rows <= max_job_rows && j.spec.deadline >= now;
+    if (!small_whole || taken + j.spec.rows > max_rows) break;
+    if (batch.model == nullptr) batch.model = j.spec.model;
+    if (j.spec.model != batch.model) break;
+    taken += j.spec.rows;
+    Serve(t, cls, j.spec.rows, &batch);
+  }
   return batch;
 }
 

@@ -113,6 +113,12 @@ class Scheduler {
   /// Removes expired jobs and forms the next batch; empty (no slices, maybe expired jobs) when
   /// nothing is queued.
   ScheduledBatch Next(Clock::time_point now, const SliceRows& slice_rows);
+  /// The express turn: the next turns of the fair queue, taken while each is a whole job not
+  /// started yet of at most max_job_rows rows (all of one model, up to max_rows rows in all);
+  /// empty when the next turn is anything else (a large job, a started one). It serves turns in
+  /// the queue's own order and charges them as Next does, only sooner, so it changes no tenant's
+  /// share; it neither expires jobs (Next does) nor takes one whose deadline has passed.
+  ScheduledBatch NextExpress(Clock::time_point now, int64_t max_job_rows, int64_t max_rows);
   /// The job is answered (its last slice scored, or rejected, or expired): its rows and request
   /// leave the admission bounds. Unknown ids are ignored.
   void Release(uint64_t job);
@@ -147,7 +153,14 @@ class Scheduler {
   Tenant& TenantOf(const std::string& name, int priority);
   int ActiveTenants(const std::string& newcomer) const;
   void Expire(Clock::time_point now, ScheduledBatch* batch);
+  /// The class the next batch comes from (-1: nothing queued); PickClass also counts the waits.
+  int PeekClass() const;
   int PickClass();
+  /// The active tenant of the class whose next turn ends at the least virtual time, among those
+  /// whose head job is of `model` (any model when null); null when there is none.
+  Tenant* NextTurn(int cls, const void* model) const;
+  /// Hands rows [next_row, next_row + n) of the tenant's head job to the batch and charges them.
+  void Serve(Tenant* t, int cls, int64_t n, ScheduledBatch* batch);
   void FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBatch* batch);
   void Deactivate(Tenant* t, int cls);
   void Drop(uint64_t id);

@@ -59,6 +59,10 @@ void AddOptions(CLI::App& app, Options* o) {
   app.add_option("--batch-delay-us", c.batching.max_queue_delay_us, "a request's wait for others to join it")
       ->capture_default_str();
   app.add_option("--batch-workers", c.batching.workers, "threads scoring batches")->capture_default_str();
+  app.add_option("--express-rows", c.batching.express_rows,
+                 "the express lane scores whole requests of up to this many rows when next in the fair queue "
+                 "(0: no express lane)")
+      ->capture_default_str();
   app.add_option("--max-batch-ms", c.batching.max_batch_ms,
                  "compute bound of a batch: the model's measured rows/s x this (0: --batch-rows only)")
       ->capture_default_str();

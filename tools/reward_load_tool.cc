@@ -9,6 +9,8 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <functional>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -36,10 +38,10 @@ namespace evb::tools {
 namespace {
 constexpr const char* kAbout =
     "reward_load: a load generator for reward_server (--model NAME), or for a model file in this\n"
-    "process (--in-process MODEL_FILE). W client processes (default 1; up to 64) each keep up to C requests of N rows in flight (C caller\n"
-    "threads, default 2) for S seconds after a warm-up that is not counted. Without --rate each thread\n"
-    "sends its next request as soon as the last is answered (closed loop: the achieved rate is the\n"
-    "capacity); with --rate R the W*C threads share a schedule of R requests/s in total (open loop:\n"
+    "process (--in-process MODEL_FILE). W client processes (default 1; up to 64) each keep up to C requests of N rows in flight\n"
+    "(default 2) for S seconds after a warm-up that is not counted. Without --rate each of the C sends its next\n"
+    "request as soon as it is answered, from the reply's callback (closed loop, one thread: the achieved rate is\n"
+    "the capacity); with --rate R, C caller threads per process share a schedule of R requests/s in total (open loop:\n"
     "a thread that falls behind sends at once, so achieved < offered shows saturation). Rows are\n"
     "windows of the given rows with Gaussian noise of X column standard deviations on the actions.\n"
     "Latency is first send to accepted reply; queue and compute are the server's own figures from\n"
@@ -186,6 +188,82 @@ Outcome RunThreads(const Settings& s, const std::vector<Batch>& pool, const Rewa
       out.samples(static_cast<Eigen::Index>(i), j) = samples[i][static_cast<size_t>(j)];
   return out;
 }
+
+// closed loop through the server from one thread: C requests in flight, each sent by the
+// callback of the one before it (on the client's reply thread). The threaded loop above also
+// wakes a caller thread per reply, about half of this process's CPU per request (43 against 20 us, 1-row requests) in the
+// colocated benchmarks; here the load generator costs little beside the client library itself.
+// The state is shared with the callbacks, so the last one may still hold it while we return.
+class Chain : public std::enable_shared_from_this<Chain> {
+ public:
+  using Clock = std::chrono::steady_clock;
+  Chain(const Settings& s, const std::vector<Batch>& pool, client::RewardClient* client)
+      : s_(s), pool_(pool), client_(client), counted_from_(Clock::now() + std::chrono::milliseconds(s.warmup_ms)),
+        end_(counted_from_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s.seconds))) {}
+
+  Outcome Run() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      live_ = s_.concurrency;
+    }
+    for (long long t = 0; t < s_.concurrency; ++t) Send();
+    std::unique_lock<std::mutex> lock(mutex_);
+    idle_.wait(lock, [&] { return live_ == 0; });
+    out_.seconds = std::chrono::duration<double>(Clock::now() - counted_from_).count();
+    out_.samples.resize(static_cast<Eigen::Index>(samples_.size()), 3);
+    for (size_t i = 0; i < samples_.size(); ++i)
+      for (int j = 0; j < 3; ++j) out_.samples(static_cast<Eigen::Index>(i), j) = samples_[i][static_cast<size_t>(j)];
+    return out_;
+  }
+
+ private:
+  // under mutex_: one chain ended
+  void End() {
+    if (--live_ == 0) idle_.notify_all();
+  }
+
+  void Send() {
+    const auto sent = Clock::now();
+    size_t k = 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (sent >= end_) return End();
+      k = static_cast<size_t>(next_++) % pool_.size();
+    }
+    const Batch& b = pool_[k];
+    client_->ScoreAsync(s_.model_name, b.obs, b.act, [self = shared_from_this(), sent](client::ScoreResult r) {
+      {
+        std::lock_guard<std::mutex> lock(self->mutex_);
+        Outcome& o = self->out_;
+        if (sent >= self->counted_from_) {
+          o.retries += r.attempts - 1;
+          o.overloaded += r.overloaded_replies;
+          if (r.ok()) {
+            self->samples_.push_back({r.latency_us * 1e-3, r.queue_us * 1e-3, r.compute_us * 1e-3});
+          } else {
+            if (o.first_failure.empty())
+              o.first_failure = std::string(client::ScoreStatusName(r.status)) + ": " + r.error;
+            ++(r.status == client::ScoreStatus::kDeadlineExceeded ? o.lost : o.failed);
+          }
+        }
+        // refused input: sending more of it would not help
+        if (!r.ok() && r.status != client::ScoreStatus::kDeadlineExceeded) return self->End();
+      }
+      self->Send();
+    });
+  }
+
+  const Settings& s_;
+  const std::vector<Batch>& pool_;
+  client::RewardClient* client_;
+  const Clock::time_point counted_from_, end_;
+  std::mutex mutex_;
+  std::condition_variable idle_;
+  std::vector<std::array<double, 3>> samples_;
+  Outcome out_;
+  int64_t next_ = 0;  // the next batch of the pool
+  long long live_ = 0;
+};
 
 // everything the command line says
 struct Options {
@@ -396,7 +474,8 @@ int RunRewardLoad(int argc, const char* const* argv, std::ostream& out, std::ost
       const std::vector<Batch> pool = MakeBatches(obs, act, static_cast<int>(s.batch_rows), o.noise, o.seed);
       std::unique_ptr<client::RewardClient> client;
       if (!model) client = std::make_unique<client::RewardClient>(config);
-      outcome = RunThreads(s, pool, model.get(), client.get());
+      // closed loop through the server: one thread of chained requests; otherwise C threads
+      outcome = (client && s.rate <= 0) ? std::make_shared<Chain>(s, pool, client.get())->Run() : RunThreads(s, pool, model.get(), client.get());
       if (!o.child_report.empty()) {  // a child: the parent merges, and prints
         WriteNpy(o.child_report + ".samples.npy", outcome.samples);
         WriteNpy(o.child_report + ".counters.npy", CountersRow(outcome));

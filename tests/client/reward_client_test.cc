@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <condition_variable>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <random>
@@ -341,6 +343,42 @@ TEST_F(RewardClientTest, SeveralCallerThreadsOverALossyServerEachGetTheirOwnRows
   EXPECT_EQ(good, threads * per_thread);
   EXPECT_GT(dut->stats().resent, 0);
   EXPECT_GT(dut->stats().stale_replies, 0);
+}
+
+// a callback that sends the next call (a closed loop on the client's own thread) with every
+// slot taken: waiting there for a slot would block the thread that frees them (the call would
+// fail at its deadline, "no in-flight slot"); it waits in line instead and is sent in order
+TEST_F(RewardClientTest, ACallbackMaySendMoreRequestsThanThereAreFreeSlots) {
+  // one slot; a call of 1000 rows is three pieces (16384-byte requests), so each chained call
+  // needs three sends through the one slot
+  auto dut = MakeClient([](int64_t, int) { return Act::kReply; }, 1, 40, 10, 16384);
+  const auto [obs, act] = Rows(5, 1000);
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::vector<ScoreResult> results;
+  const int calls = 4;
+  std::function<void(ScoreResult)> next = [&](ScoreResult r) {
+    bool more = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      results.push_back(std::move(r));
+      more = static_cast<int>(results.size()) < calls;
+    }
+    cv.notify_all();
+    if (more) dut->ScoreAsync("m", obs, act, next);  // on the client's thread
+  };
+  dut->ScoreAsync("m", obs, act, next);
+  bool all = false;
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    all = cv.wait_for(lock, std::chrono::seconds(20), [&] { return static_cast<int>(results.size()) == calls; });
+  }
+  const ClientStats stats = dut->stats();
+  dut.reset();  // its thread may still be returning from the last callback
+  ASSERT_TRUE(all) << results.size() << " of " << calls << " calls finished";
+  for (const ScoreResult& r : results) ExpectScoresOf(r, 5, 1000);
+  EXPECT_EQ(stats.pieces, 3 * calls);
+  EXPECT_EQ(stats.deadline_exceeded, 0);
 }
 
 // rows of 5 doubles are 40 bytes: 16384 bytes hold 409 of them

@@ -63,8 +63,10 @@ class BatcherTest : public ::testing::Test {
     }
   };
 
-  // submits every item before the (single) worker starts, so the batches are deterministic
+  // submits every item before the (single) worker starts, so the batches are deterministic (no
+  // express lane: its thread would take small requests in an order of its own; its own test)
   std::map<int64_t, Seen> Run(BatchingConfig config, std::vector<Batcher::Item> items) {
+    config.express_rows = 0;
     Recorder rec;
     Batcher dut(config, rec.Sink());
     for (auto& it : items) EXPECT_TRUE(dut.Submit(std::move(it)).admitted);
@@ -324,6 +326,50 @@ TEST_F(BatcherTest, QueueDelayDoesNotHoldTheRestOfARequestBeingScoredInSlices) {
   EXPECT_EQ(batch_rows[0], 100);  // the largest batch the request was part of
 }
 
+// the express lane answers a light client's small request while the only worker is still busy
+// (here: held in the sink of a large request's reply), bit for bit as scored alone
+TEST_F(BatcherTest, TheExpressLaneAnswersASmallRequestWhileTheWorkersAreBusy) {
+  BatchingConfig config;
+  config.workers = 1;
+  config.express_rows = 16;
+  config.max_batch_ms = 0;
+  std::mutex mutex;
+  std::condition_variable cv;
+  bool worker_held = false, release = false;
+  std::map<int64_t, Reply> seen;
+  Batcher dut(config, [&](Reply& reply, const Batcher::Item&, int) {
+    std::unique_lock<std::mutex> lock(mutex);
+    seen[reply.request_id] = reply;
+    if (reply.request_id == 0) {  // the worker, with the large request's reply: held
+      worker_held = true;
+      cv.notify_all();
+      cv.wait_for(lock, std::chrono::seconds(30), [&] { return release; });
+    }
+    cv.notify_all();
+  });
+  dut.Start();
+  ASSERT_TRUE(dut.Submit(Item(0, 0, 300, model_a_, "big")).admitted);
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(30), [&] { return worker_held; }));
+  }
+  ASSERT_TRUE(dut.Submit(Item(1, 300, 3, model_a_, "light")).admitted);
+  bool answered = false;
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    answered = cv.wait_for(lock, std::chrono::seconds(30), [&] { return seen.count(1) > 0; });
+    release = true;
+  }
+  cv.notify_all();
+  dut.Stop();
+  ASSERT_TRUE(answered) << "the small request waited for the busy worker";
+  EXPECT_EQ(dut.express_batches(), 1);
+  const Reply alone = ScoreRequest(testing_support::MakeRequest(e_.obs, e_.act, 1, "light", "m", 300, 3), *model_a_);
+  ASSERT_EQ(seen.at(1).status, Reply::STATUS_OK) << seen.at(1).error;
+  EXPECT_EQ(seen.at(1).omega, alone.omega);
+  EXPECT_EQ(seen.at(1).reward, alone.reward);
+}
+
 TEST_F(BatcherTest, RejectsBadConfiguration) {
   const auto sink = [](Reply&, const Batcher::Item&, int) {};
   BatchingConfig c;
@@ -337,6 +383,9 @@ TEST_F(BatcherTest, RejectsBadConfiguration) {
   EXPECT_THROW(Batcher(c, sink), InputError);
   c = BatchingConfig{};
   c.max_batch_ms = -1;
+  EXPECT_THROW(Batcher(c, sink), InputError);
+  c = BatchingConfig{};
+  c.express_rows = kSmallHeadRows + 1;
   EXPECT_THROW(Batcher(c, sink), InputError);
 }
 

@@ -173,6 +173,71 @@ TEST_F(SchedulerTest, ALightClientBelowItsShareIsInEveryBatch) {
   }
 }
 
+// the express lane takes the fair queue's own next turns, only sooner: a light tenant's 1-row
+// request beside a backlog, whole, and nothing when the next turn is a large or started job
+TEST_F(SchedulerTest, TheExpressTurnIsTheQueuesNextTurnWhenThatIsASmallWholeJob) {
+  Scheduler s = Backlogged(4);
+  for (const char* t : {"a", "b", "c"}) EXPECT_EQ(RowsByTenant(s.Next(t0_, Fixed(256)))[t], 256);
+  EXPECT_TRUE(s.NextExpress(t0_, 16, 128).slices.empty()) << "the next turn is a 1024-row job";
+  ASSERT_TRUE(Add(s, "light", 1).admitted);
+  const uint64_t light = last_id();
+  const ScheduledBatch express = s.NextExpress(t0_, 16, 128);
+  ASSERT_EQ(express.slices.size(), 1u);
+  EXPECT_EQ(express.slices[0].job, light);
+  EXPECT_EQ(express.slices[0].begin, 0);
+  EXPECT_EQ(express.slices[0].end, 1);
+  EXPECT_EQ(express.model, A);
+  EXPECT_TRUE(s.NextExpress(t0_, 16, 128).slices.empty());
+  // charged as Next charges it: the tenants' rows so far
+  EXPECT_EQ(s.tenants().at("light").rows, 1);
+  // a small job is not taken once a worker started it (its rest goes with the workers)
+  ASSERT_TRUE(Add(s, "sliced", 12).admitted);
+  const ScheduledBatch part = s.Next(t0_, Fixed(8));
+  ASSERT_EQ(RowsByTenant(part)["sliced"], 8);
+  EXPECT_TRUE(s.NextExpress(t0_, 16, 128).slices.empty()) << "the rest of a started job went express";
+}
+
+// over many express turns a light tenant with a deep queue of 1-row jobs gets no more than the
+// fair queue gives it: once its virtual time passes the backlogged tenant's next finish tag the
+// express lane stops, and the backlogged tenant's quantum comes next
+TEST_F(SchedulerTest, TheExpressLaneGivesALightTenantNoMoreThanItsTurns) {
+  SchedulerConfig c;
+  c.quantum_rows = 256;
+  c.max_in_flight = c.tenant_max_in_flight = 1000;
+  Scheduler s(c);
+  for (int i = 0; i < 4; ++i) ASSERT_TRUE(Add(s, "a", 1024).admitted);
+  for (int i = 0; i < 400; ++i) ASSERT_TRUE(Add(s, "light", 1).admitted);
+  int64_t express_rows = 0;
+  for (;;) {
+    const ScheduledBatch b = s.NextExpress(t0_, 16, 128);
+    if (b.slices.empty()) break;
+    EXPECT_LE(b.rows(), 128);
+    for (const Slice& sl : b.slices) {
+      EXPECT_EQ(tenant_of_.at(sl.job), "light");
+      s.Release(sl.job);
+    }
+    express_rows += b.rows();
+  }
+  // both start at virtual time 0; a's turn ends at 256, light's 1-row turns up to it (the tie
+  // at 256 goes to a, activated first)
+  EXPECT_EQ(express_rows, 255);
+  EXPECT_EQ(RowsByTenant(s.Next(t0_, Fixed(256)))["a"], 256);
+}
+
+// a small job whose deadline has passed is not scored by the express lane either: it stays
+// for the workers' Next, which answers it expired
+TEST_F(SchedulerTest, TheExpressLaneLeavesAnExpiredJobToExpire) {
+  SchedulerConfig c;
+  Scheduler s(c);
+  ASSERT_TRUE(Add(s, "late", 4, A, Priority::kBulk, t0_ - std::chrono::milliseconds(1)).admitted);
+  const uint64_t late = last_id();
+  EXPECT_TRUE(s.NextExpress(t0_, 16, 128).slices.empty());
+  const ScheduledBatch b = s.Next(t0_, Fixed(256));
+  EXPECT_TRUE(b.slices.empty());
+  ASSERT_EQ(b.expired.size(), 1u);
+  EXPECT_EQ(b.expired[0], late);
+}
+
 TEST_F(SchedulerTest, LargeJobsAreHandedOutInContiguousSlicesCoveringEveryRowOnce) {
   SchedulerConfig c;
   c.quantum_rows = 300;  // not a divisor of anything below: slices of odd sizes
