@@ -4,7 +4,8 @@
 Unattended and restartable: a cell whose directory holds final.json is skipped, an unfinished
 cell is resumed by imitate from its checkpoint, a cell that fails with a collection error (exit 3)
 is retried, one with bad options (exit 2) is reported and left. A config's optional
-"method_envs" ({"method": ["Walker2d"]}) limits a method to some of the environments. After
+"method_envs" ({"method": ["Walker2d"]}) limits a method to some of the environments, and
+"method_seeds" ({"method": [1, 2, 3]}) to some of the seeds. After
 every cell the grid's summary CSV is rewritten (atomically) from the finished cells' final.json
 files, one row per run.
 
@@ -51,17 +52,25 @@ def load_config(path):
         if not isinstance(envs, list) or not envs or unknown:
             sys.exit(f"imitation_grid: error: {path}: method_envs['{name}'] must be a non-empty list of the "
                      f"config's environments {config['envs']}" + (f" (not: {unknown})" if unknown else ""))
+    for name, seeds in config.get("method_seeds", {}).items():
+        if name not in config["methods"]:
+            sys.exit(f"imitation_grid: error: {path}: method_seeds names '{name}', which is not a method")
+        unknown = [x for x in seeds if x not in config["seeds"]] if isinstance(seeds, list) else []
+        if not isinstance(seeds, list) or not seeds or unknown:
+            sys.exit(f"imitation_grid: error: {path}: method_seeds['{name}'] must be a non-empty list of the "
+                     f"config's seeds {config['seeds']}" + (f" (not: {unknown})" if unknown else ""))
     return config
 
 
 def cells(config, envs, methods, seeds):
     # seed-major: after the first pass every (env, method) has one seed; a method listed in
-    # method_envs runs only on those environments
+    # method_envs runs only on those environments, one in method_seeds only with those seeds
     only = config.get("method_envs", {})
+    only_seeds = config.get("method_seeds", {})
     for seed in seeds:
         for env in envs:
             for method in methods:
-                if method not in only or env in only[method]:
+                if (method not in only or env in only[method]) and (method not in only_seeds or seed in only_seeds[method]):
                     yield env, method, seed
 
 

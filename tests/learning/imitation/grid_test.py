@@ -124,6 +124,20 @@ class GridTest(unittest.TestCase):
         self.assertFalse(any("walker-only" in line and "--env Hopper" in line for line in lines))
         self.assertEqual(self.calls(), [])  # a dry run starts nothing
 
+    def test_method_seeds_limit_a_method_to_some_seeds(self):
+        for method_seeds, needle in [({"nope": [1]}, "'nope', which is not a method"),
+                                     ({"red": [7]}, "(not: [7])"),
+                                     ({"red": []}, "non-empty list")]:
+            r = self.run_grid(dict(self.config, method_seeds=method_seeds), "--dry-run")
+            self.assertNotEqual(r.returncode, 0, method_seeds)
+            self.assertIn(needle, r.stderr)
+        r = self.run_grid(dict(self.config, method_seeds={"red": [1]}), "--dry-run")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        lines = [line for line in r.stdout.splitlines() if "--method red" in line]
+        self.assertEqual(len(lines), 2)  # Hopper and Walker2d, seed 1 only
+        self.assertTrue(all("--seed 1 " in line for line in lines), lines)
+        self.assertEqual(len(r.stdout.splitlines()), 8)
+
 
 if __name__ == "__main__":
     unittest.main()
