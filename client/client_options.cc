@@ -23,6 +23,10 @@ void AddClientOptions(CLI::App& app, ClientOptions* o, int default_in_flight,
                  "URL (shared with every client), N the reply URL with port N")
       ->capture_default_str()
       ->group(group);
+  app.add_option("--reply-group", c.reply_group,
+                 "the multicast group of the reply port (default: the reply URL's); one per worker host keeps "
+                 "other hosts' replies off this one (docs/scaling.md)")
+      ->group(group);
   app.add_option("--request-channel", c.request_channel, "the server's request channel")
       ->capture_default_str()
       ->group(group);

@@ -100,9 +100,16 @@ RewardClient::RewardClient(ClientConfig config) : config_(std::move(config)) {
                                                                     : config_.reply_port;
   EVB_THROW_UNLESS(reply_port_ == 0 || url_port > 0,
                    "--reply-port " << reply_port_ << " needs a udpm reply URL, got " << config_.reply_lcm_url);
-  if (reply_port_ == url_port) reply_port_ = 0;  // that is the reply URL itself
+  if (reply_port_ == url_port && config_.reply_group.empty()) reply_port_ = 0;  // that is the reply URL itself
+  if (!config_.reply_group.empty()) {
+    EVB_THROW_UNLESS(reply_port_ > 0, "--reply-group " << config_.reply_group
+                                                       << " needs a reply port of its own (--reply-port -1 or N) "
+                                                          "and a udpm reply URL");
+    const std::string problem = protocol::MulticastGroupProblem(config_.reply_group);
+    EVB_THROW_UNLESS(problem.empty(), "--reply-group " << problem);
+  }
   if (reply_port_ > 0) {
-    const std::string url = protocol::UrlWithPortOffset(config_.reply_lcm_url, reply_port_ - url_port);
+    const std::string url = protocol::UdpmUrlWith(config_.reply_lcm_url, config_.reply_group, reply_port_);
     port_lcm_ = std::make_unique<lcm::LCM>(url);
     EVB_THROW_UNLESS(port_lcm_->good(), protocol::LcmOpenError(url) << " for replies on this client's own port");
   }
@@ -345,6 +352,7 @@ void RewardClient::SubmitOne(const std::string& model, RowsRef obs, RowsRef act,
   r.priority = static_cast<int8_t>(config_.priority);
   r.group = config_.group;
   r.reply_port = reply_port_;
+  r.reply_group = reply_port_ > 0 ? config_.reply_group : "";
 
   std::unique_lock<std::mutex> lock(mutex_);
   const auto deadline_at = start + budget;

@@ -106,6 +106,10 @@ struct ClientConfig {
   /// not send to the port. A server of protocol version 3 or later is needed for a port.
   int reply_port = kAutoReplyPort;
   static constexpr int kAutoReplyPort = -1;
+  /// The multicast group of the reply port ("": the reply URL's). A group per worker host (its
+  /// clients all listen on it, each on its own port) keeps other hosts' replies off this host's
+  /// link (docs/scaling.md); it needs a reply port and a server of protocol version 4 or later.
+  std::string reply_group;
 };
 
 /// Counters of one client (monotonic).

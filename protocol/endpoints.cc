@@ -1,5 +1,6 @@
 #include "protocol/endpoints.h"
 
+#include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -42,19 +43,51 @@ std::string WithDefaultUrlOptions(const std::string& url) {
 
 std::string ReplyUrlFor(const std::string& request_url) { return UrlWithPortOffset(request_url, 1); }
 
-std::string UrlWithPortOffset(const std::string& url, int offset) {
-  const std::string scheme = "udpm://";
-  if (url.rfind(scheme, 0) != 0) return url;
-  const auto colon = url.find(':', scheme.size());
+namespace {
+
+// a udpm URL as "udpm://" host ":" port rest, rest "" or "?options"; InputError without a port
+struct UdpmParts {
+  std::string host, port, rest;
+};
+UdpmParts SplitUdpm(const std::string& url) {
+  const size_t scheme = std::string("udpm://").size();
+  const auto colon = url.find(':', scheme);
   EVB_THROW_UNLESS(colon != std::string::npos, "udpm URL " << url << " has no port");
   auto end = url.find('?', colon);
   if (end == std::string::npos) end = url.size();
-  const std::string port = url.substr(colon + 1, end - colon - 1);
+  return {url.substr(scheme, colon - scheme), url.substr(colon + 1, end - colon - 1), url.substr(end)};
+}
+
+}  // namespace
+
+std::string UrlWithPortOffset(const std::string& url, int offset) {
+  if (url.rfind("udpm://", 0) != 0) return url;
+  const UdpmParts u = SplitUdpm(url);
   char* stop = nullptr;
-  const long p = std::strtol(port.c_str(), &stop, 10);
-  EVB_THROW_UNLESS(!port.empty() && *stop == '\0' && p > 0 && p + offset > 0 && p + offset <= 65535,
+  const long p = std::strtol(u.port.c_str(), &stop, 10);
+  EVB_THROW_UNLESS(!u.port.empty() && *stop == '\0' && p > 0 && p + offset > 0 && p + offset <= 65535,
                    "udpm URL " << url << " has a bad port (or none left for +" << offset << ")");
-  return url.substr(0, colon + 1) + std::to_string(p + offset) + url.substr(end);
+  return "udpm://" + u.host + ":" + std::to_string(p + offset) + u.rest;
+}
+
+std::string UdpmUrlWith(const std::string& url, const std::string& group, int port) {
+  if (url.rfind("udpm://", 0) != 0) return url;
+  const UdpmParts u = SplitUdpm(url);
+  EVB_THROW_UNLESS(port >= 0 && port <= 65535, "port " << port << " is not in 0-65535");
+  return "udpm://" + (group.empty() ? u.host : group) + ":" + (port > 0 ? std::to_string(port) : u.port) + u.rest;
+}
+
+std::string MulticastGroupProblem(const std::string& group) {
+  in_addr a{};
+  // built by append, not operator+ (GCC 12's false -Wrestrict on a literal and a string)
+  std::string why;
+  if (group.size() > 15 || ::inet_pton(AF_INET, group.c_str(), &a) != 1)
+    return why.append("'").append(group.substr(0, 40)).append("' is not an IPv4 address in dotted form");
+  const uint32_t host = ntohl(a.s_addr);
+  why = group;
+  if ((host >> 28) != 0xE) return why.append(" is not a multicast address (224.0.0.0/4)");
+  if ((host >> 8) == 0xE00000) return why.append(" is link-local (224.0.0.0/24, for network control)");
+  return "";
 }
 
 int FreeUdpPort() {

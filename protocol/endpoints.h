@@ -42,6 +42,15 @@ std::string ReplyUrlFor(const std::string& request_url);
 /// when the shifted port leaves 1-65535.
 std::string UrlWithPortOffset(const std::string& url, int offset);
 
+/// A udpm URL with its group address replaced by `group` (unless empty) and its port by `port`
+/// (unless 0), its options kept; any other provider unchanged. Throws InputError for a udpm URL
+/// without a valid port.
+std::string UdpmUrlWith(const std::string& url, const std::string& group, int port);
+
+/// Why `group` cannot be a reply group (empty when it can): it must be an IPv4 multicast address
+/// in dotted form, 224.0.0.0/4 outside the link-local 224.0.0.0/24.
+std::string MulticastGroupProblem(const std::string& group);
+
 /// A UDP port no socket of this host is bound to at this moment (the kernel's choice from its
 /// ephemeral range), for a client's own reply port; InputError if the kernel gives none.
 int FreeUdpPort();

@@ -22,6 +22,7 @@ import math
 ENVS = {"Hopper": (11, 3), "HalfCheetah": (17, 6), "Walker2d": (17, 6)}  # obs_dim, act_dim
 CLIENT_ID = 18  # "evb-12345-0123abcd"
 MODEL = len("hopper")
+REPLY_GROUP = len("239.255.77.3")  # a worker host's reply group (the layout per host); "" on the shared one
 REQUEST_CHANNEL = len("EVB_REWARD_REQUEST")
 REPLY_CHANNEL = len("EVB_REWARD_REPLY_") + CLIENT_ID
 LCM_SMALL_HEADER, LCM_SMALL_MAX = 8, 65499
@@ -36,10 +37,10 @@ def string(n):
 
 
 def request_payload(rows, obs_dim, act_dim, value_bytes=8):
-    # reward_request version 3: request_id, client_id, send_utime, deadline_us, model, rows,
-    # obs_dim, act_dim, obs_len, obs, act_len, act, priority, group, reply_port
+    # reward_request version 4: request_id, client_id, send_utime, deadline_us, model, rows,
+    # obs_dim, act_dim, obs_len, obs, act_len, act, priority, group, reply_port, reply_group
     return (8 + 8 + string(CLIENT_ID) + 8 + 4 + string(MODEL) + 4 * 3 + 4 + value_bytes * rows * obs_dim
-            + 4 + value_bytes * rows * act_dim + 1 + string(0) + 4)
+            + 4 + value_bytes * rows * act_dim + 1 + string(0) + 4 + string(REPLY_GROUP))
 
 
 def reply_payload(rows):

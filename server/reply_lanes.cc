@@ -19,16 +19,16 @@ ReplyLanes::ReplyLanes(lcm::LCM& shared, std::string reply_url, protocol::Channe
                    "--max-reply-ports must be in [1, 65535], got " << max_lanes_);
 }
 
-std::shared_ptr<ReplyLanes::Lane> ReplyLanes::LaneFor(int32_t port) {
+std::shared_ptr<ReplyLanes::Lane> ReplyLanes::LaneFor(const Key& key) {
   std::lock_guard<std::mutex> lock(mutex_);
-  auto it = lanes_.find(port);
+  auto it = lanes_.find(key);
   if (it != lanes_.end()) {
     it->second->last_use = ++uses_;
     return it->second;
   }
   auto lane = std::make_shared<Lane>();
   try {
-    lane->lcm = std::make_unique<lcm::LCM>(protocol::UrlWithPortOffset(reply_url_, port - udpm_port_));
+    lane->lcm = std::make_unique<lcm::LCM>(protocol::UdpmUrlWith(reply_url_, key.first, key.second));
   } catch (const std::exception&) {
     return nullptr;
   }
@@ -42,15 +42,15 @@ std::shared_ptr<ReplyLanes::Lane> ReplyLanes::LaneFor(int32_t port) {
     });
     lanes_.erase(oldest);
   }
-  lanes_.emplace(port, lane);
+  lanes_.emplace(key, lane);
   return lane;
 }
 
 int ReplyLanes::Publish(const std::string& channel, const evblcm::reward_reply& reply, int32_t port,
-                        bool* fell_back) {
+                        const std::string& group, bool* fell_back) {
   if (fell_back != nullptr) *fell_back = false;
   if (port == 0 || !enabled()) return shared_.Publish(channel, reply);
-  const std::shared_ptr<Lane> lane = LaneFor(port);
+  const std::shared_ptr<Lane> lane = LaneFor(Key{group, port});
   if (!lane) {
     if (fell_back != nullptr) *fell_back = true;
     return shared_.Publish(channel, reply);

@@ -5,6 +5,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <utility>
 
 #include <lcm/lcm-cpp.hpp>
 
@@ -19,7 +20,10 @@ namespace evb::server {
 /// channel name of each one, so on the shared URL every client's process receives (and drops)
 /// every other client's replies; on its own port it receives only its own.
 ///
-/// A lane is an LCM instance (a send socket) on the reply URL with the client's port, opened on
+/// A request may also name a reply_group, the multicast group its host listens on (a group per
+/// worker host: no other host receives its replies, docs/scaling.md); "" is the reply URL's.
+///
+/// A lane is an LCM instance (a send socket) on the reply URL with the client's group and port, opened on
 /// first use and kept for the next replies; at most max_lanes are kept, the least recently used
 /// closed first. Lanes exist only for a udpm reply URL; for another provider (memq, tests) every
 /// reply goes on the shared instance. A lane that cannot be opened sends on the shared URL
@@ -32,9 +36,11 @@ class ReplyLanes {
   /// shared must outlive this; reply_url is its URL (the lanes' template).
   ReplyLanes(lcm::LCM& shared, std::string reply_url, protocol::ChannelOptions options, int max_lanes);
 
-  /// Publishes reply on channel, through port's lane (0: the shared instance); returns LCM's
-  /// publish result. fell_back (may be null) is set when a port's lane could not be opened.
-  int Publish(const std::string& channel, const evblcm::reward_reply& reply, int32_t port, bool* fell_back);
+  /// Publishes reply on channel, through the lane of (group, port) (port 0: the shared instance;
+  /// group "": the reply URL's); returns LCM's publish result. fell_back (may be null) is set
+  /// when a lane could not be opened.
+  int Publish(const std::string& channel, const evblcm::reward_reply& reply, int32_t port, const std::string& group,
+              bool* fell_back);
 
   /// Lanes open now.
   int lanes() const;
@@ -47,7 +53,8 @@ class ReplyLanes {
     std::unique_ptr<protocol::Channel<evblcm::reward_reply>> channel;
     uint64_t last_use = 0;
   };
-  std::shared_ptr<Lane> LaneFor(int32_t port);
+  using Key = std::pair<std::string, int32_t>;  // (group, port)
+  std::shared_ptr<Lane> LaneFor(const Key& key);
 
   protocol::Channel<evblcm::reward_reply> shared_;
   const std::string reply_url_;
@@ -55,7 +62,7 @@ class ReplyLanes {
   const protocol::ChannelOptions options_;
   const int max_lanes_;
   mutable std::mutex mutex_;
-  std::map<int32_t, std::shared_ptr<Lane>> lanes_;
+  std::map<Key, std::shared_ptr<Lane>> lanes_;
   uint64_t uses_ = 0;
 };
 

@@ -34,6 +34,13 @@ Validation ValidateRequest(const evblcm::reward_request& r, const ModelStore& mo
   if (r.reply_port < 0 || r.reply_port > 65535)
     return fail(Reply::STATUS_BAD_REQUEST, "reply_port " + std::to_string(r.reply_port) +
                                                " is not 0 (the server's reply URL) or a port 1-65535");
+  if (!r.reply_group.empty()) {
+    if (r.reply_port == 0)
+      return fail(Reply::STATUS_BAD_REQUEST, "reply_group " + r.reply_group.substr(0, 40) +
+                                                 " needs a reply_port (0 is the server's reply URL)");
+    const std::string problem = protocol::MulticastGroupProblem(r.reply_group);
+    if (!problem.empty()) return fail(Reply::STATUS_BAD_REQUEST, "reply_group " + problem);
+  }
   if (!r.group.empty() && !protocol::ValidClientId(r.group))
     return fail(Reply::STATUS_BAD_REQUEST,
                 "group '" + r.group.substr(0, 64) + "' must have 1-40 of [A-Za-z0-9_-] (or be empty)");

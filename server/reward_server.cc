@@ -238,15 +238,16 @@ void RewardServer::StatusLoop() {
   }
 }
 
-void RewardServer::PublishReply(Reply& reply, int32_t reply_port) {
+void RewardServer::PublishReply(Reply& reply, int32_t reply_port, const std::string& reply_group) {
   reply.server_utime = NowMicros();
   bool fell_back = false;
-  if (replies_.Publish(config_.reply_prefix + reply.client_id, reply, reply_port, &fell_back) != 0)
+  if (replies_.Publish(config_.reply_prefix + reply.client_id, reply, reply_port, reply_group, &fell_back) != 0)
     LogError("publish", Count(&ServerCounters::publish_errors),
              "reply to " + reply.client_id + " request " + std::to_string(reply.request_id));
   if (fell_back)
     LogError("publish", Count(&ServerCounters::publish_errors),
-             "reply port " + std::to_string(reply_port) + " of " + reply.client_id +
+             "reply port " + std::to_string(reply_port) + (reply_group.empty() ? "" : " of group " + reply_group) +
+                 " of " + reply.client_id +
                  " could not be opened: replied on the reply URL instead");
 }
 
@@ -272,7 +273,7 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
       default:
         LogError("internal", Count(&ServerCounters::internal_errors), reply.error);
     }
-    PublishReply(reply, item.request.reply_port);
+    PublishReply(reply, item.request.reply_port, item.request.reply_group);
     const double us = std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.received).count();
     histogram_.Record(us);
     if (reply.status == Reply::STATUS_OK) {
@@ -347,7 +348,8 @@ void RewardServer::OnRequest(evblcm::reward_request&& request) {
     // a port the request names is used unless it is what made the request bad
     const bool port_ok = request.reply_port >= 0 && request.reply_port <= 65535 &&
                          (request_port_ == 0 || request.reply_port != request_port_);
-    PublishReply(reply, port_ok ? request.reply_port : 0);
+    const bool group_ok = port_ok && request.reply_port > 0 && protocol::MulticastGroupProblem(request.reply_group).empty();
+    PublishReply(reply, port_ok ? request.reply_port : 0, group_ok ? request.reply_group : "");
     return;
   }
   Admit(std::move(request), std::move(v.model));

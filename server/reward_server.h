@@ -93,7 +93,7 @@ class RewardServer {
   void SetReceiveBuffer(int64_t so_rcvbuf, int64_t max_request_bytes);
 
   /// The newest reward_request version answered (versions 1 and 2 too: protocol/decoders.h).
-  static constexpr int32_t kProtocolVersion = 3;
+  static constexpr int32_t kProtocolVersion = 4;
   /// Clients listed in the status message, at most (the metrics endpoint lists all it keeps).
   static constexpr size_t kStatusTenants = 64;
 
@@ -103,7 +103,9 @@ class RewardServer {
   void Admit(evblcm::reward_request request, std::shared_ptr<const RewardModel> model);
   void OnReply(evblcm::reward_reply& reply, const Batcher::Item& item);
   /// On the client's reply port (0: the reply URL).
-  void PublishReply(evblcm::reward_reply& reply, int32_t reply_port);
+  /// Publishes on the request's reply lane: its reply_port (0: the reply URL) on its reply_group
+  /// ("": the reply URL's group).
+  void PublishReply(evblcm::reward_reply& reply, int32_t reply_port, const std::string& reply_group);
   void PublishStatus(bool stopping);
   void StatusLoop();
   /// A client's (or group's) window of answered-OK latencies, made on first use.

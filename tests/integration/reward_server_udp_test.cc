@@ -240,7 +240,7 @@ TEST_F(RewardServerUdpTest, AUserUrlWithoutABufferSizeGetsEveryRowThroughARestar
       << Log(*server);
   EXPECT_GT(first.recv_buf_bytes, 212992) << Log(*server);
   EXPECT_GT(first.max_request_bytes, 0);
-  EXPECT_EQ(first.protocol_version, 3);
+  EXPECT_EQ(first.protocol_version, 4);
   const std::string log1 = Log(*server);
   EXPECT_NE(log1.find("event=receive_buffer so_rcvbuf=" + std::to_string(first.recv_buf_bytes)), std::string::npos)
       << log1;
@@ -388,6 +388,29 @@ TEST_F(RewardServerUdpTest, EachClientsRepliesArriveOnlyOnItsOwnPort) {
   ASSERT_EQ(own.size(), 1u) << "another client's replies reached a's port";
   EXPECT_GE(own.at(a_channel), 10);  // 1000 rows in 100-row requests
   EXPECT_TRUE(on_shared.counts().empty()) << "a reply went on the shared URL: " << on_shared.counts().begin()->first;
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
+// reply groups (protocol version 4): a client naming its host's group gets its replies there,
+// none on the shared reply URL, reward_score's scores bit for bit (which group reached which host
+// is netns_shards_test's; on one host Linux delivers every joined group to every socket of a port)
+TEST_F(RewardServerUdpTest, AClientOnItsHostsReplyGroupGetsExactlyTheOfflineScores) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log");
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1 && s.protocol_version >= 4; }, 10s))
+      << Log(*server);
+  ReplyChannelCounter on_shared(reply_url_);
+  ASSERT_TRUE(on_shared.good());
+  auto a = StartClient(0, 100, "", {"--client-id", "group-a", "--reply-group", "239.255.77.41"});
+  ASSERT_EQ(a->Wait(60s), 0) << Log(*a);
+  ExpectExactOutputsOf(0);
+  std::this_thread::sleep_for(100ms);
+  EXPECT_TRUE(on_shared.counts().empty()) << "a reply went on the shared URL: " << on_shared.counts().begin()->first;
+  // a group without a port of its own is refused by the client, by name
+  auto bad = StartClient(1, 100, "", {"--reply-group", "239.255.77.41", "--reply-port", "0"});
+  EXPECT_NE(bad->Wait(30s), 0);
+  EXPECT_NE(Log(*bad).find("--reply-group 239.255.77.41 needs a reply port"), std::string::npos) << Log(*bad);
   server->Signal(SIGTERM);
   EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
 }

@@ -48,6 +48,26 @@ TEST(EndpointsTest, RepliesGoToTheNextPort) {
   EXPECT_THROW(ReplyUrlFor("udpm://239.255.76.67:65535"), InputError);  // no port above it
 }
 
+TEST(EndpointsTest, AReplyLaneUrlTakesTheGroupAndPortAndKeepsTheOptions) {
+  const std::string url = "udpm://239.255.76.67:7668?ttl=0&recv_buf_size=4194304";
+  EXPECT_EQ(UdpmUrlWith(url, "239.255.77.3", 41000), "udpm://239.255.77.3:41000?ttl=0&recv_buf_size=4194304");
+  EXPECT_EQ(UdpmUrlWith(url, "", 41000), "udpm://239.255.76.67:41000?ttl=0&recv_buf_size=4194304");
+  EXPECT_EQ(UdpmUrlWith(url, "239.255.77.3", 0), "udpm://239.255.77.3:7668?ttl=0&recv_buf_size=4194304");
+  EXPECT_EQ(UdpmUrlWith("udpm://239.255.76.67:7668", "239.1.2.3", 9), "udpm://239.1.2.3:9");
+  EXPECT_EQ(UdpmUrlWith("memq://", "239.1.2.3", 9), "memq://");
+  EXPECT_THROW(UdpmUrlWith("udpm://239.255.76.67", "239.1.2.3", 9), InputError);
+}
+
+TEST(EndpointsTest, AReplyGroupMustBeAMulticastAddressOutsideTheLinkLocalBlock) {
+  for (const char* good : {"239.255.77.3", "224.0.1.1", "239.255.255.255"})
+    EXPECT_EQ(MulticastGroupProblem(good), "") << good;
+  EXPECT_NE(MulticastGroupProblem("10.1.2.3").find("not a multicast address"), std::string::npos);
+  EXPECT_NE(MulticastGroupProblem("240.0.0.1").find("not a multicast address"), std::string::npos);
+  EXPECT_NE(MulticastGroupProblem("224.0.0.251").find("link-local"), std::string::npos);
+  for (const char* bad : {"", "239.255.77", "239.255.77.300", "host.example", "239.255.77.3 "})
+    EXPECT_NE(MulticastGroupProblem(bad).find("not an IPv4 address"), std::string::npos) << "'" << bad << "'";
+}
+
 TEST(EndpointsTest, ClientIdsNameAChannelAndDifferPerCall) {
   EXPECT_TRUE(ValidClientId("worker-3_a"));
   EXPECT_FALSE(ValidClientId(""));

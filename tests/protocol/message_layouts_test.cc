@@ -32,6 +32,7 @@ evblcm::reward_request Request(const std::string& client_id) {
   r.priority = 2;
   r.group = "learner-7";
   r.reply_port = 40123;
+  r.reply_group = "239.255.77.3";
   return r;
 }
 

@@ -45,6 +45,12 @@ def test_scores_through_the_server_equal_offline(server, hopper_model, hopper_de
         assert client.reply_port == 0
         omega, reward = client.score("hopper", obs, act)
         assert omega.tobytes() == expected_omega.tobytes() and reward.tobytes() == expected_reward.tobytes()
+    # on a reply group of its host (protocol version 4): the same bits
+    with evb.RewardClient(server.url, deadline_ms=20000, reply_group="239.255.77.43") as client:
+        omega, reward = client.score("hopper", obs, act)
+        assert omega.tobytes() == expected_omega.tobytes() and reward.tobytes() == expected_reward.tobytes()
+    with pytest.raises(ValueError, match="not a multicast address"):
+        evb.RewardClient(server.url, reply_group="10.0.0.1")
 
 
 def test_status_is_a_dict(server, hopper_model):
@@ -67,7 +73,7 @@ def test_status_has_reward_status_json_fields(server):
     s = evb.status(server.url)
     assert list(s) == list(tool)
     assert [list(m) for m in s["models"]] == [list(m) for m in tool["models"]]
-    assert s["protocol_version"] == tool["protocol_version"] == 3
+    assert s["protocol_version"] == tool["protocol_version"] == 4
     assert isinstance(s["clients"], list) and s["recv_buf_bytes"] > 0
 
 

@@ -39,6 +39,7 @@ def main():
             for rows in (1, 1000, 4096):
                 r = reward_request()
                 r.client_id, r.model, r.group = "x" * model.CLIENT_ID, "y" * model.MODEL, ""
+                r.reply_group = "2" * model.REPLY_GROUP
                 r.rows, r.obs_dim, r.act_dim = rows, obs_dim, act_dim
                 r.obs, r.act = [0.5] * (rows * obs_dim), [0.25] * (rows * act_dim)
                 r.obs_len, r.act_len = len(r.obs), len(r.act)

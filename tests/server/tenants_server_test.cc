@@ -14,6 +14,7 @@
 
 #include "evblcm/reward_request_v1.hpp"
 #include "evblcm/reward_request_v2.hpp"
+#include "evblcm/reward_request_v3.hpp"
 #include "protocol/channel.h"
 #include "server/request_handler.h"
 #include "server/reward_server.h"
@@ -125,7 +126,7 @@ TEST_F(TenantsServerTest, AVersionOneRequestIsStillAnsweredBitForBit) {
   const auto status = dut.Status();
   ASSERT_EQ(status.num_tenants, 1);
   EXPECT_EQ(status.tenants[0].name, "old");
-  EXPECT_EQ(status.protocol_version, 3);
+  EXPECT_EQ(status.protocol_version, 4);
 }
 
 TEST_F(TenantsServerTest, AVersionTwoRequestIsStillAnsweredBitForBitWithItsPriorityAndGroup) {
@@ -147,6 +148,51 @@ TEST_F(TenantsServerTest, AVersionTwoRequestIsStillAnsweredBitForBitWithItsPrior
   const auto status = dut.Status();
   ASSERT_EQ(status.num_tenants, 1);
   EXPECT_EQ(status.tenants[0].name, "learner-old");  // its group kept
+}
+
+TEST_F(TenantsServerTest, AVersionThreeRequestIsStillAnsweredBitForBitWithItsPortPriorityAndGroup) {
+  Listen({"old3"});
+  RewardServer dut(lcm_, lcm_, models_, ServerConfig{});
+  dut.Start();
+  // a client of the build before reply groups: the version-3 type
+  const evblcm::reward_request now = Request("old3", 9, 300, 40);
+  auto v3 = OlderRequest<evblcm::reward_request_v3>(now);
+  v3.priority = 2;
+  v3.group = "learner-3";
+  v3.reply_port = 40123;  // memq: no lanes, the shared instance
+  ASSERT_NE(evblcm::reward_request_v3::getHash(), evblcm::reward_request::getHash());
+  ASSERT_NE(evblcm::reward_request_v3::getHash(), evblcm::reward_request_v2::getHash());
+  lcm_.publish("EVB_REWARD_REQUEST", &v3);
+  ASSERT_TRUE(WaitFor(1));
+  dut.Stop();
+  ExpectScoredAs("old3", 9, now);
+  EXPECT_EQ(dut.counters().decode_errors, 0);
+  EXPECT_EQ(dut.counters().bad_request, 0);
+  const auto status = dut.Status();
+  ASSERT_EQ(status.num_tenants, 1);
+  EXPECT_EQ(status.tenants[0].name, "learner-3");
+}
+
+TEST_F(TenantsServerTest, AReplyGroupWithoutAPortOrNotAMulticastGroupIsABadRequest) {
+  Listen({"c"});
+  RewardServer dut(lcm_, lcm_, models_, ServerConfig{});
+  dut.Start();
+  const std::vector<std::pair<std::string, int>> cases = {
+      {"239.255.77.3", 0}, {"10.0.0.1", 41000}, {"224.0.0.5", 41000}, {"not-an-address", 41000}};
+  int64_t id = 1;
+  for (const auto& [group, port] : cases) {
+    auto r = Request("c", id++, 0, 4);
+    r.reply_group = group;
+    r.reply_port = port;
+    lcm_.publish("EVB_REWARD_REQUEST", &r);
+  }
+  ASSERT_TRUE(WaitFor(4));
+  dut.Stop();
+  ExpectBadRequestNaming("c", 1, "needs a reply_port");
+  ExpectBadRequestNaming("c", 2, "10.0.0.1 is not a multicast address");
+  ExpectBadRequestNaming("c", 3, "link-local");
+  ExpectBadRequestNaming("c", 4, "'not-an-address' is not an IPv4 address");
+  EXPECT_EQ(dut.counters().bad_request, 4);
 }
 
 TEST_F(TenantsServerTest, AReplyPortOutOfRangeOrTheRequestPortIsABadRequest) {
