@@ -129,9 +129,12 @@ def tenant_section(records, figs, link):
              "64-row request at a time; eight clients of batch sizes 1-4096 (16384 / batch in flight, 4-32) run first alone "
              "(their demand), then together. Jain's index is over each client's rows/s divided by its max-min "
              "fair share of the mixed run's total given the demands (1.0: everyone got its fair share).", ""]
-    gp, em = summary.get("greedy + polite"), summary.get("eight mixed")
+    gp, em, one = summary.get("greedy + polite"), summary.get("eight mixed"), summary.get("one row alone")
     if gp or em:
         lines += ["| target | measured | verdict |", "|---|---|---|"]
+        if one:
+            lines.append(f"| one 1-row request at a time, idle server: p99 < 0.5 ms (issue 16) | {one['p99_ms']:.3f} ms "
+                         f"(p50 {one['p50_ms']:.3f}) | {verdict(one['p99_ms'], 0.5, False)} |")
         if gp:
             lines.append(f"| polite 64-row client beside the greedy one: p99 <= 10 ms | {gp['polite_p99_ms']:.2f} ms "
                          f"(alone {gp['polite_p99_alone_ms']:.2f}) | {verdict(gp['polite_p99_ms'], 10.0, False)} |")

@@ -8,6 +8,7 @@ driven by reward_load processes, each its own client id (so its own queue and sh
 
 1. greedy and polite alone: a greedy bulk client keeping 32 requests of 4096 rows in flight,
    and a polite one sending one 64-row request at a time.
+   Then one client of one 1-row request at a time, alone (issue 16's idle-server p99 < 0.5 ms).
 2. greedy + polite at once: each client's p50/p99 latency and rows/s; the targets are the polite
    client's p99 <= 10 ms and the greedy client's rows/s >= 80% of alone.
 3. eight clients of batch sizes 1, 4, 16, 64, 256, 1024, 2048, 4096 rows (16384 / batch requests
@@ -132,6 +133,10 @@ class Bench:
 
                 alone_g = scenario("greedy alone", [greedy])["greedy"]
                 alone_p = scenario("polite alone", [polite])["polite"]
+                # one 1-row request at a time through the idle server: the small-request path's floor
+                one = scenario("one row alone", [("one-row", 1, 1)])["one-row"]
+                records.append(dict(kind="tenants_summary", scenario="one row alone",
+                                    p50_ms=one["latency_p50_ms"], p99_ms=one["latency_p99_ms"], lost=one["lost"]))
                 both = scenario("greedy + polite", [greedy, polite])
                 records.append(dict(kind="tenants_summary", scenario="greedy + polite", server_args=a.server_args,
                                     polite_p99_ms=both["polite"]["latency_p99_ms"],
