@@ -83,7 +83,7 @@ Admission Batcher::Submit(Item item) {
   }
   std::vector<Job> preempted;
   Admission a;
-  const int64_t spec_rows = item.request.rows;
+  bool wake_express = false;  // an admitted request the express lane may take
   {
     std::lock_guard<std::mutex> lock(mutex_);
     Scheduler::JobSpec spec;
@@ -109,11 +109,12 @@ Admission Batcher::Submit(Item item) {
       job.reply.reward.resize(static_cast<size_t>(item.request.rows));
       job.item = std::move(item);
       jobs_.emplace(spec.id, std::move(job));
-      if (spec.rows <= config_.express_rows) express_wake_ = true;
+      wake_express = spec.rows <= config_.express_rows;
+      if (wake_express) express_wake_ = true;
     }
   }
   if (a.admitted) {
-    if (spec_rows <= config_.express_rows) express_cv_.notify_one();
+    if (wake_express) express_cv_.notify_one();
     cv_.notify_one();
   } else {
     Reply r = ErrorReply(item.request, Reply::STATUS_REJECTED_OVERLOADED, a.reason + "; retry later");
