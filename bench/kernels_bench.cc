@@ -66,8 +66,11 @@ struct Variant {
 
 const std::vector<Variant>& Variants() {
   static const std::vector<Variant> v = {
+      // evb scores in float32 by default; the F64 variants are its float64 kernels
       {"Evb_Rff256", "evb", {}, 100000},
+      {"Evb_Rff256F64", "evb", {{"precision", "float64"}}, 100000},
       {"Evb_Rff1024", "evb", {{"features", "1024"}}, 100000},
+      {"Evb_Rff1024F64", "evb", {{"features", "1024"}, {"precision", "float64"}}, 100000},
       {"Evb_Poly2", "evb", {{"basis", "poly2"}}, 100000},
       {"Evb_PaperLinear", "evb", {{"basis", "paper-linear"}}, 100000},
       {"Ij_Trees30", "ij", {{"trees", "30"}}, 64000},
@@ -137,19 +140,23 @@ void BM_Score(benchmark::State& state, const Variant& v) {
   state.counters["threads"] = threads;
 }
 
-// the EVB rff kernel's main product, z = xi A^T with xi (batch x p) and A (p x p), blocked as
-// the kernel blocks it (240-row blocks on TBB): the same flops without the basis and the norms
+// the EVB rff kernel's main product as a dense GEMM, z = xi A^T with xi (batch x p) and A
+// (p x p) full, in 240-row blocks on TBB: the flops of the dense product (the kernel itself skips
+// the zero triangle of A, 38% of them at p = 257), without the basis and the norms. Scalar:
+// double for the float64 kernels, float for the float32 ones.
+template <typename Scalar>
 void BM_Gemm_EvbShape(benchmark::State& state) {
+  using Rows = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   const Eigen::Index p = state.range(2) + 1;  // rff features + the constant
   const int threads = Threads(state);
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
   const Eigen::Index n = state.range(0);
   Rng rng(3);
-  RowMatrix xi(n, p);
-  for (Eigen::Index i = 0; i < xi.size(); ++i) xi.data()[i] = StandardNormal(rng);
-  Matrix a(p, p);
-  for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = StandardNormal(rng);
-  RowMatrix z(n, p);
+  Rows xi(n, p);
+  for (Eigen::Index i = 0; i < xi.size(); ++i) xi.data()[i] = static_cast<Scalar>(StandardNormal(rng));
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> a(p, p);
+  for (Eigen::Index i = 0; i < a.size(); ++i) a.data()[i] = static_cast<Scalar>(StandardNormal(rng));
+  Rows z(n, p);
   for (auto _ : state) {
     ForEachBlock(n, kScoreBlockRows, [&](Eigen::Index begin, Eigen::Index len) {
       z.middleRows(begin, len).noalias() = xi.middleRows(begin, len) * a.transpose();
@@ -210,11 +217,15 @@ void Register() {
     b->ArgNames({"rows", "threads"})->UseRealTime()->Unit(benchmark::kMicrosecond);
   }
   for (int64_t features : {256, 1024}) {
-    auto* b = benchmark::RegisterBenchmark(("BM_Gemm_EvbShape" + std::to_string(features)).c_str(),
-                                           BM_Gemm_EvbShape);
-    for (int64_t n : batches)
-      for (int64_t t : threads) b->Args({n, t, features});
-    b->ArgNames({"rows", "threads", "features"})->UseRealTime()->Unit(benchmark::kMicrosecond);
+    // BM_Gemm_EvbShape<features> in double, BM_Gemm_EvbShapeF32_<features> in float
+    for (const bool f32 : {false, true}) {
+      std::string name = f32 ? "BM_Gemm_EvbShapeF32_" : "BM_Gemm_EvbShape";
+      name.append(std::to_string(features));
+      auto* b = benchmark::RegisterBenchmark(name.c_str(), f32 ? BM_Gemm_EvbShape<float> : BM_Gemm_EvbShape<double>);
+      for (int64_t n : batches)
+        for (int64_t t : threads) b->Args({n, t, features});
+      b->ArgNames({"rows", "threads", "features"})->UseRealTime()->Unit(benchmark::kMicrosecond);
+    }
   }
   {
     auto* b = benchmark::RegisterBenchmark("BM_Limit_MemoryRead", BM_Limit_MemoryRead);

@@ -20,6 +20,7 @@ cli::Json StatusObject(const evblcm::server_status& s) {
     mo["tau"] = m.tau;
     mo["power"] = m.power;
     mo["loads"] = m.loads;
+    mo["precision"] = m.precision;
     o["models"].push_back(mo);
   }
   for (const protocol::ServerCounterField& f : protocol::kServerCounterFields) o[f.name] = s.*f.status;

@@ -15,6 +15,7 @@ evb_library(core
   metrics.cc
   model.cc
   model_file.cc
+  precision.cc
   registry.cc
   reward_transform.cc
   separation.cc

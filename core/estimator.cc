@@ -115,6 +115,17 @@ void SupportEstimator::Score(RowsRef rows, Eigen::Ref<Vector> omega) const {
   });
 }
 
+static_assert(kScoreTileRowsFloat32 % Eigen::internal::gebp_traits<float, float>::mr == 0 &&
+                  kScoreTileRowsFloat32 % kScoreTileRows == 0 && kScoreBlockRows % kScoreTileRowsFloat32 == 0,
+              "the float32 scoring tile must be a whole number of Eigen's float GEMM register tiles");
+
+void SupportEstimator::set_precision(Precision precision) {
+  EVB_THROW_UNLESS(precision == Precision::kFloat64 || supports_float32(),
+                   "estimator " << kind() << " has no float32 scoring; use --precision float64 (docs/estimators.md)");
+  precision_ = precision;
+  if (dim() > 0) PreparePrecision();
+}
+
 Vector SupportEstimator::Score(RowsRef rows) const {
   Vector omega(rows.rows());
   Score(rows, omega);

@@ -11,6 +11,7 @@
 
 #include "core/base/serialize.h"
 #include "core/base/types.h"
+#include "core/precision.h"
 
 namespace evb {
 
@@ -57,6 +58,9 @@ class EstimatorOptions {
 /// A tile of 12 (not a larger multiple) pads a single row as little as the kernel allows.
 inline constexpr Eigen::Index kScoreBlockRows = 240;
 inline constexpr Eigen::Index kScoreTileRows = 12;
+/// The same for float32 kernels, whose register tile is twice as tall (24 rows with AVX2: 3
+/// packets of 8 floats); kScoreBlockRows is a whole number of them too (checked in estimator.cc).
+inline constexpr Eigen::Index kScoreTileRowsFloat32 = 24;
 
 /// The one interface behind which every support estimator of the paper sits.
 ///
@@ -97,13 +101,34 @@ class SupportEstimator {
 
   /// Rows per parallel block (a block is one GEMM-sized unit of work; see kScoreBlockRows).
   virtual Eigen::Index block_rows() const { return kScoreBlockRows; }
-  /// A partial block is padded to a multiple of this many rows (kScoreTileRows: GEMM-based kernels,
-  /// whose rounding depends on the block's shape). 1 for kernels that score each row on its own.
-  virtual Eigen::Index score_tile_rows() const { return kScoreTileRows; }
+  /// A partial block is padded to a multiple of this many rows (kScoreTileRows, or
+  /// kScoreTileRowsFloat32 in float32: GEMM-based kernels, whose rounding depends on the block's
+  /// shape). 1 for kernels that score each row on its own.
+  virtual Eigen::Index score_tile_rows() const {
+    return precision_ == Precision::kFloat32 ? kScoreTileRowsFloat32 : kScoreTileRows;
+  }
+
+  /// The arithmetic Score uses (core/precision.h). float64 until set_precision says otherwise.
+  Precision precision() const { return precision_; }
+  /// Whether this estimator has float32 kernels (where their accuracy was measured to allow it:
+  /// docs/estimators.md "Precision").
+  virtual bool supports_float32() const { return false; }
+  /// The precision a model of this estimator gets when --precision is not given.
+  virtual Precision default_precision() const { return Precision::kFloat64; }
+  /// Chooses the scoring arithmetic, before or after Fit / Load (not thread-safe: before
+  /// serving). Throws InputError for float32 on an estimator without float32 kernels.
+  void set_precision(Precision precision);
 
  protected:
   /// Scores one block; must be thread-safe (const, no shared scratch).
   virtual void ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const = 0;
+  /// Builds (or drops) the caches of the current precision's kernels from the fitted parameters.
+  /// Called by set_precision on a fitted estimator; estimators with float32 kernels also call it
+  /// at the end of Fit and Load.
+  virtual void PreparePrecision() {}
+
+ private:
+  Precision precision_ = Precision::kFloat64;
 };
 
 }  // namespace evb

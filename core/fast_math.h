@@ -72,4 +72,36 @@ inline double FastCos(double x) {
   return std::bit_cast<double>(std::bit_cast<int64_t>(v) ^ flip);
 }
 
+/// Largest |x| for which the float32 FastCos keeps its accuracy.
+inline constexpr float kFastCosMaxArgFloat = 1e4f;
+
+/// cos(x) in float32 for |x| <= kFastCosMaxArgFloat, absolute error below 2e-7 (tests/core/
+/// fast_math_test.cc): the same scheme in single precision, x = q pi/2 + r with a three-part pi/2
+/// whose first part has 8 significant bits (q pi/2 exact for |q| < 2^16), then Cephes's minimax
+/// polynomials for sinf and cosf on |r| <= pi/4.
+inline float FastCos(float x) {
+  constexpr float kShifter = 0x1.8p23f;
+  const float t = x * static_cast<float>(2.0 / std::numbers::pi) + kShifter;
+  const float q = t - kShifter;
+  const int32_t quadrant = std::bit_cast<int32_t>(t);  // low bits: q mod 4 (the offset 2^22 is 0 mod 4)
+  const float r = ((x - q * 1.5703125f) - q * 4.837512969970703125e-4f) - q * 7.54978995489188216e-8f;
+  const float z = r * r;
+  const float sin_r = r + r * z * (-1.6666654611e-1f + z * (8.3321608736e-3f + z * -1.9515295891e-4f));
+  const float cos_r =
+      1.0f - 0.5f * z + z * z * (4.166664568298827e-2f + z * (-1.388731625493765e-3f + z * 2.443315711809948e-5f));
+  const float v = (quadrant & 1) ? sin_r : cos_r;
+  const int32_t flip = ((quadrant + 1) & 2) << 30;  // negative for q mod 4 in {1, 2}
+  return std::bit_cast<float>(std::bit_cast<int32_t>(v) ^ flip);
+}
+
+/// FastCos's range for the scalar type of a template.
+template <typename Scalar>
+constexpr Scalar FastCosMaxArg() {
+  if constexpr (sizeof(Scalar) == sizeof(float)) {
+    return kFastCosMaxArgFloat;
+  } else {
+    return kFastCosMaxArg;
+  }
+}
+
 }  // namespace evb

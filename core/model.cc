@@ -60,13 +60,14 @@ std::vector<uint8_t> RewardModel::Serialize() const {
   ByteWriter est;
   estimator_->Save(est);
   payload.PutBytes(est.bytes());
+  payload.Put<uint8_t>(static_cast<uint8_t>(estimator_->precision()));  // version 2
 
   return FrameWithChecksum(kMagic, kFormatVersion, payload.bytes());
 }
 
 RewardModel RewardModel::Deserialize(const std::vector<uint8_t>& bytes) {
-  const FramePayload frame =
-      ReadFrame(bytes, kMagic, "model file", kFormatVersion, "; refit the model with this build's reward_fit");
+  const FramePayload frame = ReadFrame(bytes, kMagic, "model file", kFormatVersion,
+                                       "; refit the model with this build's reward_fit", true, kOldestFormatVersion);
 
   ByteReader in(frame.data, frame.size);
   const std::string kind = in.GetString();
@@ -97,6 +98,13 @@ RewardModel RewardModel::Deserialize(const std::vector<uint8_t>& bytes) {
   if (!(transform.tau >= 0) || !std::isfinite(transform.tau) || !(transform.power > 0))
     throw FormatError("corrupt: reward transform tau " + std::to_string(transform.tau));
   const std::vector<uint8_t> est_bytes = in.GetBytes();
+  Precision precision = Precision::kFloat64;
+  if (frame.version >= 2) {
+    const auto code = in.Get<uint8_t>();
+    if (code > static_cast<uint8_t>(Precision::kFloat32))
+      throw FormatError("corrupt: unknown precision code " + std::to_string(code));
+    precision = static_cast<Precision>(code);
+  }
   in.ExpectEnd();
   ByteReader est_in(est_bytes);
   try {
@@ -105,6 +113,11 @@ RewardModel RewardModel::Deserialize(const std::vector<uint8_t>& bytes) {
     throw FormatError(std::string("corrupt estimator payload: ") + e.what());
   }
   est_in.ExpectEnd();
+  try {
+    estimator->set_precision(precision);
+  } catch (const InputError& e) {
+    throw FormatError(std::string("corrupt: ") + e.what());
+  }
   if (standardizer.dim() != info.obs_dim + info.act_dim || estimator->dim() != standardizer.dim())
     throw FormatError("corrupt: estimator dimension " + std::to_string(estimator->dim()) +
                       " disagrees with obs + act = " + std::to_string(info.obs_dim + info.act_dim));

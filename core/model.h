@@ -34,8 +34,10 @@ struct ModelInfo {
 /// Threading: Score is const and safe for concurrent callers.
 class RewardModel {
  public:
-  /// Version of the model file format this build writes and reads.
-  static constexpr uint32_t kFormatVersion = 1;
+  /// Version of the model file format this build writes; it reads kOldestFormatVersion on.
+  /// 2 added the scoring precision (a version-1 file is float64).
+  static constexpr uint32_t kFormatVersion = 2;
+  static constexpr uint32_t kOldestFormatVersion = 1;
 
   RewardModel(Standardizer standardizer, std::unique_ptr<SupportEstimator> estimator,
               RewardTransform transform, ModelInfo info);
@@ -53,6 +55,10 @@ class RewardModel {
   /// Replace the reward transform / the recorded facts (not thread-safe: before serving).
   void set_transform(const RewardTransform& transform) { transform_ = transform; }
   void set_info(ModelInfo info);
+  /// Switch the estimator's scoring arithmetic (not thread-safe: before serving); throws
+  /// InputError for float32 on an estimator without float32 kernels.
+  void set_precision(Precision precision) { estimator_->set_precision(precision); }
+  Precision precision() const { return estimator_->precision(); }
 
   /// Model file bytes: magic, format version, length, payload, FNV-1a checksum.
   std::vector<uint8_t> Serialize() const;

@@ -39,6 +39,10 @@ const std::vector<std::string>& EstimatorKinds() {
 std::unique_ptr<SupportEstimator> MakeEstimator(const std::string& kind,
                                                 const EstimatorOptions& options) {
   auto estimator = Find(kind)(options);
+  // --precision belongs to every estimator: float32 where its kernels exist (core/precision.h)
+  const std::string precision =
+      options.GetChoice("precision", PrecisionName(estimator->default_precision()), {"float32", "float64"});
+  estimator->set_precision(ParsePrecision(precision));
   options.RejectUnused(kind);
   return estimator;
 }

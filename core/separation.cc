@@ -9,6 +9,7 @@
 #include "core/base/check.h"
 #include "core/base/random.h"
 #include "core/metrics.h"
+#include "core/reward_transform.h"
 
 namespace evb {
 
@@ -31,6 +32,8 @@ SeparationResult MeasureSeparation(RowsRef obs, RowsRef act, const SeparationCon
   const Eigen::RowVectorXd act_max = act.colwise().maxCoeff();
 
   SeparationResult result;
+  std::vector<double> reward_errors;
+  std::vector<double> auc64_shuffled, auc64_random;
   for (int k : folds) {
     EVB_THROW_UNLESS(k >= 0 && k < n_traj, "held-out trajectory " << k << " is not in [0, " << n_traj << ")");
     const RewardModel model =
@@ -59,6 +62,36 @@ SeparationResult MeasureSeparation(RowsRef obs, RowsRef act, const SeparationCon
     const double auc_r = Auc(-omega_pos, -omega_rand);
     result.fold_auc_shuffled.push_back(auc_s);
     result.fold_auc_random.push_back(auc_r);
+    result.precision = model.precision();
+    if (model.precision() == Precision::kFloat32) {
+      // the same fitted model in float64, and the reward transform reward_fit would give it
+      RewardModel twin = RewardModel::Deserialize(model.Serialize());
+      twin.set_precision(Precision::kFloat64);
+      RewardTransform transform = model.transform();
+      const double fixed_tau = model.estimator().default_tau();
+      transform.tau = fixed_tau > 0 ? fixed_tau : CalibrateTau(omega_pos, 0.9, 0.9, transform.power);
+      Vector pos64, shuf64, rand64;
+      twin.Score(expert, &pos64, &reward);
+      twin.Score(shuffled, &shuf64, &reward);
+      twin.Score(random, &rand64, &reward);
+      auc64_shuffled.push_back(Auc(-pos64, -shuf64));
+      auc64_random.push_back(Auc(-pos64, -rand64));
+      PrecisionCheck& c = result.float64_check;
+      const auto compare = [&](const Vector& o32, const Vector& o64) {
+        const Vector r32 = transform.Apply(o32), r64 = transform.Apply(o64);
+        for (Eigen::Index i = 0; i < o64.size(); ++i) {
+          ++c.rows_scored;
+          if (o64[i] > 0) c.max_omega_rel_error = std::max(c.max_omega_rel_error, std::abs(o32[i] - o64[i]) / o64[i]);
+          if (r64[i] >= PrecisionCheck::kRewardFloor) {
+            ++c.rows_compared;
+            reward_errors.push_back(std::abs(r32[i] - r64[i]) / r64[i]);
+          }
+        }
+      };
+      compare(omega_pos, pos64);
+      compare(omega_shuf, shuf64);
+      compare(omega_rand, rand64);
+    }
     if (progress) {
       std::ostringstream line;
       line << "fold " << k << ": fit " << model.info().fit_seconds << " s, AUC shuffled " << auc_s << ", random "
@@ -84,6 +117,14 @@ SeparationResult MeasureSeparation(RowsRef obs, RowsRef act, const SeparationCon
   const auto mean = [](const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); };
   result.auc_shuffled = mean(result.fold_auc_shuffled);
   result.auc_random = mean(result.fold_auc_random);
+  if (!reward_errors.empty()) {
+    PrecisionCheck& c = result.float64_check;
+    c.auc_shuffled = mean(auc64_shuffled);
+    c.auc_random = mean(auc64_random);
+    std::sort(reward_errors.begin(), reward_errors.end());
+    c.max_reward_rel_error = reward_errors.back();
+    c.p99_reward_rel_error = reward_errors[static_cast<size_t>(0.99 * static_cast<double>(reward_errors.size() - 1))];
+  }
   return result;
 }
 

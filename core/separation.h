@@ -21,6 +21,22 @@ struct SeparationConfig {
   int throughput_rows = 4096;
 };
 
+/// float32 scores against float64 ones of the same fitted models (SeparationResult).
+struct PrecisionCheck {
+  double auc_shuffled = 0.0;  ///< the float64 models' AUCs (mean over folds)
+  double auc_random = 0.0;
+  /// Relative errors |float32 - float64| / float64 over every scored row (held-out expert,
+  /// shuffled and random actions) of every fold: Omega's, and the reward's with each fold's
+  /// tau (the estimator's fixed tau, else calibrated as reward_fit does on the held-out rows)
+  double max_omega_rel_error = 0.0;
+  double max_reward_rel_error = 0.0;
+  double p99_reward_rel_error = 0.0;
+  /// Rows whose float64 reward is at least kRewardFloor (the reward errors' rows), and all rows.
+  int64_t rows_compared = 0;
+  int64_t rows_scored = 0;
+  static constexpr double kRewardFloor = 1e-6;
+};
+
 struct SeparationResult {
   /// AUC of the reward: held-out expert rows against the same states with the held-out
   /// trajectory's actions shuffled (mean over folds), and against uniform random actions in
@@ -34,6 +50,11 @@ struct SeparationResult {
   int64_t fit_rows = 0;
   /// Scoring throughput on a batch of throughput_rows rows (the fold model, all threads).
   double score_rows_per_second = 0.0;
+
+  /// The models' scoring precision. For float32 models, every fold's model is also scored in
+  /// float64 (the same fit: only the kernels differ) on the same rows:
+  Precision precision = Precision::kFloat64;
+  PrecisionCheck float64_check;
 };
 
 /// Cross-validated separation by trajectory; progress lines per fold. Throws InputError for bad

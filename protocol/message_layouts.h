@@ -84,7 +84,7 @@ struct LcmLayoutOf<evblcm::model_info> {
   static constexpr LcmField<M> kFields[] = {
       EVB_LCM_STRING(M, name),    EVB_LCM_STRING(M, estimator), EVB_LCM_SCALAR(M, obs_dim),
       EVB_LCM_SCALAR(M, act_dim), EVB_LCM_SCALAR(M, tau),       EVB_LCM_SCALAR(M, power),
-      EVB_LCM_SCALAR(M, loads),
+      EVB_LCM_SCALAR(M, loads),   EVB_LCM_STRING(M, precision),
   };
 };
 

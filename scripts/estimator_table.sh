@@ -40,6 +40,12 @@ configs=(
   "kde tol1e-8|--estimator kde --tol 1e-8"
   "red|--estimator red"
   "red raw|--estimator red --raw"
+  # float32 scoring against float64 of the same fits (docs/estimators.md "Precision")
+  "evb float32|--estimator evb --precision float32"
+  "evb poly2 float32|--estimator evb --basis poly2 --precision float32"
+  "evb linear float32|--estimator evb --basis linear --precision float32"
+  "evb relu float32|--estimator evb --basis relu --precision float32"
+  "evb paper-linear float32|--estimator evb --basis paper-linear --precision float32"
 )
 for env in Hopper Walker2d HalfCheetah; do
   for entry in "${configs[@]}"; do

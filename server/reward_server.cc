@@ -135,6 +135,7 @@ evblcm::server_status RewardServer::Status(bool stopping) const {
     m.tau = held.model->transform().tau;
     m.power = held.model->transform().power;
     m.loads = held.loads;
+    m.precision = PrecisionName(held.model->precision());
     s.models.push_back(std::move(m));
   }
   s.num_models = static_cast<int32_t>(s.models.size());

@@ -165,7 +165,7 @@ void LoadModels(const std::vector<std::pair<std::string, std::string>>& specs, M
     const auto m = models->Find(name);
     err << "reward_server: event=model name=" << name << " path=" << path << " estimator=" << m->estimator().kind()
         << " obs_dim=" << m->info().obs_dim << " act_dim=" << m->info().act_dim << " tau=" << m->transform().tau
-        << "\n";
+        << " precision=" << PrecisionName(m->precision()) << "\n";
   }
 }
 

@@ -67,6 +67,7 @@ int RunRewardFit(int argc, const char* const* argv, std::ostream& out, std::ostr
     if (json) {
       cli::Json j;
       j["estimator"] = model.estimator().kind();
+      j["precision"] = PrecisionName(model.precision());
       j["rows"] = info.fit_rows;
       j["dims"] = model.dim();
       j["obs_dim"] = info.obs_dim;
@@ -88,6 +89,7 @@ int RunRewardFit(int argc, const char* const* argv, std::ostream& out, std::ostr
           << "rows        " << info.fit_rows << " x " << model.dim() << " (obs " << info.obs_dim << " + act "
           << info.act_dim << "), " << info.fit_rows / info.traj_len << " trajectories of " << info.traj_len
           << "\n"
+          << "precision   " << PrecisionName(model.precision()) << " scoring\n"
           << "fit time    " << std::setprecision(3) << info.fit_seconds << " s (total with calibration "
           << total << " s)\n"
           << "tau         " << std::setprecision(6) << model.transform().tau << " (" << info.tau_rule;

@@ -40,7 +40,8 @@ std::string Text(const evblcm::server_status& s) {
     << (s.stopping ? "  (stopping)" : "") << "\n";
   for (const auto& m : s.models)
     t << "  model " << m.name << ": " << m.estimator << ", obs_dim " << m.obs_dim << ", act_dim " << m.act_dim
-      << ", tau " << m.tau << ", power " << m.power << ", loaded " << m.loads << "x\n";
+      << ", tau " << m.tau << ", power " << m.power << ", " << m.precision << ", loaded "
+      << m.loads << "x\n";
   // the counters in table order, six to a line
   for (size_t k = 0; k < std::size(protocol::kServerCounterFields); ++k) {
     const protocol::ServerCounterField& f = protocol::kServerCounterFields[k];

@@ -71,11 +71,30 @@ int RunSupportEval(int argc, const char* const* argv, std::ostream& out, std::os
       j["fit_rows"] = r.fit_rows;
       j["score_rows_per_second"] = r.score_rows_per_second;
       j["options"] = cli::Json(config.options.values());
+      j["precision"] = PrecisionName(r.precision);
+      if (r.precision == Precision::kFloat32) {
+        const PrecisionCheck& c = r.float64_check;
+        j["float64_auc_shuffled"] = c.auc_shuffled;
+        j["float64_auc_random"] = c.auc_random;
+        j["max_omega_rel_error"] = c.max_omega_rel_error;
+        j["max_reward_rel_error"] = c.max_reward_rel_error;
+        j["p99_reward_rel_error"] = c.p99_reward_rel_error;
+        j["reward_rows_compared"] = c.rows_compared;
+        j["rows_scored"] = c.rows_scored;
+      }
       out << cli::JsonLine(j) << "\n";
     } else {
       out << std::setprecision(4) << "AUC shuffled actions " << r.auc_shuffled << ", random actions "
           << r.auc_random << "; fit " << r.fit_seconds << " s on " << r.fit_rows << " rows; score "
-          << r.score_rows_per_second << " rows/s\n";
+          << r.score_rows_per_second << " rows/s (" << PrecisionName(r.precision) << ")\n";
+      if (r.precision == Precision::kFloat32) {
+        const PrecisionCheck& c = r.float64_check;
+        out << "float64 of the same fits: AUC shuffled " << c.auc_shuffled << ", random " << c.auc_random
+            << "; float32 against it: Omega relative error max " << c.max_omega_rel_error
+            << ", reward relative error max " << c.max_reward_rel_error << ", p99 " << c.p99_reward_rel_error
+            << " (over the " << c.rows_compared << " of " << c.rows_scored << " rows whose reward is >= "
+            << PrecisionCheck::kRewardFloor << ")\n";
+      }
     }
     return 0;
   });

@@ -150,7 +150,8 @@ std::vector<uint8_t> FrameWithChecksum(const char (&magic)[8], uint32_t version,
 }
 
 FramePayload ReadFrame(const std::vector<uint8_t>& bytes, const char (&magic)[8], const std::string& what,
-                       uint32_t version, const std::string& version_hint, bool reserved_word) {
+                       uint32_t version, const std::string& version_hint, bool reserved_word,
+                       uint32_t oldest_version) {
   constexpr size_t kChecksumBytes = 8;
   const size_t header_bytes = reserved_word ? 8 + 4 + 4 + 8 : 8 + 4 + 8;  // magic, version, [reserved,] length
   if (bytes.size() < 8 || std::memcmp(bytes.data(), magic, 8) != 0) throw FormatError("not an EVB " + what + " (bad magic)");
@@ -159,9 +160,12 @@ FramePayload ReadFrame(const std::vector<uint8_t>& bytes, const char (&magic)[8]
   ByteReader header(bytes.data(), header_bytes);
   header.Get<uint64_t>();  // magic
   const auto found = header.Get<uint32_t>();
-  if (found != version)
+  const uint32_t oldest = oldest_version == 0 ? version : oldest_version;
+  if (found < oldest || found > version)
     throw FormatError(what + " format version " + std::to_string(found) + " is not supported (this build reads version " +
-                      std::to_string(version) + ")" + version_hint);
+                      (oldest == version ? std::to_string(version)
+                                         : std::to_string(oldest) + " to " + std::to_string(version)) +
+                      ")" + version_hint);
   if (reserved_word) header.Get<uint32_t>();
   const auto length = header.Get<uint64_t>();
   // the length is checked against the buffer before any arithmetic with it can overflow
@@ -177,6 +181,7 @@ FramePayload ReadFrame(const std::vector<uint8_t>& bytes, const char (&magic)[8]
   FramePayload frame;
   frame.data = bytes.data() + header_bytes;
   frame.size = static_cast<size_t>(length);
+  frame.version = found;
   return frame;
 }
 

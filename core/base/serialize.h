@@ -89,6 +89,7 @@ std::vector<uint8_t> FrameWithChecksum(const char (&magic)[8], uint32_t version,
 struct FramePayload {
   const uint8_t* data = nullptr;
   size_t size = 0;
+  uint32_t version = 0;  ///< the frame's format version (between oldest_version and version)
 };
 
 /// The reader of FrameWithChecksum's frames. Checks, each a FormatError naming the problem: the
@@ -97,6 +98,7 @@ struct FramePayload {
 /// of another format version is named as such), the length against the buffer (truncated or
 /// padded) and the checksum.
 FramePayload ReadFrame(const std::vector<uint8_t>& bytes, const char (&magic)[8], const std::string& what,
-                       uint32_t version, const std::string& version_hint = "", bool reserved_word = true);
+                       uint32_t version, const std::string& version_hint = "", bool reserved_word = true,
+                       uint32_t oldest_version = 0);
 
 }  // namespace evb

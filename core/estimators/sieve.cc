@@ -14,6 +14,17 @@ namespace {
 constexpr double kPaperScale = 5.0;  // the paper code's multiplier in place of the t quantile
 // columns of the triangular factor's product taken at a time (Sieve::ScoreBlock)
 constexpr Eigen::Index kFactorBlock = 64;
+
+// z = xi U for U (p x p) upper triangular, in column blocks of kFactorBlock: the columns [j, j + w)
+// of z need only the first j + w columns of xi (Sieve::ScoreBlock says why)
+template <typename Xi, typename Upper, typename Z>
+void UpperTriangularProduct(const Xi& xi, const Upper& upper, Z& z) {
+  const Eigen::Index p = xi.cols();
+  for (Eigen::Index j = 0; j < p; j += kFactorBlock) {
+    const Eigen::Index w = std::min<Eigen::Index>(kFactorBlock, p - j);
+    z.middleCols(j, w).noalias() = xi.leftCols(j + w) * upper.block(0, j, j + w, w);
+  }
+}
 }  // namespace
 
 std::unique_ptr<SupportEstimator> MakeSieve(const EstimatorOptions& options) {
@@ -76,22 +87,42 @@ void Sieve::Fit(const RowMatrix& rows, uint64_t seed) {
   scaled_inverse_factor_ = scale_ * inv_factor;
   scaled_inverse_factor_.triangularView<Eigen::StrictlyUpper>().setZero();
   rows_ = n;
+  PreparePrecision();
+}
+
+void Sieve::PreparePrecision() {
+  if (precision() == Precision::kFloat32) {
+    basis_.PrepareFloat32();
+    factor_t_f_ = scaled_inverse_factor_.transpose().cast<float>();
+  } else {
+    factor_t_f_.resize(0, 0);
+  }
 }
 
 void Sieve::ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const {
+  if (precision() == Precision::kFloat32) {
+    ScoreBlockFloat32(rows, omega);
+    return;
+  }
   RowMatrix xi;
   basis_.Apply(rows, &xi);
   // z = xi A^T, Omega = ||z|| per row. A is lower triangular, so A^T is upper: the columns
   // [j, j + w) of z need only the first j + w features. Column blocks of kFactorBlock skip the
   // zero part (62% of the dense multiply-adds at p = 256), each a dense product of a shape fixed
   // by p (not by the rows), so a row's score stays the same bits whatever rows share its block
-  const Eigen::Index p = xi.cols();
-  RowMatrix z(xi.rows(), p);
-  for (Eigen::Index j = 0; j < p; j += kFactorBlock) {
-    const Eigen::Index w = std::min<Eigen::Index>(kFactorBlock, p - j);
-    z.middleCols(j, w).noalias() = xi.leftCols(j + w) * scaled_inverse_factor_.transpose().block(0, j, j + w, w);
-  }
+  RowMatrix z(xi.rows(), xi.cols());
+  UpperTriangularProduct(xi, scaled_inverse_factor_.transpose(), z);
   omega = z.rowwise().norm();
+}
+
+void Sieve::ScoreBlockFloat32(RowsRef rows, Eigen::Ref<Vector> omega) const {
+  // the same blocked product as ScoreBlock, in float32 (tiles of kScoreTileRowsFloat32 rows)
+  const RowMatrixF x = rows.cast<float>();
+  RowMatrixF xi;
+  basis_.ApplyFloat32(x, &xi);
+  RowMatrixF z(xi.rows(), xi.cols());
+  UpperTriangularProduct(xi, factor_t_f_, z);
+  omega = z.rowwise().norm().cast<double>();
 }
 
 void Sieve::Save(ByteWriter& out) const {
@@ -133,6 +164,7 @@ void Sieve::Load(ByteReader& in) {
                       " x " + std::to_string(p));
   if (!scaled_inverse_factor_.allFinite() || !(sigma_hat_ >= 0) || !std::isfinite(scale_))
     throw FormatError("corrupt: sieve parameters are not finite");
+  PreparePrecision();
 }
 
 Description Sieve::Describe() const {
@@ -148,7 +180,8 @@ Description Sieve::Describe() const {
   d.emplace_back("sigma_hat", sigma_hat_);
   d.emplace_back("t_quantile", t_quantile_);
   d.emplace_back("gram_condition", condition_);
-  d.emplace_back("cache_bytes", static_cast<int64_t>(scaled_inverse_factor_.size() * sizeof(double)));
+  d.emplace_back("cache_bytes", static_cast<int64_t>(scaled_inverse_factor_.size() * sizeof(double) +
+                                                     factor_t_f_.size() * sizeof(float)));
   return d;
 }
 

@@ -26,6 +26,8 @@ struct SieveOptions {
 ///
 /// Cached for scoring: A = c L^-1 (p x p, L the Cholesky factor of G, c the constant in front),
 /// so a block costs one basis expansion, one GEMM (block x p times p x p) and row norms.
+/// In float32 (--precision float32) the factor is computed in float64 as always and only the
+/// block's expansion and product run in float32, on a float32 copy of (c L^-1)^T.
 /// Threading: Score is const and safe for concurrent callers.
 class Sieve : public SupportEstimator {
  public:
@@ -41,6 +43,10 @@ class Sieve : public SupportEstimator {
   bool standardize_input() const override { return options_.basis != SieveBasisKind::kPaperLinear; }
   double reward_power() const override { return options_.basis == SieveBasisKind::kPaperLinear ? 2.0 : 1.0; }
   double default_tau() const override { return options_.basis == SieveBasisKind::kPaperLinear ? 1.0 : 0.0; }
+  bool supports_float32() const override { return true; }
+  /// float32 by default: on the three bundled environments it leaves every basis's AUC unchanged
+  /// to 4 decimals and the reward within 1e-5 (docs/estimators.md "Precision").
+  Precision default_precision() const override { return Precision::kFloat32; }
 
   const SieveOptions& options() const { return options_; }
   const SieveBasis& basis() const { return basis_; }
@@ -52,8 +58,11 @@ class Sieve : public SupportEstimator {
 
  protected:
   void ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const override;
+  void PreparePrecision() override;
 
  private:
+  void ScoreBlockFloat32(RowsRef rows, Eigen::Ref<Vector> omega) const;
+
   SieveOptions options_;
   SieveBasis basis_;
   int64_t rows_ = 0;
@@ -62,6 +71,7 @@ class Sieve : public SupportEstimator {
   double scale_ = 0.0;
   double condition_ = 0.0;
   Matrix scaled_inverse_factor_;  // p x p lower triangular, c L^-1
+  MatrixF factor_t_f_;            // float32 (c L^-1)^T, upper triangular, for ScoreBlockFloat32
 };
 
 }  // namespace evb

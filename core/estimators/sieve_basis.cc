@@ -101,13 +101,18 @@ SieveBasis SieveBasis::Fit(SieveBasisKind kind, RowsRef rows, int features, doub
   return b;
 }
 
-void SieveBasis::Apply(RowsRef x, RowMatrix* out) const {
-  EVB_THROW_UNLESS(x.cols() == input_dim_, "basis expects " << input_dim_ << " columns, got " << x.cols());
+namespace {
+// The basis expansion in the scalar type of the kernels that use it: float64 rows with the fitted
+// weights, or float32 rows with their float32 copies (SieveBasis::PrepareFloat32). One body for
+// both, so the two precisions compute the same features in the same order.
+template <typename Scalar>
+void ApplyBasis(SieveBasisKind kind, int d,
+                const Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>& x,
+                const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>& weights_t,
+                const Eigen::Matrix<Scalar, 1, Eigen::Dynamic>& offsets,
+                Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>& xi) {
   const Eigen::Index n = x.rows();
-  const int d = input_dim_;
-  out->resize(n, output_dim_);
-  RowMatrix& xi = *out;
-  switch (kind_) {
+  switch (kind) {
     case SieveBasisKind::kPaperLinear:
       xi = x;
       return;
@@ -124,37 +129,59 @@ void SieveBasis::Apply(RowsRef x, RowMatrix* out) const {
       return;
     }
     case SieveBasisKind::kRff: {
-      const auto features = static_cast<Eigen::Index>(offsets_.size());
+      const auto features = static_cast<Eigen::Index>(offsets.size());
       xi.col(0).setOnes();
       // one GEMM for the projections, then the cosine features
-      xi.rightCols(features).noalias() = x * weights_t_;
-      const double s = std::sqrt(2.0 / static_cast<double>(features));
+      xi.rightCols(features).noalias() = x * weights_t;
+      const auto s = static_cast<Scalar>(std::sqrt(2.0 / static_cast<double>(features)));
       // cos(projection + offset) in one vectorised sweep per row (FastCos; Eigen's double cos is
       // a scalar call per element), std::cos for the rare arguments beyond FastCos's range
       auto args = xi.rightCols(features);
-      args.rowwise() += offsets_;
-      const bool beyond = (args.array().abs() > kFastCosMaxArg).any() || !args.allFinite();
+      args.rowwise() += offsets;
+      const Scalar limit = FastCosMaxArg<Scalar>();
+      const bool beyond = (args.array().abs() > limit).any() || !args.allFinite();
       for (Eigen::Index r = 0; r < n; ++r) {
-        double* a = args.row(r).data();
+        Scalar* a = args.row(r).data();
         for (Eigen::Index f = 0; f < features; ++f) a[f] = FastCos(a[f]) * s;
       }
       if (beyond) {  // rows with such arguments again with std::cos (which gives NaN for inf, as before)
-        const RowMatrix again = (x * weights_t_).rowwise() + offsets_;
+        const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> again =
+            (x * weights_t).rowwise() + offsets;
         for (Eigen::Index r = 0; r < n; ++r)
-          if ((again.row(r).array().abs() > kFastCosMaxArg).any() || !again.row(r).allFinite())
+          if ((again.row(r).array().abs() > limit).any() || !again.row(r).allFinite())
             args.row(r) = again.row(r).array().cos() * s;
       }
       return;
     }
     case SieveBasisKind::kRelu: {
-      const auto features = static_cast<Eigen::Index>(offsets_.size());
+      const auto features = static_cast<Eigen::Index>(offsets.size());
       xi.col(0).setOnes();
-      xi.rightCols(features).noalias() = x * weights_t_;
-      const double s = 1.0 / std::sqrt(static_cast<double>(features));
-      xi.rightCols(features) = ((xi.rightCols(features).rowwise() + offsets_).array().max(0.0) * s).matrix();
+      xi.rightCols(features).noalias() = x * weights_t;
+      const auto s = static_cast<Scalar>(1.0 / std::sqrt(static_cast<double>(features)));
+      xi.rightCols(features) =
+          ((xi.rightCols(features).rowwise() + offsets).array().max(Scalar(0)) * s).matrix();
       return;
     }
   }
+}
+}  // namespace
+
+void SieveBasis::Apply(RowsRef x, RowMatrix* out) const {
+  EVB_THROW_UNLESS(x.cols() == input_dim_, "basis expects " << input_dim_ << " columns, got " << x.cols());
+  out->resize(x.rows(), output_dim_);
+  ApplyBasis<double>(kind_, input_dim_, x, weights_t_, offsets_, *out);
+}
+
+void SieveBasis::PrepareFloat32() {
+  weights_t_f_ = weights_t_.cast<float>();
+  offsets_f_ = offsets_.cast<float>();
+}
+
+void SieveBasis::ApplyFloat32(const Eigen::Ref<const RowMatrixF>& x, RowMatrixF* out) const {
+  EVB_THROW_UNLESS(x.cols() == input_dim_, "basis expects " << input_dim_ << " columns, got " << x.cols());
+  EVB_DEMAND(weights_t_f_.size() == weights_t_.size());  // PrepareFloat32 was called
+  out->resize(x.rows(), output_dim_);
+  ApplyBasis<float>(kind_, input_dim_, x, weights_t_f_, offsets_f_, *out);
 }
 
 void SieveBasis::Save(ByteWriter& out) const {

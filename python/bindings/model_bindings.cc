@@ -66,6 +66,7 @@ py::dict InfoDict(const RewardModel& model) {
   const ModelInfo& info = model.info();
   py::dict d;
   d["estimator"] = model.estimator().kind();
+  d["precision"] = PrecisionName(model.precision());
   d["rows"] = info.fit_rows;
   d["dims"] = model.dim();
   d["obs_dim"] = info.obs_dim;

@@ -45,5 +45,24 @@ TEST(FastMathTest, CosIsWithin1e15AbsoluteOverItsRange) {
   EXPECT_EQ(FastCos(0.0), 1.0);
 }
 
+TEST(FastMathTest, FloatCosIsWithin2e7AbsoluteOverItsRange) {
+  std::mt19937_64 rng(7);
+  double worst_small = 0.0, worst_large = 0.0;
+  std::uniform_real_distribution<float> small(-60.0f, 60.0f), large(-kFastCosMaxArgFloat, kFastCosMaxArgFloat);
+  for (int i = 0; i < 200000; ++i) {
+    const float a = small(rng), b = large(rng);
+    // against the double cos of the same float argument: the error of FastCos alone
+    worst_small = std::max(worst_small, std::abs(static_cast<double>(FastCos(a)) - std::cos(static_cast<double>(a))));
+    worst_large = std::max(worst_large, std::abs(static_cast<double>(FastCos(b)) - std::cos(static_cast<double>(b))));
+  }
+  EXPECT_LT(worst_small, 2e-7);
+  EXPECT_LT(worst_large, 2e-7);
+  for (int k = -8; k <= 8; ++k) {
+    const float x = static_cast<float>(k * std::numbers::pi / 4.0);
+    EXPECT_NEAR(FastCos(x), std::cos(static_cast<double>(x)), 2e-7) << "k=" << k;
+  }
+  EXPECT_EQ(FastCos(0.0f), 1.0f);
+}
+
 }  // namespace
 }  // namespace evb

@@ -124,6 +124,57 @@ TEST_F(ModelFileDamageTest, WrongVersionAndWrongMagicAreNamed) {
   EXPECT_NE(LoadError(TempPath("absent.model")).find("cannot open"), std::string::npos);
 }
 
+TEST_F(ModelFileDamageTest, PrecisionIsStoredAndAVersion1FileIsFloat64) {
+  // the fixture's evb model has the evb default, float32; a float64 fit of the same rows is kept as such
+  const RewardModel model = LoadModel(path_);
+  EXPECT_EQ(model.precision(), Precision::kFloat32);
+  RewardModel f64 = RewardModel::Deserialize(model.Serialize());
+  f64.set_precision(Precision::kFloat64);
+  EXPECT_EQ(RewardModel::Deserialize(f64.Serialize()).precision(), Precision::kFloat64);
+
+  // a version-1 file (no precision byte) is read as float64: rebuilt from this file's payload
+  constexpr char kMagic[8] = {'E', 'V', 'B', 'M', 'O', 'D', 'E', 'L'};
+  const FramePayload frame = ReadFrame(bytes_, kMagic, "model file", RewardModel::kFormatVersion);
+  ASSERT_EQ(frame.version, 2u);
+  ASSERT_EQ(frame.data[frame.size - 1], static_cast<uint8_t>(Precision::kFloat32));
+  const std::vector<uint8_t> v1_payload(frame.data, frame.data + frame.size - 1);
+  const RewardModel v1 = RewardModel::Deserialize(FrameWithChecksum(kMagic, 1, v1_payload));
+  EXPECT_EQ(v1.precision(), Precision::kFloat64);
+  const RowMatrix rows = RowMatrix::Constant(5, model.dim(), 0.3);
+  Vector o1, r1, o2, r2;
+  v1.Score(rows, &o1, &r1);
+  f64.Score(rows, &o2, &r2);
+  EXPECT_EQ(o1, o2);
+
+  // an unknown precision code is named
+  std::vector<uint8_t> bad_payload(frame.data, frame.data + frame.size);
+  bad_payload.back() = 7;
+  try {
+    RewardModel::Deserialize(FrameWithChecksum(kMagic, 2, bad_payload));
+    ADD_FAILURE() << "precision code 7 was accepted";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("precision code 7"), std::string::npos) << e.what();
+  }
+}
+
+TEST(PrecisionTest, Float32IsRefusedWhereAnEstimatorHasNoFloat32Kernels) {
+  try {
+    MakeEstimator("kde", {{"precision", "float32"}});
+    ADD_FAILURE() << "kde accepted --precision float32";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("kde has no float32 scoring"), std::string::npos) << e.what();
+  }
+  try {
+    MakeEstimator("evb", {{"precision", "half"}});
+    ADD_FAILURE() << "--precision half was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--precision half is not one of"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(MakeEstimator("evb", {})->precision(), Precision::kFloat32);
+  EXPECT_EQ(MakeEstimator("evb", {{"precision", "float64"}})->precision(), Precision::kFloat64);
+  EXPECT_EQ(MakeEstimator("kde", {})->precision(), Precision::kFloat64);
+}
+
 TEST_F(ModelFileDamageTest, EveryTruncationIsRefusedNeverCrashes) {
   const std::string p = TempPath("cut.model");
   for (size_t len = 0; len < bytes_.size(); len += 7) {

@@ -1,6 +1,6 @@
 // A row's score must not depend on which other rows share its batch: the server coalesces
 // requests into batches of any composition, and reward_client must return exactly what
-// reward_score does. Checked bit for bit for every estimator.
+// reward_score does. Checked bit for bit for every estimator, in each precision it has.
 #include <gtest/gtest.h>
 
 #include <random>
@@ -64,7 +64,11 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"evb", {{"features", "512"}}}, Case{"ij", {{"trees", "20"}}}, Case{"ij", {}},
                       Case{"ntk", {}}, Case{"ntk", {{"inducing", "100"}}}, Case{"kde", {}},
                       Case{"red", {{"epochs", "2"}}}, Case{"evb", {{"features", "64"}}, "HalfCheetah"},
-                      Case{"ij", {{"trees", "20"}}, "Walker2d"}),
+                      Case{"ij", {{"trees", "20"}}, "Walker2d"},
+                      // evb scores in float32 by default; its float64 kernels too
+                      Case{"evb", {{"precision", "float64"}}},
+                      Case{"evb", {{"features", "512"}, {"precision", "float64"}}},
+                      Case{"evb", {{"basis", "paper-linear"}, {"precision", "float64"}}}),
     [](const ::testing::TestParamInfo<Case>& p) {
       return std::string(p.param.kind) + std::to_string(p.index);
     });

@@ -63,6 +63,30 @@ TEST(SieveTest, Eq9MatchesDirectDenseComputation) {
   }
 }
 
+TEST(SieveTest, Float32ScoresAreTheFloat64OnesWithin1e4Relative) {
+  // the same fit, scored in float32 and float64, on rows near and far from the data (the
+  // bundled environments' worst Omega error is 8e-5: docs/estimators.md "Precision")
+  const RowMatrix x = Gaussian(600, 5, 1);
+  const RowMatrix queries = 2.0 * Gaussian(40, 5, 2);
+  for (auto basis : {SieveBasisKind::kLinear, SieveBasisKind::kPoly2, SieveBasisKind::kRff, SieveBasisKind::kRelu,
+                     SieveBasisKind::kPaperLinear}) {
+    SieveOptions o;
+    o.basis = basis;
+    o.features = 200;
+    auto dut = FitSieve(o, x);
+    const Vector omega64 = dut->Score(queries);
+    dut->set_precision(Precision::kFloat32);
+    EXPECT_EQ(dut->score_tile_rows(), kScoreTileRowsFloat32);
+    const Vector omega32 = dut->Score(queries);
+    EXPECT_NE(omega32, omega64) << SieveBasisName(basis) << ": float32 gave the float64 bits (not its kernels?)";
+    for (Eigen::Index i = 0; i < queries.rows(); ++i)
+      EXPECT_NEAR(omega32[i], omega64[i], 1e-4 * omega64[i]) << SieveBasisName(basis) << " row " << i;
+    // back to float64: the float64 bits again
+    dut->set_precision(Precision::kFloat64);
+    EXPECT_EQ(dut->Score(queries), omega64);
+  }
+}
+
 TEST(SieveTest, SigmaHatEstimatesTheUnitNoise) {
   // eps ~ N(0, 1): sigma_hat^2 = RSS / (N - p) has relative std sqrt(2 / (N - p)); allow 5 of them
   const RowMatrix x = Gaussian(3000, 6, 3);
