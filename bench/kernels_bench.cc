@@ -9,6 +9,7 @@
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
 #include <tbb/info.h>
+#include <tbb/parallel_for.h>
 
 #include <cstdlib>
 #include <cstring>
@@ -171,6 +172,42 @@ void BM_Gemm_EvbShape(benchmark::State& state) {
       benchmark::Counter::kIsRate);
 }
 
+// the machine's multiply-add peak in this build's vector width (32-byte vectors: AVX2; the build
+// leaves AVX-512 out): each thread runs 12 independent chains of vector FMAs on registers, enough
+// to cover the FMA latency on two ports. A flop is counted 2 per lane per FMA (the GEMM convention).
+template <typename Scalar>
+void BM_Limit_FmaPeak(benchmark::State& state) {
+  typedef Scalar V __attribute__((vector_size(32)));
+  constexpr int kLanes = 32 / sizeof(Scalar);
+  constexpr int kChains = 12;
+  const int64_t iters = g_smoke ? 1000 : 1000000;
+  const int threads = Threads(state);
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
+  std::vector<Scalar> sink(static_cast<size_t>(threads));
+  for (auto _ : state) {
+    tbb::parallel_for(0, threads, [&](int t) {
+      V acc[kChains];
+      V m, a;
+      for (int l = 0; l < kLanes; ++l) {
+        m[l] = static_cast<Scalar>(0.9999999);
+        a[l] = static_cast<Scalar>(1e-7);
+      }
+      for (int k = 0; k < kChains; ++k) acc[k] = a * static_cast<Scalar>(k + t);
+      for (int64_t i = 0; i < iters; ++i) {
+        for (int k = 0; k < kChains; ++k) acc[k] = acc[k] * m + a;
+      }
+      V total = acc[0];
+      for (int k = 1; k < kChains; ++k) total += acc[k];
+      sink[static_cast<size_t>(t)] = total[0];
+    });
+    benchmark::DoNotOptimize(sink.data());
+    benchmark::ClobberMemory();
+  }
+  // items are flops here, so items_per_second is the flop rate bench/report.py reads
+  state.SetItemsProcessed(state.iterations() * 2 * kLanes * kChains * iters * threads);
+  state.counters["threads"] = threads;
+}
+
 // the machine's memory bandwidth: a sum over a 256 MB array (bytes/s; for the brute-force bounds
 // of KDE and the forest in bench/report.py)
 void BM_Limit_MemoryRead(benchmark::State& state) {
@@ -226,6 +263,12 @@ void Register() {
         for (int64_t t : threads) b->Args({n, t, features});
       b->ArgNames({"rows", "threads", "features"})->UseRealTime()->Unit(benchmark::kMicrosecond);
     }
+  }
+  for (const bool f32 : {false, true}) {
+    auto* b = benchmark::RegisterBenchmark(f32 ? "BM_Limit_FmaPeakF32" : "BM_Limit_FmaPeakF64",
+                                           f32 ? BM_Limit_FmaPeak<float> : BM_Limit_FmaPeak<double>);
+    for (int64_t t : threads) b->Args({0, t});
+    b->ArgNames({"rows", "threads"})->UseRealTime()->Unit(benchmark::kMillisecond);
   }
   {
     auto* b = benchmark::RegisterBenchmark("BM_Limit_MemoryRead", BM_Limit_MemoryRead);

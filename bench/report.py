@@ -232,6 +232,50 @@ def python_section(records):
     return lines
 
 
+def issue16_targets(rate, peer_rate, big, cores, half):
+    """Issue 16's targets: EVB rff 256 in float32 (its default) against the same run's float32
+    GEMM, the machine's FMA peak and NumPy in both precisions; KDE against both of its peers."""
+    def ratio(a, b):
+        return a / b if a and b else None
+
+    r_evb = rate("BM_Score_Evb_Rff256", big, cores)
+    r_evb64 = rate("BM_Score_Evb_Rff256F64", big, cores)
+    g32 = rate("BM_Gemm_EvbShapeF32_256", big, cores)
+    np64 = peer_rate(("sieve_rff256_numpy",), big, cores, "@openblas")
+    np32 = peer_rate(("sieve_rff256_numpy_f32",), big, cores, "@openblas")
+    rk = rate("BM_Score_Kde_Pca5Scott", big, cores)
+    sk, brute = peer_rate(("kde_pca5_sklearn",), big, cores), peer_rate(("kde_pca5_numpy_brute",), big, cores)
+    rows = [
+        ("EVB rff 256 (float32), batch 4096, all threads: >= 1.0x the same run's float32 dense GEMM of its main product",
+         ratio(r_evb, g32), 1.0, "x"),
+        ("EVB rff 256 (float32), batch 4096, all threads: >= 1M rows/s", r_evb, 1e6, " rows/s"),
+        ("EVB rff 256 (float32): >= 5x NumPy on OpenBLAS in float64", ratio(r_evb, np64), 5.0, "x"),
+        ("EVB rff 256 (float32): >= 2.5x NumPy on OpenBLAS in float32", ratio(r_evb, np32), 2.5, "x"),
+        ("KDE on 5 PCs, batch 4096: >= 50x scikit-learn", ratio(rk, sk), 50.0, "x"),
+        ("KDE on 5 PCs, batch 4096: >= 20x a vectorised NumPy brute force", ratio(rk, brute), 20.0, "x"),
+    ]
+    lines = ["## Targets (issue 16)", "", "| target | measured | verdict |", "|---|---|---|"]
+    for what, value, target, unit in rows:
+        shown = (f"{value:.3g}" + ("x" if unit == "x" else "")) if value is not None else "-"
+        lines.append(f"| {what} | {shown} | {verdict(value, target, unit=unit)} |")
+    for r in half:
+        if r["batch_rows"] == 64 and r["processes"] == 8:
+            lines.append(f"| 8 clients of 64-row requests at half the saturating load: p99 < 1 ms | "
+                         f"{r['latency_p99_ms']:.2f} ms | "
+                         f"{verdict(r['latency_p99_ms'], 1.0, higher_is_better=False, unit=' ms')} |")
+    lines.append("")
+    lines += [f"EVB rff 256 in float32 against float64 (batch {big}, all threads): "
+              f"{fmt(ratio(r_evb, r_evb64))}x ({fmt(r_evb)} against {fmt(r_evb64)} rows/s).", ""]
+    peaks = [(n, rate(f"BM_Limit_FmaPeak{n}", 0, t), t) for n in ("F32", "F64") for t in sorted({1, cores})]
+    peaks = [(n, r, t) for n, r, t in peaks if r]
+    if peaks:
+        lines += ["The machine's multiply-add peak in the build's vector width (`BM_Limit_FmaPeakF32/F64`, 12 "
+                  "independent FMA chains a thread), as flop/s: " +
+                  ", ".join(f"{n[1:]}-bit {r / 1e9:.0f} GFLOP/s at {t} thread{'s' if t > 1 else ''}" for n, r, t in peaks)
+                  + ".", ""]
+    return lines
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--kernels", nargs="+", required=True, help="kernels_bench JSON files (merged)")
@@ -351,6 +395,7 @@ def main():
         lines.append(f"| nothing lost (every server run above) | {lost} of {sent} requests lost or failed | "
                      f"{'**met**' if lost == 0 else '**missed**'} |")
     lines.append("")
+    lines += issue16_targets(rate, peer_rate, big, cores, half)
 
     # ---- every kernel
     names = sorted({k[0] for k in kernels if k[0].startswith("BM_Score_")})

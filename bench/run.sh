@@ -23,7 +23,7 @@ mkdir -p "$out"
 cores=$(nproc)
 if [ $smoke = 1 ]; then
   kb_args=(--smoke --benchmark_min_time=0.001)
-  score_filter='BM_Score_(Evb_Rff256|Kde_Pca5Scott|Ij_Trees100|Red)/|BM_Gemm_EvbShape256|BM_Limit'
+  score_filter='BM_Score_(Evb_Rff256|Kde_Pca5Scott|Ij_Trees100|Red)/|BM_Gemm_EvbShape(F32_)?256|BM_Limit'
   fit_filter='BM_Fit_Evb_Rff256'
   peer_args=(--rows 500 --batches 1,16 --repeats 1)
   e2e_args=(--smoke)

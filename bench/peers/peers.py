@@ -11,9 +11,13 @@ before it is timed (a peer that computes something else is not a peer), then pri
 line per batch size: peer, batch, best-of-repeats seconds and rows/s.
 
   sieve   EVB's rff sieve variance in NumPy: 256 random Fourier features, G = Xi^T Xi + lambda I,
-          Omega = c * ||L^-1 xi(x)|| (the project's cached form, core/estimators/sieve.h)
+          Omega = c * ||L^-1 xi(x)|| (the project's cached form, core/estimators/sieve.h), in
+          float64 and in float32 (_f32); and the dense (batch x 257) @ (257 x 257) product alone,
+          float64 and float32 (gemm_evb256_numpy_*: NumPy's BLAS at the kernel's GEMM shape)
   kde     scikit-learn KernelDensity (Gaussian, kd_tree, rtol 1e-8) on the rows projected to 5
-          principal components, Scott's bandwidth; checked against a NumPy brute-force sum
+          principal components, Scott's bandwidth; checked against a NumPy brute-force sum; and a
+          vectorised NumPy brute force of the same density (kde_pca5_numpy_brute, the fastest
+          simple peer), checked against scikit-learn
   forest  100 scikit-learn regression trees grown as RandomForestRegressor grows them (bootstrap,
           min_samples_leaf 5, max_features 0.15), with their in-bag counts kept, on a smooth random
           target like the project's; the infinitesimal-jackknife variance of forestci written in
@@ -77,7 +81,9 @@ def best_of(fn, q, repeats):
 
 
 # ---- sieve ----------------------------------------------------------------------------------
-def sieve_peer(z, rng, features=256, lam=1e-6):
+def sieve_peer(z, rng, features=256, lam=1e-6, dtype=np.float64):
+    """dtype float32: the same fit in float64, then the basis and the product in float32 (as the
+    project's float32 kernels do), checked against the float64 direct formula to 1e-4."""
     d = z.shape[1]
     dist = np.sqrt(((z[rng.integers(0, len(z), 500)][:, None, :] - z[None, rng.integers(0, len(z), 500), :]) ** 2)
                    .sum(-1))
@@ -94,13 +100,38 @@ def sieve_peer(z, rng, features=256, lam=1e-6):
     lower = np.linalg.cholesky(g)
     a = np.linalg.inv(lower)  # the cached L^-1 (c = 1 here: a constant does not change the cost)
 
+    w32, b32, at32 = w.astype(dtype), b.astype(dtype), np.ascontiguousarray(a.T.astype(dtype))
+    scale = dtype(np.sqrt(2.0 / features))
+
     def score(x):
-        return np.sqrt(((basis(x) @ a.T) ** 2).sum(1))
+        x = x.astype(dtype, copy=False)
+        xi = np.empty((len(x), features + 1), dtype=dtype)
+        xi[:, 0] = 1
+        np.cos(x @ w32 + b32, out=xi[:, 1:])
+        xi[:, 1:] *= scale
+        return np.sqrt(((xi @ at32) ** 2).sum(1))
 
     # check: ||L^-1 xi|| = sqrt(xi^T G^-1 xi)
     q = queries(z, 5, rng)
     direct = np.sqrt(np.einsum("ij,ij->i", basis(q), np.linalg.solve(g, basis(q).T).T))
-    assert np.allclose(score(q), direct, rtol=1e-8), "sieve peer disagrees with the direct formula"
+    rtol = 1e-8 if dtype == np.float64 else 1e-4
+    assert np.allclose(score(q), direct, rtol=rtol), "sieve peer disagrees with the direct formula"
+    return score
+
+
+def gemm_peer(z, rng, features=256, dtype=np.float64):
+    """The sieve's main product alone, (batch x 257) @ (257 x 257) dense, in NumPy's BLAS: the
+    same-shape GEMM of OpenBLAS (or the reference BLAS) against the project's Eigen one."""
+    a = rng.standard_normal((features + 1, features + 1)).astype(dtype)
+
+    def score(x):
+        xi = np.empty((len(x), features + 1), dtype=dtype)
+        xi[:] = x[:, :1]  # any values: the cost is the product's
+        return xi @ a
+
+    q = queries(z, 3, rng)
+    xi = np.repeat(q[:, :1], features + 1, axis=1).astype(dtype)
+    assert np.allclose(score(q), xi @ a), "gemm peer disagrees"
     return score
 
 
@@ -123,6 +154,36 @@ def kde_peer(z, rng, components=5):
     d2 = ((u[:, None, :] - scaled[None, :, :]) ** 2).sum(-1)
     exact = -(np.log(np.exp(-0.5 * d2).sum(1) / len(scaled)) - 0.5 * components * np.log(2 * np.pi))
     assert np.allclose(score(q), exact, rtol=1e-6, atol=1e-6), "kde peer disagrees with the brute-force sum"
+    return score
+
+
+def kde_brute_peer(z, rng, components=5, chunk=256):
+    """The same KDE (5 principal components, Scott's bandwidth) as a plain vectorised NumPy brute
+    force: squared distances by ||u||^2 + ||s||^2 - 2 u s^T (one GEMM per chunk of queries), then
+    a log-sum-exp over the fitted rows; checked against scikit-learn's KernelDensity."""
+    from sklearn.neighbors import KernelDensity
+    _, _, vt = np.linalg.svd(z - z.mean(0), full_matrices=False)
+    proj = vt[:components].T
+    p = z @ proj
+    h = p.std(0) * len(p) ** (-1.0 / (components + 4))
+    scaled = p / h
+    sq = (scaled ** 2).sum(1)
+    const = np.log(len(scaled)) + 0.5 * components * np.log(2 * np.pi)
+
+    def score(x):
+        u = (x @ proj) / h
+        out = np.empty(len(u))
+        for i in range(0, len(u), chunk):
+            c = u[i:i + chunk]
+            e = -0.5 * np.maximum((c ** 2).sum(1)[:, None] + sq[None, :] - 2.0 * c @ scaled.T, 0.0)
+            m = e.max(1)
+            out[i:i + chunk] = -(m + np.log(np.exp(e - m[:, None]).sum(1))) + const
+        return out
+
+    q = queries(z, 20, rng)
+    ref = -KernelDensity(kernel="gaussian", bandwidth=1.0, algorithm="kd_tree", rtol=1e-8).fit(scaled) \
+        .score_samples((q @ proj) / h)
+    assert np.allclose(score(q), ref, rtol=1e-6, atol=1e-6), "kde brute-force peer disagrees with scikit-learn"
     return score
 
 
@@ -203,9 +264,14 @@ def main():
             predicted = {b: predictions(queries(z, b, rng)) for b in batches}
             timed = {"forest_ij_numpy": lambda q: ij(predicted[len(q)]), "forest_predict_sklearn": predictions}
         else:
-            make = {"sieve": ("sieve_rff256_numpy", sieve_peer), "kde": ("kde_pca5_sklearn", kde_peer),
-                    "red": ("red_numpy", red_peer)}[peer]
-            timed = {make[0]: make[1](z, rng)}
+            timed = {
+                "sieve": lambda: {"sieve_rff256_numpy": sieve_peer(z, rng),
+                                  "sieve_rff256_numpy_f32": sieve_peer(z, rng, dtype=np.float32),
+                                  "gemm_evb256_numpy_f64": gemm_peer(z, rng),
+                                  "gemm_evb256_numpy_f32": gemm_peer(z, rng, dtype=np.float32)},
+                "kde": lambda: {"kde_pca5_sklearn": kde_peer(z, rng), "kde_pca5_numpy_brute": kde_brute_peer(z, rng)},
+                "red": lambda: {"red_numpy": red_peer(z, rng)},
+            }[peer]()
         for name, fn in timed.items():
             for b in batches:
                 q = queries(z, b, rng)

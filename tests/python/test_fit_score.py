@@ -11,6 +11,7 @@ from conftest import run_tool
 # (estimator, options as Python keywords, the same as reward_fit flags, tau)
 CASES = [
     ("evb", {}, [], None),
+    ("evb", {"precision": "float64"}, ["--precision", "float64"], None),  # evb's default is float32
     ("evb", {"basis": "rff", "features": 64, "lambda_": 0.01}, ["--basis", "rff", "--features", "64",
                                                               "--lambda", "0.01"], "calibrate"),
     ("ij", {"trees": 6, "min_leaf": 20}, ["--trees", "6", "--min-leaf", "20"], 2.5),
@@ -87,13 +88,14 @@ def test_info_is_what_reward_fit_prints(hopper_model, hopper_demos, tmp_path):
     assert code == 0, err
     printed = json.loads(out)
     info = hopper_model.info
-    for key in ("estimator", "rows", "dims", "obs_dim", "act_dim", "trajectories", "seed", "tau", "reward_power",
+    for key in ("estimator", "precision", "rows", "dims", "obs_dim", "act_dim", "trajectories", "seed", "tau", "reward_power",
                 "tau_rule", "held_out_reward_quantiles_10_50_90", "in_sample_reward_quantiles_10_50_90",
                 "parameters"):
         # the tool prints 10 significant digits (the exact values are checked by the file test above)
         assert info[key] == pytest.approx(printed[key], rel=1e-9), key
     assert info["rows"] == 4000 and info["obs_dim"] == 11 and info["act_dim"] == 3
     assert hopper_model.obs_dim == 11 and hopper_model.act_dim == 3 and hopper_model.estimator == "evb"
+    assert info["precision"] == "float32"  # evb's default
 
 
 def test_other_layouts_and_dtypes_read_the_same_numbers(hopper_model, hopper_demos):
