@@ -27,6 +27,10 @@ void AddClientOptions(CLI::App& app, ClientOptions* o, int default_in_flight,
                  "the multicast group of the reply port (default: the reply URL's); one per worker host keeps "
                  "other hosts' replies off this one (docs/scaling.md)")
       ->group(group);
+  app.add_flag("--float32-rows", c.float32_rows,
+               "send the rows in float32: half the request bytes, scores of the rows rounded to float32 "
+               "(a server of protocol version 5 or later)")
+      ->group(group);
   app.add_option("--request-channel", c.request_channel, "the server's request channel")
       ->capture_default_str()
       ->group(group);

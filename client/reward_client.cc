@@ -251,7 +251,7 @@ void RewardClient::ScoreAsync(const std::string& model, RowsRef obs, RowsRef act
 
 void RewardClient::Submit(const std::string& model, RowsRef obs, RowsRef act, Callback done,
                           std::optional<std::chrono::milliseconds> deadline) {
-  const int64_t row_bytes = 8 * std::max<int64_t>(1, obs.cols() + act.cols());
+  const int64_t row_bytes = (config_.float32_rows ? 4 : 8) * std::max<int64_t>(1, obs.cols() + act.cols());
   const int64_t piece_rows = std::max<int64_t>(1, sizer_->rows() / row_bytes);
   // a lost send says the piece did not fit the path while the server was busy
   const auto learn = [this](const ScoreResult& r) {
@@ -345,10 +345,21 @@ void RewardClient::SubmitOne(const std::string& model, RowsRef obs, RowsRef act,
   r.rows = static_cast<int32_t>(obs.rows());
   r.obs_dim = static_cast<int32_t>(obs.cols());
   r.act_dim = static_cast<int32_t>(act.cols());
-  r.obs.assign(obs.data(), obs.data() + obs.size());
-  r.act.assign(act.data(), act.data() + act.size());
+  if (config_.float32_rows) {
+    r.obs_f32.resize(static_cast<size_t>(obs.size()));
+    r.act_f32.resize(static_cast<size_t>(act.size()));
+    Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(r.obs_f32.data(), obs.rows(),
+                                                                                     obs.cols()) = obs.cast<float>();
+    Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(r.act_f32.data(), act.rows(),
+                                                                                     act.cols()) = act.cast<float>();
+  } else {
+    r.obs.assign(obs.data(), obs.data() + obs.size());
+    r.act.assign(act.data(), act.data() + act.size());
+  }
   r.obs_len = static_cast<int32_t>(r.obs.size());
   r.act_len = static_cast<int32_t>(r.act.size());
+  r.obs_f32_len = static_cast<int32_t>(r.obs_f32.size());
+  r.act_f32_len = static_cast<int32_t>(r.act_f32.size());
   r.priority = static_cast<int8_t>(config_.priority);
   r.group = config_.group;
   r.reply_port = reply_port_;

@@ -110,6 +110,11 @@ struct ClientConfig {
   /// clients all listen on it, each on its own port) keeps other hosts' replies off this host's
   /// link (docs/scaling.md); it needs a reply port and a server of protocol version 4 or later.
   std::string reply_group;
+  /// Send the rows in float32 (half the request bytes; needs a server of protocol version 5 or
+  /// later). The reply is then reward_score's of the rows rounded to float32; with a float32
+  /// model (evb's default) that rounding is about what its kernels do anyway
+  /// (docs/protocol.md "Float32 rows").
+  bool float32_rows = false;
 };
 
 /// Counters of one client (monotonic).

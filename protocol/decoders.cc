@@ -38,19 +38,36 @@ evblcm::reward_request Upgrade(Old&& old) {
   r.group = "";
   r.reply_port = 0;  // older clients listen on the server's reply URL
   r.reply_group = "";
+  r.obs_f32_len = 0;  // and send float64 rows
+  r.act_f32_len = 0;
   return r;
 }
 
 }  // namespace
 
-// a request decodes as version 4, or as version 3, 2 or 1 (an older client, recognised by its
-// fingerprint): version 3 answered on its reply port of the reply URL's group, 2 and 1 on the
-// server's reply URL; a version-1 request as bulk priority under its own client id
+// a request decodes as version 5, or as version 4, 3, 2 or 1 (an older client, recognised by its
+// fingerprint; float64 rows): version 4 answered as it asks, 3 on its reply port of the reply
+// URL's group, 2 and 1 on the server's reply URL; a version-1 request as bulk priority under its
+// own client id
 template <>
 std::optional<evblcm::reward_request> Decode<evblcm::reward_request>(const void* data, int64_t size,
                                                                      int64_t max_bytes, std::string* error) {
   if (size >= 8) {
     const uint64_t fingerprint = Fingerprint(data);
+    if (fingerprint == static_cast<uint64_t>(evblcm::reward_request_v4::getHash())) {
+      std::optional<evblcm::reward_request_v4> v4 =
+          DecodeChecked<evblcm::reward_request_v4>(data, size, max_bytes, error);
+      if (!v4) return std::nullopt;
+      const int8_t priority = v4->priority;
+      const int32_t reply_port = v4->reply_port;
+      std::string group = std::move(v4->group), reply_group = std::move(v4->reply_group);
+      evblcm::reward_request r = Upgrade(std::move(*v4));
+      r.priority = priority;
+      r.group = std::move(group);
+      r.reply_port = reply_port;
+      r.reply_group = std::move(reply_group);
+      return r;
+    }
     if (fingerprint == static_cast<uint64_t>(evblcm::reward_request_v3::getHash())) {
       std::optional<evblcm::reward_request_v3> v3 =
           DecodeChecked<evblcm::reward_request_v3>(data, size, max_bytes, error);

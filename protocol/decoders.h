@@ -10,6 +10,7 @@
 #include "evblcm/reward_request_v1.hpp"
 #include "evblcm/reward_request_v2.hpp"
 #include "evblcm/reward_request_v3.hpp"
+#include "evblcm/reward_request_v4.hpp"
 #include "evblcm/rollout_batch.hpp"
 #include "evblcm/server_status.hpp"
 
@@ -35,8 +36,8 @@ std::optional<evblcm::rollout_batch> DecodeRolloutBatch(const void* data, int64_
 /// The checked decoder of Message with a cap (the channels' entry point): one of the above.
 template <typename Message>
 std::optional<Message> Decode(const void* data, int64_t size, int64_t max_bytes, std::string* error);
-/// A reward_request of version 4, or of version 3 (reward_request_v3's fingerprint: an older
-/// client) with no reply_group, or of version 2 (reward_request_v2's) with reply_port 0 too, or
+/// A reward_request of version 5, or of version 4 (reward_request_v4's fingerprint: an older
+/// client) with float64 rows, or of version 3 (reward_request_v3's) with no reply_group too, or of version 2 (reward_request_v2's) with reply_port 0 too, or
 /// of version 1 (reward_request_v1's) with reply_port 0, priority 0 (bulk) and no group.
 template <>
 std::optional<evblcm::reward_request> Decode<evblcm::reward_request>(const void* data, int64_t size,

@@ -7,6 +7,7 @@
 #include "evblcm/reward_request_v1.hpp"
 #include "evblcm/reward_request_v2.hpp"
 #include "evblcm/reward_request_v3.hpp"
+#include "evblcm/reward_request_v4.hpp"
 #include "evblcm/tenant_status.hpp"
 #include "evblcm/rollout_batch.hpp"
 #include "evblcm/server_status.hpp"
@@ -22,6 +23,20 @@ namespace evb::protocol {
 template <>
 struct LcmLayoutOf<evblcm::reward_request> {
   using M = evblcm::reward_request;
+  static constexpr LcmField<M> kFields[] = {
+      EVB_LCM_SCALAR(M, request_id),  EVB_LCM_STRING(M, client_id), EVB_LCM_SCALAR(M, send_utime),
+      EVB_LCM_SCALAR(M, deadline_us), EVB_LCM_STRING(M, model),     EVB_LCM_SCALAR(M, rows),
+      EVB_LCM_SCALAR(M, obs_dim),     EVB_LCM_SCALAR(M, act_dim),   EVB_LCM_SCALAR(M, obs_len),
+      EVB_LCM_ARRAY(M, obs, obs_len), EVB_LCM_SCALAR(M, act_len),   EVB_LCM_ARRAY(M, act, act_len),
+      EVB_LCM_SCALAR(M, priority),    EVB_LCM_STRING(M, group),     EVB_LCM_SCALAR(M, reply_port),
+      EVB_LCM_STRING(M, reply_group), EVB_LCM_SCALAR(M, obs_f32_len), EVB_LCM_ARRAY(M, obs_f32, obs_f32_len),
+      EVB_LCM_SCALAR(M, act_f32_len), EVB_LCM_ARRAY(M, act_f32, act_f32_len),
+  };
+};
+
+template <>
+struct LcmLayoutOf<evblcm::reward_request_v4> {
+  using M = evblcm::reward_request_v4;
   static constexpr LcmField<M> kFields[] = {
       EVB_LCM_SCALAR(M, request_id),  EVB_LCM_STRING(M, client_id), EVB_LCM_SCALAR(M, send_utime),
       EVB_LCM_SCALAR(M, deadline_us), EVB_LCM_STRING(M, model),     EVB_LCM_SCALAR(M, rows),

@@ -37,10 +37,11 @@ def string(n):
 
 
 def request_payload(rows, obs_dim, act_dim, value_bytes=8):
-    # reward_request version 4: request_id, client_id, send_utime, deadline_us, model, rows,
-    # obs_dim, act_dim, obs_len, obs, act_len, act, priority, group, reply_port, reply_group
+    # reward_request version 5: request_id, client_id, send_utime, deadline_us, model, rows,
+    # obs_dim, act_dim, obs_len, obs, act_len, act, priority, group, reply_port, reply_group,
+    # obs_f32_len, obs_f32, act_f32_len, act_f32 (the rows in one of the two pairs of arrays)
     return (8 + 8 + string(CLIENT_ID) + 8 + 4 + string(MODEL) + 4 * 3 + 4 + value_bytes * rows * obs_dim
-            + 4 + value_bytes * rows * act_dim + 1 + string(0) + 4 + string(REPLY_GROUP))
+            + 4 + value_bytes * rows * act_dim + 1 + string(0) + 4 + string(REPLY_GROUP) + 4 + 4)
 
 
 def reply_payload(rows):
@@ -121,7 +122,7 @@ def main():
           "datagrams a request | reply payload B/row | reply wire B/row |")
     print("|---|---|---|---|---|---|---|---|")
     for s in sizes:
-        print(f"| {s['env']} | {s['row_values']} | {'float64' if s['value_bytes'] == 8 else 'float32 (not built)'} | "
+        print(f"| {s['env']} | {s['row_values']} | {'float64' if s['value_bytes'] == 8 else 'float32 (`--float32-rows`)'} | "
               f"{s['request_payload_per_row']:.1f} | {s['request_wire_per_row']:.1f} | {s['request_datagrams']} | "
               f"{s['reply_payload_per_row']:.1f} | {s['reply_wire_per_row']:.1f} |")
     print("\nReceived per host, Mbit/s (NIC: every datagram to a group the host joined; sockets: what its "

@@ -173,8 +173,7 @@ void Batcher::Score(const ScheduledBatch& batch, const RewardModel& model) {
     const auto& r = owners[k]->item.request;
     const Eigen::Index n = s.end - s.begin;
     EVB_DEMAND(r.obs_dim == obs_dim && r.act_dim == act_dim);
-    rows.block(at, 0, n, obs_dim) = Eigen::Map<const RowMatrix>(r.obs.data() + s.begin * obs_dim, n, obs_dim);
-    rows.block(at, obs_dim, n, act_dim) = Eigen::Map<const RowMatrix>(r.act.data() + s.begin * act_dim, n, act_dim);
+    CopyRequestRows(r, s.begin, n, &rows, at);
     at += n;
   }
   Vector omega, reward;

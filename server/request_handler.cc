@@ -52,14 +52,24 @@ Validation ValidateRequest(const evblcm::reward_request& r, const ModelStore& mo
     return fail(Reply::STATUS_TOO_LARGE,
                 "obs_dim + act_dim = " + std::to_string(int64_t{r.obs_dim} + r.act_dim) +
                     " exceeds the cap of " + std::to_string(limits.max_dim));
-  if (int64_t{r.obs_len} != int64_t{r.rows} * r.obs_dim || r.obs.size() != static_cast<size_t>(r.obs_len))
+  // the rows come in float64 (obs, act) or, from version 5, in float32 (obs_f32, act_f32)
+  const bool f32 = RowsInFloat32(r);
+  if (f32 && (r.obs_len != 0 || r.act_len != 0))
     return fail(Reply::STATUS_BAD_REQUEST,
-                "obs_len " + std::to_string(r.obs_len) +
-                    " is not rows * obs_dim = " + std::to_string(int64_t{r.rows} * r.obs_dim));
-  if (int64_t{r.act_len} != int64_t{r.rows} * r.act_dim || r.act.size() != static_cast<size_t>(r.act_len))
-    return fail(Reply::STATUS_BAD_REQUEST,
-                "act_len " + std::to_string(r.act_len) +
-                    " is not rows * act_dim = " + std::to_string(int64_t{r.rows} * r.act_dim));
+                "the rows are in float64 (obs_len " + std::to_string(r.obs_len) + ", act_len " +
+                    std::to_string(r.act_len) + ") and in float32 (obs_f32_len " + std::to_string(r.obs_f32_len) +
+                    ", act_f32_len " + std::to_string(r.act_f32_len) + "): a request carries one of them");
+  const auto sized = [&](const std::string& name, int32_t len, size_t size, int32_t dim, const char* dim_name) {
+    if (int64_t{len} == int64_t{r.rows} * dim && size == static_cast<size_t>(std::max(len, 0))) return std::string();
+    return name + "_len " + std::to_string(len) + " is not rows * " + dim_name + " = " +
+           std::to_string(int64_t{r.rows} * dim);
+  };
+  const std::string obs_problem = f32 ? sized("obs_f32", r.obs_f32_len, r.obs_f32.size(), r.obs_dim, "obs_dim")
+                                      : sized("obs", r.obs_len, r.obs.size(), r.obs_dim, "obs_dim");
+  if (!obs_problem.empty()) return fail(Reply::STATUS_BAD_REQUEST, obs_problem);
+  const std::string act_problem = f32 ? sized("act_f32", r.act_f32_len, r.act_f32.size(), r.act_dim, "act_dim")
+                                      : sized("act", r.act_len, r.act.size(), r.act_dim, "act_dim");
+  if (!act_problem.empty()) return fail(Reply::STATUS_BAD_REQUEST, act_problem);
   auto model = models.Find(r.model);
   if (!model) {
     std::string known;
@@ -71,18 +81,43 @@ Validation ValidateRequest(const evblcm::reward_request& r, const ModelStore& mo
                 "model '" + r.model + "' takes obs_dim " + std::to_string(model->info().obs_dim) +
                     " and act_dim " + std::to_string(model->info().act_dim) + ", the request has " +
                     std::to_string(r.obs_dim) + " and " + std::to_string(r.act_dim));
-  for (size_t i = 0; i < r.obs.size(); ++i)
-    if (!std::isfinite(r.obs[i]))
-      return fail(Reply::STATUS_BAD_REQUEST, "obs has a non-finite value at row " +
-                                                 std::to_string(i / r.obs_dim) + ", column " +
-                                                 std::to_string(i % r.obs_dim));
-  for (size_t i = 0; i < r.act.size(); ++i)
-    if (!std::isfinite(r.act[i]))
-      return fail(Reply::STATUS_BAD_REQUEST, "act has a non-finite value at row " +
-                                                 std::to_string(i / r.act_dim) + ", column " +
-                                                 std::to_string(i % r.act_dim));
+  const auto non_finite = [](const std::string& name, const auto& values, int32_t dim) {
+    for (size_t i = 0; i < values.size(); ++i)
+      if (!std::isfinite(values[i]))
+        return name + " has a non-finite value at row " + std::to_string(i / dim) + ", column " +
+               std::to_string(i % dim);
+    return std::string();
+  };
+  std::string bad_value = f32 ? non_finite("obs_f32", r.obs_f32, r.obs_dim) : non_finite("obs", r.obs, r.obs_dim);
+  if (bad_value.empty())
+    bad_value = f32 ? non_finite("act_f32", r.act_f32, r.act_dim) : non_finite("act", r.act, r.act_dim);
+  if (!bad_value.empty()) return fail(Reply::STATUS_BAD_REQUEST, bad_value);
   v.model = std::move(model);
   return v;
+}
+
+bool RowsInFloat32(const evblcm::reward_request& r) {
+  return r.obs_f32_len != 0 || r.act_f32_len != 0 || !r.obs_f32.empty() || !r.act_f32.empty();
+}
+
+void CopyRequestRows(const evblcm::reward_request& r, Eigen::Index begin, Eigen::Index n, RowMatrix* rows,
+                     Eigen::Index at) {
+  const Eigen::Index obs_dim = r.obs_dim, act_dim = r.act_dim;
+  EVB_DEMAND(rows->cols() == obs_dim + act_dim && begin >= 0 && begin + n <= r.rows && at + n <= rows->rows());
+  if (RowsInFloat32(r)) {
+    using RowMatrixF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    EVB_DEMAND(r.obs_f32.size() == static_cast<size_t>(r.rows * obs_dim) &&
+               r.act_f32.size() == static_cast<size_t>(r.rows * act_dim));
+    rows->block(at, 0, n, obs_dim) =
+        Eigen::Map<const RowMatrixF>(r.obs_f32.data() + begin * obs_dim, n, obs_dim).cast<double>();
+    rows->block(at, obs_dim, n, act_dim) =
+        Eigen::Map<const RowMatrixF>(r.act_f32.data() + begin * act_dim, n, act_dim).cast<double>();
+    return;
+  }
+  EVB_DEMAND(r.obs.size() == static_cast<size_t>(r.rows * obs_dim) &&
+             r.act.size() == static_cast<size_t>(r.rows * act_dim));
+  rows->block(at, 0, n, obs_dim) = Eigen::Map<const RowMatrix>(r.obs.data() + begin * obs_dim, n, obs_dim);
+  rows->block(at, obs_dim, n, act_dim) = Eigen::Map<const RowMatrix>(r.act.data() + begin * act_dim, n, act_dim);
 }
 
 evblcm::reward_reply ErrorReply(const evblcm::reward_request& request, int8_t status,
@@ -116,13 +151,13 @@ std::vector<evblcm::reward_reply> ScoreBatch(const std::vector<const evblcm::rew
     RowMatrix rows(total, obs_dim + act_dim);
     Eigen::Index at = 0;
     for (const auto* r : requests) {
+      const size_t obs_values = RowsInFloat32(*r) ? r->obs_f32.size() : r->obs.size();
+      const size_t act_values = RowsInFloat32(*r) ? r->act_f32.size() : r->act.size();
       EVB_THROW_UNLESS(r->obs_dim == obs_dim && r->act_dim == act_dim &&
-                           r->obs.size() == static_cast<size_t>(r->rows) * obs_dim &&
-                           r->act.size() == static_cast<size_t>(r->rows) * act_dim,
+                           obs_values == static_cast<size_t>(r->rows) * obs_dim &&
+                           act_values == static_cast<size_t>(r->rows) * act_dim,
                        "request " << r->request_id << " was not validated against the model");
-      rows.block(at, 0, r->rows, obs_dim) = Eigen::Map<const RowMatrix>(r->obs.data(), r->rows, obs_dim);
-      rows.block(at, obs_dim, r->rows, act_dim) =
-          Eigen::Map<const RowMatrix>(r->act.data(), r->rows, act_dim);
+      CopyRequestRows(*r, 0, r->rows, &rows, at);
       at += r->rows;
     }
     Vector omega, reward;

@@ -31,6 +31,14 @@ struct Validation {
 Validation ValidateRequest(const evblcm::reward_request& request, const ModelStore& models,
                            const RequestLimits& limits);
 
+/// Whether a request carries its rows in float32 (obs_f32, act_f32; version 5) instead of float64.
+bool RowsInFloat32(const evblcm::reward_request& request);
+
+/// Rows [begin, begin + n) of a validated request, [obs, act] widened to float64 whichever format
+/// it carries them in, into rows (at row `at` on; rows has obs_dim + act_dim columns).
+void CopyRequestRows(const evblcm::reward_request& request, Eigen::Index begin, Eigen::Index n, RowMatrix* rows,
+                     Eigen::Index at);
+
 /// A reply carrying the request's ids and an error status and reason (no rows).
 evblcm::reward_reply ErrorReply(const evblcm::reward_request& request, int8_t status, const std::string& error);
 

@@ -93,7 +93,7 @@ class RewardServer {
   void SetReceiveBuffer(int64_t so_rcvbuf, int64_t max_request_bytes);
 
   /// The newest reward_request version answered (versions 1 and 2 too: protocol/decoders.h).
-  static constexpr int32_t kProtocolVersion = 4;
+  static constexpr int32_t kProtocolVersion = 5;
   /// Clients listed in the status message, at most (the metrics endpoint lists all it keeps).
   static constexpr size_t kStatusTenants = 64;
 

@@ -198,7 +198,7 @@ std::unique_ptr<PythonClient> MakeClient(const std::optional<std::string>& lcm_u
                                          const std::optional<std::string>& client_id, int max_in_flight,
                                          long long retry_ms, const std::string& request_channel,
                                          const std::string& reply_prefix, long long auth_window_ms, int reply_port,
-                                         const std::string& reply_group) {
+                                         const std::string& reply_group, bool float32_rows) {
   EVB_THROW_UNLESS(deadline_ms > 0, "deadline_ms must be positive, got " << deadline_ms);
   EVB_THROW_UNLESS(retry_ms > 0, "retry_ms must be positive, got " << retry_ms);
   EVB_THROW_UNLESS(auth_window_ms > 0, "--auth-window-ms must be positive");
@@ -216,6 +216,7 @@ std::unique_ptr<PythonClient> MakeClient(const std::optional<std::string>& lcm_u
   config.auth_key = KeyFrom(auth_key_file);
   config.reply_port = reply_port;
   config.reply_group = reply_group;
+  config.float32_rows = float32_rows;
   return std::make_unique<PythonClient>(std::move(config));
 }
 
@@ -289,7 +290,8 @@ void BindClient(py::module_& m) {
            py::arg("client_id") = py::none(), py::arg("max_in_flight") = 8, py::arg("retry_ms") = 250,
            py::arg("request_channel") = protocol::kDefaultRequestChannel,
            py::arg("reply_prefix") = protocol::kDefaultReplyPrefix, py::arg("auth_window_ms") = 10000,
-           py::arg("reply_port") = client::ClientConfig::kAutoReplyPort, py::arg("reply_group") = "")
+           py::arg("reply_port") = client::ClientConfig::kAutoReplyPort, py::arg("reply_group") = "",
+           py::arg("float32_rows") = false)
       .def("score", &PythonClient::Score, py::arg("model"), py::arg("obs"), py::arg("act"), py::kw_only(),
            py::arg("deadline_ms") = py::none(),
            "(omega, reward) for the rows [obs, act] scored by the named model; waits (Ctrl-C interrupts).\n"

@@ -194,6 +194,31 @@ TEST_F(RewardServerUdpTest, SeveralClientProcessesGetExactlyTheOfflineScores) {
   EXPECT_NE(Log(*server).find("event=stop"), std::string::npos);
 }
 
+// --float32-rows: half the request bytes; each client's output is the offline scores of its rows
+// rounded to float32, bit for bit, and close to those of the float64 rows
+TEST_F(RewardServerUdpTest, Float32RowsGetExactlyTheOfflineScoresOfTheRoundedRows) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log");
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
+  std::vector<std::unique_ptr<ChildProcess>> clients;
+  for (int c = 0; c < kClients; ++c) clients.push_back(StartClient(c, 137 + 100 * c, "", {"--float32-rows"}));
+  for (int c = 0; c < kClients; ++c) ASSERT_EQ(clients[c]->Wait(60s), 0) << Log(*clients[c]);
+  for (int c = 0; c < kClients; ++c) {
+    const RowMatrix rows = ConcatRows(ReadNpy(Path("obs", c)), ReadNpy(Path("act", c)));
+    Vector omega, reward;
+    model_->Score(rows.cast<float>().cast<double>(), &omega, &reward);
+    const RowMatrix got = ReadNpy(Path("out", c));
+    ASSERT_EQ(got.rows(), 1000);
+    for (Eigen::Index i = 0; i < got.rows(); ++i) {
+      ASSERT_EQ(got(i, 0), omega[i]) << "client " << c << " row " << i;
+      ASSERT_EQ(got(i, 1), reward[i]) << "client " << c << " row " << i;
+      ASSERT_NEAR(got(i, 1), expected_[c](i, 1), 1e-4 * expected_[c](i, 1) + 1e-12) << "client " << c << " row " << i;
+    }
+  }
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
 TEST_F(RewardServerUdpTest, ClientsRideOutAServerKilledAndRestartedMidRun) {
   StatusWatcher status(reply_url_);
   // the first server holds every request 20 ms for company: 50 requests per client, 2 in flight,
@@ -240,7 +265,7 @@ TEST_F(RewardServerUdpTest, AUserUrlWithoutABufferSizeGetsEveryRowThroughARestar
       << Log(*server);
   EXPECT_GT(first.recv_buf_bytes, 212992) << Log(*server);
   EXPECT_GT(first.max_request_bytes, 0);
-  EXPECT_EQ(first.protocol_version, 4);
+  EXPECT_EQ(first.protocol_version, 5);
   const std::string log1 = Log(*server);
   EXPECT_NE(log1.find("event=receive_buffer so_rcvbuf=" + std::to_string(first.recv_buf_bytes)), std::string::npos)
       << log1;

@@ -51,6 +51,13 @@ def test_scores_through_the_server_equal_offline(server, hopper_model, hopper_de
         assert omega.tobytes() == expected_omega.tobytes() and reward.tobytes() == expected_reward.tobytes()
     with pytest.raises(ValueError, match="not a multicast address"):
         evb.RewardClient(server.url, reply_group="10.0.0.1")
+    # rows in float32 on the wire (protocol version 5): the offline scores of the rounded rows
+    rounded_omega, rounded_reward = hopper_model.score(obs.astype(np.float32).astype(np.float64),
+                                                       act.astype(np.float32).astype(np.float64))
+    with evb.RewardClient(server.url, deadline_ms=20000, float32_rows=True) as client:
+        omega, reward = client.score("hopper", obs, act)
+        assert omega.tobytes() == rounded_omega.tobytes() and reward.tobytes() == rounded_reward.tobytes()
+        np.testing.assert_allclose(reward, expected_reward, rtol=1e-4)
 
 
 def test_status_is_a_dict(server, hopper_model):
@@ -58,6 +65,8 @@ def test_status_is_a_dict(server, hopper_model):
     assert s["server_id"] and not s["stopping"]
     (m,) = s["models"]
     assert m["name"] == "hopper" and m["estimator"] == "evb" and m["obs_dim"] == 11 and m["act_dim"] == 3
+    assert m["precision"] == hopper_model.info["precision"] == "float32"
+    assert s["protocol_version"] == 5
     assert m["tau"] == hopper_model.tau
     assert s["requests"] >= 0 and "latency_p50_us" in s and "bad_request" in s
 
@@ -73,7 +82,7 @@ def test_status_has_reward_status_json_fields(server):
     s = evb.status(server.url)
     assert list(s) == list(tool)
     assert [list(m) for m in s["models"]] == [list(m) for m in tool["models"]]
-    assert s["protocol_version"] == tool["protocol_version"] == 4
+    assert s["protocol_version"] == tool["protocol_version"] == 5
     assert isinstance(s["clients"], list) and s["recv_buf_bytes"] > 0
 
 

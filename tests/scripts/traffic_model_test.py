@@ -46,6 +46,12 @@ def main():
                 if len(r.encode()) != model.request_payload(rows, obs_dim, act_dim):
                     fail(f"{env} request of {rows} rows: lcm-gen encodes {len(r.encode())} bytes, the model says "
                          f"{model.request_payload(rows, obs_dim, act_dim)}")
+                # the same rows in float32 (--float32-rows): the float64 arrays empty
+                r.obs_f32, r.act_f32, r.obs, r.act = r.obs, r.act, [], []
+                r.obs_f32_len, r.act_f32_len, r.obs_len, r.act_len = len(r.obs_f32), len(r.act_f32), 0, 0
+                if len(r.encode()) != model.request_payload(rows, obs_dim, act_dim, value_bytes=4):
+                    fail(f"{env} float32 request of {rows} rows: lcm-gen encodes {len(r.encode())} bytes, the "
+                         f"model says {model.request_payload(rows, obs_dim, act_dim, value_bytes=4)}")
                 p = reward_reply()
                 p.client_id, p.error, p.rows = "x" * model.CLIENT_ID, "", rows
                 p.omega, p.reward = [1.0] * rows, [0.5] * rows

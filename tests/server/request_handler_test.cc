@@ -111,6 +111,38 @@ TEST_F(RequestHandlerTest, MalformedBytesAreRefusedBeforeAllocation) {
   EXPECT_NE(error.find("cap"), std::string::npos);
 }
 
+TEST_F(RequestHandlerTest, Float32RowsScoreAsTheModelScoresTheRowsRoundedToFloat32) {
+  // version 5: the rows in float32; the reply is offline scoring of the same float32 values widened
+  const evblcm::reward_request r = testing_support::WithFloat32Rows(Request(100, 37));
+  ASSERT_TRUE(RowsInFloat32(r));
+  std::string error;
+  const auto decoded = protocol::DecodeRequest(Encode(r).data(), r.getEncodedSize(), limits_.max_bytes, &error);
+  ASSERT_TRUE(decoded.has_value()) << error;
+  EXPECT_EQ(decoded->obs_f32, r.obs_f32);
+  EXPECT_LT(r.getEncodedSize(), Request(100, 37).getEncodedSize() * 0.55);  // about half the bytes
+  const Validation v = Check(*decoded);
+  ASSERT_EQ(v.status, Reply::STATUS_OK) << v.error;
+  const Reply reply = ScoreRequest(*decoded, *v.model);
+  ASSERT_EQ(reply.status, Reply::STATUS_OK);
+  const RowMatrix rounded = ConcatRows(obs_.middleRows(100, 37), act_.middleRows(100, 37)).cast<float>().cast<double>();
+  Vector omega, reward, omega64, reward64;
+  const RewardModel model = LoadModel(path_);
+  model.Score(rounded, &omega, &reward);
+  model.Score(ConcatRows(obs_.middleRows(100, 37), act_.middleRows(100, 37)), &omega64, &reward64);
+  ASSERT_EQ(reply.rows, 37);
+  for (int i = 0; i < 37; ++i) {
+    EXPECT_EQ(reply.omega[i], omega[i]);
+    EXPECT_EQ(reply.reward[i], reward[i]);
+    EXPECT_NEAR(reply.reward[i], reward64[i], 1e-4 * reward64[i]);  // and close to the float64 rows' reward
+  }
+  // a batch of a float32 and a float64 request: each as if alone
+  const evblcm::reward_request r64 = Request(100, 37);
+  const auto replies = ScoreBatch({&*decoded, &r64}, *v.model);
+  ASSERT_EQ(replies.size(), 2u);
+  EXPECT_EQ(replies[0].omega, reply.omega);
+  EXPECT_EQ(replies[1].omega, std::vector<double>(omega64.data(), omega64.data() + 37));
+}
+
 TEST_F(RequestHandlerTest, EveryBadRequestGetsItsStatusAndReason) {
   const auto expect = [&](const evblcm::reward_request& r, int8_t status, const std::string& needle) {
     const Validation v = Check(r);
@@ -143,6 +175,19 @@ TEST_F(RequestHandlerTest, EveryBadRequestGetsItsStatusAndReason) {
   expect(r, Reply::STATUS_BAD_REQUEST, "rows -1");
   limits_.max_dim = 10;
   expect(Request(0, 5), Reply::STATUS_TOO_LARGE, "obs_dim + act_dim = 14");
+  limits_ = RequestLimits{};
+  // float32 rows: both formats at once, a size that is not rows * dim, a non-finite value
+  r = testing_support::WithFloat32Rows(Request(0, 5));
+  r.obs = std::vector<double>(55, 0.0);
+  r.obs_len = 55;
+  expect(r, Reply::STATUS_BAD_REQUEST, "a request carries one of them");
+  r = testing_support::WithFloat32Rows(Request(0, 5));
+  r.act_f32.pop_back();
+  r.act_f32_len = 14;
+  expect(r, Reply::STATUS_BAD_REQUEST, "act_f32_len 14 is not rows * act_dim = 15");
+  r = testing_support::WithFloat32Rows(Request(0, 5));
+  r.obs_f32[11 * 3 + 2] = NAN;
+  expect(r, Reply::STATUS_BAD_REQUEST, "obs_f32 has a non-finite value at row 3, column 2");
 }
 
 TEST_F(RequestHandlerTest, ReloadKeepsTheOldModelOnABadFile) {

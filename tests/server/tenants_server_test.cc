@@ -15,6 +15,7 @@
 #include "evblcm/reward_request_v1.hpp"
 #include "evblcm/reward_request_v2.hpp"
 #include "evblcm/reward_request_v3.hpp"
+#include "evblcm/reward_request_v4.hpp"
 #include "protocol/channel.h"
 #include "server/request_handler.h"
 #include "server/reward_server.h"
@@ -126,7 +127,7 @@ TEST_F(TenantsServerTest, AVersionOneRequestIsStillAnsweredBitForBit) {
   const auto status = dut.Status();
   ASSERT_EQ(status.num_tenants, 1);
   EXPECT_EQ(status.tenants[0].name, "old");
-  EXPECT_EQ(status.protocol_version, 4);
+  EXPECT_EQ(status.protocol_version, 5);
 }
 
 TEST_F(TenantsServerTest, AVersionTwoRequestIsStillAnsweredBitForBitWithItsPriorityAndGroup) {
@@ -171,6 +172,32 @@ TEST_F(TenantsServerTest, AVersionThreeRequestIsStillAnsweredBitForBitWithItsPor
   const auto status = dut.Status();
   ASSERT_EQ(status.num_tenants, 1);
   EXPECT_EQ(status.tenants[0].name, "learner-3");
+}
+
+TEST_F(TenantsServerTest, AVersionFourRequestIsStillAnsweredBitForBitWithItsGroupAndPort) {
+  Listen({"old4", "new5"});
+  RewardServer dut(lcm_, lcm_, models_, ServerConfig{});
+  dut.Start();
+  // a client of the build before float32 rows: the version-4 type
+  const evblcm::reward_request now = Request("old4", 10, 400, 40);
+  auto v4 = OlderRequest<evblcm::reward_request_v4>(now);
+  v4.priority = 1;
+  v4.group = "learner-4";
+  v4.reply_port = 0;
+  v4.reply_group = "";
+  ASSERT_NE(evblcm::reward_request_v4::getHash(), evblcm::reward_request::getHash());
+  ASSERT_NE(evblcm::reward_request_v4::getHash(), evblcm::reward_request_v3::getHash());
+  lcm_.publish("EVB_REWARD_REQUEST", &v4);
+  // and a current one with float32 rows, through the server: offline scoring of those rows
+  const evblcm::reward_request f32 = testing_support::WithFloat32Rows(Request("new5", 11, 400, 40));
+  lcm_.publish("EVB_REWARD_REQUEST", &f32);
+  ASSERT_TRUE(WaitFor(2));
+  dut.Stop();
+  ExpectScoredAs("old4", 10, now);
+  ExpectScoredAs("new5", 11, f32);
+  EXPECT_NE(At("new5", 11).omega, At("old4", 10).omega);  // the rows were rounded: not the float64 bits
+  EXPECT_EQ(dut.counters().decode_errors, 0);
+  EXPECT_EQ(dut.counters().bad_request, 0);
 }
 
 TEST_F(TenantsServerTest, AReplyGroupWithoutAPortOrNotAMulticastGroupIsABadRequest) {

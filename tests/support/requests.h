@@ -29,6 +29,20 @@ inline evblcm::reward_request MakeRequest(const RowMatrix& obs, const RowMatrix&
   r.act.assign(a.data(), a.data() + a.size());
   r.obs_len = static_cast<int32_t>(r.obs.size());
   r.act_len = static_cast<int32_t>(r.act.size());
+  r.obs_f32_len = 0;
+  r.act_f32_len = 0;
+  return r;
+}
+
+/// The same request with its rows in float32 (version 5's obs_f32, act_f32), the float64 arrays empty.
+inline evblcm::reward_request WithFloat32Rows(evblcm::reward_request r) {
+  r.obs_f32.assign(r.obs.begin(), r.obs.end());
+  r.act_f32.assign(r.act.begin(), r.act.end());
+  r.obs.clear();
+  r.act.clear();
+  r.obs_len = r.act_len = 0;
+  r.obs_f32_len = static_cast<int32_t>(r.obs_f32.size());
+  r.act_f32_len = static_cast<int32_t>(r.act_f32.size());
   return r;
 }
 
