@@ -172,12 +172,16 @@ def smooth(y, window):
     return out
 
 
-def curve_groups(methods):
-    """The learning-curve rows: methods trained from scratch (the paper's protocol) and methods with
-    behaviour-cloning pre-training ("-bc"); methods without RL (bc-only) draw no curve."""
+def curve_groups(methods, learners=()):
+    """The learning-curve rows: methods trained from scratch and methods with behaviour-cloning
+    pre-training ("-bc"); methods without RL (bc-only) draw no curve. From scratch is the paper's
+    protocol with its on-policy learner; with SAC (the summary's learner column) it is not."""
     scratch = [m for m in methods if not m.endswith("-bc") and m != "bc-only"]
     cloned = [m for m in methods if m.endswith("-bc")]
-    return [(title, ms) for title, ms in [("from scratch (the paper's protocol)", scratch),
+    off_policy = set(learners) == {"sac"}
+    scratch_title = ("from scratch (SAC, demonstration replay)" if off_policy
+                     else "from scratch (the paper's protocol)")
+    return [(title, ms) for title, ms in [(scratch_title, scratch),
                                           ("with behaviour-cloning pre-training", cloned)] if ms]
 
 
@@ -214,7 +218,7 @@ def draw_method(ax, rows, runs, paper_dir, env, method, color, window):
 
 
 def learning_curves(rows, runs, paper_dir, envs, methods, path, window=20):
-    groups = curve_groups(methods)
+    groups = curve_groups(methods, {r.get("learner") for r in rows if r.get("learner")})
     colors = estimator_colors(methods)
     fig, axes = plt.subplots(len(groups), len(envs), figsize=(6 * len(envs) + 3, 4.2 * len(groups) + 0.8),
                              squeeze=False)
