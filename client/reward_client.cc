@@ -327,6 +327,9 @@ void RewardClient::SubmitOne(const std::string& model, RowsRef obs, RowsRef act,
     problem = "obs and act need at least one column each";
   else if (!obs.allFinite() || !act.allFinite())
     problem = "obs or act holds a non-finite value";
+  else if (config_.float32_rows && (obs.cwiseAbs().maxCoeff() > std::numeric_limits<float>::max() ||
+                                     act.cwiseAbs().maxCoeff() > std::numeric_limits<float>::max()))
+    problem = "obs or act holds a value beyond float32's range: send these rows without --float32-rows";
   else if (budget.count() <= 0)
     problem = "the deadline must be positive";
   else if (obs.rows() > std::numeric_limits<int32_t>::max() / std::max<Eigen::Index>(obs.cols(), act.cols()))

@@ -129,7 +129,8 @@ class FakeServer {
 class RewardClientTest : public ::testing::Test {
  protected:
   std::unique_ptr<RewardClient> MakeClient(FakeServer::Script script, int max_in_flight = 8,
-                                           int max_retry_ms = 40, int retry_ms = 10, int64_t max_request_bytes = 0) {
+                                           int max_retry_ms = 40, int retry_ms = 10, int64_t max_request_bytes = 0,
+                                           bool float32_rows = false) {
     fake_ = std::make_unique<FakeServer>(*lcm_, std::move(script));
     ClientConfig config;
     config.max_request_bytes = max_request_bytes;
@@ -138,6 +139,7 @@ class RewardClientTest : public ::testing::Test {
     config.max_retry_interval = std::chrono::milliseconds(max_retry_ms);
     config.deadline = std::chrono::milliseconds(3000);
     config.max_in_flight = max_in_flight;
+    config.float32_rows = float32_rows;
     return std::make_unique<RewardClient>(lcm_, lcm_, config);
   }
 
@@ -278,6 +280,13 @@ TEST_F(RewardClientTest, BadArgumentsAreRefusedBeforeSending) {
   EXPECT_EQ(r.status, ScoreStatus::kInvalidArgument);
   EXPECT_NE(r.error.find("non-finite"), std::string::npos);
   EXPECT_EQ(dut->stats().sent, 0);
+  // with float32 rows, a value float32 cannot hold is named before anything is sent
+  auto f32 = MakeClient([](int64_t, int) { return Act::kReply; }, 8, 40, 10, 0, /*float32_rows=*/true);
+  obs(1, 1) = 1e300;
+  const ScoreResult big = f32->Score("m", obs, act);
+  EXPECT_EQ(big.status, ScoreStatus::kInvalidArgument);
+  EXPECT_NE(big.error.find("beyond float32's range"), std::string::npos) << big.error;
+  EXPECT_EQ(f32->stats().sent, 0);
 }
 
 TEST_F(RewardClientTest, InFlightRequestsAreBounded) {
