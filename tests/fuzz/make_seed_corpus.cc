@@ -24,6 +24,13 @@ int main(int argc, char** argv) {
     r.encode(b.data(), 0, static_cast<int>(b.size()));
     write(dir + "request/valid_" + std::to_string(rows) + "_rows", b);
   }
+  for (int rows : {3, 17}) {  // version 5's float32 rows
+    const auto r = evb::testing_support::WithFloat32Rows(
+        evb::testing_support::MakeRequest(e.obs, e.act, 7, "fuzzer", "hopper", 20, rows));
+    std::vector<uint8_t> b(static_cast<size_t>(r.getEncodedSize()));
+    r.encode(b.data(), 0, static_cast<int>(b.size()));
+    write(dir + "request/f32_valid_" + std::to_string(rows) + "_rows", b);
+  }
   auto r = evb::testing_support::MakeRequest(e.obs, e.act, 6, "fuzzer", "walker", 0, 2);
   std::vector<uint8_t> b(static_cast<size_t>(r.getEncodedSize()));
   r.encode(b.data(), 0, static_cast<int>(b.size()));
