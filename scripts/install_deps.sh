@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs every build and run dependency of EVB from Debian 12 packages.
+# Installs every build and run dependency of EVB from Debian 12 packages (with --bench, the
+# benchmark peers' too).
 # Idempotent: does nothing (and needs no network) when everything is present.
 set -euo pipefail
 
@@ -16,6 +17,11 @@ packages=(
   pybind11-dev python3-pybind11 python3-pytest
   iproute2 nftables
 )
+# --bench: what the benchmarks' peers need besides (OpenBLAS for NumPy, chosen by bench/run.sh
+# through the loader path; bench/README.md)
+if [ "${1:-}" = "--bench" ]; then
+  packages+=(libopenblas0-pthread)
+fi
 
 missing=()
 for p in "${packages[@]}"; do
