@@ -351,10 +351,8 @@ void RewardClient::SubmitOne(const std::string& model, RowsRef obs, RowsRef act,
   if (config_.float32_rows) {
     r.obs_f32.resize(static_cast<size_t>(obs.size()));
     r.act_f32.resize(static_cast<size_t>(act.size()));
-    Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(r.obs_f32.data(), obs.rows(),
-                                                                                     obs.cols()) = obs.cast<float>();
-    Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(r.act_f32.data(), act.rows(),
-                                                                                     act.cols()) = act.cast<float>();
+    Eigen::Map<RowMatrixF>(r.obs_f32.data(), obs.rows(), obs.cols()) = obs.cast<float>();
+    Eigen::Map<RowMatrixF>(r.act_f32.data(), act.rows(), act.cols()) = act.cast<float>();
   } else {
     r.obs.assign(obs.data(), obs.data() + obs.size());
     r.act.assign(act.data(), act.data() + act.size());

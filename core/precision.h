@@ -2,7 +2,7 @@
 
 #include <string>
 
-#include <Eigen/Dense>
+#include "core/base/types.h"
 
 namespace evb {
 
@@ -17,10 +17,5 @@ enum class Precision {
 /// Parses "float64" or "float32"; throws InputError naming the value otherwise.
 Precision ParsePrecision(const std::string& name);
 std::string PrecisionName(Precision precision);
-
-/// Row-major float32 rows, the float32 kernels' working matrices.
-using RowMatrixF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using MatrixF = Eigen::MatrixXf;
-using VectorF = Eigen::VectorXf;
 
 }  // namespace evb

@@ -105,7 +105,6 @@ void CopyRequestRows(const evblcm::reward_request& r, Eigen::Index begin, Eigen:
   const Eigen::Index obs_dim = r.obs_dim, act_dim = r.act_dim;
   EVB_DEMAND(rows->cols() == obs_dim + act_dim && begin >= 0 && begin + n <= r.rows && at + n <= rows->rows());
   if (RowsInFloat32(r)) {
-    using RowMatrixF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     EVB_DEMAND(r.obs_f32.size() == static_cast<size_t>(r.rows * obs_dim) &&
                r.act_f32.size() == static_cast<size_t>(r.rows * act_dim));
     rows->block(at, 0, n, obs_dim) =
@@ -151,8 +150,9 @@ std::vector<evblcm::reward_reply> ScoreBatch(const std::vector<const evblcm::rew
     RowMatrix rows(total, obs_dim + act_dim);
     Eigen::Index at = 0;
     for (const auto* r : requests) {
-      const size_t obs_values = RowsInFloat32(*r) ? r->obs_f32.size() : r->obs.size();
-      const size_t act_values = RowsInFloat32(*r) ? r->act_f32.size() : r->act.size();
+      const bool f32 = RowsInFloat32(*r);
+      const size_t obs_values = f32 ? r->obs_f32.size() : r->obs.size();
+      const size_t act_values = f32 ? r->act_f32.size() : r->act.size();
       EVB_THROW_UNLESS(r->obs_dim == obs_dim && r->act_dim == act_dim &&
                            obs_values == static_cast<size_t>(r->rows) * obs_dim &&
                            act_values == static_cast<size_t>(r->rows) * act_dim,

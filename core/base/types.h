@@ -11,5 +11,8 @@ using Matrix = Eigen::MatrixXd;
 using Vector = Eigen::VectorXd;
 /// A read-only view of a batch of rows (a Map over a request buffer binds without a copy).
 using RowsRef = Eigen::Ref<const RowMatrix>;
+/// The same in float32: the float32 scoring kernels' matrices and float32 rows on the wire.
+using RowMatrixF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using MatrixF = Eigen::MatrixXf;
 
 }  // namespace evb
