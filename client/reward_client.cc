@@ -9,6 +9,7 @@
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
 #include "protocol/message_layouts.h"
+#include "protocol/publisher.h"
 #include "protocol/udp_buffers.h"
 
 namespace evb::client {
@@ -83,7 +84,9 @@ const char* ScoreStatusName(ScoreStatus status) {
 RewardClient::RewardClient(ClientConfig config) : config_(std::move(config)) {
   config_.lcm_url = protocol::ResolveLcmUrl(config_.lcm_url);
   if (config_.reply_lcm_url.empty()) config_.reply_lcm_url = protocol::ReplyUrlFor(config_.lcm_url);
-  request_lcm_ = std::make_shared<lcm::LCM>(config_.lcm_url);
+  // requests are only sent: the host need not receive the request group's traffic (a shard's
+  // group, in the per-host layout: protocol/publisher.h)
+  request_lcm_ = protocol::OpenPublisher(config_.lcm_url);
   EVB_THROW_UNLESS(request_lcm_->good(), protocol::LcmOpenError(config_.lcm_url));
   if (config_.reply_lcm_url == config_.lcm_url && config_.lcm_url.rfind("memq://", 0) == 0) {
     reply_lcm_ = request_lcm_;  // one in-process bus

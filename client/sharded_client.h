@@ -9,10 +9,13 @@
 
 namespace evb::client {
 
-/// Clients of several reward servers, one RewardClient per shard URL (replies on each URL's port
-/// + 1), with requests routed by protocol::ShardMap: by model name, or by this client's id. All
-/// shard clients share one client id (config.client_id, generated when empty), so routing by
-/// client is stable for the process's life.
+/// Clients of several reward servers, one RewardClient per shard (on the shard's reply URL, by
+/// default its request URL's port + 1), with requests routed by protocol::ShardMap: by model
+/// name, or by this client's id. All shard clients share one client id (config.client_id,
+/// generated when empty), so routing by client is stable for the process's life. A fixed reply
+/// port P (config.reply_port > 0) gives shard k's client the port P + k: two clients of one id
+/// must not share a port, they would read each other's replies. A reply group applies to every
+/// shard.
 ///
 /// Threading: as RewardClient; For() is const and safe from any thread.
 class ShardedRewardClient {

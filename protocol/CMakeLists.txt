@@ -1,7 +1,8 @@
 # evb_protocol: what the server and its clients agree on besides the wire types: default URLs and
 # channels, the reply-port rule, client ids, the authentication envelope, the checked decoder of
-# every wire type, the typed message channel every endpoint receives and publishes through, and
-# the table of the server's counters.
+# every wire type, the typed message channel every endpoint receives and publishes through, the
+# publish-only LCM instance (no group membership), the shard map and the table of the server's
+# counters.
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
-evb_library(protocol SOURCES auth.cc channel.cc decoders.cc endpoints.cc shards.cc udp_buffers.cc
+evb_library(protocol SOURCES auth.cc channel.cc decoders.cc endpoints.cc publisher.cc shards.cc udp_buffers.cc
   DEPS evb::base evb::lcmtypes OpenSSL::Crypto)

@@ -3,11 +3,11 @@
 # worker-host namespaces with four reward_load clients each, all on one bridge (multicast TTL=1),
 # at half the load that saturates the server, for MINUTES minutes. Every minute each client
 # reports its latency percentiles, retries and losses (a 60 s reward_load run, open loop), and the
-# server's RSS and open descriptors are sampled. Writes results/soak/RUN/ (samples.jsonl,
-# clients.jsonl, the server log) and, at the end, summary.json (atomically): the RSS growth from
-# the first minute to the last, the drift of the clients' median p99 between the first and the
-# last minute, retries and lost requests in all, against the targets (growth < 5%, drift < 20%,
-# 0 lost).
+# server's RSS and open descriptors are sampled. Each client keeps its own reply port for the
+# whole soak (a worker is one long-lived process; a new port each minute would grow the server's
+# reply lanes up to --max-reply-ports, which is not what a soak should measure). Writes
+# results/soak/RUN/ (samples.jsonl, clients.jsonl, the server log), then scripts/soak_summary.py
+# writes summary.json and soak.png from them (the verdicts against the targets: its header).
 #
 #   scripts/soak.sh [--minutes 60] [--out results/soak] [--build build]
 #
@@ -50,6 +50,7 @@ trap cleanup EXIT
 netns_star "$tag" 10.79.0 "${hosts[@]}" || fail "could not set up the namespaces"
 
 port=$((47000 + ($$ % 500) * 4))
+reply_base=$((49500 + ($$ % 60) * 8))  # client k replies on reply_base + k
 url="udpm://239.255.76.67:${port}?ttl=1&recv_buf_size=4194304"
 "$build/bin/reward_fit" --estimator evb --obs "$obs" --act "$act" --traj-len 1000 --out "$run/hopper.model" \
   --quiet > /dev/null || fail "reward_fit failed"
@@ -68,7 +69,7 @@ client() {  # client K SECONDS [reward_load flags...]: one run, its JSON report 
   local ns=${hosts[$((1 + k % 2))]}
   ip netns exec "$ns" "$build/bin/reward_load" --model hopper --obs "$obs" --act "$act" --json --lcm-url "$url" \
     --batch-rows $rows --concurrency 4 --seconds "$seconds" --seed $((100 + k)) --label "c$k" \
-    --client-id "soak-c$k-$$" "$@" 2>> "$run/client$k.log" | grep '^{'
+    --client-id "soak-c$k-$$" --reply-port $((reply_base + k)) "$@" 2>> "$run/client$k.log" | grep '^{'
 }
 echo "soak.sh: measuring the saturating load (8 closed-loop clients, 10 s)"
 sat=$(for k in 0 1 2 3 4 5 6 7; do client $k 10 & done; wait)
@@ -95,25 +96,4 @@ for line in sys.stdin:
   echo "soak.sh: minute $minute of $minutes: $(tail -1 "$run/samples.jsonl")"
 done
 
-/usr/bin/python3 - "$run" "$minutes" << 'EOF'
-import json, os, statistics, sys
-run, minutes = sys.argv[1], int(sys.argv[2])
-samples = [json.loads(l) for l in open(os.path.join(run, "samples.jsonl"))]
-clients = [json.loads(l) for l in open(os.path.join(run, "clients.jsonl"))]
-def p99_of(m):
-    return statistics.median(c["latency_p99_ms"] for c in clients if c["minute"] == m)
-first, last = samples[0], samples[-1]
-s = {"minutes": minutes, "rss_kb_first": first["rss_kb"], "rss_kb_last": last["rss_kb"],
-     "rss_growth": last["rss_kb"] / first["rss_kb"] - 1, "fds_first": first["fds"], "fds_last": last["fds"],
-     "p99_ms_first": p99_of(1), "p99_ms_last": p99_of(minutes), "retries": sum(c["retries"] for c in clients),
-     "lost": sum(c["lost"] + c["failures"] for c in clients),
-     "rows": sum(c["rows"] for c in clients)}
-s["p99_drift"] = s["p99_ms_last"] / s["p99_ms_first"] - 1
-s["targets"] = {"rss_growth_below_5pct": s["rss_growth"] < 0.05, "p99_drift_below_20pct": abs(s["p99_drift"]) < 0.2,
-                "zero_lost": s["lost"] == 0}
-tmp = os.path.join(run, "summary.json.tmp")
-with open(tmp, "w") as f:
-    f.write(json.dumps(s, indent=1) + "\n")
-os.replace(tmp, os.path.join(run, "summary.json"))
-print("soak.sh: " + json.dumps(s))
-EOF
+/usr/bin/python3 "$root/scripts/soak_summary.py" "$run"

@@ -5,6 +5,7 @@
 
 #include "core/base/check.h"
 #include "protocol/endpoints.h"
+#include "protocol/publisher.h"
 #include "protocol/udp_buffers.h"
 
 namespace evb::server {
@@ -28,7 +29,8 @@ std::shared_ptr<ReplyLanes::Lane> ReplyLanes::LaneFor(const Key& key) {
   }
   auto lane = std::make_shared<Lane>();
   try {
-    lane->lcm = std::make_unique<lcm::LCM>(protocol::UdpmUrlWith(reply_url_, key.first, key.second));
+    // send only: the server's host does not join the worker host's group (protocol/publisher.h)
+    lane->lcm = protocol::OpenPublisher(protocol::UdpmUrlWith(reply_url_, key.first, key.second));
   } catch (const std::exception&) {
     return nullptr;
   }

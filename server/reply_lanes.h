@@ -49,7 +49,7 @@ class ReplyLanes {
 
  private:
   struct Lane {
-    std::unique_ptr<lcm::LCM> lcm;
+    std::shared_ptr<lcm::LCM> lcm;  // a publisher: no membership of the lane's group
     std::unique_ptr<protocol::Channel<evblcm::reward_reply>> channel;
     uint64_t last_use = 0;
   };

@@ -12,6 +12,7 @@
 
 #include "core/base/check.h"
 #include "protocol/endpoints.h"
+#include "protocol/publisher.h"
 #include "protocol/udp_buffers.h"
 #include "server/metrics.h"
 #include "server/reward_server.h"
@@ -230,9 +231,10 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     const sigset_t signals = BlockSignals();
     lcm::LCM lcm(o.url);
     EVB_THROW_UNLESS(lcm.good(), protocol::LcmOpenError(o.url));
-    lcm::LCM reply_lcm(o.reply_url);
-    EVB_THROW_UNLESS(reply_lcm.good(), protocol::LcmOpenError(o.reply_url) << " for replies");
-    RewardServer server(lcm, reply_lcm, models, config);
+    // replies and status are only sent: the host need not receive the reply group's traffic
+    const std::shared_ptr<lcm::LCM> reply_lcm = protocol::OpenPublisher(o.reply_url);
+    EVB_THROW_UNLESS(reply_lcm->good(), protocol::LcmOpenError(o.reply_url) << " for replies");
+    RewardServer server(lcm, *reply_lcm, models, config);
     server.Start();
     LogStart(o, config, err);
     CheckReceiveBuffer(o, models, server, err);

@@ -69,7 +69,7 @@ evb_add_test(sim_environment_test learning/sim/environment_test.cc)
 target_link_libraries(sim_environment_test PRIVATE evb::sim)
 evb_add_test(sim_fidelity_test learning/sim/fidelity_test.cc)
 target_link_libraries(sim_fidelity_test PRIVATE evb::sim evb::sim_tools)
-evb_add_test(reward_client_test client/reward_client_test.cc client/piece_sizer_test.cc)
+evb_add_test(reward_client_test client/reward_client_test.cc client/piece_sizer_test.cc client/sharded_client_test.cc)
 target_link_libraries(reward_client_test PRIVATE evb::client)
 
 # integration: the server as a separate process over real UDP multicast (skips without it)
@@ -87,7 +87,7 @@ evb_add_test(auth_test protocol/auth_test.cc)
 target_link_libraries(auth_test PRIVATE evb::protocol)
 evb_add_test(auth_server_test server/auth_server_test.cc)
 target_link_libraries(auth_server_test PRIVATE evb::server evb::client)
-evb_add_test(endpoints_test protocol/endpoints_test.cc protocol/udp_buffers_test.cc)
+evb_add_test(endpoints_test protocol/endpoints_test.cc protocol/udp_buffers_test.cc protocol/publisher_test.cc)
 target_link_libraries(endpoints_test PRIVATE evb::protocol)
 add_subdirectory(fuzz)
 
@@ -124,7 +124,15 @@ set_tests_properties(netns_loss_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 
 add_test(NAME netns_shards_test COMMAND bash ${PROJECT_SOURCE_DIR}/tests/integration/netns_shards_test.sh
                                         ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/data)
 set_tests_properties(netns_shards_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 LABELS integration)
+# integration: what each host receives in the one-group and the per-host layout (root and ip netns, else skipped)
+add_test(NAME netns_host_traffic_test COMMAND bash ${PROJECT_SOURCE_DIR}/tests/integration/netns_host_traffic_test.sh
+                                              ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/data)
+set_tests_properties(netns_host_traffic_test PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77 LABELS integration)
 
+# the soak's verdict (scripts/soak_summary.py) on a made-up run
+add_test(NAME soak_summary_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/soak_summary_test.py
+                                        ${PROJECT_SOURCE_DIR})
+set_tests_properties(soak_summary_test PROPERTIES TIMEOUT 60)
 # the traffic model of docs/scaling.md (scripts/traffic_model.py) against lcm-gen's encoder
 add_test(NAME traffic_model_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/traffic_model_test.py
                                          ${PROJECT_SOURCE_DIR})

@@ -34,7 +34,8 @@ int RunRewardClient(int argc, const char* const* argv, std::ostream& out, std::o
   app.add_option("--out", out_path, "where to write the (rows, 2) .npy")->required();
   app.add_option("--batch-rows", batch_rows, "rows per request")->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress or summary on stderr");
-  app.add_option("--shards", shard_urls, "the servers' URLs, comma-separated: NAME's shard answers");
+  app.add_option("--shards", shard_urls,
+                 "the servers, comma-separated, each REQUEST_URL or REQUEST_URL|REPLY_URL: NAME's shard answers");
   app.add_option("--shard-by", shard_by, "model or client")->capture_default_str();
   AddClientOptions(app, &connection, 4, std::chrono::milliseconds(60000));
   return cli::RunTool(

@@ -21,7 +21,8 @@ constexpr const char* kAbout =
 int RunRewardShard(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
   CLI::App app(kAbout, "reward_shard");
   std::string shards, shard_by = "model", keys;
-  app.add_option("--shards", shards, "the servers' URLs, comma-separated")->required();
+  app.add_option("--shards", shards, "the servers, comma-separated, each REQUEST_URL or REQUEST_URL|REPLY_URL")
+      ->required();
   app.add_option("--shard-by", shard_by, "model or client")->capture_default_str();
   app.add_option("--keys", keys, "model names (or client ids), comma-separated")->required();
   std::string from_shards;

@@ -7,6 +7,13 @@
 # port), and each NS joined to it by a veth pair (TAGvI in NS, TAGpI on the bridge) with the address
 # SUBNET.I/24 and the multicast route, I counting from 1. Needs root and iproute2. On a failed
 # step it says which on stderr and returns 1; the caller deletes the namespaces (ip netns del).
+#
+#   netns_snooping TAG
+#
+# then turns IGMP snooping on, with the bridge as the segment's querier, as a switch with a
+# querier does: each group reaches only the ports whose hosts joined it. (The bridge floods every
+# group until it counts a querier present, which is the query response interval after the
+# querier is turned on: set to 1 s here, then waited out.)
 netns_star() {
   local tag=$1 subnet=$2
   shift 2
@@ -26,4 +33,26 @@ netns_star() {
     ip -n "$ns" route add 224.0.0.0/4 dev "${tag}v$i"
     i=$((i + 1))
   done
+}
+
+netns_snooping() {
+  local hub=${1}hub
+  ip -n "$hub" link set br0 type bridge mcast_query_response_interval 100 || {
+    echo "the bridge takes no multicast settings" >&2
+    return 1
+  }
+  ip -n "$hub" link set br0 type bridge mcast_snooping 1 mcast_querier 1 || {
+    echo "cannot turn on IGMP snooping" >&2
+    return 1
+  }
+  sleep 1.5
+}
+
+#   netns_delete TAG NS...
+#
+# deletes the namespaces netns_star made (NS... and TAGhub; the veth pairs go with them).
+netns_delete() {
+  local tag=$1 ns
+  shift
+  for ns in "$@" "${tag}hub"; do ip netns del "$ns" 2> /dev/null; done
 }

@@ -17,20 +17,19 @@ skip() { echo "SKIPPED: $*"; exit 77; }
 [ "$(id -u)" = 0 ] || skip "needs root for network namespaces"
 command -v ip > /dev/null || skip "needs ip (Debian iproute2)"
 
+# shellcheck source=../../scripts/lib/netns.sh
+. "$(dirname "$0")/../../scripts/lib/netns.sh"
 tag=evh$$
-hub=${tag}hub
 hosts=("${tag}s0" "${tag}s1" "${tag}w0" "${tag}w1")
 work=$(mktemp -d)
 pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill "$p" 2> /dev/null; done
   wait 2> /dev/null
-  for ns in "${hosts[@]}" "$hub"; do ip netns del "$ns" 2> /dev/null; done
+  netns_delete "$tag" "${hosts[@]}"
   rm -rf "$work"
 }
 trap cleanup EXIT
-# shellcheck source=../../scripts/lib/netns.sh
-. "$(dirname "$0")/../../scripts/lib/netns.sh"
 netns_star "$tag" 10.78.0 "${hosts[@]}" 2> "$work/err" || skip "$(cat "$work/err")"
 
 base=$((46000 + ($$ % 500) * 8))

@@ -82,6 +82,28 @@ TEST(ShardsTest, BadMapsAreRefused) {
   EXPECT_THROW(ShardMap::Parse("u0,,u1", "model"), InputError);
   EXPECT_THROW(ShardMap::Parse("u0", "hash"), InputError);
   EXPECT_THROW(ShardMap({}, ShardBy::kModel), InputError);
+  // reply URLs: one '|' at most, not empty after it, no two shards on one reply URL
+  EXPECT_THROW(ShardMap::Parse("u0|r0|r1", "model"), InputError);
+  EXPECT_THROW(ShardMap::Parse("u0|,u1", "model"), InputError);
+  EXPECT_THROW(ShardMap::Parse("u0|r,u1|r", "model"), InputError);
+  EXPECT_THROW(ShardMap({"u0", "u1"}, ShardBy::kModel, {"r0"}), InputError);
+}
+
+TEST(ShardsTest, AShardMayNameItsReplyUrlAndThePlacementIgnoresIt) {
+  const ShardMap plain = ShardMap::Parse("udpm://239.255.77.1:7667?ttl=1,udpm://239.255.77.2:7667?ttl=1", "model");
+  const ShardMap with_replies = ShardMap::Parse(
+      "udpm://239.255.77.1:7667?ttl=1|udpm://239.255.78.1:7668?ttl=1,udpm://239.255.77.2:7667?ttl=1", "model");
+  ASSERT_EQ(with_replies.size(), 2u);
+  EXPECT_EQ(with_replies.urls()[0], "udpm://239.255.77.1:7667?ttl=1");
+  EXPECT_EQ(with_replies.reply_url(0), "udpm://239.255.78.1:7668?ttl=1");
+  EXPECT_EQ(with_replies.urls()[1], "udpm://239.255.77.2:7667?ttl=1");
+  EXPECT_EQ(with_replies.reply_url(1), "");  // the request URL's port + 1
+  EXPECT_EQ(plain.reply_url(0), "");
+  // a reply URL changes where replies go, never which shard a key lands on
+  for (int i = 0; i < 200; ++i) {
+    const std::string key = "model-" + std::to_string(i);
+    EXPECT_EQ(plain.ShardOf(key), with_replies.ShardOf(key)) << key;
+  }
 }
 
 }  // namespace

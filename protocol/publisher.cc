@@ -1,0 +1,79 @@
+#include "protocol/publisher.h"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+namespace evb::protocol {
+
+namespace {
+
+// this process's socket descriptors
+std::set<int> SocketFds() {
+  std::set<int> fds;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc/self/fd", ec)) {
+    std::error_code link_ec;
+    const std::string target = std::filesystem::read_symlink(entry.path(), link_ec).string();
+    if (!link_ec && target.rfind("socket:[", 0) == 0) fds.insert(std::atoi(entry.path().filename().c_str()));
+  }
+  return fds;
+}
+
+// the group address of a udpm URL ("udpm://GROUP:PORT?..."), nullopt-like false when not udpm
+bool UdpmGroup(const std::string& url, in_addr* group) {
+  const std::string scheme = "udpm://";
+  if (url.rfind(scheme, 0) != 0) return false;
+  const size_t end = url.find_first_of(":?", scheme.size());
+  const std::string address = url.substr(scheme.size(), end == std::string::npos ? std::string::npos : end - scheme.size());
+  return inet_pton(AF_INET, address.c_str(), group) == 1;
+}
+
+}  // namespace
+
+std::shared_ptr<lcm::LCM> OpenPublisher(const std::string& url) {
+  in_addr group{};
+  if (!UdpmGroup(url, &group)) return std::make_shared<lcm::LCM>(url);
+  const std::set<int> before = SocketFds();
+  auto lcm = std::make_shared<lcm::LCM>(url);
+  if (!lcm->good()) return lcm;
+  for (const int fd : SocketFds()) {
+    if (before.contains(fd)) continue;
+    int type = 0;
+    socklen_t len = sizeof type;
+    sockaddr_in bound{};
+    socklen_t bound_len = sizeof bound;
+    if (getsockopt(fd, SOL_SOCKET, SO_TYPE, &type, &len) != 0 || type != SOCK_DGRAM) continue;
+    if (getsockname(fd, reinterpret_cast<sockaddr*>(&bound), &bound_len) != 0 || bound.sin_family != AF_INET ||
+        bound.sin_port != 0)
+      continue;  // a receive socket (bound to its port) keeps its membership
+    ip_mreq membership{};
+    membership.imr_multiaddr = group;
+    membership.imr_interface.s_addr = htonl(INADDR_ANY);
+    // fails harmlessly (EADDRNOTAVAIL) on a socket that is not a member: another thread's new socket
+    setsockopt(fd, IPPROTO_IP, IP_DROP_MEMBERSHIP, &membership, sizeof membership);
+  }
+  return lcm;
+}
+
+bool HostJoinedGroup(const std::string& group) {
+  in_addr want{};
+  if (inet_pton(AF_INET, group.c_str(), &want) != 1) return false;
+  // /proc/net/igmp: an interface line, then one indented line per group, its address the
+  // in_addr's 32 bits in hex (as stored: network byte order read as a host integer)
+  std::ifstream in("/proc/net/igmp");
+  std::string line;
+  char hex[9];
+  std::snprintf(hex, sizeof hex, "%08X", want.s_addr);
+  while (std::getline(in, line))
+    if (!line.empty() && (line[0] == '\t' || line[0] == ' ') && line.find(hex) != std::string::npos) return true;
+  return false;
+}
+
+}  // namespace evb::protocol
