@@ -7,6 +7,16 @@ target_compile_definitions(kernels_bench PRIVATE EVB_BENCH_DATA_DIR="${PROJECT_S
                                                  EVB_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
 evb_set_warnings(kernels_bench)
 
+# cos and exp: the project's FastCos / FastExp against SLEEF (Debian libsleef-dev) and the C library
+find_path(SLEEF_INCLUDE_DIR sleef.h REQUIRED)
+find_library(SLEEF_LIBRARY sleef REQUIRED)
+add_executable(vector_math_bench vector_math_bench.cc)
+target_include_directories(vector_math_bench PRIVATE ${SLEEF_INCLUDE_DIR})
+target_link_libraries(vector_math_bench PRIVATE evb::core benchmark::benchmark ${SLEEF_LIBRARY})
+# as the kernels that use FastCos / FastExp are compiled (core/CMakeLists.txt), so GCC vectorises them alike
+set_source_files_properties(vector_math_bench.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+evb_set_warnings(vector_math_bench)
+
 # rollout throughput with rewards from reward_server against rewards scored in process
 add_executable(rollout_bench rollout_bench.cc)
 target_link_libraries(rollout_bench PRIVATE evb::experts evb::client)
@@ -15,6 +25,9 @@ evb_set_warnings(rollout_bench)
 if(EVB_BUILD_TESTS)
   add_test(NAME kernels_bench_smoke COMMAND kernels_bench --smoke --benchmark_min_time=0.001)
   set_tests_properties(kernels_bench_smoke PROPERTIES LABELS bench TIMEOUT 300)
+  # every variant within the accuracy its kernel needs (the program exits 1 otherwise)
+  add_test(NAME vector_math_bench_smoke COMMAND vector_math_bench --benchmark_min_time=0.001)
+  set_tests_properties(vector_math_bench_smoke PROPERTIES LABELS bench TIMEOUT 120)
 endif()
 
 # the peers (NumPy / scikit-learn) on tiny inputs: each checks its answer against a direct formula

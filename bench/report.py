@@ -232,6 +232,51 @@ def python_section(records):
     return lines
 
 
+def vector_math_section(path):
+    """cos and exp (bench/vector_math_bench.cc): the project's inline FastCos / FastExp against SLEEF's
+    AVX2 functions and the C library, values/s on one thread (medians of the repetitions), with the
+    error each one measured on the timed arguments."""
+    if not path or not os.path.exists(path):
+        return []
+    runs = {}
+    for b in json.load(open(path)).get("benchmarks", []):
+        if b.get("run_type") == "aggregate" and b.get("aggregate_name") != "median":
+            continue
+        if b.get("error_occurred"):
+            runs[b.get("run_name", b["name"])] = {"error": b.get("error_message", "error")}
+            continue
+        runs[b.get("run_name", b["name"]).split("_median")[0]] = b
+    if not runs:
+        return []
+    lines = ["## Vectorised cos and exp", "",
+             "`bench/vector_math_bench.cc`: 16384 arguments (cos: |x| <= 50, the random-feature phases; exp: "
+             "[-40, 0], KDE's scaled distances), one thread, values/s; the error (absolute for cos, relative for "
+             "exp) is measured against the long double function on the same arguments before timing. "
+             "core/fast_math.h keeps its own functions where they are faster at the accuracy the kernels need.", "",
+             "| function | project (inline) | SLEEF, 3.5 ULP | SLEEF, 1.0 ULP | C library | project / fastest SLEEF |",
+             "|---|---|---|---|---|---|"]
+
+    def cell(name):
+        r = runs.get(name)
+        if not r:
+            return "-", None
+        if "error" in r:
+            return f"error: {r['error']}", None
+        return f"{r['items_per_second']:.3g} (err {r.get('max_error', float('nan')):.1e})", r["items_per_second"]
+
+    for label, fn, project, u35, u10, std in (
+            ("cos, float64", "Cos", "FastCos", "SleefU35", "SleefU10", "Std"),
+            ("cos, float32", "Cos", "FastCos", "SleefU35", "SleefU10", "Std"),
+            ("exp, float64", "Exp", "FastExp", None, "SleefU10", "Std")):
+        width = "F32" if "float32" in label else "F64"
+        cells = [cell(f"BM_{fn}_{v}{width}") if v else ("-", None) for v in (project, u35, u10, std)]
+        sleef = [c[1] for c in cells[1:3] if c[1]]
+        ratio = f"{cells[0][1] / max(sleef):.2f}x" if cells[0][1] and sleef else "-"
+        lines.append(f"| {label} | " + " | ".join(c[0] for c in cells) + f" | {ratio} |")
+    lines.append("")
+    return lines
+
+
 def issue16_targets(rate, peer_rate, big, cores, half):
     """Issue 16's targets: EVB rff 256 in float32 (its default) against the same run's float32
     GEMM, the machine's FMA peak and NumPy in both precisions; KDE against both of its peers."""
@@ -286,6 +331,7 @@ def main():
     p.add_argument("--tenants-shared-reply", default=None,
                    help="bench/tenants.py --client-args '--reply-port 0' output (every client on the reply URL)")
     p.add_argument("--python", default=None, help="bench/python_bench.py output (the Python package)")
+    p.add_argument("--vector-math", default=None, help="bench/vector_math_bench JSON (cos and exp)")
     p.add_argument("--out", required=True)
     p.add_argument("--figures", default=None)
     p.add_argument("--analysis", default=None)
@@ -396,6 +442,7 @@ def main():
                      f"{'**met**' if lost == 0 else '**missed**'} |")
     lines.append("")
     lines += issue16_targets(rate, peer_rate, big, cores, half)
+    lines += vector_math_section(a.vector_math)
 
     # ---- every kernel
     names = sorted({k[0] for k in kernels if k[0].startswith("BM_Score_")})

@@ -39,6 +39,10 @@ fi
 echo "== kernels ($cores cores)"
 "$build/bin/kernels_bench" "${kb_args[@]}" --benchmark_filter="$score_filter" --benchmark_format=json \
   --benchmark_out="$out/kernels.json" > /dev/null
+echo "== cos and exp (the project's, SLEEF's, the C library's)"
+"$build/bin/vector_math_bench" $([ $smoke = 1 ] && echo --benchmark_min_time=0.001) \
+  $([ $smoke = 0 ] && echo --benchmark_repetitions=3 --benchmark_report_aggregates_only=true) \
+  --benchmark_format=json --benchmark_out="$out/vector_math.json" > /dev/null
 echo "== fitting times"
 "$build/bin/kernels_bench" $([ $smoke = 1 ] && echo --smoke) --benchmark_filter="$fit_filter" \
   --benchmark_format=json --benchmark_out="$out/fits.json" > /dev/null
@@ -73,5 +77,6 @@ else
 fi
 /usr/bin/python3 "$root/bench/report.py" --kernels "$out/kernels.json" --fits "$out/fits.json" \
   --peers "$out"/peers_*.jsonl --e2e "$out/e2e.jsonl" --tenants "$out/tenants.jsonl" \
-  --tenants-shared-reply "$out/tenants-shared-reply.jsonl" --python "$out/python.jsonl" --out "${RESULTS_MD:-$root/bench/RESULTS.md}" \
+  --tenants-shared-reply "$out/tenants-shared-reply.jsonl" --python "$out/python.jsonl" \
+  --vector-math "$out/vector_math.json" --out "${RESULTS_MD:-$root/bench/RESULTS.md}" \
   --figures "${FIGURES:-$root/bench/figures}" --analysis "$root/bench/analysis.md"

@@ -5,6 +5,14 @@
 // relative error below 1e-14 on [kFastExpMin, 0]; FastCos an absolute error below 1e-15 for
 // |x| <= kFastCosMaxArg (tests/core/fast_math_test.cc measures both). Loops that use them should be
 // compiled with -fno-trapping-math, so that GCC if-converts the selections into vector blends.
+//
+// Why not SLEEF (Debian libsleef-dev 3.5): measured against its AVX2 functions by
+// bench/vector_math_bench.cc (one thread, 16384 values in L2, grid stopped, 2026-12-22; the JSON
+// is results/bench/vector_math.json), these are faster at the accuracy the kernels need: FastCos
+// 1.07e9 values/s against SLEEF's 3.5-ULP cos at 5.6e8 (1.9x) in double and 2.98e9 against 2.5e9
+// (1.2x) in float; FastExp 1.54e9 against SLEEF's 1-ULP exp at 9.4e8 (1.6x). Every variant's error
+// is within what the kernels need (the bench checks it before timing). SLEEF's functions are calls
+// through its dispatcher; these inline into the kernels' loops.
 #include <bit>
 #include <cstdint>
 #include <numbers>

@@ -12,6 +12,7 @@ packages=(
   libbenchmark-dev libgtest-dev googletest
   libnanoflann-dev libssl-dev
   libcli11-dev nlohmann-json3-dev prometheus-cpp-dev
+  libsleef-dev
   ccache
   python3-numpy python3-sklearn python3-matplotlib
   pybind11-dev python3-pybind11 python3-pytest
