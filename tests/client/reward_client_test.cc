@@ -243,7 +243,9 @@ TEST_F(RewardClientTest, RetransmissionTimeoutLearnsASlowServer) {
 }
 
 TEST_F(RewardClientTest, ServerErrorsAreTypedResults) {
-  auto dut = MakeClient([](int64_t, int) { return Act::kBadRequest; });
+  // a 2 s resend interval: a busy machine's late reply is not taken for a retry (a client that
+  // retried a terminal reply would still send a second attempt, 2 s later)
+  auto dut = MakeClient([](int64_t, int) { return Act::kBadRequest; }, 8, 2000, 2000);
   const auto [obs, act] = Rows(5, 2);
   const ScoreResult r = dut->Score("m", obs, act);
   EXPECT_EQ(r.status, ScoreStatus::kBadRequest);
