@@ -40,11 +40,12 @@ bool UdpmGroup(const std::string& url, in_addr* group) {
 std::shared_ptr<lcm::LCM> OpenPublisher(const std::string& url) {
   in_addr group{};
   if (!UdpmGroup(url, &group)) return std::make_shared<lcm::LCM>(url);
-  const std::set<int> before = SocketFds();
   auto lcm = std::make_shared<lcm::LCM>(url);
   if (!lcm->good()) return lcm;
+  // every unbound UDP socket of the process, not only the new ones: a descriptor number closed
+  // and reused by another thread meanwhile would hide the new send socket from a before/after
+  // difference, and no unbound socket needs the membership (only LCM's send sockets have one)
   for (const int fd : SocketFds()) {
-    if (before.contains(fd)) continue;
     int type = 0;
     socklen_t len = sizeof type;
     sockaddr_in bound{};
@@ -56,7 +57,7 @@ std::shared_ptr<lcm::LCM> OpenPublisher(const std::string& url) {
     ip_mreq membership{};
     membership.imr_multiaddr = group;
     membership.imr_interface.s_addr = htonl(INADDR_ANY);
-    // fails harmlessly (EADDRNOTAVAIL) on a socket that is not a member: another thread's new socket
+    // fails harmlessly (EADDRNOTAVAIL) on a socket that is not a member of the group
     setsockopt(fd, IPPROTO_IP, IP_DROP_MEMBERSHIP, &membership, sizeof membership);
   }
   return lcm;

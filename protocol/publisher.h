@@ -14,9 +14,9 @@ namespace evb::protocol {
 /// group address, so a host whose process only sends on a group (a worker sending requests to a
 /// shard's group, a server sending replies to a worker host's group) would take all of that
 /// group's traffic at its NIC, which is what the per-host layout exists to avoid
-/// (docs/scaling.md). This opens the instance and drops that membership again: on the new
-/// instance's unbound UDP sockets (LCM's receive socket, made only on a subscription, is bound to
-/// the URL's port first), IP_DROP_MEMBERSHIP of the URL's group. Sending needs no membership, and
+/// (docs/scaling.md). This opens the instance and drops that membership again: on the process's
+/// unbound UDP sockets (LCM's receive socket, made only on a subscription, is bound to the URL's
+/// port first and keeps its membership), IP_DROP_MEMBERSHIP of the URL's group. Sending needs no membership, and
 /// local delivery (IP_MULTICAST_LOOP) reaches every socket on the host that joined the group.
 /// A later subscription on it still receives (LCM's receive socket joins the group itself) and
 /// so brings the membership back. Any other provider (memq) is opened as is.

@@ -37,7 +37,9 @@ netns_star() {
 
 netns_snooping() {
   local hub=${1}hub
-  ip -n "$hub" link set br0 type bridge mcast_query_response_interval 100 || {
+  # and a port that leaves a group stops getting it 0.1 s later (the default waits 2 s)
+  ip -n "$hub" link set br0 type bridge mcast_query_response_interval 100 mcast_last_member_interval 10 \
+    mcast_last_member_count 1 || {
     echo "the bridge takes no multicast settings" >&2
     return 1
   }
