@@ -5,28 +5,15 @@
 #include <sys/socket.h>
 
 #include <cstdio>
-#include <cstdlib>
-#include <filesystem>
 #include <fstream>
-#include <set>
+
+#include "protocol/udp_buffers.h"
 
 namespace evb::protocol {
 
 namespace {
 
-// this process's socket descriptors
-std::set<int> SocketFds() {
-  std::set<int> fds;
-  std::error_code ec;
-  for (const auto& entry : std::filesystem::directory_iterator("/proc/self/fd", ec)) {
-    std::error_code link_ec;
-    const std::string target = std::filesystem::read_symlink(entry.path(), link_ec).string();
-    if (!link_ec && target.rfind("socket:[", 0) == 0) fds.insert(std::atoi(entry.path().filename().c_str()));
-  }
-  return fds;
-}
-
-// the group address of a udpm URL ("udpm://GROUP:PORT?..."), nullopt-like false when not udpm
+// the group address of a udpm URL ("udpm://GROUP:PORT?..."); false for another provider
 bool UdpmGroup(const std::string& url, in_addr* group) {
   const std::string scheme = "udpm://";
   if (url.rfind(scheme, 0) != 0) return false;
@@ -38,14 +25,14 @@ bool UdpmGroup(const std::string& url, in_addr* group) {
 }  // namespace
 
 std::shared_ptr<lcm::LCM> OpenPublisher(const std::string& url) {
-  in_addr group{};
-  if (!UdpmGroup(url, &group)) return std::make_shared<lcm::LCM>(url);
   auto lcm = std::make_shared<lcm::LCM>(url);
-  if (!lcm->good()) return lcm;
+  in_addr group{};
+  if (!lcm->good() || !UdpmGroup(url, &group)) return lcm;
   // every unbound UDP socket of the process, not only the new ones: a descriptor number closed
   // and reused by another thread meanwhile would hide the new send socket from a before/after
   // difference, and no unbound socket needs the membership (only LCM's send sockets have one)
-  for (const int fd : SocketFds()) {
+  for (const OwnSocket& socket : OwnSockets()) {
+    const int fd = socket.fd;
     int type = 0;
     socklen_t len = sizeof type;
     sockaddr_in bound{};

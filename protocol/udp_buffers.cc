@@ -45,21 +45,28 @@ int UdpmPort(const std::string& url) {
   return static_cast<int>(std::strtol(url.c_str() + colon + 1, nullptr, 10));
 }
 
-std::optional<int64_t> BoundUdpReceiveBuffer(int port) {
-  if (port <= 0) return std::nullopt;
-  const std::set<std::string> inodes = InodesOnPort(port);
-  if (inodes.empty()) return std::nullopt;
+std::vector<OwnSocket> OwnSockets() {
+  std::vector<OwnSocket> sockets;
   std::error_code ec;
   for (const auto& entry : std::filesystem::directory_iterator("/proc/self/fd", ec)) {
     std::error_code link_ec;
     const std::string target = std::filesystem::read_symlink(entry.path(), link_ec).string();
     // "socket:[12345]"
     if (link_ec || target.rfind("socket:[", 0) != 0) continue;
-    if (!inodes.contains(target.substr(8, target.size() - 9))) continue;
-    const int fd = std::atoi(entry.path().filename().c_str());
+    sockets.push_back({std::atoi(entry.path().filename().c_str()), target.substr(8, target.size() - 9)});
+  }
+  return sockets;
+}
+
+std::optional<int64_t> BoundUdpReceiveBuffer(int port) {
+  if (port <= 0) return std::nullopt;
+  const std::set<std::string> inodes = InodesOnPort(port);
+  if (inodes.empty()) return std::nullopt;
+  for (const OwnSocket& socket : OwnSockets()) {
+    if (!inodes.contains(socket.inode)) continue;
     int value = 0;
     socklen_t len = sizeof value;
-    if (getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &value, &len) == 0) return value;
+    if (getsockopt(socket.fd, SOL_SOCKET, SO_RCVBUF, &value, &len) == 0) return value;
   }
   return std::nullopt;
 }

@@ -3,8 +3,17 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace evb::protocol {
+
+/// This process's socket descriptors with their inode numbers (from /proc/self/fd: LCM does not
+/// expose its sockets, so this is how the project finds them).
+struct OwnSocket {
+  int fd = -1;
+  std::string inode;
+};
+std::vector<OwnSocket> OwnSockets();
 
 /// The port of a udpm URL, or 0 for another provider or a URL without one.
 int UdpmPort(const std::string& url);
