@@ -172,13 +172,19 @@ void BM_Gemm_EvbShape(benchmark::State& state) {
       benchmark::Counter::kIsRate);
 }
 
-// the machine's multiply-add peak in this build's vector width (32-byte vectors: AVX2; the build
-// leaves AVX-512 out): each thread runs 12 independent chains of vector FMAs on registers, enough
-// to cover the FMA latency on two ports. A flop is counted 2 per lane per FMA (the GEMM convention).
+// the machine's multiply-add peak in this build's vector width (64-byte vectors when the build
+// has AVX-512, else 32: AVX2): each thread runs 12 independent chains of vector FMAs on registers,
+// enough to cover the FMA latency on two ports. A flop is counted 2 per lane per FMA (the GEMM
+// convention).
+#ifdef __AVX512F__
+constexpr int kFmaVectorBytes = 64;
+#else
+constexpr int kFmaVectorBytes = 32;
+#endif
 template <typename Scalar>
 void BM_Limit_FmaPeak(benchmark::State& state) {
-  typedef Scalar V __attribute__((vector_size(32)));
-  constexpr int kLanes = 32 / sizeof(Scalar);
+  typedef Scalar V __attribute__((vector_size(kFmaVectorBytes)));
+  constexpr int kLanes = kFmaVectorBytes / static_cast<int>(sizeof(Scalar));
   constexpr int kChains = 12;
   const int64_t iters = g_smoke ? 1000 : 1000000;
   const int threads = Threads(state);

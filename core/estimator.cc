@@ -83,9 +83,8 @@ void EstimatorOptions::RejectUnused(const std::string& estimator) const {
                                                 << " (see docs/estimators.md)");
 }
 
-static_assert(kScoreTileRows % Eigen::internal::gebp_traits<double, double>::mr == 0 &&
-                  kScoreBlockRows % kScoreTileRows == 0,
-              "the scoring tile must be a whole number of Eigen's GEMM register tiles (core/estimator.h)");
+static_assert(kScoreBlockRows % kScoreTileRows == 0,
+              "a scoring block must be a whole number of Eigen's GEMM register tiles (core/estimator.h)");
 
 void SupportEstimator::Score(RowsRef rows, Eigen::Ref<Vector> omega) const {
   EVB_THROW_UNLESS(dim() > 0, "estimator " << kind() << " is not fitted");
@@ -115,9 +114,8 @@ void SupportEstimator::Score(RowsRef rows, Eigen::Ref<Vector> omega) const {
   });
 }
 
-static_assert(kScoreTileRowsFloat32 % Eigen::internal::gebp_traits<float, float>::mr == 0 &&
-                  kScoreTileRowsFloat32 % kScoreTileRows == 0 && kScoreBlockRows % kScoreTileRowsFloat32 == 0,
-              "the float32 scoring tile must be a whole number of Eigen's float GEMM register tiles");
+static_assert(kScoreTileRowsFloat32 % kScoreTileRows == 0 && kScoreBlockRows % kScoreTileRowsFloat32 == 0,
+              "a scoring block must be a whole number of Eigen's float GEMM register tiles");
 
 void SupportEstimator::set_precision(Precision precision) {
   EVB_THROW_UNLESS(precision == Precision::kFloat64 || supports_float32(),

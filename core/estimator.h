@@ -51,16 +51,17 @@ class EstimatorOptions {
 
 /// Rows per scoring block. Blocks are scored in kernels of fixed shapes, so a row's score never
 /// depends on the rows batched with it: a full block has kScoreBlockRows rows, and a partial one
-/// is padded to a multiple of kScoreTileRows. Both are multiples of the register tile height of
-/// Eigen's GEMM kernel for doubles in this build (12 rows with AVX2 or SSE: 3 packets; checked in
-/// core/estimator.cc): rows that fall in a kernel's remainder are summed in another order, which
-/// changed the last bits at 256 rows and with a tile of 4 (tests/core/row_independence_test.cc).
-/// A tile of 12 (not a larger multiple) pads a single row as little as the kernel allows.
+/// is padded to a multiple of kScoreTileRows. The tile is the register tile height of Eigen's
+/// GEMM kernel for doubles in this build (3 packets: 12 rows with AVX2, 24 with AVX-512): rows
+/// that fall in a kernel's remainder are summed in another order, which changed the last bits at
+/// 256 rows and with a tile of 4 (tests/core/row_independence_test.cc). One tile (not a larger
+/// multiple) pads a single row as little as the kernel allows. kScoreBlockRows is a whole number
+/// of tiles in every instruction set (checked in core/estimator.cc).
 inline constexpr Eigen::Index kScoreBlockRows = 240;
-inline constexpr Eigen::Index kScoreTileRows = 12;
-/// The same for float32 kernels, whose register tile is twice as tall (24 rows with AVX2: 3
-/// packets of 8 floats); kScoreBlockRows is a whole number of them too (checked in estimator.cc).
-inline constexpr Eigen::Index kScoreTileRowsFloat32 = 24;
+inline constexpr Eigen::Index kScoreTileRows = Eigen::internal::gebp_traits<double, double>::mr;
+/// The same for float32 kernels, whose register tile is twice as tall (3 packets of floats: 24
+/// rows with AVX2, 48 with AVX-512).
+inline constexpr Eigen::Index kScoreTileRowsFloat32 = Eigen::internal::gebp_traits<float, float>::mr;
 
 /// The one interface behind which every support estimator of the paper sits.
 ///

@@ -31,8 +31,10 @@ EXTRA_COLUMNS = ["eval_return_std", "tau", "fit_seconds", "train_seconds", "step
                  "bc_epochs", "iterations"]
 RETRIES = 2  # collection failures (exit 3) resumed again per cell
 # the experiments run from a build tree of their own, so rebuilding build/ during a grid never
-# swaps binaries (or wire types) under running cells
-BUILD_EXP = ("cmake -S . -B build-exp -DCMAKE_BUILD_TYPE=Release -DEVB_BUILD_TESTS=OFF -DEVB_BUILD_BENCH=OFF && "
+# swaps binaries (or wire types) under running cells; AVX2 (EVB_AVX512=OFF), the arithmetic every
+# committed cell of the grids ran with, so that cells of one grid stay comparable
+BUILD_EXP = ("cmake -S . -B build-exp -DCMAKE_BUILD_TYPE=Release -DEVB_BUILD_TESTS=OFF -DEVB_BUILD_BENCH=OFF "
+             "-DEVB_AVX512=OFF && "
              "make -C build-exp -j2 imitate reward_server rollout_worker")
 
 
