@@ -33,4 +33,14 @@ const std::string& ShardedRewardClient::UrlFor(const std::string& model) const {
   return shards_.urls()[shards_.ShardFor(model, client_id_)];
 }
 
+ModelClient::ModelClient(const std::string& model, const std::string& shards, const std::string& by,
+                         ClientConfig config)
+    : model_(model) {
+  if (shards.empty()) {
+    single_ = std::make_unique<RewardClient>(std::move(config));
+  } else {
+    sharded_ = std::make_unique<ShardedRewardClient>(protocol::ShardMap::Parse(shards, by), std::move(config));
+  }
+}
+
 }  // namespace evb::client

@@ -36,4 +36,22 @@ class ShardedRewardClient {
   std::vector<std::unique_ptr<RewardClient>> clients_;
 };
 
+/// The client of one model's requests, as the tools take it: a RewardClient on config's URL when
+/// `shards` is empty, else the client of the shard (ShardMap::Parse(shards, by)) that serves
+/// `model`. Owns what it made.
+class ModelClient {
+ public:
+  ModelClient(const std::string& model, const std::string& shards, const std::string& by, ClientConfig config);
+  RewardClient& get() const { return single_ ? *single_ : sharded_->For(model_); }
+  /// The request URL of the server that answers.
+  const std::string& url() const { return single_ ? single_->config().lcm_url : sharded_->UrlFor(model_); }
+  /// How many shards (0: one server, no shard map).
+  size_t shards() const { return sharded_ ? sharded_->shards().size() : 0; }
+
+ private:
+  std::string model_;
+  std::unique_ptr<RewardClient> single_;
+  std::unique_ptr<ShardedRewardClient> sharded_;
+};
+
 }  // namespace evb::client

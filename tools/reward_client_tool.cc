@@ -50,17 +50,10 @@ int RunRewardClient(int argc, const char* const* argv, std::ostream& out, std::o
                                                             << act_path << " has " << act.rows());
         RequireFinite(obs, obs_path);
         RequireFinite(act, act_path);
-        std::unique_ptr<client::RewardClient> single;
-        std::unique_ptr<client::ShardedRewardClient> sharded;
-        if (shard_urls.empty()) {
-          single = std::make_unique<client::RewardClient>(config);
-        } else {
-          sharded = std::make_unique<client::ShardedRewardClient>(
-              protocol::ShardMap::Parse(shard_urls, shard_by), config);
-          if (!quiet)
-            err << "reward_client: model " << model << " -> shard " << sharded->UrlFor(model) << "\n";
-        }
-        client::RewardClient& client = single ? *single : sharded->For(model);
+        const client::ModelClient model_client(model, shard_urls, shard_by, config);
+        if (model_client.shards() > 0 && !quiet)
+          err << "reward_client: model " << model << " -> shard " << model_client.url() << "\n";
+        client::RewardClient& client = model_client.get();
 
         // every batch in flight up to the client's bound; results gathered in order
         const auto start = std::chrono::steady_clock::now();

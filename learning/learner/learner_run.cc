@@ -11,6 +11,7 @@
 #include "core/base/check.h"
 #include "tools/cli/child_process.h"
 #include "protocol/endpoints.h"
+#include "protocol/shards.h"
 #include "learning/rl/csv_log.h"
 #include "learning/rl/learner_factory.h"
 #include "learning/rl/trainer.h"
@@ -57,6 +58,7 @@ void Validate(const LearnerRunConfig& c) {
           c.server_timeout.count() > 0,
       "--deadline-ms, --reward-deadline-ms, --rerequest-ms and --server-timeout-ms must be positive");
   EVB_THROW_UNLESS(!c.dir.empty(), "the run needs an output directory (--out)");
+  if (!c.shards.empty()) protocol::ShardMap::Parse(c.shards, c.shard_by);  // names a bad list before anything starts
   EVB_THROW_UNLESS(c.bc_obs.rows() == c.bc_act.rows(),
                    "behaviour cloning: " << c.bc_obs.rows() << " observation rows but " << c.bc_act.rows()
                                          << " action rows");
@@ -159,6 +161,7 @@ std::vector<std::unique_ptr<ChildProcess>> SpawnWorkers(const LearnerRunConfig& 
                                   config.url,        "--threads", "1",               "--deadline-ms",
                                   std::to_string(config.reward_deadline.count())};
     if (!config.auth_key_file.empty()) argv.insert(argv.end(), {"--auth-key-file", config.auth_key_file});
+    if (!config.shards.empty()) argv.insert(argv.end(), {"--shards", config.shards, "--shard-by", config.shard_by});
     spawned.push_back(std::make_unique<ChildProcess>(argv, WorkerLog(config, static_cast<size_t>(k))));
   }
   return spawned;
@@ -262,6 +265,39 @@ double TailReturn(const std::string& progress_csv, double fraction, int* episode
   return n > 0 ? sum / n : std::numeric_limits<double>::quiet_NaN();
 }
 
+// waits for the status of every server a worker may score on (the one at config.url, the
+// model's shard, or every shard when placing by client) and returns their ids, comma-separated
+std::string AwaitRewardServers(const LearnerRunConfig& config, const sim::Environment& env) {
+  const std::shared_ptr<const protocol::AuthKey> key =
+      config.auth_key_file.empty()
+          ? nullptr
+          : std::make_shared<const protocol::AuthKey>(protocol::AuthKey::FromFile(config.auth_key_file));
+  const auto await = [&](const std::string& reply_url) {
+    return WaitForRewardServer(reply_url, protocol::kDefaultStatusChannel, config.model, env.obs_dim(),
+                               env.act_dim(), config.server_timeout, key)
+        .server_id;
+  };
+  if (config.shards.empty()) return await(protocol::ReplyUrlFor(config.url));
+  const protocol::ShardMap map = protocol::ShardMap::Parse(config.shards, config.shard_by);
+  std::vector<size_t> used;
+  if (map.by() == protocol::ShardBy::kModel) {
+    used.push_back(map.ShardOf(config.model));
+  } else {
+    for (size_t k = 0; k < map.size(); ++k) used.push_back(k);
+  }
+  std::string ids;
+  for (const size_t k : used) {
+    const std::string reply_url = map.reply_url(k).empty() ? protocol::ReplyUrlFor(map.urls()[k]) : map.reply_url(k);
+    try {
+      if (!ids.empty()) ids += ",";
+      ids += await(reply_url);
+    } catch (const InputError& e) {
+      EVB_THROW_UNLESS(false, "shard " << k << " of " << map.size() << " (" << map.urls()[k] << "): " << e.what());
+    }
+  }
+  return ids;
+}
+
 LearnerRunResult RunLearner(const LearnerRunConfig& config, std::ostream& out, std::ostream& err) {
   Validate(config);
   // the learner: an environment for its shape, the algorithm's settings
@@ -271,13 +307,8 @@ LearnerRunResult RunLearner(const LearnerRunConfig& config, std::ostream& out, s
   EVB_THROW_UNLESS(steps >= config.workers,
                    steps << " steps per iteration cannot be split over " << config.workers << " workers");
   CheckBehaviorCloningRows(config, *env);
-  // the reward server must be up before anything is spawned
-  const evblcm::server_status status =
-      WaitForRewardServer(protocol::ReplyUrlFor(config.url), protocol::kDefaultStatusChannel, config.model,
-                          env->obs_dim(), env->act_dim(), config.server_timeout,
-                          config.auth_key_file.empty() ? nullptr
-                                                       : std::make_shared<const protocol::AuthKey>(
-                                                             protocol::AuthKey::FromFile(config.auth_key_file)));
+  // the reward servers the workers use must be up before anything is spawned
+  const std::string servers = AwaitRewardServers(config, *env);
   std::unique_ptr<rl::Trainer> trainer = MakeTrainer(config, settings, *env);
   LearnerRunResult result;
   ResumeOrPretrain(config, *trainer, &result, out);
@@ -288,7 +319,7 @@ LearnerRunResult RunLearner(const LearnerRunConfig& config, std::ostream& out, s
   std::vector<std::unique_ptr<ChildProcess>> spawned = SpawnWorkers(config);
   WatchWorkers(config, pool, *links.batch, spawned);
   out << "learner: " << config.env << ", " << config.algo << ", model " << config.model << " on reward_server "
-      << status.server_id << ", " << config.workers << " worker" << (config.workers > 1 ? "s" : "")
+      << servers << ", " << config.workers << " worker" << (config.workers > 1 ? "s" : "")
       << (config.spawn_workers ? " (spawned)" : " (started elsewhere)") << ", " << steps
       << " steps per iteration, " << config.iterations << " iterations, learner " << pool.config().learner_id
       << ", out " << config.dir << std::endl;

@@ -26,6 +26,12 @@ struct LearnerRunConfig {
   int steps_per_iteration = 0;  ///< 0: the updater's default (1024 TRPO, 2048 PPO)
   uint64_t seed = 1;
   std::string url;            ///< reward request URL; rollout traffic uses its port + 2 and + 3
+  /// Reward servers by shard (protocol::ShardMap::Parse's form; "": the one server at url). The
+  /// workers score on the shard that serves the model, and url then only places the rollout
+  /// traffic. The run waits for the status of every shard a worker may use: the model's shard
+  /// (by model) or every shard (by client: a worker's shard follows its random client id).
+  std::string shards;
+  std::string shard_by = "model";  ///< model or client
   int checkpoint_every = 10;  ///< iterations between checkpoints (and one at the end)
   std::chrono::milliseconds deadline{120000};        ///< one iteration's collection
   std::chrono::milliseconds reward_deadline{30000};  ///< a worker's reward requests

@@ -25,7 +25,8 @@ constexpr const char* kAbout =
     "gets progress.csv and checkpoint (every K iterations, default 10), and at the end final.json with\n"
     "the true return of E (default 10) episodes of the final policy's mean action. A DIR that holds a\n"
     "run is refused unless --resume, which continues from its checkpoint up to I iterations (a larger\n"
-    "I extends a finished run).";
+    "I extends a finished run). With --shards the workers get their rewards from the shard that serves\n"
+    "NAME (deploy/README.md, \"Sharding\").";
 
 }  // namespace
 
@@ -59,6 +60,10 @@ int RunTrainImitation(int argc, const char* const* argv, std::ostream& out, std:
   app.add_option("--eval-episodes", c.eval_episodes, "episodes of the final policy's mean action (E)")
       ->capture_default_str();
   app.add_option("--auth-key-file", c.auth_key_file, "for the spawned workers (docs/security.md)");
+  app.add_option("--shards", c.shards,
+                 "reward servers, comma-separated, each REQUEST_URL or REQUEST_URL|REPLY_URL: the workers score on "
+                 "NAME's shard, --lcm-url then only places the rollout traffic");
+  app.add_option("--shard-by", c.shard_by, "model or client")->capture_default_str();
   return cli::RunTool(app, argc, argv, out, err, [&] {
     EVB_THROW_UNLESS(!(spawn_flag && no_spawn), "--spawn-workers and --no-spawn exclude each other");
     c.spawn_workers = !no_spawn;

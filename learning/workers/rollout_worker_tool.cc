@@ -11,6 +11,7 @@
 #include "core/base/check.h"
 #include "protocol/endpoints.h"
 #include "client/client_options.h"
+#include "client/sharded_client.h"
 #include "learning/workers/commands.h"
 #include "learning/workers/rollout_worker.h"
 
@@ -21,8 +22,9 @@ constexpr const char* kAbout =
     "rollout_worker: serves a learner (train_imitation): for each policy update it collects its share of the steps in ENV\n"
     "(Hopper, Walker2d, HalfCheetah), gets the learned rewards from reward_server's model NAME and\n"
     "publishes the batch. Policy updates arrive on the reward URL's udpm port + 2, batches go out on\n"
-    "port + 3 (docs/workers.md). Runs until SIGTERM or SIGINT, then exits 0 (a batch in progress is\n"
-    "abandoned if it is not done within 2 s).";
+    "port + 3 (docs/workers.md). With --shards, the rewards come from the shard that serves NAME\n"
+    "(deploy/README.md, \"Sharding\") and --lcm-url only places the rollout traffic. Runs until SIGTERM\n"
+    "or SIGINT, then exits 0 (a batch in progress is abandoned if it is not done within 2 s).";
 constexpr std::chrono::milliseconds kStopGrace{2000};
 }  // namespace
 
@@ -31,6 +33,7 @@ int RunRolloutWorker(int argc, const char* const* argv, std::ostream& out, std::
   WorkerConfig config;
   tools::ClientOptions connection;
   long long thread_count = 0;
+  std::string shard_urls, shard_by = "model";
   app.add_option("--env", config.env, "the environment: Hopper, Walker2d or HalfCheetah")->required();
   app.add_option("--model", config.model, "the reward_server model of the learned reward")->required();
   app.add_option("--worker-id", config.worker_id, "this worker's share of the steps (0 .. N-1)")
@@ -39,6 +42,9 @@ int RunRolloutWorker(int argc, const char* const* argv, std::ostream& out, std::
   app.add_option("--policy-channel", config.policy_channel)->capture_default_str();
   app.add_option("--batch-channel", config.batch_channel)->capture_default_str();
   app.add_option("--reward-chunk-rows", config.reward_chunk_rows, "rows per reward request")->capture_default_str();
+  app.add_option("--shards", shard_urls,
+                 "reward servers, comma-separated, each REQUEST_URL or REQUEST_URL|REPLY_URL: NAME's shard answers");
+  app.add_option("--shard-by", shard_by, "model or client")->capture_default_str();
   tools::AddClientOptions(app, &connection, 8, std::chrono::milliseconds(30000));
   cli::AddThreadsOption(app, &thread_count);
   return cli::RunTool(app, argc, argv, out, err, [&] {
@@ -61,11 +67,13 @@ int RunRolloutWorker(int argc, const char* const* argv, std::ostream& out, std::
     EVB_THROW_UNLESS(policy_lcm->good(), protocol::LcmOpenError(urls.policy_url) << " for policy updates");
     auto batch_lcm = std::make_shared<lcm::LCM>(urls.batch_url);
     EVB_THROW_UNLESS(batch_lcm->good(), protocol::LcmOpenError(urls.batch_url) << " for rollout batches");
-    client::RewardClient rewards(client_config);
+    // the rewards: from the one server at --lcm-url, or from the model's shard
+    const client::ModelClient reward_client(config.model, shard_urls, shard_by, client_config);
+    client::RewardClient& rewards = reward_client.get();
     RolloutWorker worker(policy_lcm, batch_lcm, rewards, config, &err);
     err << "rollout_worker " << config.worker_id << ": event=start env=" << config.env
-        << " model=" << config.model << " instance=" << worker.config().instance_id
-        << " reward_url=" << client_config.lcm_url << " policy_url=" << urls.policy_url
+        << " model=" << config.model << " instance=" << worker.config().instance_id << " reward_url=" << reward_client.url()
+        << " shards=" << reward_client.shards() << " policy_url=" << urls.policy_url
         << " batch_url=" << urls.batch_url << " client_id=" << rewards.client_id() << std::endl;
     // a watcher takes SIGTERM / SIGINT: the worker stops between updates, and a batch still in
     // progress after kStopGrace (e.g. waiting out a reward deadline of a server that is gone) is

@@ -14,6 +14,7 @@
 #include "core/model.h"
 #include "core/model_file.h"
 #include "protocol/endpoints.h"
+#include "protocol/shards.h"
 #include "learning/rl/agent.h"
 #include "learning/sim/locomotion.h"
 #include "tests/support/expert_data.h"
@@ -88,6 +89,14 @@ class RolloutWorkerUdpTest : public ::testing::Test {
     argv.insert(argv.end(), extra.begin(), extra.end());
     return argv;
   }
+  // two shards: the fixture's server, and one where nothing runs (ports 11000-11999, outside the
+  // fixture's quartets), in the order that puts the fixture's server on the shard of "hopper"
+  // when placing by model: a request that goes to the wrong shard is never answered
+  std::string TwoShards() const {
+    const std::string dead = "udpm://239.255.76.68:" + std::to_string(11000 + (::getpid() % 500) * 2) + "?ttl=0";
+    const size_t live = protocol::ShardMap::Parse(url_ + "," + dead, "model").ShardOf("hopper");
+    return live == 0 ? url_ + "," + dead : dead + "," + url_;
+  }
   static std::string Log(const std::string& path) {
     std::ifstream in(path);
     std::stringstream s;
@@ -135,6 +144,59 @@ TEST_F(RolloutWorkerUdpTest, AWorkerProcessReturnsExactlyTheServersRewards) {
   const std::string log = Log(worker.log_path());
   EXPECT_NE(log.find("event=stop signal=15"), std::string::npos) << log;
   EXPECT_NE(log.find("batches=2"), std::string::npos) << log;
+}
+
+TEST_F(RolloutWorkerUdpTest, AWorkerWithShardsScoresOnTheModelsShardExactly) {
+  // --lcm-url places the rollout traffic; the rewards come from the shard of the model
+  ChildProcess worker({Bin("bin/rollout_worker"), "--env", "Hopper", "--model", "hopper", "--worker-id", "0",
+                       "--lcm-url", url_, "--shards", TwoShards(), "--threads", "1", "--deadline-ms", "20000"},
+                      dir_ + "worker_shards.log");
+  ASSERT_TRUE(worker.started());
+  const RolloutUrls urls = RolloutUrlsFor(url_);
+  PoolConfig config;
+  config.env = "Hopper";
+  config.model = "hopper";
+  config.num_workers = 1;
+  config.total_steps = 500;
+  config.rerequest_interval = 200ms;
+  config.deadline = 30s;
+  RolloutPool pool(std::make_shared<lcm::LCM>(urls.policy_url), std::make_shared<lcm::LCM>(urls.batch_url), config);
+  const rl::Agent agent = rl::Agent::Make(11, 3, rl::PolicyOptions{}, rl::ValueOptions{}, 5);
+  Collection c;
+  ASSERT_NO_THROW(c = pool.Collect(agent, 1)) << Log(worker.log_path());
+  ASSERT_EQ(c.batch.steps(), 500);
+  Vector omega, reward;
+  LoadModel(model_path_).Score(ConcatRows(c.batch.obs, c.batch.env_act), &omega, &reward);
+  for (Eigen::Index i = 0; i < reward.size(); ++i) ASSERT_EQ(c.batch.reward[i], reward[i]) << "row " << i;
+  worker.Signal(SIGTERM);
+  EXPECT_EQ(worker.Wait(10s), 0) << Log(worker.log_path());
+  const std::string log = Log(worker.log_path());
+  EXPECT_NE(log.find(" reward_url=" + url_ + " shards=2 "), std::string::npos) << log;
+  EXPECT_NE(log.find("batches=1 failed=0"), std::string::npos) << log;
+}
+
+TEST_F(RolloutWorkerUdpTest, TrainImitationWithShardsHandsThemToItsWorkers) {
+  const std::string out = dir_ + "sharded";
+  ChildProcess learner(LearnerArgs(out, 2, 300, {"--iterations", "1", "--shards", TwoShards()}),
+                       dir_ + "learner_sharded.log");
+  ASSERT_EQ(learner.Wait(120s), 0) << Log(learner.log_path());
+  for (int k = 0; k < 2; ++k) {
+    const std::string wlog = Log(out + "/workers/worker_" + std::to_string(k) + ".log");
+    EXPECT_NE(wlog.find(" reward_url=" + url_ + " shards=2 "), std::string::npos) << wlog;
+    EXPECT_NE(wlog.find("batches=1 failed=0"), std::string::npos) << wlog;
+  }
+  // by client, a worker may use either shard: the start-up check waits for both and names the
+  // one that does not answer
+  ChildProcess by_client(LearnerArgs(dir_ + "by_client", 1, 300,
+                                     {"--shards", TwoShards(), "--shard-by", "client", "--server-timeout-ms", "300"}),
+                         dir_ + "learner_by_client.log");
+  EXPECT_EQ(by_client.Wait(30s), 2) << Log(by_client.log_path());
+  const std::string log = Log(by_client.log_path());
+  EXPECT_NE(log.find(" of 2 (udpm://239.255.76.68:"), std::string::npos) << log;
+  EXPECT_NE(log.find("start reward_server --model hopper=PATH"), std::string::npos) << log;
+  // a malformed shard list is refused before anything starts
+  ChildProcess bad(LearnerArgs(dir_ + "bad", 1, 300, {"--shards", url_ + "," + url_}), dir_ + "learner_bad.log");
+  EXPECT_EQ(bad.Wait(30s), 2) << Log(bad.log_path());
 }
 
 TEST_F(RolloutWorkerUdpTest, TrainImitationSpawnsWorkersAndTrains) {
