@@ -10,8 +10,9 @@
 #
 #   netns_snooping TAG
 #
-# then turns IGMP snooping on, with the bridge as the segment's querier, as a switch with a
-# querier does: each group reaches only the ports whose hosts joined it. (The bridge floods every
+# then turns IGMP snooping on, with the bridge as the segment's querier and fast leave on every
+# port, as a switch with a querier and immediate leave does: each group reaches only the ports
+# whose hosts joined it, and stops as soon as the host leaves. (The bridge floods every
 # group until it counts a querier present, which is the query response interval after the
 # querier is turned on: set to 1 s here, then waited out.)
 netns_star() {
@@ -47,6 +48,15 @@ netns_snooping() {
     echo "cannot turn on IGMP snooping" >&2
     return 1
   }
+  # fast leave (a switch's "immediate leave" on ports with one host each): a port stops getting a
+  # group as soon as its host leaves it, without the group query and its wait first
+  local port
+  for port in $(ip -n "$hub" -o link show master br0 | awk -F': ' '{print $2}' | cut -d@ -f1); do
+    ip -n "$hub" link set dev "$port" type bridge_slave fastleave on || {
+      echo "the bridge port $port takes no fastleave" >&2
+      return 1
+    }
+  done
   sleep 1.5
 }
 
@@ -57,4 +67,16 @@ netns_delete() {
   local tag=$1 ns
   shift
   for ns in "$@" "${tag}hub"; do ip netns del "$ns" 2> /dev/null; done
+}
+
+#   trap netns_test_cleanup EXIT
+#
+# a test's exit: ends the processes whose pids are in the array pids, deletes the namespaces
+# netns_star made for tag and hosts (the caller's variables of those names), removes $work.
+netns_test_cleanup() {
+  local p
+  for p in "${pids[@]}"; do kill "$p" 2> /dev/null; done
+  wait 2> /dev/null
+  netns_delete "$tag" "${hosts[@]}"
+  rm -rf "$work"
 }

@@ -1,18 +1,18 @@
 #!/bin/bash
 # What each host of a multi-host layout receives (issue 20, item 2), in network namespaces: two
-# server hosts (a shard each), four worker hosts, one bridge with IGMP snooping and a querier (a
-# switch as deploy/README.md asks for). Every worker host scores the same rows of both models
-# through the shard map, first in the one-group layout (both shards' requests, replies and status
-# on one group address, each client on a reply port of its own), then in the per-host layout (a
-# request group and a reply group per shard, a reply group per worker host). Each host's traffic
-# is its veth's byte counters. Checks:
+# server hosts (a shard each), four worker hosts, one bridge with IGMP snooping, a querier and
+# fast leave on its ports (a switch as deploy/README.md asks for). Every worker host scores the
+# same rows of both models through the shard map, first in the one-group layout (both shards'
+# requests, replies and status on one group address, each client on a reply port of its own), then
+# in the per-host layout (a request group and a reply group per shard, a reply group per worker
+# host). Each host's traffic is its veth's byte counters. Checks:
 #   - every output equals reward_score's, in both layouts;
-#   - per-host layout: each worker host receives at most 3x the bytes of its own replies and
-#     sends at most 1.5x the bytes of its own requests (both sized by scripts/traffic_model.py as
-#     a veth counts them: IP datagrams and a 14-byte Ethernet header per frame). Issue 20's
-#     target is 1.5x received: the test prints for each host whether it held; it does not always
-#     (in 3 of 9 runs one worker host took 1.65-1.78x, for a reason not yet found), so the hard
-#     bound is the layout's separation from the one-group layout (25x), not the target;
+#   - per-host layout: each worker host receives at most 1.5x the bytes of its own replies (issue
+#     20's bound) and sends at most 1.5x the bytes of its own requests (both sized by
+#     scripts/traffic_model.py as a veth counts them: IP datagrams and a 14-byte Ethernet header
+#     per frame). Without fast leave the last worker host to start took 1.6-1.8x in 3 of 10 runs:
+#     its publishers join their groups for a moment (LCM), and the bridge kept forwarding those
+#     groups to it until the leave's group query ran out (docs/scaling.md);
 #   - one-group layout: each worker host receives more than 1.5x its own replies (the other
 #     hosts' requests reach it), so the test can tell the layouts apart.
 # Prints a table of every host's received and sent bytes in both layouts.
@@ -35,19 +35,14 @@ tag=evt$$
 hosts=("${tag}s0" "${tag}s1" "${tag}w0" "${tag}w1" "${tag}w2" "${tag}w3")
 work=$(mktemp -d)
 pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill "$p" 2> /dev/null; done
-  wait 2> /dev/null
-  netns_delete "$tag" "${hosts[@]}"
-  rm -rf "$work"
-}
-trap cleanup EXIT
+trap netns_test_cleanup EXIT
 netns_star "$tag" 10.80.0 "${hosts[@]}" 2> "$work/err" || skip "$(cat "$work/err")"
 netns_snooping "$tag" 2> "$work/err" || skip "$(cat "$work/err")"
 
 # 64000 rows (the Hopper demonstrations 16 times over), 1000-row requests: 128 per worker host.
 # Enough that a few requests reaching a worker host while its publishers join and leave their
-# groups at start (the bridge forwards for 0.1 s after a leave) stay small against its replies
+# groups at start (between the two, the bridge forwards the group to it) stay small against its
+# replies
 rows_per_request=1000
 /usr/bin/python3 -c "
 import numpy as np, sys
@@ -162,12 +157,9 @@ for h, name in enumerate(hosts):
     print(f"| {name} | {rx1} | {tx1} | {rx2} | {tx2} | {ratio} |")
     if h < 2:
         continue
-    if rx2 > 1.5 * need_rx:
-        print(f"note: {name} in the per-host layout received {rx2 / need_rx:.2f}x its own replies: above "
-              "issue 20's 1.5x")
-    if rx2 > 3 * need_rx or tx2 > 1.5 * need_tx:
-        print(f"FAIL: {name} in the per-host layout: received {rx2} (own replies {need_rx}, at most 3x), sent "
-              f"{tx2} (own requests {need_tx}, at most 1.5x)")
+    if rx2 > 1.5 * need_rx or tx2 > 1.5 * need_tx:
+        print(f"FAIL: {name} in the per-host layout: received {rx2} ({rx2 / need_rx:.2f}x its own replies' "
+              f"{need_rx}, at most 1.5x), sent {tx2} (own requests {need_tx}, at most 1.5x)")
         ok = False
     if rx1 <= 1.5 * need_rx:
         print(f"FAIL: {name} in the one-group layout received only {rx1} bytes: the other hosts' requests did "
@@ -175,5 +167,5 @@ for h, name in enumerate(hosts):
         ok = False
 sys.exit(0 if ok else 1)
 EOF
-[ $status = 0 ] && echo "PASS: 2 server hosts, 4 worker hosts: every output exact in both layouts; per host, each worker host receives at most 3x its own replies (25x in one group)"
+[ $status = 0 ] && echo "PASS: 2 server hosts, 4 worker hosts: every output exact in both layouts; per host, each worker host receives at most 1.5x its own replies (25x in one group)"
 exit $status

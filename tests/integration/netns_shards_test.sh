@@ -23,13 +23,7 @@ tag=evh$$
 hosts=("${tag}s0" "${tag}s1" "${tag}w0" "${tag}w1")
 work=$(mktemp -d)
 pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill "$p" 2> /dev/null; done
-  wait 2> /dev/null
-  netns_delete "$tag" "${hosts[@]}"
-  rm -rf "$work"
-}
-trap cleanup EXIT
+trap netns_test_cleanup EXIT
 netns_star "$tag" 10.78.0 "${hosts[@]}" 2> "$work/err" || skip "$(cat "$work/err")"
 
 base=$((46000 + ($$ % 500) * 8))
