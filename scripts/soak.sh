@@ -1,23 +1,28 @@
 #!/bin/bash
 # The soak (issue 20, item 5; not a CI test): one reward_server in a network namespace, two
 # worker-host namespaces with four reward_load clients each, all on one bridge (multicast TTL=1),
-# at half the load that saturates the server, for MINUTES minutes. Every minute each client
+# at half the load that saturates the server, for WARMUP minutes of warm-up (default 5) and then
+# MINUTES measured minutes (default 60), all under the same load. Every minute each client
 # reports its latency percentiles, retries and losses (a 60 s reward_load run, open loop), and the
 # server's RSS and open descriptors are sampled. Each client keeps its own reply port for the
 # whole soak (a worker is one long-lived process; a new port each minute would grow the server's
 # reply lanes up to --max-reply-ports, which is not what a soak should measure). Writes
 # results/soak/RUN/ (samples.jsonl, clients.jsonl, the server log), then scripts/soak_summary.py
 # writes summary.json and soak.png from them (the verdicts against the targets: its header).
+# Warm-up minutes are numbered -WARMUP+1 .. 0 in both files: the server's allocator reaches its
+# working size in the first minutes (a 1 MB step in minute 3 of the first soak), and the memory
+# and latency drift are taken over the measured hour after it; losses count in every minute.
 #
-#   scripts/soak.sh [--minutes 60] [--out results/soak] [--build build]
+#   scripts/soak.sh [--minutes 60] [--warmup-minutes 5] [--out results/soak] [--build build]
 #
 # Needs root and iproute2 (ip netns); says so and exits 2 without them.
 set -u
 root=$(cd "$(dirname "$0")/.." && pwd)
-minutes=60 out=$root/results/soak build=$root/build
+minutes=60 warmup=5 out=$root/results/soak build=$root/build
 while [ $# -gt 0 ]; do
   case $1 in
     --minutes) minutes=$2; shift 2 ;;
+    --warmup-minutes) warmup=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --build) build=$2; shift 2 ;;
     *) echo "soak.sh: unknown argument $1 (see the header)" >&2; exit 2 ;;
@@ -27,6 +32,7 @@ fail() { echo "soak.sh: error: $*" >&2; exit 2; }
 [ "$(id -u)" = 0 ] || fail "needs root for network namespaces"
 command -v ip > /dev/null || fail "needs ip (Debian iproute2)"
 [[ "$minutes" =~ ^[1-9][0-9]*$ ]] || fail "--minutes takes a positive whole number, got '$minutes'"
+[[ "$warmup" =~ ^[0-9]+$ ]] || fail "--warmup-minutes takes a whole number, got '$warmup'"
 for b in reward_fit reward_server reward_load; do
   [ -x "$build/bin/$b" ] || fail "$build/bin/$b is missing (build the project first)"
 done
@@ -74,7 +80,7 @@ client() {  # client K SECONDS [reward_load flags...]: one run, its JSON report 
 echo "soak.sh: measuring the saturating load (8 closed-loop clients, 10 s)"
 sat=$(for k in 0 1 2 3 4 5 6 7; do client $k 10 & done; wait)
 rate=$(echo "$sat" | /usr/bin/python3 -c "import json,sys; print(sum(json.loads(l)['requests_per_s'] for l in sys.stdin) / 2 / 8)")
-echo "soak.sh: saturating $(echo "$sat" | /usr/bin/python3 -c "import json,sys; print(round(sum(json.loads(l)['rows_per_s'] for l in sys.stdin)))") rows/s; each client now offers $rate requests/s for $minutes minutes"
+echo "soak.sh: saturating $(echo "$sat" | /usr/bin/python3 -c "import json,sys; print(round(sum(json.loads(l)['rows_per_s'] for l in sys.stdin)))") rows/s; each client now offers $rate requests/s for $warmup minutes of warm-up and $minutes measured"
 
 sample() {  # the server's RSS (KB) and open descriptors
   local rss fds
@@ -84,7 +90,7 @@ sample() {  # the server's RSS (KB) and open descriptors
 }
 : > "$run/samples.jsonl"
 : > "$run/clients.jsonl"
-for minute in $(seq 1 "$minutes"); do
+for minute in $(seq $((1 - warmup)) "$minutes"); do
   reports=$(for k in 0 1 2 3 4 5 6 7; do client $k 60 --rate "$rate" --warmup-ms 0 & done; wait)
   kill -0 "$server" 2> /dev/null || fail "the server died in minute $minute: $(tail -3 "$run/server.log")"
   echo "$reports" | /usr/bin/python3 -c "
@@ -93,7 +99,11 @@ for line in sys.stdin:
     r = json.loads(line); r['minute'] = $minute
     print(json.dumps(r))" >> "$run/clients.jsonl"
   sample "$minute"
-  echo "soak.sh: minute $minute of $minutes: $(tail -1 "$run/samples.jsonl")"
+  if [ "$minute" -le 0 ]; then
+    echo "soak.sh: warm-up minute $((minute + warmup)) of $warmup: $(tail -1 "$run/samples.jsonl")"
+  else
+    echo "soak.sh: minute $minute of $minutes: $(tail -1 "$run/samples.jsonl")"
+  fi
 done
 
 /usr/bin/python3 "$root/scripts/soak_summary.py" "$run"
