@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 
 #include <tbb/task_arena.h>
 
 #include "core/base/check.h"
 #include "server/request_handler.h"
+#include "server/thread_priority.h"
 
 namespace evb::server {
 
@@ -32,6 +34,8 @@ Batcher::Batcher(BatchingConfig config, ReplySink sink)
                    "--batch-delay-us must be >= 0, got " << config_.max_queue_delay_us);
   EVB_THROW_UNLESS(config_.workers > 0 && config_.workers <= 64,
                    "--batch-workers must be in [1, 64], got " << config_.workers);
+  EVB_THROW_UNLESS(config_.scoring_nice >= 0 && config_.scoring_nice <= 19,
+                   "--scoring-nice must be in [0, 19] (0: the server's own priority), got " << config_.scoring_nice);
   EVB_THROW_UNLESS(config_.express_rows >= 0 && config_.express_rows <= kSmallHeadRows,
                    "--express-rows must be in [0, " << kSmallHeadRows << "] (0: no express lane), got "
                                                     << config_.express_rows);
@@ -192,6 +196,10 @@ void Batcher::Score(const ScheduledBatch& batch, const RewardModel& model) {
 }
 
 void Batcher::WorkerLoop() {
+  NameThisThread("evb-batch");
+  if (const std::string error = LowerThisThreadPriority(config_.scoring_nice); !error.empty())
+    std::cerr << "reward_server: warning: a batch worker keeps its priority (" << error << ")\n";
+  const ScoringTbbWorkersObserver tbb_workers("evb-score", config_.scoring_nice);
   const auto slice_rows = [this](const void* m) { return SliceRows(static_cast<const RewardModel*>(m)); };
   for (;;) {
     ScheduledBatch batch;
@@ -258,6 +266,7 @@ void Batcher::AnswerExpired(const ScheduledBatch& batch) {
 }
 
 void Batcher::ExpressLoop() {
+  NameThisThread("evb-express");
   for (;;) {
     ScheduledBatch batch;
     std::shared_ptr<const RewardModel> model;

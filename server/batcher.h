@@ -36,6 +36,11 @@ struct BatchingConfig {
   /// light client's request does not wait for a worker busy with a 2 ms batch. 0: no express
   /// lane; none either with a positive max_queue_delay_us (requests asked to wait for company).
   int express_rows = 16;
+  /// Nice levels (0-19) added to the threads that score batches: the batch workers and the TBB
+  /// workers that help them (server/thread_priority.h). The receive, reply, status and express
+  /// threads keep the server's priority, so a request's wake-ups, and whatever else runs on the
+  /// host (co-located rollout workers), take a core from scoring at once. 0: all at one priority.
+  int scoring_nice = 0;
   /// Per-client queues, fairness, priorities and admission.
   SchedulerConfig scheduling;
 };

@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include "protocol/udp_buffers.h"
+#include "server/thread_priority.h"
 
 namespace evb::server {
 
@@ -85,6 +86,7 @@ void RewardServer::Start() {
                       [this](const protocol::Rejection& r) { OnRejected(r); }, 0);
   running_ = true;
   dispatch_ = std::thread([this] {
+    NameThisThread("evb-dispatch");
     // pump: wait for one message, then drain what is queued
     while (running_) {
       if (lcm_.handleTimeout(50) > 0)
@@ -93,7 +95,10 @@ void RewardServer::Start() {
     }
   });
   PublishStatus(false);
-  status_ = std::thread([this] { StatusLoop(); });
+  status_ = std::thread([this] {
+    NameThisThread("evb-status");
+    StatusLoop();
+  });
 }
 
 void RewardServer::Stop() {

@@ -64,6 +64,10 @@ void AddOptions(CLI::App& app, Options* o) {
                  "the express lane scores whole requests of up to this many rows when next in the fair queue "
                  "(0: no express lane)")
       ->capture_default_str();
+  app.add_option("--scoring-nice", c.batching.scoring_nice,
+                 "nice levels added to the threads that score batches, so receiving and replying (and the "
+                 "host's other processes) go first (0: one priority)")
+      ->capture_default_str();
   app.add_option("--max-batch-ms", c.batching.max_batch_ms,
                  "compute bound of a batch: the model's measured rows/s x this (0: --batch-rows only)")
       ->capture_default_str();

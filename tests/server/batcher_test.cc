@@ -4,13 +4,17 @@
 // preemption are answered with their status.
 #include "server/batcher.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <condition_variable>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <mutex>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -370,6 +374,56 @@ TEST_F(BatcherTest, TheExpressLaneAnswersASmallRequestWhileTheWorkersAreBusy) {
   EXPECT_EQ(seen.at(1).reward, alone.reward);
 }
 
+// the nice values of this process's threads named `name` (/proc/self/task/TID/comm)
+std::vector<int> NiceOfThreads(const std::string& name) {
+  std::vector<int> nice;
+  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(task.path() / "comm");
+    std::string got;
+    if (!std::getline(comm, got) || got != name) continue;
+    errno = 0;
+    const int n = getpriority(PRIO_PROCESS, static_cast<id_t>(std::stoi(task.path().filename().string())));
+    if (n != -1 || errno == 0) nice.push_back(n);
+  }
+  return nice;
+}
+
+TEST_F(BatcherTest, ScoringThreadsRunBelowTheRestOfTheServer) {
+  errno = 0;
+  const int base = getpriority(PRIO_PROCESS, 0);  // this (the main) thread's
+  ASSERT_EQ(errno, 0);
+  if (base > 19 - 7) GTEST_SKIP() << "the test runs at nice " << base << ": no room to lower a thread by 7";
+  for (const int nice : {0, 7}) {
+    BatchingConfig config;
+    config.workers = 2;
+    config.scoring_nice = nice;
+    std::mutex mutex;
+    std::map<int64_t, Reply> seen;
+    Batcher dut(config, [&](Reply& reply, const Batcher::Item&, int) {
+      std::lock_guard<std::mutex> lock(mutex);
+      seen[reply.request_id] = reply;
+    });
+    dut.Start();
+    ASSERT_TRUE(dut.Submit(Item(0, 0, 900, model_a_)).admitted);  // blocks for TBB's workers
+    // each batch worker lowers itself first thing, before it waits for work: both, in time
+    std::vector<int> batch;
+    for (int k = 0; k < 1000; ++k) {
+      batch = NiceOfThreads("evb-batch");
+      std::lock_guard<std::mutex> lock(mutex);
+      if (seen.count(0) && batch.size() == 2 && batch[0] == base + nice && batch[1] == base + nice) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    EXPECT_EQ(batch, std::vector<int>(2, base + nice)) << "scoring_nice " << nice;
+    EXPECT_EQ(NiceOfThreads("evb-express"), std::vector<int>{base}) << "the express lane keeps the priority";
+    dut.Stop();
+    ASSERT_EQ(seen.at(0).status, Reply::STATUS_OK) << seen.at(0).error;
+    EXPECT_EQ(seen.at(0).omega,
+              ScoreRequest(testing_support::MakeRequest(e_.obs, e_.act, 0, "c", "m", 0, 900), *model_a_).omega);
+  }
+  errno = 0;
+  EXPECT_EQ(getpriority(PRIO_PROCESS, 0), base) << "the calling thread's priority changed";
+}
+
 TEST_F(BatcherTest, RejectsBadConfiguration) {
   const auto sink = [](Reply&, const Batcher::Item&, int) {};
   BatchingConfig c;
@@ -386,6 +440,11 @@ TEST_F(BatcherTest, RejectsBadConfiguration) {
   EXPECT_THROW(Batcher(c, sink), InputError);
   c = BatchingConfig{};
   c.express_rows = kSmallHeadRows + 1;
+  EXPECT_THROW(Batcher(c, sink), InputError);
+  c = BatchingConfig{};
+  c.scoring_nice = 20;
+  EXPECT_THROW(Batcher(c, sink), InputError);
+  c.scoring_nice = -1;
   EXPECT_THROW(Batcher(c, sink), InputError);
 }
 
