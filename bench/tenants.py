@@ -20,7 +20,9 @@ driven by reward_load processes, each its own client id (so its own queue and sh
 Every run also reports lost requests and retries (0 lost is a target in every scenario), each
 client's CPU seconds (user + system, from wait4) and the server's per scenario (from /proc).
 --client-args adds reward_load flags to every client (e.g. '--reply-port 0': every client on the
-shared reply URL, against the default of a reply port each; recorded), --tag names the output
+shared reply URL, against the default of a reply port each; recorded), --client-nice N runs every
+client under `nice -n N` (-10 as root: the clients get the CPU before the server, as if they had
+cores of their own; recorded), --tag names the output
 (tenants-TAG.jsonl). Writes OUT/tenants.jsonl atomically (one record per client and scenario, "kind" tenant, and one
 "kind" tenants_summary per scenario); bench/report.py renders it in bench/RESULTS.md.
 """
@@ -71,7 +73,8 @@ class Bench:
         self.obs, self.act = f"{data}/Hopper-v2.observations.npy", f"{data}/Hopper-v2.actions.npy"
 
     def load_cmd(self, url, label, rows, concurrency, seconds, seed):
-        return [self.bin("reward_load"), "--model", "hopper", "--obs", self.obs, "--act", self.act, "--json",
+        nice = ["nice", "-n", str(self.a.client_nice)] if self.a.client_nice else []
+        return nice + [self.bin("reward_load"), "--model", "hopper", "--obs", self.obs, "--act", self.act, "--json",
                 "--lcm-url", url, "--seconds", str(seconds), "--batch-rows", str(rows),
                 "--concurrency", str(concurrency), "--label", label, "--seed", str(seed),
                 "--client-id", f"{label}-{os.getpid()}"] + self.a.client_args.split()
@@ -126,7 +129,8 @@ class Bench:
                     reports = self.run_clients(url, clients, seconds)
                     used = server_cpu_s() - before
                     for r in reports:
-                        r.update(kind="tenant", scenario=name, server_cpu_s=used, client_args=a.client_args)
+                        r.update(kind="tenant", scenario=name, server_cpu_s=used, client_args=a.client_args,
+                                 client_nice=a.client_nice)
                         records.append(r)
                     time.sleep(0.5)  # let the server drain before the next scenario
                     return {r["label"]: r for r in reports}
@@ -158,7 +162,7 @@ class Bench:
                 for l, f, x in zip(labels, fair, xs):
                     together[l].update(demand_rows_per_s=demand[l], fair_rows_per_s=f, fair_fraction=x)
                 records.append(dict(kind="tenants_summary", scenario="eight mixed", server_args=a.server_args,
-                                    client_args=a.client_args, jain=jain(xs),
+                                    client_args=a.client_args, client_nice=a.client_nice, jain=jain(xs),
                                     jain_raw_rows=jain([together[l]["rows_per_s"] for l in labels]),
                                     total_rows_per_s=total, lost=sum(together[l]["lost"] for l in labels),
                                     clients_cpu_s=sum(together[l]["cpu_s"] for l in labels),
@@ -196,6 +200,9 @@ def main():
     ap.add_argument("--smoke", action="store_true", help="short runs, fewer clients (ctest); the numbers mean nothing")
     ap.add_argument("--server-args", default="", help="more reward_server flags, e.g. '--quantum-rows 64' (recorded)")
     ap.add_argument("--client-args", default="", help="more reward_load flags for every client, e.g. '--reply-port 0'")
+    ap.add_argument("--client-nice", type=int, default=0,
+                    help="run every client under nice -n N (negative, as root: the clients before the server, "
+                         "as if they had cores of their own; recorded)")
     ap.add_argument("--tag", default="", help="write OUT/tenants-TAG.jsonl instead of OUT/tenants.jsonl")
     a = ap.parse_args()
     if a.smoke:
