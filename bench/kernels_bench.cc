@@ -79,12 +79,16 @@ const std::vector<Variant>& Variants() {
       {"Ij_Trees300", "ij", {{"trees", "300"}}, 16000},
       {"Ntk_Exact", "ntk", {}, 4000},
       {"Ntk_Inducing500", "ntk", {{"inducing", "500"}}, 64000},
-      {"Kde_Cv", "kde", {}, 16000},
-      {"Kde_Pca5", "kde", {{"pca", "5"}}, 16000},
+      // kde scores in float32 by default since 2026-12-23; these keep their names and float64
+      // (the peers' accuracy: the targets compare them), the F32 variants are the default kernel
+      {"Kde_Cv", "kde", {{"precision", "float64"}}, 16000},
+      {"Kde_Pca5", "kde", {{"pca", "5"}, {"precision", "float64"}}, 16000},
       {"Kde_Pca5Scott",
        "kde",
-       {{"pca", "5"}, {"bandwidth", "scott"}},
+       {{"pca", "5"}, {"bandwidth", "scott"}, {"precision", "float64"}},
        16000},  // the sklearn peer's bandwidth
+      {"Kde_CvF32", "kde", {}, 16000},
+      {"Kde_Pca5ScottF32", "kde", {{"pca", "5"}, {"bandwidth", "scott"}}, 16000},
       {"Kde_Pca5ScottKdTree",
        "kde",
        {{"pca", "5"}, {"bandwidth", "scott"}, {"kde-method", "kdtree"}, {"tol", "1e-8"}},

@@ -267,7 +267,8 @@ def vector_math_section(path):
     for label, fn, project, u35, u10, std in (
             ("cos, float64", "Cos", "FastCos", "SleefU35", "SleefU10", "Std"),
             ("cos, float32", "Cos", "FastCos", "SleefU35", "SleefU10", "Std"),
-            ("exp, float64", "Exp", "FastExp", None, "SleefU10", "Std")):
+            ("exp, float64", "Exp", "FastExp", None, "SleefU10", "Std"),
+            ("exp, float32", "Exp", "FastExp", None, "SleefU10", "Std")):
         width = "F32" if "float32" in label else "F64"
         cells = [cell(f"BM_{fn}_{v}{width}") if v else ("-", None) for v in (project, u35, u10, std)]
         sleef = [c[1] for c in cells[1:3] if c[1]]
@@ -311,6 +312,13 @@ def issue16_targets(rate, peer_rate, big, cores, half):
     lines.append("")
     lines += [f"EVB rff 256 in float32 against float64 (batch {big}, all threads): "
               f"{fmt(ratio(r_evb, r_evb64))}x ({fmt(r_evb)} against {fmt(r_evb64)} rows/s).", ""]
+    # the other estimators with float32 kernels (kde's brute-force path): the speed-up, same run
+    for f32, f64, what in (("BM_Score_Kde_Pca5ScottF32", "BM_Score_Kde_Pca5Scott", "KDE on 5 PCs, Scott"),
+                           ("BM_Score_Kde_CvF32", "BM_Score_Kde_Cv", "KDE, its defaults")):
+        a, b = rate(f32, big, cores), rate(f64, big, cores)
+        if a and b:
+            lines += [f"{what} in float32 against float64 (batch {big}, all threads): "
+                      f"{fmt(ratio(a, b))}x ({fmt(a)} against {fmt(b)} rows/s).", ""]
     peaks = [(n, rate(f"BM_Limit_FmaPeak{n}", 0, t), t) for n in ("F32", "F64") for t in sorted({1, cores})]
     peaks = [(n, r, t) for n, r, t in peaks if r]
     if peaks:

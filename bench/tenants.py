@@ -18,7 +18,8 @@ driven by reward_load processes, each its own client id (so its own queue and sh
    means every client got its fair share whatever its batch size; the target is >= 0.95.
 
 Every run also reports lost requests and retries (0 lost is a target in every scenario), each
-client's CPU seconds (user + system, from wait4) and the server's per scenario (from /proc).
+client's CPU seconds (user + system, from wait4) and the server's per scenario (from /proc), in
+all and by thread name (server_threads_cpu_s).
 --client-args adds reward_load flags to every client (e.g. '--reply-port 0': every client on the
 shared reply URL, against the default of a reply port each; recorded), --client-nice N runs every
 client under `nice -n N` (-10 as root: the clients get the CPU before the server, as if they had
@@ -122,15 +123,34 @@ class Bench:
                         fields = f.read().rsplit(")", 1)[1].split()
                     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime
 
+                def server_threads_cpu_s():
+                    """CPU seconds by thread name (the server names its threads: docs/server.md
+                    "Threads and priorities"; LCM's own keep the process's name)."""
+                    by_name = {}
+                    task_dir = f"/proc/{server.pid}/task"
+                    for tid in os.listdir(task_dir):
+                        try:
+                            with open(f"{task_dir}/{tid}/stat") as f:
+                                text = f.read()
+                        except OSError:  # the thread ended between the listing and the read
+                            continue
+                        name = text[text.index("(") + 1:text.rindex(")")]
+                        fields = text.rsplit(")", 1)[1].split()
+                        by_name[name] = by_name.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / os.sysconf(
+                            "SC_CLK_TCK")
+                    return by_name
+
                 def scenario(name, clients):
                     print(f"== {name}: " + ", ".join(f"{l} {r} rows x {c}" for l, r, c in clients),
                           file=sys.stderr, flush=True)
-                    before = server_cpu_s()
+                    before, threads_before = server_cpu_s(), server_threads_cpu_s()
                     reports = self.run_clients(url, clients, seconds)
                     used = server_cpu_s() - before
+                    # threads that ended in between are not counted; TBB's workers do not end
+                    threads = {k: round(v - threads_before.get(k, 0.0), 3) for k, v in server_threads_cpu_s().items()}
                     for r in reports:
-                        r.update(kind="tenant", scenario=name, server_cpu_s=used, client_args=a.client_args,
-                                 client_nice=a.client_nice)
+                        r.update(kind="tenant", scenario=name, server_cpu_s=used, server_threads_cpu_s=threads,
+                                 client_args=a.client_args, client_nice=a.client_nice)
                         records.append(r)
                     time.sleep(0.5)  # let the server drain before the next scenario
                     return {r["label"]: r for r in reports}
@@ -166,7 +186,8 @@ class Bench:
                                     jain_raw_rows=jain([together[l]["rows_per_s"] for l in labels]),
                                     total_rows_per_s=total, lost=sum(together[l]["lost"] for l in labels),
                                     clients_cpu_s=sum(together[l]["cpu_s"] for l in labels),
-                                    server_cpu_s=together[labels[0]]["server_cpu_s"]))
+                                    server_cpu_s=together[labels[0]]["server_cpu_s"],
+                                    server_threads_cpu_s=together[labels[0]]["server_threads_cpu_s"]))
                 status = subprocess.run([self.bin("reward_status"), "--lcm-url", url, "--timeout-ms", "5000",
                                          "--json"], capture_output=True, text=True)
                 if status.returncode == 0 and status.stdout.strip():

@@ -5,8 +5,8 @@
 // exp of KDE's negative scaled distances ([-40, 0]). Each variant's error against std::cos /
 // std::exp in long double is measured on the same arguments before it is timed; a variant beyond
 // the accuracy its kernel needs (cos: 2e-15 absolute in double, 4e-7 in float; exp: 1e-14
-// relative) is reported as an error, not timed. bench/run.sh runs it; bench/report.py tabulates
-// it in bench/RESULTS.md ("Vectorised cos and exp").
+// relative in double, 3e-7 in float) is reported as an error, not timed. bench/run.sh runs it;
+// bench/report.py tabulates it in bench/RESULTS.md ("Vectorised cos and exp").
 //
 //   build/bin/vector_math_bench [Google Benchmark flags]
 //
@@ -61,6 +61,9 @@ struct SleefCosU35F {
 struct SleefCosU10F {
   static __m256 Apply(__m256 x) { return Sleef_cosf8_u10(x); }
 };
+struct SleefExpU10F {
+  static __m256 Apply(__m256 x) { return Sleef_expf8_u10(x); }
+};
 template <typename Op>
 void SleefLoop(const double* in, double* out, size_t n) {
   for (size_t i = 0; i < n; i += 4) _mm256_storeu_pd(out + i, Op::Apply(_mm256_loadu_pd(in + i)));
@@ -73,6 +76,7 @@ void SleefLoop(const float* in, float* out, size_t n) {
 double StdCos(double x) { return std::cos(x); }
 float StdCos(float x) { return std::cos(x); }
 double StdExp(double x) { return std::exp(x); }
+float StdExp(float x) { return std::exp(x); }
 
 using CosD = void (*)(const double*, double*, size_t);
 using CosF = void (*)(const float*, float*, size_t);
@@ -100,7 +104,7 @@ void BM_Function(benchmark::State& state, void (*f)(const Scalar*, Scalar*, size
   std::vector<Scalar> y(x.size());
   f(x.data(), y.data(), x.size());
   const double error = MaxError(x, y, fn);
-  const double allowed = fn == Fn::kExp ? 1e-14 : (sizeof(Scalar) == 8 ? 2e-15 : 4e-7);
+  const double allowed = sizeof(Scalar) == 8 ? (fn == Fn::kExp ? 1e-14 : 2e-15) : (fn == Fn::kExp ? 3e-7 : 4e-7);
   if (!(error <= allowed)) {
     g_inaccurate = true;
     state.SkipWithError(("error " + std::to_string(error) + " above " + std::to_string(allowed)).c_str());
@@ -116,26 +120,27 @@ void BM_Function(benchmark::State& state, void (*f)(const Scalar*, Scalar*, size
 }
 
 void Register() {
-  struct D {
-    const char* name;
-    CosD f;
+  // each function in both widths (BM_<fn>_<variant>F64 and ...F32), where it has them
+  struct Row {
+    const char* fn_name;
+    const char* variant;
     Fn fn;
+    CosD f64;
+    CosF f32;
   };
-  struct F {
-    const char* name;
-    CosF f;
-  };
-  for (const D& d : {D{"BM_Cos_FastCosF64", Loop<double, FastCos>, Fn::kCos},
-                     D{"BM_Cos_SleefU35F64", SleefLoop<SleefCosU35D>, Fn::kCos},
-                     D{"BM_Cos_SleefU10F64", SleefLoop<SleefCosU10D>, Fn::kCos},
-                     D{"BM_Cos_StdF64", Loop<double, StdCos>, Fn::kCos},
-                     D{"BM_Exp_FastExpF64", Loop<double, FastExp>, Fn::kExp},
-                     D{"BM_Exp_SleefU10F64", SleefLoop<SleefExpU10D>, Fn::kExp},
-                     D{"BM_Exp_StdF64", Loop<double, StdExp>, Fn::kExp}})
-    benchmark::RegisterBenchmark(d.name, BM_Function<double>, d.f, d.fn)->Unit(benchmark::kMicrosecond);
-  for (const F& f : {F{"BM_Cos_FastCosF32", Loop<float, FastCos>}, F{"BM_Cos_SleefU35F32", SleefLoop<SleefCosU35F>},
-                     F{"BM_Cos_SleefU10F32", SleefLoop<SleefCosU10F>}, F{"BM_Cos_StdF32", Loop<float, StdCos>}})
-    benchmark::RegisterBenchmark(f.name, BM_Function<float>, f.f, Fn::kCos)->Unit(benchmark::kMicrosecond);
+  for (const Row& r : {Row{"Cos", "FastCos", Fn::kCos, Loop<double, FastCos>, Loop<float, FastCos>},
+                       Row{"Cos", "SleefU35", Fn::kCos, SleefLoop<SleefCosU35D>, SleefLoop<SleefCosU35F>},
+                       Row{"Cos", "SleefU10", Fn::kCos, SleefLoop<SleefCosU10D>, SleefLoop<SleefCosU10F>},
+                       Row{"Cos", "Std", Fn::kCos, Loop<double, StdCos>, Loop<float, StdCos>},
+                       Row{"Exp", "FastExp", Fn::kExp, Loop<double, FastExp>, Loop<float, FastExp>},
+                       Row{"Exp", "SleefU10", Fn::kExp, SleefLoop<SleefExpU10D>, SleefLoop<SleefExpU10F>},
+                       Row{"Exp", "Std", Fn::kExp, Loop<double, StdExp>, Loop<float, StdExp>}}) {
+    const std::string name = std::string("BM_") + r.fn_name + "_" + r.variant;
+    benchmark::RegisterBenchmark((name + "F64").c_str(), BM_Function<double>, r.f64, r.fn)
+        ->Unit(benchmark::kMicrosecond);
+    benchmark::RegisterBenchmark((name + "F32").c_str(), BM_Function<float>, r.f32, r.fn)
+        ->Unit(benchmark::kMicrosecond);
+  }
 }
 
 }  // namespace

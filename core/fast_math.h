@@ -1,9 +1,10 @@
 #pragma once
 
 // Branch-free exp and cos for doubles that the compiler vectorises inside plain loops (Eigen 3.4
-// has no vectorised double cos, and std::exp / std::cos are scalar calls). Accuracy: FastExp has a
-// relative error below 1e-14 on [kFastExpMin, 0]; FastCos an absolute error below 1e-15 for
-// |x| <= kFastCosMaxArg (tests/core/fast_math_test.cc measures both). Loops that use them should be
+// has no vectorised double cos, and std::exp / std::cos are scalar calls), and their float32
+// forms. Accuracy: FastExp has a relative error below 1e-14 on [kFastExpMin, 0] (float32: 3e-7 on
+// [kFastExpMinFloat, 0]); FastCos an absolute error below 1e-15 for |x| <= kFastCosMaxArg
+// (float32: 2e-7; tests/core/fast_math_test.cc measures each). Loops that use them should be
 // compiled with -fno-trapping-math, so that GCC if-converts the selections into vector blends.
 //
 // Why not SLEEF (Debian libsleef-dev 3.5): measured against its AVX2 functions by
@@ -14,10 +15,20 @@
 // is within what the kernels need (the bench checks it before timing). SLEEF's functions are calls
 // through its dispatcher; these inline into the kernels' loops.
 #include <bit>
+#include <cstddef>
 #include <cstdint>
 #include <numbers>
 
 namespace evb {
+
+/// c[0] + r (c[1] + r (c[2] + ...)): the polynomial with coefficients c, lowest degree first, by
+/// Horner's rule (the loop is unrolled: N is known).
+template <typename T, size_t N>
+inline T Horner(T r, const T (&c)[N]) {
+  T p = c[N - 1];
+  for (size_t i = N - 1; i-- > 0;) p = p * r + c[i];
+  return p;
+}
 
 /// Smallest argument of FastExp (exp(-700) ~ 1e-304 is still a normal double).
 inline constexpr double kFastExpMin = -700.0;
@@ -29,20 +40,30 @@ inline double FastExp(double x) {
   const double t = x * std::numbers::log2e + kShifter;
   const double n = t - kShifter;
   const double r = (x - n * 0x1.62e42fefa39efp-1) - n * 0x1.abc9e3b39803fp-56;
-  double p = 1.0 / 39916800.0;
-  p = p * r + 1.0 / 3628800.0;
-  p = p * r + 1.0 / 362880.0;
-  p = p * r + 1.0 / 40320.0;
-  p = p * r + 1.0 / 5040.0;
-  p = p * r + 1.0 / 720.0;
-  p = p * r + 1.0 / 120.0;
-  p = p * r + 1.0 / 24.0;
-  p = p * r + 1.0 / 6.0;
-  p = p * r + 0.5;
-  p = p * r + 1.0;
-  p = p * r + 1.0;
+  constexpr double kTaylor[] = {1.0,         1.0,          0.5,           1.0 / 6.0,      1.0 / 24.0,
+                                 1.0 / 120.0, 1.0 / 720.0,  1.0 / 5040.0,  1.0 / 40320.0,  1.0 / 362880.0,
+                                 1.0 / 3628800.0, 1.0 / 39916800.0};
+  const double p = Horner(r, kTaylor);
   // n >= -1010 here, so 2^n p stays normal
   return std::bit_cast<double>(std::bit_cast<int64_t>(p) + (std::bit_cast<int64_t>(t) << 52));
+}
+
+/// Smallest argument of the float32 FastExp (e^-87 ~ 1.6e-38 is still a normal float).
+inline constexpr float kFastExpMinFloat = -87.0f;
+
+/// e^x in float32 for x in [kFastExpMinFloat, 0], relative error below 3e-7 (tests/core/
+/// fast_math_test.cc): the same scheme in single precision, x = n ln 2 + r with Cephes's two-part
+/// ln 2 (its first part has 9 significant bits, so n times it is exact for |n| < 2^15), e^r by
+/// its degree-7 Taylor polynomial (remainder < 6e-9 on |r| <= ln 2 / 2), 2^n added to the exponent
+/// bits (n >= -126 and then r > 0.33, so the result stays normal).
+inline float FastExp(float x) {
+  constexpr float kShifter = 0x1.8p23f;
+  const float t = x * std::numbers::log2e_v<float> + kShifter;
+  const float n = t - kShifter;
+  const float r = (x - n * 0.693359375f) - n * -2.12194440e-4f;
+  constexpr float kTaylor[] = {1.0f, 1.0f, 0.5f, 1.0f / 6.0f, 1.0f / 24.0f, 1.0f / 120.0f, 1.0f / 720.0f, 1.0f / 5040.0f};
+  const float p = Horner(r, kTaylor);
+  return std::bit_cast<float>(std::bit_cast<uint32_t>(p) + (std::bit_cast<uint32_t>(t) << 23));
 }
 
 /// Largest |x| for which FastCos keeps its accuracy (callers fall back to std::cos beyond it).

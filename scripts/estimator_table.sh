@@ -46,6 +46,8 @@ configs=(
   "evb linear float32|--estimator evb --basis linear --precision float32"
   "evb relu float32|--estimator evb --basis relu --precision float32"
   "evb paper-linear float32|--estimator evb --basis paper-linear --precision float32"
+  "kde float32|--estimator kde --precision float32"
+  "kde pca5 float32|--estimator kde --pca 5 --precision float32"
 )
 for env in Hopper Walker2d HalfCheetah; do
   for entry in "${configs[@]}"; do

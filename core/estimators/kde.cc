@@ -12,6 +12,8 @@
 #include <nanoflann.hpp>
 #include <numbers>
 #include <sstream>
+#include <type_traits>
+#include <vector>
 
 #include "core/base/check.h"
 #include "core/fast_math.h"
@@ -36,60 +38,110 @@ double LogTwoPi() { return std::log(2.0 * std::numbers::pi); }
 // r^2 with exp(-r^2 / 2) = tol
 double RadiusSquared(double tol) { return 2.0 * std::log(1.0 / tol); }
 
-// terms[i] = exp(max(c |u - ref_i|^2, kMinExponent)) over the columns of ref (N x K,
-// column-major): one sweep, K known at compile time so the distance stays in registers
-template <int K>
-void BruteTermsFixed(const Matrix& ref, const double* u, double c, double* terms) {
+// out[i] = op(|u - ref_i|^2) over the columns of ref (N x K, column-major): one sweep, K known
+// at compile time so the distance stays in registers
+template <int K, typename Scalar, typename Op>
+void SweepFixed(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& ref, const Scalar* u, Scalar* out,
+                Op op) {
   const Eigen::Index n = ref.rows();
-  const double* col[K];
-  double x[K];
+  const Scalar* col[K];
+  Scalar x[K];
   for (int j = 0; j < K; ++j) col[j] = ref.col(j).data(), x[j] = u[j];
   for (Eigen::Index i = 0; i < n; ++i) {
-    double d2 = 0.0;
+    Scalar d2 = 0;
     for (int j = 0; j < K; ++j) {
-      const double t = col[j][i] - x[j];
+      const Scalar t = col[j][i] - x[j];
       d2 += t * t;
     }
-    terms[i] = FastExp(std::max(c * d2, kMinExponent));
+    out[i] = op(d2);
   }
 }
 
-// the same for any K: one sweep per coordinate, then the exp
-void BruteTermsAny(const Matrix& ref, const double* u, double c, double* terms) {
+// the same for any K: one sweep per coordinate, then op in place
+template <typename Scalar, typename Op>
+void SweepAny(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& ref, const Scalar* u, Scalar* out, Op op) {
   const Eigen::Index n = ref.rows();
-  for (Eigen::Index i = 0; i < n; ++i) terms[i] = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) out[i] = 0;
   for (Eigen::Index j = 0; j < ref.cols(); ++j) {
-    const double* rj = ref.col(j).data();
-    const double xj = u[j];
+    const Scalar* rj = ref.col(j).data();
+    const Scalar xj = u[j];
     for (Eigen::Index i = 0; i < n; ++i) {
-      const double t = rj[i] - xj;
-      terms[i] += t * t;
+      const Scalar t = rj[i] - xj;
+      out[i] += t * t;
     }
   }
-  for (Eigen::Index i = 0; i < n; ++i) terms[i] = FastExp(std::max(c * terms[i], kMinExponent));
+  for (Eigen::Index i = 0; i < n; ++i) out[i] = op(out[i]);
 }
 
-void BruteTerms(const Matrix& ref, const double* u, double c, double* terms) {
-  switch (ref.cols()) {
+// calls f with std::integral_constant<int, K> for the K of 1 to 8, where the sweeps have a
+// compile-time column count, and with K = 0 (any K) otherwise
+template <typename F>
+auto WithColumnCount(Eigen::Index k, F&& f) {
+  switch (k) {
     case 1:
-      return BruteTermsFixed<1>(ref, u, c, terms);
+      return f(std::integral_constant<int, 1>{});
     case 2:
-      return BruteTermsFixed<2>(ref, u, c, terms);
+      return f(std::integral_constant<int, 2>{});
     case 3:
-      return BruteTermsFixed<3>(ref, u, c, terms);
+      return f(std::integral_constant<int, 3>{});
     case 4:
-      return BruteTermsFixed<4>(ref, u, c, terms);
+      return f(std::integral_constant<int, 4>{});
     case 5:
-      return BruteTermsFixed<5>(ref, u, c, terms);
+      return f(std::integral_constant<int, 5>{});
     case 6:
-      return BruteTermsFixed<6>(ref, u, c, terms);
+      return f(std::integral_constant<int, 6>{});
     case 7:
-      return BruteTermsFixed<7>(ref, u, c, terms);
+      return f(std::integral_constant<int, 7>{});
     case 8:
-      return BruteTermsFixed<8>(ref, u, c, terms);
+      return f(std::integral_constant<int, 8>{});
     default:
-      return BruteTermsAny(ref, u, c, terms);
+      return f(std::integral_constant<int, 0>{});
   }
+}
+
+// op(|u - ref_i|^2) into out, by the sweep for ref's column count
+template <typename Scalar, typename Op>
+void Sweep(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& ref, const Scalar* u, Scalar* out, Op op) {
+  WithColumnCount(ref.cols(), [&](auto k) {
+    if constexpr (decltype(k)::value == 0) {
+      SweepAny(ref, u, out, op);
+    } else {
+      SweepFixed<decltype(k)::value>(ref, u, out, op);
+    }
+  });
+}
+
+// terms[i] = exp(max(c |u - ref_i|^2, kMinExponent))
+void BruteTerms(const Matrix& ref, const double* u, double c, double* terms) {
+  Sweep(ref, u, terms, [c](double d2) { return FastExp(std::max(c * d2, kMinExponent)); });
+}
+
+// log sum_i exp(c d2_i) for c < 0 as log sum_i exp(c (d2_i - m)) + c m, m the smallest d2_i:
+// Eigen's vectorised min and sum, the exp in place over d2. d2 must be aligned to
+// EIGEN_MAX_ALIGN_BYTES (an Eigen vector's storage): Eigen's reductions start their packets at
+// the first aligned element, so the summation order, and the last bits of a row's score, would
+// otherwise depend on where the scratch happened to be allocated.
+double LogSumOfExpFloat(float* d2, Eigen::Index n, float c) {
+  Eigen::Map<Eigen::VectorXf, Eigen::AlignedMax> v(d2, n);
+  const float m = v.minCoeff();
+  for (Eigen::Index i = 0; i < n; ++i) d2[i] = FastExp(std::max(c * (d2[i] - m), kFastExpMinFloat));
+  return std::log(static_cast<double>(v.sum())) + static_cast<double>(c) * static_cast<double>(m);
+}
+
+// sum_i exp(c |u - ref_i|^2) taken directly, in one fused sweep, when it is at least this: its
+// terms dropped at e^-87 are then below 1e-17 of it. A smaller sum (a row far from every expert
+// row) is taken again with its largest term factored out (LogSumOfExpFloat).
+constexpr float kDirectSumMin = 1e-20f;
+
+// float32: log of sum_i exp(c |u - ref_i|^2) over the columns of ref, without underflow for rows
+// far from every reference row. d2: N floats of aligned scratch (LogSumOfExpFloat).
+double BruteLogSumFloat(const Eigen::MatrixXf& ref, const float* u, float c, float* d2) {
+  const Eigen::Index n = ref.rows();
+  Sweep(ref, u, d2, [c](float s) { return FastExp(std::max(c * s, kFastExpMinFloat)); });
+  const float direct = Eigen::Map<Eigen::VectorXf, Eigen::AlignedMax>(d2, n).sum();
+  if (direct >= kDirectSumMin) return std::log(static_cast<double>(direct));
+  Sweep(ref, u, d2, [](float s) { return s; });
+  return LogSumOfExpFloat(d2, n, c);
 }
 
 std::string FormatList(const Vector& v) {
@@ -409,6 +461,7 @@ void Kde::Reset() {
   cv_scores_.clear();
   scaled_.resize(0, 0);
   scaled_cols_.resize(0, 0);
+  scaled_cols_f32_.resize(0, 0);
   ref_sum_ = 0.0;
   ref_row_ = -1;
   method_used_ = KdeMethod::kAuto;
@@ -581,6 +634,9 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
     neighbour_fraction_ = NeighbourFraction(scaled_, *tree_, radius2);
   }
   method_used_ = Resolve(options_.method, neighbour_fraction_, k);
+  // float32 has only the brute-force kernel: an auto path scores by it in float32 (the KD-tree
+  // stays float64's, and --kde-method kdtree's)
+  if (precision() == Precision::kFloat32 && options_.method == KdeMethod::kAuto) method_used_ = KdeMethod::kBrute;
   if (method_used_ != KdeMethod::kKdTree) tree_.reset();
 
   // reference S_ref: the largest kernel sum over the expert rows, by the scoring path
@@ -592,6 +648,7 @@ void Kde::Fit(const RowMatrix& rows, uint64_t /*seed: the fit is deterministic*/
   ref_sum_ = s.maxCoeff(&arg);
   ref_row_ = static_cast<int>(arg);
   EVB_DEMAND(ref_sum_ > 0.0 && std::isfinite(ref_sum_));
+  PreparePrecision();  // float32 here always has the brute path (above)
   dim_ = static_cast<int>(d);  // fitted only now: a throw above leaves the estimator unfitted
 }
 
@@ -603,9 +660,35 @@ Kde::Pass Kde::ScoringPass(KdeMethod method) const {
   return pass;
 }
 
+void Kde::PreparePrecision() {
+  scaled_cols_f32_.resize(0, 0);
+  if (precision() != Precision::kFloat32) return;
+  EVB_THROW_UNLESS(method_used_ == KdeMethod::kBrute,
+                   "kde: float32 scoring runs only on the brute-force path, and this model's path is "
+                       << KdeMethodName(method_used_)
+                       << "; use --precision float64, or --kde-method brute (docs/estimators.md)");
+  scaled_cols_f32_ = scaled_cols_.cast<float>();
+}
+
 void Kde::ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const {
   // omega = max(0, log S_ref - log max(S, tol))
   const RowMatrix u = ScaledProject(rows);
+  if (precision() == Precision::kFloat32) {
+    // the projection in float64 (it is a small product), the kernel sum in float, as a log
+    EVB_DEMAND(method_used_ == KdeMethod::kBrute && scaled_cols_f32_.rows() == scaled_.rows());
+    const Eigen::Index k = u.cols();
+    std::vector<float> uf(static_cast<size_t>(k));
+    Eigen::VectorXf d2(scaled_cols_f32_.rows());  // aligned storage: LogSumOfExpFloat
+    const float c = -0.5f;  // the scoring pass's bandwidth multiplier is 1
+    const double log_ref = std::log(ref_sum_), log_tol = std::log(options_.tol);
+    const double log_inv_n = -std::log(static_cast<double>(scaled_cols_f32_.rows()));
+    for (Eigen::Index q = 0; q < u.rows(); ++q) {
+      for (Eigen::Index j = 0; j < k; ++j) uf[static_cast<size_t>(j)] = static_cast<float>(u(q, j));
+      const double log_s = BruteLogSumFloat(scaled_cols_f32_, uf.data(), c, d2.data()) + log_inv_n;
+      omega[q] = std::max(0.0, log_ref - std::max(log_s, log_tol));
+    }
+    return;
+  }
   SumsFor(scaled_, norms_, tree_.get(), u, ScoringPass(KdeMethod::kAuto), omega);
   const double log_ref = std::log(ref_sum_);
   for (Eigen::Index i = 0; i < omega.size(); ++i) {
@@ -691,7 +774,8 @@ double Kde::omega_max() const { return std::max(0.0, std::log(ref_sum_) - std::l
 int64_t Kde::cache_bytes() const {
   const auto doubles =
       scaled_.size() + scaled_cols_.size() + norms_.size() + projection_.size() + shift_.size();
-  return static_cast<int64_t>(doubles * sizeof(double)) + (tree_ ? tree_->bytes : 0);
+  return static_cast<int64_t>(doubles * sizeof(double) + scaled_cols_f32_.size() * sizeof(float)) +
+         (tree_ ? tree_->bytes : 0);
 }
 
 Description Kde::Describe() const {
@@ -866,6 +950,7 @@ void Kde::Load(ByteReader& in) {
         "corrupt kde payload: the stored reference kernel sum does not match the "
         "stored rows");
   }
+  PreparePrecision();
 }
 
 std::unique_ptr<SupportEstimator> MakeKde(const EstimatorOptions& options) {

@@ -191,6 +191,19 @@ class Kde : public SupportEstimator {
   /// Bytes held for scoring: scaled rows, their norms, the projection and the KD-tree.
   int64_t cache_bytes() const;
 
+  /// float32 scoring (docs/estimators.md "Precision") runs on the brute-force path only: with
+  /// --kde-method brute or auto (a float32 fit resolves auto to brute force; a float64 model
+  /// whose auto path resolved to the KD-tree refuses a later set_precision(float32)).
+  bool supports_float32() const override {
+    return options_.method == KdeMethod::kBrute || options_.method == KdeMethod::kAuto;
+  }
+  /// float32 where there is a float32 kernel (measured on the three environments to keep the
+  /// separation and the reward: docs/estimators.md "Precision"), float64 on the KD-tree and
+  /// exact paths.
+  Precision default_precision() const override {
+    return supports_float32() ? Precision::kFloat32 : Precision::kFloat64;
+  }
+
   /// Rows per parallel scoring block.
   Eigen::Index block_rows() const override { return kScoreBlockRows; }
   /// 1: every scoring path sums each query row on its own (no GEMM), so no padding is needed for
@@ -211,6 +224,8 @@ class Kde : public SupportEstimator {
 
  protected:
   void ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const override;
+  /// float32: the column-major reference rows in float; refuses a model whose path is not brute.
+  void PreparePrecision() override;
 
  private:
   struct Tree;
@@ -244,6 +259,7 @@ class Kde : public SupportEstimator {
   std::vector<double> cv_scores_;
   RowMatrix scaled_;
   Matrix scaled_cols_;  // the same, column-major: the brute path's layout
+  Eigen::MatrixXf scaled_cols_f32_;  // the same in float, when scoring in float32 (else empty)
   double ref_sum_ = 0.0;
   int ref_row_ = -1;
   KdeMethod method_used_ = KdeMethod::kAuto;

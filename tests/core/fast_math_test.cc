@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <random>
 
 namespace evb {
@@ -23,6 +24,27 @@ TEST(FastMathTest, ExpIsWithin1e14RelativeOverItsRange) {
   EXPECT_EQ(FastExp(0.0), 1.0);
   EXPECT_GT(FastExp(kFastExpMin), 0.0);
   EXPECT_TRUE(std::isnormal(FastExp(kFastExpMin)));
+}
+
+TEST(FastMathTest, Float32ExpIsWithin3e7RelativeOverItsRange) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<float> u(kFastExpMinFloat, 0.0f);
+  double worst = 0.0;
+  for (int i = 0; i <= 200000; ++i) {
+    const float x = i < 100001 ? kFastExpMinFloat * static_cast<float>(i) / 100000.0f : u(rng);
+    const double e = std::exp(static_cast<double>(x));  // of the float argument, in double
+    worst = std::max(worst, std::abs(static_cast<double>(FastExp(x)) - e) / e);
+  }
+  EXPECT_LT(worst, 3e-7);
+  EXPECT_EQ(FastExp(0.0f), 1.0f);
+  EXPECT_TRUE(std::isnormal(FastExp(kFastExpMinFloat)));
+  // the reduction's boundaries: n changes at odd multiples of ln 2 / 2
+  for (int n = -125; n <= 0; ++n) {
+    const float x = (static_cast<float>(n) + 0.5f) * std::numbers::ln2_v<float>;
+    if (x < kFastExpMinFloat) continue;
+    const double e = std::exp(static_cast<double>(x));
+    EXPECT_LT(std::abs(static_cast<double>(FastExp(x)) - e) / e, 3e-7) << "x = " << x;
+  }
 }
 
 TEST(FastMathTest, CosIsWithin1e15AbsoluteOverItsRange) {

@@ -159,11 +159,18 @@ TEST_F(ModelFileDamageTest, PrecisionIsStoredAndAVersion1FileIsFloat64) {
 
 TEST(PrecisionTest, Float32IsRefusedWhereAnEstimatorHasNoFloat32Kernels) {
   try {
-    MakeEstimator("kde", {{"precision", "float32"}});
-    ADD_FAILURE() << "kde accepted --precision float32";
+    MakeEstimator("ij", {{"precision", "float32"}});
+    ADD_FAILURE() << "ij accepted --precision float32";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("ij has no float32 scoring"), std::string::npos) << e.what();
+  }
+  try {  // kde's float32 kernel is its brute-force path's
+    MakeEstimator("kde", {{"precision", "float32"}, {"kde-method", "kdtree"}});
+    ADD_FAILURE() << "kde on the KD-tree path accepted --precision float32";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("kde has no float32 scoring"), std::string::npos) << e.what();
   }
+  EXPECT_EQ(MakeEstimator("kde", {{"precision", "float32"}})->precision(), Precision::kFloat32);
   try {
     MakeEstimator("evb", {{"precision", "half"}});
     ADD_FAILURE() << "--precision half was accepted";
@@ -172,7 +179,8 @@ TEST(PrecisionTest, Float32IsRefusedWhereAnEstimatorHasNoFloat32Kernels) {
   }
   EXPECT_EQ(MakeEstimator("evb", {})->precision(), Precision::kFloat32);
   EXPECT_EQ(MakeEstimator("evb", {{"precision", "float64"}})->precision(), Precision::kFloat64);
-  EXPECT_EQ(MakeEstimator("kde", {})->precision(), Precision::kFloat64);
+  EXPECT_EQ(MakeEstimator("kde", {})->precision(), Precision::kFloat32);
+  EXPECT_EQ(MakeEstimator("kde", {{"kde-method", "kdtree"}})->precision(), Precision::kFloat64);
 }
 
 TEST_F(ModelFileDamageTest, EveryTruncationIsRefusedNeverCrashes) {

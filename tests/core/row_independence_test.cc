@@ -68,7 +68,8 @@ INSTANTIATE_TEST_SUITE_P(
                       // evb scores in float32 by default; its float64 kernels too
                       Case{"evb", {{"precision", "float64"}}},
                       Case{"evb", {{"features", "512"}, {"precision", "float64"}}},
-                      Case{"evb", {{"basis", "paper-linear"}, {"precision", "float64"}}}),
+                      Case{"evb", {{"basis", "paper-linear"}, {"precision", "float64"}}},
+                      Case{"kde", {{"precision", "float32"}}}),
     [](const ::testing::TestParamInfo<Case>& p) {
       return std::string(p.param.kind) + std::to_string(p.index);
     });

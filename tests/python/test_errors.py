@@ -79,8 +79,8 @@ def test_fit_errors_carry_reward_fit_messages(hopper_demos, tmp_path):
         (dict(estimator="evb", traj_len=0), ["--estimator", "evb", "--traj-len", 0]),
         (dict(estimator="evb", traj_len=300), ["--estimator", "evb", "--traj-len", 300]),
         (dict(estimator="evb", traj_len=1000, tau=-1.0), ["--estimator", "evb", "--traj-len", 1000, "--tau", "-1"]),
-        (dict(estimator="kde", traj_len=1000, precision="float32"), ["--estimator", "kde", "--traj-len", 1000,
-                                                                    "--precision", "float32"]),
+        (dict(estimator="ij", traj_len=1000, precision="float32"), ["--estimator", "ij", "--traj-len", 1000,
+                                                                   "--precision", "float32"]),
         (dict(estimator="evb", traj_len=1000, precision="half"), ["--estimator", "evb", "--traj-len", 1000,
                                                                  "--precision", "half"]),
     ]

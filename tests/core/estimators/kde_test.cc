@@ -472,6 +472,79 @@ TEST(KdeTest, SaveLoadGivesBitIdenticalScores) {
   }
 }
 
+TEST(KdeTest, Float32ScoresFollowFloat64AndSurviveSaveLoad) {
+  const RowMatrix rows = MixtureRows(900, 5, 16);
+  RowMatrix q(1000, 5);
+  q << rows.topRows(500), OffRows(500, 5, 17);
+  for (const KdeMethod method : {KdeMethod::kBrute, KdeMethod::kAuto}) {
+    KdeOptions o;
+    o.bandwidth = KdeBandwidth::kScott;
+    o.method = method;
+    auto dut = FitKde(rows, o);  // Kde's own precision until set: float64
+    ASSERT_EQ(dut->precision(), Precision::kFloat64);
+    ASSERT_EQ(dut->method_used(), KdeMethod::kBrute);
+    const Vector f64 = dut->Score(q);
+    dut->set_precision(Precision::kFloat32);
+    const Vector f32 = dut->Score(q);
+    // the float kernel sum's rounding, relative to the row's exponent scale: log S to ~1e-6, and
+    // the rows past the floor exactly at the cap in both
+    double worst = 0.0;
+    for (Eigen::Index i = 0; i < q.rows(); ++i) {
+      worst = std::max(worst, std::abs(f32[i] - f64[i]) / std::max(1.0, f64[i]));
+      if (f64[i] == dut->omega_max()) {
+        EXPECT_EQ(f32[i], f64[i]) << "row " << i;
+      }
+    }
+    EXPECT_LT(worst, 1e-5) << KdeMethodName(method);
+    EXPECT_GT(worst, 0.0) << "float32 gave the float64 bits: not its own kernel";
+    EXPECT_GT(dut->cache_bytes(), 0);
+    // the payload does not depend on the precision; loaded and set to float32, the same bits
+    auto loaded = LoadBytes(SaveBytes(*dut));
+    loaded->set_precision(Precision::kFloat32);
+    const Vector again = loaded->Score(q);
+    EXPECT_EQ(std::memcmp(again.data(), f32.data(), sizeof(double) * f32.size()), 0);
+    // and each row alone gives its bits in the batch
+    for (const Eigen::Index r : {Eigen::Index{0}, Eigen::Index{499}, Eigen::Index{500}, Eigen::Index{999}})
+      EXPECT_EQ(dut->Score(q.middleRows(r, 1))[0], f32[r]) << "row " << r;
+  }
+}
+
+TEST(KdeTest, Float32ScoresByBruteForceAndIsRefusedOnTheKdTree) {
+  const RowMatrix rows = MixtureRows(900, 5, 16);
+  KdeOptions tree;
+  tree.method = KdeMethod::kKdTree;
+  Kde with_tree(tree);
+  EXPECT_FALSE(with_tree.supports_float32());
+  EXPECT_EQ(with_tree.default_precision(), Precision::kFloat64);
+  EXPECT_NE(ErrorText([&] { with_tree.set_precision(Precision::kFloat32); }).find("kde has no float32 scoring"),
+            std::string::npos);
+  EXPECT_EQ(Kde().default_precision(), Precision::kFloat32);
+  // an auto path that float64 resolves to the KD-tree (two components, a small fixed bandwidth)
+  KdeOptions narrow;
+  narrow.pca = 2;
+  narrow.bandwidth = KdeBandwidth::kFixed;
+  narrow.fixed_bandwidth = 0.02;
+  narrow.tol = 1e-8;
+  auto f64 = FitKde(rows, narrow);
+  ASSERT_EQ(f64->method_used(), KdeMethod::kKdTree);
+  // float32 resolves it to brute force, whose exact sums the KD-tree's are within tol of
+  Kde f32(narrow);
+  f32.set_precision(Precision::kFloat32);
+  f32.Fit(rows, 7);
+  EXPECT_EQ(f32.method_used(), KdeMethod::kBrute);
+  const RowMatrix q = rows.topRows(200);
+  KdeOptions narrow_brute = narrow;
+  narrow_brute.method = KdeMethod::kBrute;
+  const Vector exact = FitKde(rows, narrow_brute)->Score(q), got = f32.Score(q);
+  for (Eigen::Index i = 0; i < q.rows(); ++i)
+    EXPECT_LT(std::abs(got[i] - exact[i]), 1e-5 * std::max(1.0, exact[i])) << "row " << i;
+  // the float64 KD-tree model refuses float32 afterwards, naming its path
+  const std::string error = ErrorText([&] { f64->set_precision(Precision::kFloat32); });
+  EXPECT_NE(error.find("float32 scoring runs only on the brute-force path, and this model's path is kdtree"),
+            std::string::npos)
+      << error;
+}
+
 TEST(KdeTest, TruncatedOrCorruptedPayloadsThrowFormatError) {
   const RowMatrix rows = MixtureRows(12, 3, 18);
   KdeOptions o;
