@@ -50,8 +50,10 @@ print(" ".join(sorted(names)))')
     fi
   fi
   echo "== ctest under $san"
-  # TSan: suppressions for oneTBB, LCM and GLib internals (uninstrumented libraries; tests/tsan.supp)
+  # TSan: suppressions for oneTBB, LCM and GLib internals (uninstrumented libraries; tests/tsan.supp);
+  # LSan: one for oneTBB's observer proxies (tests/lsan.supp)
   export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 ASAN_OPTIONS=detect_leaks=1 \
+    LSAN_OPTIONS="suppressions=$root/tests/lsan.supp" \
     TSAN_OPTIONS="halt_on_error=1 suppressions=$root/tests/tsan.supp"
   (cd "$build" && if [ -n "$filter" ]; then ctest --output-on-failure -j"$(nproc)" -R "$filter"; \
    else ctest --output-on-failure -j"$(nproc)"; fi)
