@@ -9,8 +9,8 @@
 #include <atomic>
 #include <cerrno>
 #include <fstream>
+#include <map>
 #include <mutex>
-#include <set>
 #include <string>
 #include <thread>
 
@@ -55,7 +55,9 @@ TEST(ThreadPriorityTest, TheObserverLowersTheTbbWorkersOfItsArenaNotItsMaker) {
   if (base > 14) GTEST_SKIP() << "the test runs at nice " << base;
   if (tbb::this_task_arena::max_concurrency() < 2) GTEST_SKIP() << "TBB has no worker thread here";
   std::mutex mutex;
-  std::set<id_t> helpers;  // threads other than the maker that ran an iteration
+  // each thread other than the maker that ran an iteration, with its nice value and name as it
+  // saw them then (a TBB worker may end before the test could look it up afterwards)
+  std::map<id_t, std::pair<int, std::string>> helpers;
   int maker_nice = 0;
   std::thread maker([&] {
     const ScoringTbbWorkersObserver observer("evb-test-score", 5);
@@ -64,8 +66,12 @@ TEST(ThreadPriorityTest, TheObserverLowersTheTbbWorkersOfItsArenaNotItsMaker) {
     std::atomic<bool> helped{false};
     tbb::parallel_for(0, 64, 1, [&](int) {
       if (ThisTid() != me) {
+        std::ifstream comm("/proc/thread-self/comm");
+        std::string name;
+        std::getline(comm, name);
+        const int nice = NiceOf(ThisTid());
         std::lock_guard<std::mutex> lock(mutex);
-        helpers.insert(ThisTid());
+        helpers[ThisTid()] = {nice, name};
         helped = true;
       }
       for (int spin = 0; spin < 200 && !helped; ++spin) std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -75,12 +81,9 @@ TEST(ThreadPriorityTest, TheObserverLowersTheTbbWorkersOfItsArenaNotItsMaker) {
   maker.join();
   EXPECT_EQ(maker_nice, base) << "the observer's maker was lowered";
   ASSERT_FALSE(helpers.empty()) << "no TBB worker joined in 1 s";
-  for (const id_t tid : helpers) {
-    EXPECT_EQ(NiceOf(tid), base + 5) << "TBB worker " << tid;
-    std::ifstream comm("/proc/self/task/" + std::to_string(tid) + "/comm");
-    std::string name;
-    std::getline(comm, name);
-    EXPECT_EQ(name, "evb-test-score") << "TBB worker " << tid;
+  for (const auto& [tid, seen] : helpers) {
+    EXPECT_EQ(seen.first, base + 5) << "TBB worker " << tid;
+    EXPECT_EQ(seen.second, "evb-test-score") << "TBB worker " << tid;
   }
 }
 
