@@ -271,6 +271,8 @@ def vector_math_section(path):
             ("exp, float32", "Exp", "FastExp", None, "SleefU10", "Std")):
         width = "F32" if "float32" in label else "F64"
         cells = [cell(f"BM_{fn}_{v}{width}") if v else ("-", None) for v in (project, u35, u10, std)]
+        if all(c[0] == "-" for c in cells):
+            continue  # a run from before the function was benchmarked
         sleef = [c[1] for c in cells[1:3] if c[1]]
         ratio = f"{cells[0][1] / max(sleef):.2f}x" if cells[0][1] and sleef else "-"
         lines.append(f"| {label} | " + " | ".join(c[0] for c in cells) + f" | {ratio} |")
