@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <iostream>
 
 #include <tbb/task_arena.h>
 
@@ -197,8 +196,7 @@ void Batcher::Score(const ScheduledBatch& batch, const RewardModel& model) {
 
 void Batcher::WorkerLoop() {
   NameThisThread("evb-batch");
-  if (const std::string error = LowerThisThreadPriority(config_.scoring_nice); !error.empty())
-    std::cerr << "reward_server: warning: a batch worker keeps its priority (" << error << ")\n";
+  LowerThisServerThread(config_.scoring_nice, "a batch worker");
   const ScoringTbbWorkersObserver tbb_workers("evb-score", config_.scoring_nice);
   const auto slice_rows = [this](const void* m) { return SliceRows(static_cast<const RewardModel*>(m)); };
   for (;;) {

@@ -29,6 +29,11 @@ std::string LowerThisThreadPriority(int increment) {
   return "";
 }
 
+void LowerThisServerThread(int increment, const char* thread) {
+  const std::string error = LowerThisThreadPriority(increment);
+  if (!error.empty()) std::cerr << "reward_server: warning: " << thread << " keeps its priority (" << error << ")\n";
+}
+
 ScoringTbbWorkersObserver::ScoringTbbWorkersObserver(std::string name, int increment)
     : name_(std::move(name)), increment_(increment) {
   observe(true);
@@ -44,8 +49,7 @@ void ScoringTbbWorkersObserver::on_scheduler_entry(bool is_worker) {
   if (!is_worker || seen) return;
   seen = true;
   NameThisThread(name_);
-  const std::string error = LowerThisThreadPriority(increment_);
-  if (!error.empty()) std::cerr << "reward_server: warning: a scoring thread keeps its priority (" << error << ")\n";
+  LowerThisServerThread(increment_, "a TBB worker that scores");
 }
 
 }  // namespace evb::server

@@ -17,6 +17,9 @@ void NameThisThread(const std::string& name);
 /// Adds `increment` (> 0) to the calling thread's nice value, up to 19. Returns "" or why it
 /// could not (setpriority's error).
 std::string LowerThisThreadPriority(int increment);
+/// The same for a server thread: a failure is a warning on stderr naming `thread`, not an error
+/// (the thread then scores at the server's priority).
+void LowerThisServerThread(int increment, const char* thread);
 
 /// While it exists, every TBB worker thread that joins the arena of the thread that made it is
 /// named `name` and lowered by `increment` (0: not lowered), once per thread: a TBB worker keeps
