@@ -2,6 +2,7 @@
 #   base/        checks, errors, byte serialisation and framed files
 #   io/          files on disk: .npy arrays, atomic writes
 #   nn/          small dense networks on Eigen (RED, the RL learners)
+#   kernels/     row-stable SIMD kernels (a row's result never depends on the rows beside it)
 #   (this folder and estimators/)  evb_core: the estimator interface, every estimator, fitting,
 #                tau calibration, the reward transform and model files (through io/); no network
 add_subdirectory(base)
@@ -28,6 +29,8 @@ evb_library(core
   estimators/regression_tree.cc
   estimators/sieve.cc
   estimators/sieve_basis.cc
+  kernels/row_projection.cc
+  kernels/triangular_row_norms.cc
   DEPS evb::base evb::io evb::nn Eigen3::Eigen TBB::tbb
 )
 # the loops around core/fast_math.h's FastExp (KDE's clamped exponents) and FastCos (the rff

@@ -93,9 +93,9 @@ void Sieve::Fit(const RowMatrix& rows, uint64_t seed) {
 void Sieve::PreparePrecision() {
   if (precision() == Precision::kFloat32) {
     basis_.PrepareFloat32();
-    factor_t_f_ = scaled_inverse_factor_.transpose().cast<float>();
+    factor_f_ = kernels::TriangularRowNorms(scaled_inverse_factor_.transpose().cast<float>());
   } else {
-    factor_t_f_.resize(0, 0);
+    factor_f_ = kernels::TriangularRowNorms();
   }
 }
 
@@ -116,13 +116,13 @@ void Sieve::ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const {
 }
 
 void Sieve::ScoreBlockFloat32(RowsRef rows, Eigen::Ref<Vector> omega) const {
-  // the same blocked product as ScoreBlock, in float32 (tiles of kScoreTileRowsFloat32 rows)
+  // the basis expansion and ||xi A^T|| in row-stable float32 kernels (no tile padding: Sieve::
+  // score_tile_rows), the factor packed once by PreparePrecision
   const RowMatrixF x = rows.cast<float>();
   RowMatrixF xi;
   basis_.ApplyFloat32(x, &xi);
-  RowMatrixF z(xi.rows(), xi.cols());
-  UpperTriangularProduct(xi, factor_t_f_, z);
-  omega = z.rowwise().norm().cast<double>();
+  EVB_DEMAND(omega.innerStride() == 1);
+  factor_f_.Apply(xi.data(), xi.rows(), xi.cols(), omega.data());
 }
 
 void Sieve::Save(ByteWriter& out) const {
@@ -181,7 +181,7 @@ Description Sieve::Describe() const {
   d.emplace_back("t_quantile", t_quantile_);
   d.emplace_back("gram_condition", condition_);
   d.emplace_back("cache_bytes", static_cast<int64_t>(scaled_inverse_factor_.size() * sizeof(double) +
-                                                     factor_t_f_.size() * sizeof(float)));
+                                                     factor_f_.bytes()));
   return d;
 }
 

@@ -5,6 +5,7 @@
 
 #include "core/estimator.h"
 #include "core/estimators/sieve_basis.h"
+#include "core/kernels/triangular_row_norms.h"
 
 namespace evb {
 
@@ -27,7 +28,8 @@ struct SieveOptions {
 /// Cached for scoring: A = c L^-1 (p x p, L the Cholesky factor of G, c the constant in front),
 /// so a block costs one basis expansion, one GEMM (block x p times p x p) and row norms.
 /// In float32 (--precision float32) the factor is computed in float64 as always and only the
-/// block's expansion and product run in float32, on a float32 copy of (c L^-1)^T.
+/// block's expansion and product run in float32, on a float32 copy of (c L^-1)^T packed for the
+/// row-stable kernels::TriangularRowNorms (half the multiply-adds of the dense product, no GEMM).
 /// Threading: Score is const and safe for concurrent callers.
 class Sieve : public SupportEstimator {
  public:
@@ -47,6 +49,10 @@ class Sieve : public SupportEstimator {
   /// float32 by default: on the three bundled environments it leaves every basis's AUC unchanged
   /// to 4 decimals and the reward within 1e-5 (docs/estimators.md "Precision").
   Precision default_precision() const override { return Precision::kFloat32; }
+  /// float32 scores a row by row-stable kernels (core/kernels/): no padding to a GEMM tile.
+  Eigen::Index score_tile_rows() const override {
+    return precision() == Precision::kFloat32 ? 1 : SupportEstimator::score_tile_rows();
+  }
 
   const SieveOptions& options() const { return options_; }
   const SieveBasis& basis() const { return basis_; }
@@ -71,7 +77,7 @@ class Sieve : public SupportEstimator {
   double scale_ = 0.0;
   double condition_ = 0.0;
   Matrix scaled_inverse_factor_;  // p x p lower triangular, c L^-1
-  MatrixF factor_t_f_;            // float32 (c L^-1)^T, upper triangular, for ScoreBlockFloat32
+  kernels::TriangularRowNorms factor_f_;  // float32 (c L^-1)^T, packed, for ScoreBlockFloat32
 };
 
 }  // namespace evb

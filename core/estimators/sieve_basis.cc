@@ -104,12 +104,14 @@ SieveBasis SieveBasis::Fit(SieveBasisKind kind, RowsRef rows, int features, doub
 namespace {
 // The basis expansion in the scalar type of the kernels that use it: float64 rows with the fitted
 // weights, or float32 rows with their float32 copies (SieveBasis::PrepareFloat32). One body for
-// both, so the two precisions compute the same features in the same order.
-template <typename Scalar>
+// both, so the two precisions compute the same features in the same order; only the random
+// features' projection differs: project(x, args) writes x W + b into args (n x F), an Eigen GEMM
+// in float64 (padded to its tiles by the caller, core/estimator.h) and the row-stable
+// kernels::RowProjection in float32.
+template <typename Scalar, typename Project>
 void ApplyBasis(SieveBasisKind kind, int d,
                 const Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>& x,
-                const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>& weights_t,
-                const Eigen::Matrix<Scalar, 1, Eigen::Dynamic>& offsets,
+                Eigen::Index features, const Project& project,
                 Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>& xi) {
   const Eigen::Index n = x.rows();
   switch (kind) {
@@ -129,24 +131,21 @@ void ApplyBasis(SieveBasisKind kind, int d,
       return;
     }
     case SieveBasisKind::kRff: {
-      const auto features = static_cast<Eigen::Index>(offsets.size());
       xi.col(0).setOnes();
-      // one GEMM for the projections, then the cosine features
-      xi.rightCols(features).noalias() = x * weights_t;
+      auto args = xi.rightCols(features);
+      project(x, args);
       const auto s = static_cast<Scalar>(std::sqrt(2.0 / static_cast<double>(features)));
       // cos(projection + offset) in one vectorised sweep per row (FastCos; Eigen's double cos is
       // a scalar call per element), std::cos for the rare arguments beyond FastCos's range
-      auto args = xi.rightCols(features);
-      args.rowwise() += offsets;
       const Scalar limit = FastCosMaxArg<Scalar>();
       const bool beyond = (args.array().abs() > limit).any() || !args.allFinite();
+      Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> again;
+      if (beyond) again = args;  // the arguments, for the rows that need std::cos
       for (Eigen::Index r = 0; r < n; ++r) {
         Scalar* a = args.row(r).data();
         for (Eigen::Index f = 0; f < features; ++f) a[f] = FastCos(a[f]) * s;
       }
-      if (beyond) {  // rows with such arguments again with std::cos (which gives NaN for inf, as before)
-        const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> again =
-            (x * weights_t).rowwise() + offsets;
+      if (beyond) {  // those rows again with std::cos (which gives NaN for inf, as before)
         for (Eigen::Index r = 0; r < n; ++r)
           if ((again.row(r).array().abs() > limit).any() || !again.row(r).allFinite())
             args.row(r) = again.row(r).array().cos() * s;
@@ -154,12 +153,11 @@ void ApplyBasis(SieveBasisKind kind, int d,
       return;
     }
     case SieveBasisKind::kRelu: {
-      const auto features = static_cast<Eigen::Index>(offsets.size());
       xi.col(0).setOnes();
-      xi.rightCols(features).noalias() = x * weights_t;
+      auto args = xi.rightCols(features);
+      project(x, args);
       const auto s = static_cast<Scalar>(1.0 / std::sqrt(static_cast<double>(features)));
-      xi.rightCols(features) =
-          ((xi.rightCols(features).rowwise() + offsets).array().max(Scalar(0)) * s).matrix();
+      args = (args.array().max(Scalar(0)) * s).matrix();
       return;
     }
   }
@@ -169,19 +167,32 @@ void ApplyBasis(SieveBasisKind kind, int d,
 void SieveBasis::Apply(RowsRef x, RowMatrix* out) const {
   EVB_THROW_UNLESS(x.cols() == input_dim_, "basis expects " << input_dim_ << " columns, got " << x.cols());
   out->resize(x.rows(), output_dim_);
-  ApplyBasis<double>(kind_, input_dim_, x, weights_t_, offsets_, *out);
+  ApplyBasis<double>(kind_, input_dim_, x, offsets_.size(),
+                     [this](RowsRef rows, auto& args) {
+                       args.noalias() = rows * weights_t_;
+                       args.rowwise() += offsets_;
+                     },
+                     *out);
 }
 
 void SieveBasis::PrepareFloat32() {
-  weights_t_f_ = weights_t_.cast<float>();
-  offsets_f_ = offsets_.cast<float>();
+  if (kind_ == SieveBasisKind::kRff || kind_ == SieveBasisKind::kRelu)
+    projection_f_ = kernels::RowProjection(weights_t_.cast<float>(), offsets_.cast<float>());
+  prepared_f_ = true;
 }
 
 void SieveBasis::ApplyFloat32(const Eigen::Ref<const RowMatrixF>& x, RowMatrixF* out) const {
   EVB_THROW_UNLESS(x.cols() == input_dim_, "basis expects " << input_dim_ << " columns, got " << x.cols());
-  EVB_DEMAND(weights_t_f_.size() == weights_t_.size());  // PrepareFloat32 was called
+  EVB_DEMAND(prepared_f_);  // PrepareFloat32 was called
   out->resize(x.rows(), output_dim_);
-  ApplyBasis<float>(kind_, input_dim_, x, weights_t_f_, offsets_f_, *out);
+  ApplyBasis<float>(kind_, input_dim_, x, offsets_.size(),
+                    [this](const Eigen::Ref<const RowMatrixF>& rows, auto& args) {
+                      // the kernel writes whole registers: into a padded scratch, then the F columns
+                      RowMatrixF padded(rows.rows(), projection_f_.padded_output_dim());
+                      projection_f_.Apply(rows.data(), rows.rows(), rows.outerStride(), padded.data(), padded.cols());
+                      args = padded.leftCols(args.cols());
+                    },
+                    *out);
 }
 
 void SieveBasis::Save(ByteWriter& out) const {

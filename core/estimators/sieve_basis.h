@@ -5,6 +5,7 @@
 
 #include "core/base/serialize.h"
 #include "core/base/types.h"
+#include "core/kernels/row_projection.h"
 #include "core/precision.h"
 
 namespace evb {
@@ -37,7 +38,9 @@ class SieveBasis {
   /// xi for every row of x (n x d) into out (n x p), resized if needed.
   void Apply(RowsRef x, RowMatrix* out) const;
   /// The same in float32 (the same operations in the same order, on float32 copies of the
-  /// weights); PrepareFloat32 must have been called since the last Fit or Load.
+  /// weights), row-stable: a row's features do not depend on the other rows of x (the rff and
+  /// relu projections go through kernels::RowProjection, not a GEMM). PrepareFloat32 must have
+  /// been called since the last Fit or Load.
   void ApplyFloat32(const Eigen::Ref<const RowMatrixF>& x, RowMatrixF* out) const;
   void PrepareFloat32();
 
@@ -57,8 +60,8 @@ class SieveBasis {
   double lengthscale_ = 0.0;
   RowMatrix weights_t_;  // d x L: x * weights_t_ is W x for every row
   Eigen::RowVectorXd offsets_;  // 1 x L
-  RowMatrixF weights_t_f_;       // float32 copies for ApplyFloat32
-  Eigen::RowVectorXf offsets_f_;
+  kernels::RowProjection projection_f_;  // float32 W and b for ApplyFloat32 (rff, relu)
+  bool prepared_f_ = false;
 };
 
 /// Median of pairwise Euclidean distances over at most max_rows rows drawn with the seed.

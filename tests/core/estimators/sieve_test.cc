@@ -76,7 +76,7 @@ TEST(SieveTest, Float32ScoresAreTheFloat64OnesWithin1e4Relative) {
     auto dut = FitSieve(o, x);
     const Vector omega64 = dut->Score(queries);
     dut->set_precision(Precision::kFloat32);
-    EXPECT_EQ(dut->score_tile_rows(), kScoreTileRowsFloat32);
+    EXPECT_EQ(dut->score_tile_rows(), 1);  // row-stable kernels: no padding to a GEMM tile
     const Vector omega32 = dut->Score(queries);
     EXPECT_NE(omega32, omega64) << SieveBasisName(basis) << ": float32 gave the float64 bits (not its kernels?)";
     for (Eigen::Index i = 0; i < queries.rows(); ++i)
