@@ -47,10 +47,11 @@ void Batcher::Start() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     stopping_ = false;
+    // a positive queue delay asks small requests to wait for company: no express lane then
+    express_on_ = config_.express_rows > 0 && config_.max_queue_delay_us == 0;
   }
   for (int i = 0; i < config_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
-  // a positive queue delay asks small requests to wait for company: no express lane then
-  if (config_.express_rows > 0 && config_.max_queue_delay_us == 0) express_ = std::thread([this] { ExpressLoop(); });
+  if (express_on_) express_ = std::thread([this] { ExpressLoop(); });
 }
 
 void Batcher::Stop() {
@@ -112,13 +113,18 @@ Admission Batcher::Submit(Item item) {
       job.reply.reward.resize(static_cast<size_t>(item.request.rows));
       job.item = std::move(item);
       jobs_.emplace(spec.id, std::move(job));
-      wake_express = spec.rows <= config_.express_rows;
+      wake_express = express_on_ && spec.rows <= config_.express_rows;
       if (wake_express) express_wake_ = true;
     }
   }
   if (a.admitted) {
-    if (wake_express) express_cv_.notify_one();
-    cv_.notify_one();
+    // a request the express lane may take wakes only it (waking a worker too cost a futex wake-up
+    // and a look at the queue per small request, for nothing when the express lane takes it); the
+    // express lane wakes a worker when the queue's next turn is not one it takes
+    if (wake_express)
+      express_cv_.notify_one();
+    else
+      cv_.notify_one();
   } else {
     Reply r = ErrorReply(item.request, Reply::STATUS_REJECTED_OVERLOADED, a.reason + "; retry later");
     sink_(r, item, 0);
@@ -202,6 +208,7 @@ void Batcher::WorkerLoop() {
   for (;;) {
     ScheduledBatch batch;
     std::shared_ptr<const RewardModel> model;
+    bool more = false;
     {
       std::unique_lock<std::mutex> lock(mutex_);
       for (;;) {
@@ -226,9 +233,10 @@ void Batcher::WorkerLoop() {
         cv_.wait(lock);
       }
       Started(batch, &model);
+      more = scheduler_.queued() > 0;
     }
-    // more may be queued than this batch took: let another worker start on it
-    cv_.notify_one();
+    // more is queued than this batch took: let another worker start on it
+    if (more) cv_.notify_one();
 
     AnswerExpired(batch);
     if (batch.slices.empty()) continue;
@@ -240,7 +248,7 @@ void Batcher::WorkerLoop() {
     double head_us = 0;
     if (!small.slices.empty()) head_us = ScoreAndAnswer(small, *model, 0, /*measure_rate=*/false);
     if (!rest.slices.empty()) ScoreAndAnswer(rest, *model, head_us, /*measure_rate=*/true);
-    cv_.notify_one();  // admission room freed
+    // (no wake-up here: this worker looks at the queue next, and wakes another if more is queued)
   }
 }
 
@@ -276,6 +284,9 @@ void Batcher::ExpressLoop() {
         // the queue's next turns while they are small requests (none: the workers serve it)
         batch = scheduler_.NextExpress(Clock::now(), config_.express_rows, kSmallHeadRows);
         if (!batch.slices.empty()) break;
+        // the next turn is larger (or past its deadline): the workers' (Submit did not wake one
+        // for a small request)
+        if (scheduler_.queued() > 0) cv_.notify_one();
         express_cv_.wait(lock, [this] { return stopping_ || express_wake_; });
         express_wake_ = false;
       }
@@ -283,7 +294,7 @@ void Batcher::ExpressLoop() {
       ++express_batches_;
     }
     ScoreAndAnswer(batch, *model, 0, /*measure_rate=*/false);
-    cv_.notify_one();  // admission room freed
+    // (no wake-up here: the loop looks at the queue next, and wakes a worker for a larger turn)
   }
 }
 

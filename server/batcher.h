@@ -153,6 +153,7 @@ class Batcher {
   std::condition_variable cv_;
   std::condition_variable express_cv_;
   bool express_wake_ = false;  // a small request was admitted since the express lane last looked
+  bool express_on_ = false;    // the express lane runs (set by Start before any Submit)
   Scheduler scheduler_;
   std::map<uint64_t, Job> jobs_;
   uint64_t next_id_ = 1;
