@@ -112,9 +112,10 @@ RewardClient::RewardClient(ClientConfig config) : config_(std::move(config)) {
     EVB_THROW_UNLESS(problem.empty(), "--reply-group " << problem);
   }
   if (reply_port_ > 0) {
+    // read by the pump thread itself (protocol/udpm_receiver.h): no LCM receive thread and pipe
+    // between the socket and the reply
     const std::string url = protocol::UdpmUrlWith(config_.reply_lcm_url, config_.reply_group, reply_port_);
-    port_lcm_ = std::make_unique<lcm::LCM>(url);
-    EVB_THROW_UNLESS(port_lcm_->good(), protocol::LcmOpenError(url) << " for replies on this client's own port");
+    port_receiver_ = std::make_unique<protocol::UdpmReceiver>(url, protocol::kMaxMessageBytes);
   }
   Start();
 }
@@ -155,10 +156,12 @@ void RewardClient::Start() {
       *reply_lcm_, config_.reply_prefix + config_.client_id, options);
   // bounded by max_in_flight; LCM's silent drop is worse (capacity 0: unbounded)
   replies_->Subscribe([this](evblcm::reward_reply&& r) { OnReply(std::move(r)); }, {}, 0);
-  if (port_lcm_) {
+  if (port_receiver_) {
+    // the channel opens and decodes what the pump reads off the port (its LCM instance is only
+    // the one it would publish on: it publishes nothing and subscribes to nothing)
     port_replies_ = std::make_unique<protocol::Channel<evblcm::reward_reply>>(
-        *port_lcm_, config_.reply_prefix + config_.client_id, options);
-    port_replies_->Subscribe([this](evblcm::reward_reply&& r) { OnReply(std::move(r)); }, {}, 0);
+        *reply_lcm_, config_.reply_prefix + config_.client_id, options);
+    port_replies_->SetHandler([this](evblcm::reward_reply&& r) { OnReply(std::move(r)); });
   }
   // pieces: what the URL's buffer holds until the server's status says what it got
   EVB_THROW_UNLESS(config_.max_request_bytes >= 0,
@@ -457,13 +460,17 @@ void RewardClient::Publish(const std::vector<uint8_t>& encoded) {
 void RewardClient::Pump() {
   pump_id_ = std::this_thread::get_id();
   while (running_) {
-    if (!port_lcm_) {
+    if (!port_receiver_) {
       reply_lcm_->handleTimeout(5);
     } else {
-      // both: the own port (replies) and the reply URL (status, replies sent there instead)
-      pollfd fds[2] = {{port_lcm_->getFileno(), POLLIN, 0}, {reply_lcm_->getFileno(), POLLIN, 0}};
+      // both: the own port (replies, read here: every datagram queued, many a system call) and
+      // the reply URL (status, replies sent there instead)
+      pollfd fds[2] = {{port_receiver_->fd(), POLLIN, 0}, {reply_lcm_->getFileno(), POLLIN, 0}};
       if (::poll(fds, 2, 5) > 0) {
-        if (fds[0].revents & POLLIN) port_lcm_->handle();
+        if (fds[0].revents & POLLIN)
+          port_receiver_->Drain([this](std::string_view channel, const uint8_t* data, size_t size) {
+            if (channel == port_replies_->name()) port_replies_->Receive(data, size);
+          });
         if (fds[1].revents & POLLIN) reply_lcm_->handle();
       }
     }

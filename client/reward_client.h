@@ -24,6 +24,7 @@
 #include "protocol/auth.h"
 #include "protocol/channel.h"
 #include "protocol/endpoints.h"
+#include "protocol/udpm_receiver.h"
 
 namespace evb::client {
 
@@ -227,11 +228,13 @@ class RewardClient {
 
   ClientConfig config_;
   std::shared_ptr<lcm::LCM> request_lcm_, reply_lcm_;
-  std::unique_ptr<lcm::LCM> port_lcm_;  // the reply URL with reply_port_ (null when 0)
+  // the reply URL with reply_port_ (null when 0), read by the pump thread itself
+  std::unique_ptr<protocol::UdpmReceiver> port_receiver_;
   int reply_port_ = 0;
   std::unique_ptr<protocol::Channel<evblcm::reward_request>> requests_;
   std::unique_ptr<protocol::Channel<evblcm::reward_reply>> replies_;  // reply_prefix + client_id
-  std::unique_ptr<protocol::Channel<evblcm::reward_reply>> port_replies_;  // the same, on port_lcm_
+  // the same channel for the replies port_receiver_ reads (fed by Receive: it subscribes to nothing)
+  std::unique_ptr<protocol::Channel<evblcm::reward_reply>> port_replies_;
   std::unique_ptr<protocol::Channel<evblcm::server_status>> status_;  // the server's max_request_bytes
   std::unique_ptr<PieceSizer> sizer_;                                  // in bytes
   std::atomic<int64_t> pieces_{0};

@@ -131,6 +131,12 @@ class Channel {
     subscription_ = lcm_.subscribe(name_, &Channel::OnMessage, this);
     if (queue_capacity >= 0) subscription_->setQueueCapacity(queue_capacity);
   }
+  /// Sets the handler (and reject hook) for messages fed to Receive without a subscription (a
+  /// receiver that reads its socket itself: protocol/udpm_receiver.h).
+  void SetHandler(Handler handler, RejectHook on_reject = {}) {
+    handler_ = std::move(handler);
+    on_reject_ = std::move(on_reject);
+  }
   void Unsubscribe() {
     if (subscription_) lcm_.unsubscribe(subscription_);
     subscription_ = nullptr;

@@ -1,5 +1,6 @@
 #include "server/reward_server.h"
 
+#include <poll.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -81,12 +82,33 @@ RewardServer::~RewardServer() { Stop(); }
 void RewardServer::Start() {
   start_utime_ = NowMicros();
   batcher_.Start();
-  // the admission bounds limit work, not LCM's silent queue (capacity 0: unbounded)
-  requests_.Subscribe([this](evblcm::reward_request&& r) { OnRequest(std::move(r)); },
-                      [this](const protocol::Rejection& r) { OnRejected(r); }, 0);
+  auto on_request = [this](evblcm::reward_request&& r) { OnRequest(std::move(r)); };
+  auto on_reject = [this](const protocol::Rejection& r) { OnRejected(r); };
+  if (config_.direct_receive) {
+    // the socket read by the dispatch thread itself; a sealed request is a little larger than its
+    // encoding, so reassembly allows a margin over the decoder's cap
+    receiver_ = std::make_unique<protocol::UdpmReceiver>(config_.request_url,
+                                                         static_cast<size_t>(config_.limits.max_bytes) + 4096);
+    requests_.SetHandler(on_request, on_reject);
+  } else {
+    // the admission bounds limit work, not LCM's silent queue (capacity 0: unbounded)
+    requests_.Subscribe(on_request, on_reject, 0);
+  }
   running_ = true;
   dispatch_ = std::thread([this] {
     NameThisThread("evb-dispatch");
+    if (receiver_) {
+      // wait for datagrams, then read every one queued (recvmmsg batches) and handle each whole
+      // request on this thread
+      const auto deliver = [this](std::string_view channel, const uint8_t* data, size_t size) {
+        if (channel == config_.request_channel) requests_.Receive(data, size);
+      };
+      while (running_) {
+        pollfd p{receiver_->fd(), POLLIN, 0};
+        if (::poll(&p, 1, 50) > 0) receiver_->Drain(deliver);
+      }
+      return;
+    }
     // pump: wait for one message, then drain what is queued
     while (running_) {
       if (lcm_.handleTimeout(50) > 0)

@@ -15,6 +15,7 @@
 #include "evblcm/tenant_status.hpp"
 #include "protocol/auth.h"
 #include "protocol/channel.h"
+#include "protocol/udpm_receiver.h"
 #include "protocol/endpoints.h"
 #include "protocol/server_counters.h"
 #include "server/batcher.h"
@@ -55,6 +56,11 @@ struct ServerConfig {
   /// come from elsewhere (then every reply goes on the reply instance). A reply port equal to
   /// the request URL's port is refused.
   std::string request_url, reply_url;
+  /// How requests are read: true, the dispatch thread reads request_url's socket itself
+  /// (protocol::UdpmReceiver: no LCM receive thread and notify pipe between, and many datagrams
+  /// a system call; request_url must be udpm and request_lcm is then not subscribed); false, it
+  /// pumps request_lcm. reward_server sets it for a udpm URL (--request-receiver).
+  bool direct_receive = false;
   /// Reply ports kept open at once (least recently used closed first).
   int max_reply_ports = 128;  // each costs three descriptors (LCM's send socket and notify pipe)
 };
@@ -62,7 +68,7 @@ struct ServerConfig {
 /// Counters since start (monotonic), errors by kind: the table in protocol/server_counters.h.
 using ServerCounters = protocol::ServerCounters;
 
-/// The reward server's LCM loop. One dispatch thread pumps LCM; every request arrives through
+/// The reward server's LCM loop. One dispatch thread reads the request socket (or pumps LCM); every request arrives through
 /// the request channel (protocol::Channel: opened, decoded checked, counted, no exception
 /// unwinding through LCM's C callback) and is validated and admitted there;
 /// admitted requests go to the dynamic batcher, whose workers score coalesced batches and publish
@@ -114,7 +120,8 @@ class RewardServer {
   static constexpr size_t kMaxTenantWindows = 1024;
   static constexpr int kTenantLatencyWindow = 1024;
 
-  lcm::LCM& lcm_;  // requests: pumped by the dispatch thread
+  lcm::LCM& lcm_;  // requests: pumped by the dispatch thread (unless direct_receive)
+  std::unique_ptr<protocol::UdpmReceiver> receiver_;  // with direct_receive: read by the dispatch thread
   const ModelStore& models_;
   ServerConfig config_;
   Batcher batcher_;

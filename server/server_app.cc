@@ -33,6 +33,7 @@ struct Options {
   long long auth_window_ms = 0, threads = 0;
   int metrics_port = -1;  // -1: no metrics endpoint
   std::string metrics_address = "127.0.0.1";
+  std::string request_receiver = "direct";  // or "lcm" (--request-receiver)
   ServerConfig config;
 };
 
@@ -81,6 +82,11 @@ void AddOptions(CLI::App& app, Options* o) {
   app.add_option("--starvation-batches", sched.starvation_batches,
                  "batches a waiting lower priority class waits at most")
       ->capture_default_str();
+  app.add_option("--request-receiver", o->request_receiver,
+                 "who reads the request socket of a udpm URL: 'direct' (the dispatch thread, many datagrams a "
+                 "system call) or 'lcm' (LCM's receive thread, handed over through its pipe)")
+      ->check(CLI::IsMember({"direct", "lcm"}))
+      ->capture_default_str();
   cli::AddThreadsOption(app, &o->threads);
   app.add_option("--server-id", c.server_id, "names this server in its status (default: host:pid)");
   app.add_option("--auth-key-file", o->auth_key_file, "answer only requests sealed with this key (docs/security.md)");
@@ -121,6 +127,7 @@ ServerConfig ConfigFrom(Options& o) {
   if (o.reply_url.empty()) o.reply_url = protocol::ReplyUrlFor(o.url);
   config.request_url = o.url;
   config.reply_url = o.reply_url;
+  config.direct_receive = o.request_receiver == "direct" && protocol::UdpmPort(o.url) > 0;
   EVB_THROW_UNLESS(config.max_reply_ports >= 1 && config.max_reply_ports <= 65535,
                    "--max-reply-ports must be in [1, 65535], got " << config.max_reply_ports);
   config.auth_window = std::chrono::milliseconds(o.auth_window_ms);

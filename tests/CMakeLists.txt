@@ -90,7 +90,8 @@ evb_add_test(auth_test protocol/auth_test.cc)
 target_link_libraries(auth_test PRIVATE evb::protocol)
 evb_add_test(auth_server_test server/auth_server_test.cc)
 target_link_libraries(auth_server_test PRIVATE evb::server evb::client)
-evb_add_test(endpoints_test protocol/endpoints_test.cc protocol/udp_buffers_test.cc protocol/publisher_test.cc)
+evb_add_test(endpoints_test protocol/endpoints_test.cc protocol/udp_buffers_test.cc protocol/publisher_test.cc
+              protocol/lcm_datagrams_test.cc)
 target_link_libraries(endpoints_test PRIVATE evb::protocol)
 add_subdirectory(fuzz)
 

@@ -194,6 +194,22 @@ TEST_F(RewardServerUdpTest, SeveralClientProcessesGetExactlyTheOfflineScores) {
   EXPECT_NE(Log(*server).find("event=stop"), std::string::npos);
 }
 
+// the request socket read through LCM's receive thread instead of the dispatch thread's own
+// recvmmsg (the default): the same replies, bit for bit
+TEST_F(RewardServerUdpTest, TheLcmRequestReceiverGivesExactlyTheOfflineScoresToo) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log", {"--request-receiver", "lcm"});
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
+  auto first = StartClient(0, 137);
+  auto second = StartClient(1, 237);
+  ASSERT_EQ(first->Wait(60s), 0) << Log(*first);
+  ASSERT_EQ(second->Wait(60s), 0) << Log(*second);
+  ExpectExactOutputsOf(0);
+  ExpectExactOutputsOf(1);
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
 // --float32-rows: half the request bytes; each client's output is the offline scores of its rows
 // rounded to float32, bit for bit, and close to those of the float64 rows
 TEST_F(RewardServerUdpTest, Float32RowsGetExactlyTheOfflineScoresOfTheRoundedRows) {

@@ -1,0 +1,53 @@
+#pragma once
+
+#include <netinet/in.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "protocol/lcm_datagrams.h"
+
+namespace evb::protocol {
+
+/// A UDP socket on a udpm URL's multicast group and port, read by the thread that handles the
+/// messages (LcmReassembler parses LCM's datagrams), with no LCM receive thread and notify pipe
+/// between (protocol/lcm_datagrams.h says what that saves). It binds and joins as LCM's own
+/// receive socket does (SO_REUSEADDR, so LCM instances and other receivers share the port; the
+/// URL's recv_buf_size as SO_RCVBUF), and reads non-blocking with recvmmsg, many datagrams a
+/// system call. A receiver only receives: publish through an lcm::LCM (or OpenPublisher).
+///
+/// Threading: one thread reads (Drain); fd() and the accessors from any thread.
+class UdpmReceiver {
+ public:
+  /// Opens the socket for url (udpm://GROUP:PORT?...); throws InputError naming the URL and the
+  /// failing step. max_message_bytes bounds reassembly.
+  UdpmReceiver(const std::string& url, size_t max_message_bytes);
+  ~UdpmReceiver();
+  UdpmReceiver(const UdpmReceiver&) = delete;
+  UdpmReceiver& operator=(const UdpmReceiver&) = delete;
+
+  /// The socket, for poll (POLLIN).
+  int fd() const { return fd_; }
+  int port() const { return port_; }
+  /// SO_RCVBUF as getsockopt reports it.
+  int64_t receive_buffer_bytes() const;
+
+  /// Reads every datagram queued now and delivers each whole message; returns the datagrams read
+  /// (0: none was queued).
+  int Drain(const LcmReassembler::Deliver& deliver);
+
+  const LcmReassembler::Counters& counters() const { return assembler_.counters(); }
+
+ private:
+  static constexpr int kBatch = 16;            // datagrams a recvmmsg
+  static constexpr size_t kDatagram = 65536;   // the largest UDP payload, rounded up
+
+  int fd_ = -1;
+  int port_ = 0;
+  LcmReassembler assembler_;
+  std::vector<uint8_t> buffers_;  // kBatch x kDatagram
+  std::vector<sockaddr_in> from_;
+};
+
+}  // namespace evb::protocol
