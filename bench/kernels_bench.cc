@@ -93,7 +93,9 @@ const std::vector<Variant>& Variants() {
        "kde",
        {{"pca", "5"}, {"bandwidth", "scott"}, {"kde-method", "kdtree"}, {"tol", "1e-8"}},
        16000},
-      {"Red", "red", {}, 16000},
+      // red scores in float32 by default since 2026-12-23; Red keeps its name and float64
+      {"Red", "red", {{"precision", "float64"}}, 16000},
+      {"RedF32", "red", {}, 16000},
   };
   return v;
 }

@@ -314,9 +314,10 @@ def issue16_targets(rate, peer_rate, big, cores, half):
     lines.append("")
     lines += [f"EVB rff 256 in float32 against float64 (batch {big}, all threads): "
               f"{fmt(ratio(r_evb, r_evb64))}x ({fmt(r_evb)} against {fmt(r_evb64)} rows/s).", ""]
-    # the other estimators with float32 kernels (kde's brute-force path): the speed-up, same run
+    # the other estimators with float32 kernels (kde's brute-force path, red): the speed-up, same run
     for f32, f64, what in (("BM_Score_Kde_Pca5ScottF32", "BM_Score_Kde_Pca5Scott", "KDE on 5 PCs, Scott"),
-                           ("BM_Score_Kde_CvF32", "BM_Score_Kde_Cv", "KDE, its defaults")):
+                           ("BM_Score_Kde_CvF32", "BM_Score_Kde_Cv", "KDE, its defaults"),
+                           ("BM_Score_RedF32", "BM_Score_Red", "RED, its defaults")):
         a, b = rate(f32, big, cores), rate(f64, big, cores)
         if a and b:
             lines += [f"{what} in float32 against float64 (batch {big}, all threads): "

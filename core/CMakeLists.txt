@@ -1,12 +1,13 @@
 # The estimator library: everything between expert rows and a support score, with no network.
 #   base/        checks, errors, byte serialisation and framed files
 #   io/          files on disk: .npy arrays, atomic writes
-#   nn/          small dense networks on Eigen (RED, the RL learners)
-#   kernels/     row-stable SIMD kernels (a row's result never depends on the rows beside it)
+#   kernels/     row-stable float32 SIMD kernels (a row's result never depends on the rows beside it)
+#   nn/          small dense networks on Eigen (RED, the RL learners), and their float32 forward pass
 #   (this folder and estimators/)  evb_core: the estimator interface, every estimator, fitting,
 #                tau calibration, the reward transform and model files (through io/); no network
 add_subdirectory(base)
 add_subdirectory(io)
+add_subdirectory(kernels)
 add_subdirectory(nn)
 
 evb_library(core
@@ -29,9 +30,7 @@ evb_library(core
   estimators/regression_tree.cc
   estimators/sieve.cc
   estimators/sieve_basis.cc
-  kernels/row_projection.cc
-  kernels/triangular_row_norms.cc
-  DEPS evb::base evb::io evb::nn Eigen3::Eigen TBB::tbb
+  DEPS evb::base evb::io evb::kernels evb::nn Eigen3::Eigen TBB::tbb
 )
 # the loops around core/fast_math.h's FastExp (KDE's clamped exponents) and FastCos (the rff
 # basis's quadrant choice) have selections; without trapping math (no FP exceptions are used

@@ -48,6 +48,7 @@ configs=(
   "evb paper-linear float32|--estimator evb --basis paper-linear --precision float32"
   "kde float32|--estimator kde --precision float32"
   "kde pca5 float32|--estimator kde --pca 5 --precision float32"
+  "red float32|--estimator red --precision float32"
 )
 for env in Hopper Walker2d HalfCheetah; do
   for entry in "${configs[@]}"; do

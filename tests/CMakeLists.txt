@@ -30,7 +30,7 @@ evb_add_test(ij_forest_test core/estimators/ij_forest_test.cc)
 evb_add_test(ntk_test core/estimators/ntk_test.cc)
 evb_add_test(kde_test core/estimators/kde_test.cc)
 evb_add_test(red_test core/estimators/red_test.cc)
-evb_add_test(mlp_test core/nn/mlp_test.cc)
+evb_add_test(mlp_test core/nn/mlp_test.cc core/nn/mlp_float32_test.cc)
 evb_add_test(separation_test core/separation_test.cc)
 evb_add_test(fit_test core/fit_test.cc)
 

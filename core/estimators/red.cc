@@ -119,6 +119,7 @@ void Red::Fit(const RowMatrix& rows, uint64_t seed) {
   dim_ = d;
   seed_ = seed;
   fit_rows_ = rows.rows();
+  PreparePrecision();  // the in-sample scores below use the model's precision
   initial_omega_ = Score(rows).mean();
 
   // eq. 2 per member (independent, so members train in parallel and stay deterministic)
@@ -128,6 +129,7 @@ void Red::Fit(const RowMatrix& rows, uint64_t seed) {
     losses[k] = TrainPredictor(k, rows, target_out, DeriveSeed(seed, 3 * k + 2));
   });
   final_loss_ = std::accumulate(losses.begin(), losses.end(), 0.0) / members;
+  PreparePrecision();  // the trained predictors
   final_omega_ = Score(rows).mean();
   fit_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
@@ -180,7 +182,42 @@ double Red::TrainPredictor(int k, const RowMatrix& rows, const RowMatrix& target
   return epoch_loss;
 }
 
+void Red::PreparePrecision() {
+  targets_f_.clear();
+  predictors_f_.clear();
+  if (precision() != Precision::kFloat32) return;
+  for (const nn::Mlp& t : targets_) targets_f_.emplace_back(t);
+  for (const nn::Mlp& p : predictors_) predictors_f_.emplace_back(p);
+}
+
+void Red::ScoreBlockFloat32(RowsRef rows, Eigen::Ref<Vector> omega) const {
+  // eq. 3 as in ScoreBlock, the networks in float32; each row's squares summed in order over the
+  // outputs (a plain loop: no vectorised reduction whose order would depend on the row's address)
+  EVB_DEMAND(targets_f_.size() == targets_.size() && predictors_f_.size() == predictors_.size());
+  const RowMatrixF x = rows.cast<float>();
+  nn::MlpFloat32::Workspace ws_target, ws_predictor;
+  omega.setZero();
+  const double inv_outputs = 1.0 / static_cast<double>(options_.outputs);
+  for (size_t k = 0; k < targets_f_.size(); ++k) {
+    const RowMatrixF& f = targets_f_[k].Forward(x.data(), x.rows(), x.cols(), ws_target);
+    const RowMatrixF& f_hat = predictors_f_[k].Forward(x.data(), x.rows(), x.cols(), ws_predictor);
+    for (Eigen::Index r = 0; r < x.rows(); ++r) {
+      float sum = 0.0f;
+      for (int j = 0; j < options_.outputs; ++j) {
+        const float d = f_hat(r, j) - f(r, j);
+        sum += d * d;
+      }
+      omega[r] += static_cast<double>(sum) * inv_outputs;
+    }
+  }
+  omega /= static_cast<double>(targets_f_.size());
+}
+
 void Red::ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const {
+  if (precision() == Precision::kFloat32) {
+    ScoreBlockFloat32(rows, omega);
+    return;
+  }
   // eq. 3: Omega = (1/K) sum_k mean over outputs of (f_hat_k(x) - f_k(x))^2
   nn::MlpWorkspace ws_target, ws_predictor;
   omega.setZero();
@@ -254,7 +291,9 @@ void Red::Load(ByteReader& in) {
       throw FormatError("corrupt: red predictor network " + std::to_string(k) +
                         " does not match the stored options");
   }
+  const Precision precision = this->precision();  // the arithmetic chosen for this estimator stays
   *this = std::move(r);
+  set_precision(precision);
 }
 
 Description Red::Describe() const {

@@ -7,6 +7,7 @@
 
 #include "core/estimator.h"
 #include "core/nn/mlp.h"
+#include "core/nn/mlp_float32.h"
 
 namespace evb {
 
@@ -44,7 +45,8 @@ struct RedOptions {
 /// std::mt19937_64) and keeps the final partial batch. Targets are evaluated once on the rows.
 ///
 /// Differences from the release: rows arrive standardised by the owning model unless --raw
-/// (the release fed raw observations and actions); double precision (the release used float32).
+/// (the release fed raw observations and actions); double precision (the release used float32;
+/// --precision float32 scores in float32 here too, training stays float64).
 ///
 /// Threading: Fit and Load are not thread-safe; Score and every const method are.
 class Red : public SupportEstimator {
@@ -76,6 +78,16 @@ class Red : public SupportEstimator {
   /// 0: calibrate; RED's own fixed sigma1 (250000 Hopper/Walker2d/Ant, 25000 HalfCheetah with
   /// width 20, 2500 Humanoid) is given with --tau.
   double default_tau() const override { return 0.0; }
+  /// float32 scoring: the networks' forward passes in row-stable float32 kernels
+  /// (nn::MlpFloat32), training stays float64.
+  bool supports_float32() const override { return true; }
+  /// float32 by default: on the three bundled environments it leaves the AUC unchanged to 4
+  /// decimals and the reward within 1.1e-5 (docs/estimators.md "Precision").
+  Precision default_precision() const override { return Precision::kFloat32; }
+  /// float32 pads nothing: its kernels are row-stable.
+  Eigen::Index score_tile_rows() const override {
+    return precision() == Precision::kFloat32 ? 1 : SupportEstimator::score_tile_rows();
+  }
 
   /// The options in use (restored by Load).
   const RedOptions& options() const { return options_; }
@@ -88,8 +100,10 @@ class Red : public SupportEstimator {
 
  protected:
   void ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const override;
+  void PreparePrecision() override;
 
  private:
+  void ScoreBlockFloat32(RowsRef rows, Eigen::Ref<Vector> omega) const;
   /// Trains predictor k on rows against the precomputed target outputs; returns the mean
   /// training loss of the last epoch.
   double TrainPredictor(int k, const RowMatrix& rows, const RowMatrix& target_out, uint64_t seed);
@@ -104,6 +118,7 @@ class Red : public SupportEstimator {
   double fit_seconds_ = 0.0;
   std::vector<nn::Mlp> targets_;
   std::vector<nn::Mlp> predictors_;
+  std::vector<nn::MlpFloat32> targets_f_, predictors_f_;  // in float32: their rounded copies
 };
 
 }  // namespace evb

@@ -8,11 +8,13 @@
 namespace evb::kernels {
 
 /// x W + b for every row x of a float32 matrix, W (d x F) and b (F) fixed: the random-feature
-/// projections of the rff and relu sieve bases (core/estimators/sieve_basis.h), with no GEMM.
+/// projections of the rff and relu sieve bases (core/estimators/sieve_basis.h) and the dense
+/// layers of the float32 networks (core/nn/mlp_float32.h), with no GEMM.
 ///
 /// Row-stable like TriangularRowNorms: each output is x_0 W_0j, then one fused multiply-add a
-/// k in order, then + b_j, whatever rows share the call, so a row's features are bit-identical
-/// alone and in any batch. W and b are kept padded to whole vector registers.
+/// k in order, then + b_j, whatever rows share the call, so a row's outputs are bit-identical
+/// alone and in any batch. W and b are kept padded to whole vector registers; a tile of up to six
+/// rows and four registers of columns keeps its sums in registers while W streams past.
 ///
 /// Threading: const methods are safe for concurrent callers.
 class RowProjection {

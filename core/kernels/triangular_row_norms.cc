@@ -5,20 +5,16 @@
 #include <iterator>
 
 #include "core/base/check.h"
+#include "core/kernels/register_tile.h"
 
 namespace evb::kernels {
 
 namespace {
+using detail::kLanes;
+using detail::kPanelPackets;
+using detail::kTileRows;
+using detail::Packet;
 namespace ei = Eigen::internal;
-// the widest float packet of this build (16 lanes with AVX-512, 8 with AVX2)
-using Packet = ei::packet_traits<float>::type;
-constexpr int kLanes = ei::packet_traits<float>::size;
-// a panel is kPanelPackets registers wide; a tile of kTileRows rows keeps kTileRows x
-// kPanelPackets accumulators, one register a row for the broadcast and kPanelPackets for U's row:
-// 6 x 4 + 4 + 1 = 29 of AVX-512's 32 registers, 6 x 2 + 2 + 1 = 15 of AVX2's 16
-constexpr int kPanelPackets = kLanes >= 16 ? 4 : 2;
-constexpr int kPanelWidth = kLanes * kPanelPackets;
-constexpr int kTileRows = 6;
 }  // namespace
 
 TriangularRowNorms::TriangularRowNorms(const Eigen::Ref<const MatrixF>& upper) : p_(upper.rows()) {
@@ -51,26 +47,12 @@ TriangularRowNorms::TriangularRowNorms(const Eigen::Ref<const MatrixF>& upper) :
 
 namespace {
 // one panel of Packets registers' width for a tile of Rows rows: z_rc = sum over k in order of
-// x_rk U_kc, one fused multiply-add at a time, then the squares of z into the rows' lanes
+// x_rk U_kc (detail::MultiplyAddTile), then the squares of z into the rows' lanes (the padding
+// columns are 0)
 template <int Rows, int Packets>
 void Panel(const float* x, Eigen::Index stride, const float* u, Eigen::Index rows, Packet (&squares)[Rows]) {
   Packet acc[Rows][Packets];
-#pragma GCC unroll 8
-  for (int r = 0; r < Rows; ++r)
-#pragma GCC unroll 4
-    for (int v = 0; v < Packets; ++v) acc[r][v] = ei::pset1<Packet>(0.0f);
-  for (Eigen::Index k = 0; k < rows; ++k, u += Packets * kLanes) {
-    Packet uk[Packets];
-#pragma GCC unroll 4
-    for (int v = 0; v < Packets; ++v) uk[v] = ei::pload<Packet>(u + v * kLanes);
-#pragma GCC unroll 8
-    for (int r = 0; r < Rows; ++r) {
-      const Packet xk = ei::pset1<Packet>(x[r * stride + k]);
-#pragma GCC unroll 4
-      for (int v = 0; v < Packets; ++v) acc[r][v] = ei::pmadd(xk, uk[v], acc[r][v]);
-    }
-  }
-  // (the padding columns are 0)
+  detail::MultiplyAddTile<Rows, Packets>(x, stride, u, Packets * kLanes, rows, acc);
 #pragma GCC unroll 8
   for (int r = 0; r < Rows; ++r)
 #pragma GCC unroll 4

@@ -13,15 +13,16 @@ import pathlib
 import re
 import sys
 
-CORE = ["core/base", "core/io", "core/nn", "core"]
+CORE = ["core/base", "core/io", "core/kernels", "core/nn", "core"]
 WIRE = ["evblcm", "protocol"]
 
 # folder -> the folders it may include (project-rooted include prefixes)
 RULES = {
     "core/base": [],
     "core/io": ["core/base"],
-    "core/nn": ["core/base"],
-    "core": ["core/base", "core/io", "core/nn"],
+    "core/kernels": ["core/base"],
+    "core/nn": ["core/base", "core/kernels"],
+    "core": ["core/base", "core/io", "core/kernels", "core/nn"],
     "protocol": ["core/base", "evblcm"],
     "tools/cli": ["core/base"],
     "client": CORE + WIRE + ["tools/cli"],

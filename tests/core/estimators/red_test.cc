@@ -122,6 +122,15 @@ TEST(RedTest, SameSeedSameScoresOtherSeedOtherScores) {
   EXPECT_TRUE(a.predictors()[0] == b.predictors()[0]);
 }
 
+// a two-member ensemble of the small networks, fitted on `rows` manifold rows with seed 4
+Red FittedPair(Eigen::Index rows, uint64_t data_seed, int epochs) {
+  RedOptions o = SmallOptions(epochs);
+  o.ensemble = 2;
+  Red red(o);
+  red.Fit(ManifoldRows(rows, data_seed), 4);
+  return red;
+}
+
 TEST(RedTest, SaveLoadIsBitIdentical) {
   const RowMatrix x = ManifoldRows(200, 5);
   RedOptions o = SmallOptions(3);
@@ -142,6 +151,30 @@ TEST(RedTest, SaveLoadIsBitIdentical) {
   EXPECT_TRUE(BitIdentical(dut.Score(probe), back->Score(probe)));
   EXPECT_EQ(SaveBytes(static_cast<const Red&>(*back)), bytes);
   EXPECT_EQ(back->Describe().size(), dut.Describe().size());
+}
+
+TEST(RedTest, Float32ScoresAreTheFloat64OnesWithinTheirRoundingAndSurviveALoad) {
+  // the same fit scored in float64 and float32 (the networks' forward passes rounded to float32:
+  // a relative error of Omega of order 1e-5 here, where the predictor is far from its target)
+  Red dut = FittedPair(300, 11, 5);
+  const RowMatrix probe = ManifoldRows(250, 12) * 1.5;
+  const Vector omega64 = dut.Score(probe);
+  dut.set_precision(Precision::kFloat32);
+  EXPECT_EQ(dut.score_tile_rows(), 1);
+  const Vector omega32 = dut.Score(probe);
+  EXPECT_FALSE(BitIdentical(omega32, omega64)) << "float32 gave the float64 bits (not its kernels?)";
+  for (Eigen::Index i = 0; i < probe.rows(); ++i) EXPECT_NEAR(omega32[i], omega64[i], 1e-4 * omega64[i]) << i;
+  // a float32 estimator loads a payload and stays float32, with the same bits
+  const std::vector<uint8_t> bytes = SaveBytes(dut);
+  Red back;
+  back.set_precision(Precision::kFloat32);
+  ByteReader in(bytes);
+  back.Load(in);
+  EXPECT_EQ(back.precision(), Precision::kFloat32);
+  EXPECT_TRUE(BitIdentical(back.Score(probe), omega32));
+  // and back to float64: the float64 bits again
+  dut.set_precision(Precision::kFloat64);
+  EXPECT_TRUE(BitIdentical(dut.Score(probe), omega64));
 }
 
 TEST(RedTest, TruncatedOrCorruptedPayloadsThrowFormatError) {
@@ -233,11 +266,7 @@ TEST(RedTest, BadOptionsThrowInputErrorNamingTheOption) {
 }
 
 TEST(RedTest, ParallelScoreEqualsPerRowScoreBlock) {
-  const RowMatrix x = ManifoldRows(200, 9);
-  RedOptions o = SmallOptions(3);
-  o.ensemble = 2;
-  Red dut(o);
-  dut.Fit(x, 4);
+  const Red dut = FittedPair(200, 9, 3);
   const RowMatrix probe = ManifoldRows(1000, 10) * 2.0;
   const Vector all = dut.Score(probe);  // > block_rows(): parallel blocks
   ASSERT_GT(probe.rows(), dut.block_rows());
