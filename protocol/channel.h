@@ -126,8 +126,7 @@ class Channel {
   /// endpoints that bound their work themselves rather than let LCM drop silently).
   void Subscribe(Handler handler, RejectHook on_reject = {}, int queue_capacity = -1) {
     Unsubscribe();
-    handler_ = std::move(handler);
-    on_reject_ = std::move(on_reject);
+    SetHandler(std::move(handler), std::move(on_reject));
     subscription_ = lcm_.subscribe(name_, &Channel::OnMessage, this);
     if (queue_capacity >= 0) subscription_->setQueueCapacity(queue_capacity);
   }

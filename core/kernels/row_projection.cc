@@ -9,11 +9,7 @@
 namespace evb::kernels {
 
 namespace {
-using detail::kLanes;
-using detail::kPanelPackets;
-using detail::kTileRows;
-using detail::Packet;
-namespace ei = Eigen::internal;
+using namespace detail;  // the tile sizes, Packet, ei (core/kernels/register_tile.h)
 
 // out[r][c0 + j] for the tile's Rows rows and Packets registers of columns from c0: the chain
 // over k (detail::MultiplyAddTile), then + b_j

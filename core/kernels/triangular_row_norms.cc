@@ -10,11 +10,7 @@
 namespace evb::kernels {
 
 namespace {
-using detail::kLanes;
-using detail::kPanelPackets;
-using detail::kTileRows;
-using detail::Packet;
-namespace ei = Eigen::internal;
+using namespace detail;  // the tile sizes, Packet, ei (core/kernels/register_tile.h)
 }  // namespace
 
 TriangularRowNorms::TriangularRowNorms(const Eigen::Ref<const MatrixF>& upper) : p_(upper.rows()) {
