@@ -97,6 +97,7 @@ Admission Batcher::Submit(Item item) {
     spec.rows = item.request.rows;
     spec.priority = item.priority;
     spec.deadline = item.deadline;
+    spec.arrival = item.received;
     a = scheduler_.Admit(spec);
     for (uint64_t id : a.preempted) {
       auto j = jobs_.find(id);
@@ -230,7 +231,11 @@ void Batcher::WorkerLoop() {
         batch = scheduler_.Next(now, slice_rows);
         if (!batch.slices.empty() || !batch.expired.empty()) break;
         if (stopping_ && scheduler_.queued() == 0) return;
-        cv_.wait(lock);
+        // held back for a client on its way (anticipation): until it comes or the wait ends
+        if (batch.hold_until != Clock::time_point::max())
+          cv_.wait_until(lock, batch.hold_until);
+        else
+          cv_.wait(lock);
       }
       Started(batch, &model);
       more = scheduler_.queued() > 0;
@@ -284,10 +289,16 @@ void Batcher::ExpressLoop() {
         // the queue's next turns while they are small requests (none: the workers serve it)
         batch = scheduler_.NextExpress(Clock::now(), config_.express_rows, kSmallHeadRows);
         if (!batch.slices.empty()) break;
-        // the next turn is larger (or past its deadline): the workers' (Submit did not wake one
-        // for a small request)
-        if (scheduler_.queued() > 0) cv_.notify_one();
-        express_cv_.wait(lock, [this] { return stopping_ || express_wake_; });
+        const auto woken = [this] { return stopping_ || express_wake_; };
+        if (batch.hold_until != Clock::time_point::max()) {
+          // held back for a client on its way (anticipation): the workers are held as well
+          express_cv_.wait_until(lock, batch.hold_until, woken);
+        } else {
+          // the next turn is larger (or past its deadline): the workers' (Submit did not wake one
+          // for a small request)
+          if (scheduler_.queued() > 0) cv_.notify_one();
+          express_cv_.wait(lock, woken);
+        }
         express_wake_ = false;
       }
       Started(batch, &model);

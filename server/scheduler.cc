@@ -12,6 +12,10 @@ namespace {
 // tenants kept in the counters table; idle ones beyond it are forgotten (a restarted client
 // comes back under a new id, so the table would otherwise grow without bound)
 constexpr size_t kMaxTenantsKept = 1024;
+// anticipation: how long a request admitted beside another of its tenant marks it pipelining,
+// and the weight of the newest gap in its mean gap between arrivals
+constexpr auto kPipelineMemory = std::chrono::milliseconds(100);
+constexpr double kGapSmoothing = 0.125;
 
 }  // namespace
 
@@ -30,6 +34,8 @@ Scheduler::Scheduler(SchedulerConfig config) : config_(config) {
   EVB_THROW_UNLESS(config_.quantum_rows > 0, "--quantum-rows must be positive, got " << config_.quantum_rows);
   EVB_THROW_UNLESS(config_.starvation_batches >= 1,
                    "--starvation-batches must be >= 1, got " << config_.starvation_batches);
+  EVB_THROW_UNLESS(config_.anticipation_us >= 0 && config_.anticipation_us <= 1000000,
+                   "--anticipation-us must be in [0, 1000000] (0: work-conserving), got " << config_.anticipation_us);
 }
 
 Scheduler::Tenant& Scheduler::TenantOf(const std::string& name, int priority) {
@@ -142,12 +148,29 @@ Admission Scheduler::Admit(const JobSpec& job) {
   // queue it
   jobs_.emplace(job.id, Job{job});
   Tenant& t = TenantOf(job.tenant, cls);
+  if (job.arrival != Clock::time_point{}) {
+    // anticipation's view of the tenant: its arrivals, and whether it pipelines
+    if (t.last_arrival != Clock::time_point{}) {
+      const double gap = std::chrono::duration<double, std::micro>(job.arrival - t.last_arrival).count();
+      t.gap_us += kGapSmoothing * (std::max(0.0, gap) - t.gap_us);
+    }
+    t.last_arrival = std::max(t.last_arrival, job.arrival);
+    if (c.in_flight > 0) t.pipelined_until = job.arrival + kPipelineMemory;
+  }
+  const bool waited_for = t.absent;
+  if (t.absent) {  // what it was waited for
+    t.absent = false;
+    auto& list = absent_[cls];
+    list.erase(std::remove(list.begin(), list.end(), &t), list.end());
+  }
   t.queue.push_back(job.id);
   if (!t.active) {
     // a tenant with nothing queued becomes active at the class's virtual clock: it has no
-    // credit for its idle time, and no debt either
+    // credit for its idle time, and no debt either; except one that was waited for: it was not
+    // idle but on its way, and keeps its place (at most a quantum behind the clock: nobody
+    // further ahead of it was served meanwhile)
     t.active = true;
-    t.vtime = std::max(t.vtime, vclock_[cls]);
+    if (!waited_for) t.vtime = std::max(t.vtime, vclock_[cls]);
     t.since = ++activations_;
     active_[cls].push_back(&t);
   }
@@ -177,6 +200,39 @@ void Scheduler::Deactivate(Tenant* t, int cls) {
   t->active = false;
   auto& list = active_[cls];
   list.erase(std::remove(list.begin(), list.end(), t), list.end());
+  // a pipelining tenant arriving often enough: its next request is likely on its way
+  const auto window = std::chrono::microseconds(config_.anticipation_us);
+  if (config_.anticipation_us > 0 && !t->absent && t->pipelined_until > now_ && now_ < t->last_arrival + window &&
+      t->gap_us <= static_cast<double>(config_.anticipation_us)) {
+    t->absent = true;
+    absent_[cls].push_back(t);
+  }
+}
+
+bool Scheduler::HeldBack(const Tenant* t, int cls, Clock::time_point* until) {
+  if (config_.anticipation_us <= 0) return false;
+  const auto window = std::chrono::microseconds(config_.anticipation_us);
+  bool held = false;
+  auto& list = absent_[cls];
+  for (size_t i = 0; i < list.size();) {
+    Tenant* a = list[i];
+    const auto ends = a->last_arrival + window;
+    if (now_ >= ends || now_ >= a->pipelined_until) {  // waited long enough: it is idle
+      a->absent = false;
+      list[i] = list.back();
+      list.pop_back();
+      continue;
+    }
+    // behind where the turn would start: its request would go first if it were here (a slack
+    // of a quantum here let the large clients lead by one per arrival of the small one: Jain
+    // 0.947 against 0.990 without, bench/analysis.md)
+    if (a->vtime < t->vtime) {
+      held = true;
+      *until = std::min(*until, ends);
+    }
+    ++i;
+  }
+  return held;
 }
 
 void Scheduler::Expire(Clock::time_point now, ScheduledBatch* batch) {
@@ -257,6 +313,7 @@ void Scheduler::FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBat
   while (batch->model == nullptr || taken < limit) {
     Tenant* best = NextTurn(cls, batch->model);
     if (best == nullptr) return;  // nothing of this model left
+    if (HeldBack(best, cls, &batch->hold_until)) return;  // a tenant behind it is on its way
     const Job& j = jobs_.at(best->queue.front());
     if (batch->model == nullptr) {
       batch->model = j.spec.model;
@@ -269,6 +326,7 @@ void Scheduler::FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBat
 }
 
 ScheduledBatch Scheduler::Next(Clock::time_point now, const SliceRows& slice_rows) {
+  now_ = std::max(now_, now);
   ScheduledBatch batch;
   Expire(now, &batch);
   const int cls = PickClass();
@@ -277,6 +335,7 @@ ScheduledBatch Scheduler::Next(Clock::time_point now, const SliceRows& slice_row
 }
 
 ScheduledBatch Scheduler::NextExpress(Clock::time_point now, int64_t max_job_rows, int64_t max_rows) {
+  now_ = std::max(now_, now);
   ScheduledBatch batch;
   int64_t taken = 0;
   for (;;) {
@@ -284,6 +343,7 @@ ScheduledBatch Scheduler::NextExpress(Clock::time_point now, int64_t max_job_row
     const int cls = PeekClass();
     if (cls < 0) break;
     Tenant* t = NextTurn(cls, nullptr);
+    if (HeldBack(t, cls, &batch.hold_until)) break;  // as Next would hold it
     const Job& j = jobs_.at(t->queue.front());
     const bool small_whole = j.next_row == 0 && j.spec.rows <= max_job_rows && j.spec.deadline >= now;
     if (!small_whole || taken + j.spec.rows > max_rows) break;
@@ -312,7 +372,7 @@ void Scheduler::Release(uint64_t id) {
   // served ahead, or coming back it would start level with the others), and idle tenants beyond
   // the table's size
   const auto forgettable = [this](const TenantKey& key, const Tenant& t) {
-    return t.queue.empty() && !t.active && t.vtime <= vclock_[key.priority];
+    return t.queue.empty() && !t.active && !t.absent && t.vtime <= vclock_[key.priority];
   };
   auto q = tenant_queues_.find(TenantKey{tenant, cls});
   if (q != tenant_queues_.end() && forgettable(q->first, q->second)) tenant_queues_.erase(q);

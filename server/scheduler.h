@@ -28,6 +28,12 @@ struct SchedulerConfig {
   int64_t quantum_rows = 256;
   /// A non-empty lower class waits at most this many batches of higher classes in a row.
   int starvation_batches = 8;
+  /// Anticipation, microseconds (0: work-conserving). A pipelining tenant (a request admitted
+  /// while another of its was in flight) whose queue ran empty while it is behind in virtual time
+  /// is waited for: no tenant ahead of it is served for up to this long after its last arrival
+  /// (while its arrivals come at most this far apart on average), so its next request, on its
+  /// way, takes its turn instead of the cores going to the others. docs/server.md "Anticipation".
+  int64_t anticipation_us = 1000;
 };
 
 /// What Admit decided: admitted or not, and which queued jobs of tenants over their share were
@@ -53,6 +59,10 @@ struct ScheduledBatch {
   const void* model = nullptr;
   std::vector<Slice> slices;
   std::vector<uint64_t> expired;
+  /// When the batch was cut short (or left empty) to wait for a pipelining tenant behind the
+  /// others (SchedulerConfig::anticipation_us): the time to look again at the latest, unless a
+  /// request arrives first. max(): nothing is held back.
+  std::chrono::steady_clock::time_point hold_until = std::chrono::steady_clock::time_point::max();
   int64_t rows() const;
 };
 
@@ -84,6 +94,15 @@ struct TenantCounters {
 /// tenant coming back from idle starts at the clock, with no credit for the time it was idle, so
 /// it cannot take more than the others by sending in bursts.
 ///
+/// Anticipation: fair queuing orders what is queued, and a tenant with many small requests in
+/// flight has most of them on their way (in its process, the network, the receive thread), not
+/// queued, whenever the cores are busy with the others' large slices. A pipelining tenant behind
+/// the others whose queue runs empty is so waited for, a bounded time after each arrival, before
+/// a tenant ahead of it in virtual time is served: the cores it would have taken go to its
+/// requests' way here, and backlogged tenants get equal rows also when one of them is limited by
+/// its per-request costs. A tenant with one request at a time is never waited for (it is
+/// latency-bound: it goes first whenever it sends, as above).
+///
 /// Admission: a tenant over its own bounds is refused. When the global bounds are full, a tenant
 /// within its fair share (the global bounds divided by the tenants with work in flight) is still
 /// admitted, and the newest not-yet-started job of the tenant most over its share is preempted;
@@ -104,9 +123,17 @@ class Scheduler {
     Priority priority = Priority::kBulk;
     /// Clock::time_point::max() for none.
     Clock::time_point deadline = Clock::time_point::max();
+    /// When it was received (anticipation's clock); unset: never waited for.
+    Clock::time_point arrival{};
   };
 
   explicit Scheduler(SchedulerConfig config);
+  // the active and absent lists point into tenant_queues_: a copy would point into the original;
+  // a move keeps the map's nodes, so it keeps them valid
+  Scheduler(const Scheduler&) = delete;
+  Scheduler& operator=(const Scheduler&) = delete;
+  Scheduler(Scheduler&&) = default;
+  Scheduler& operator=(Scheduler&&) = default;
 
   /// Admits (queues) the job or refuses it; ids must be unique among jobs not yet released.
   Admission Admit(const JobSpec& job);
@@ -143,6 +170,12 @@ class Scheduler {
     int64_t vtime = 0;           // virtual time: rows served since activation, from the clock then
     uint64_t since = 0;          // activation order (ties of virtual time)
     bool active = false;         // has queued jobs: in its class's active list
+    // anticipation: arrivals, their mean gap, and whether it pipelines (a request admitted while
+    // another of it was in flight, within kPipelineMemory); absent: in its class's absent list
+    Clock::time_point last_arrival{};
+    double gap_us = 0;
+    Clock::time_point pipelined_until{};
+    bool absent = false;
   };
   struct TenantKey {
     std::string name;
@@ -164,11 +197,17 @@ class Scheduler {
   void FillFromClass(int cls, const SliceRows& slice_rows, ScheduledBatch* batch);
   void Deactivate(Tenant* t, int cls);
   void Drop(uint64_t id);
+  /// Anticipation: whether a turn of `t` (class cls) waits for an absent pipelining tenant
+  /// behind it; then *until is lowered to when that wait ends. Drops absent tenants whose wait
+  /// is over.
+  bool HeldBack(const Tenant* t, int cls, Clock::time_point* until);
 
   SchedulerConfig config_;
   std::map<uint64_t, Job> jobs_;
   std::map<TenantKey, Tenant> tenant_queues_;
   std::vector<Tenant*> active_[kPriorities];  // tenants with queued jobs, per class
+  std::vector<Tenant*> absent_[kPriorities];  // pipelining tenants whose queue ran empty, per class
+  Clock::time_point now_{};                   // of the Next or NextExpress call running
   int64_t vclock_[kPriorities] = {};          // virtual time of the last tenant served
   uint64_t activations_ = 0;
   int waited_[kPriorities] = {};

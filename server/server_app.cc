@@ -82,6 +82,10 @@ void AddOptions(CLI::App& app, Options* o) {
   app.add_option("--starvation-batches", sched.starvation_batches,
                  "batches a waiting lower priority class waits at most")
       ->capture_default_str();
+  app.add_option("--anticipation-us", sched.anticipation_us,
+                 "how long a pipelining client behind the others is waited for after its last arrival before a "
+                 "client ahead of it is served (0: work-conserving)")
+      ->capture_default_str();
   app.add_option("--request-receiver", o->request_receiver,
                  "who reads the request socket of a udpm URL: 'direct' (the dispatch thread, many datagrams a "
                  "system call) or 'lcm' (LCM's receive thread, handed over through its pipe)")
@@ -203,6 +207,7 @@ void LogStart(const Options& o, const ServerConfig& config, std::ostream& err) {
       << " client_max_in_flight=" << config.batching.scheduling.tenant_max_in_flight
       << " client_max_rows=" << config.batching.scheduling.tenant_max_rows
       << " quantum_rows=" << config.batching.scheduling.quantum_rows
+      << " anticipation_us=" << config.batching.scheduling.anticipation_us
       << " tbb_threads=" << tbb::this_task_arena::max_concurrency() << std::endl;
 }
 

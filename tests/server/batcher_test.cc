@@ -374,6 +374,46 @@ TEST_F(BatcherTest, TheExpressLaneAnswersASmallRequestWhileTheWorkersAreBusy) {
   EXPECT_EQ(seen.at(1).reward, alone.reward);
 }
 
+// anticipation on threads: a pipelining client behind the big one that stops sending holds the
+// big client's remaining rows for the wait (200 ms here) after its last arrival, no longer: every
+// request is answered, the big one's last no sooner than the wait's end, and bit-identical
+TEST_F(BatcherTest, AClientWaitedForThatStopsSendingHoldsTheOthersOnlyForTheWait) {
+  BatchingConfig config;
+  config.workers = 1;
+  config.max_batch_ms = 0;
+  config.scheduling.quantum_rows = 64;
+  config.scheduling.anticipation_us = 200000;
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::map<int64_t, std::pair<Reply, Batcher::Clock::time_point>> seen;
+  Batcher dut(config, [&](Reply& reply, const Batcher::Item&, int) {
+    std::lock_guard<std::mutex> lock(mutex);
+    seen[reply.request_id] = {reply, Batcher::Clock::now()};
+    cv.notify_all();
+  });
+  // the small client's two 1-row requests (the second beside the first: pipelining), then the
+  // big one's 512 rows, all before the worker starts
+  ASSERT_TRUE(dut.Submit(Item(0, 0, 1, model_a_, "small")).admitted);
+  Batcher::Item second = Item(1, 1, 1, model_a_, "small");
+  const auto last_arrival = second.received;
+  ASSERT_TRUE(dut.Submit(std::move(second)).admitted);
+  ASSERT_TRUE(dut.Submit(Item(2, 2, 512, model_a_, "big")).admitted);
+  dut.Start();
+  bool all = false;
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    all = cv.wait_for(lock, std::chrono::seconds(60), [&] { return seen.size() == 3; });
+  }
+  dut.Stop();
+  ASSERT_TRUE(all) << "a request was never answered: the wait did not end";
+  EXPECT_GE(seen.at(2).second - last_arrival, std::chrono::milliseconds(200))
+      << "the big client's rows were not held for the small client on its way";
+  const Reply alone = ScoreRequest(testing_support::MakeRequest(e_.obs, e_.act, 2, "big", "m", 2, 512), *model_a_);
+  ASSERT_EQ(seen.at(2).first.status, Reply::STATUS_OK) << seen.at(2).first.error;
+  EXPECT_EQ(seen.at(2).first.omega, alone.omega);
+  EXPECT_EQ(seen.at(2).first.reward, alone.reward);
+}
+
 // the nice values of this process's threads named `name` (/proc/self/task/TID/comm)
 std::vector<int> NiceOfThreads(const std::string& name) {
   std::vector<int> nice;

@@ -25,8 +25,10 @@ Scheduler::SliceRows Fixed(int64_t rows) {
 class SchedulerTest : public ::testing::Test {
  protected:
   Admission Add(Scheduler& s, const std::string& tenant, int64_t rows, const void* model = A,
-                Priority priority = Priority::kBulk, Clock::time_point deadline = Clock::time_point::max()) {
+                Priority priority = Priority::kBulk, Clock::time_point deadline = Clock::time_point::max(),
+                Clock::time_point arrival = {}) {
     Scheduler::JobSpec j;
+    j.arrival = arrival;
     j.id = next_id_++;
     j.tenant = tenant;
     j.model = model;
@@ -38,6 +40,20 @@ class SchedulerTest : public ::testing::Test {
     return s.Admit(j);
   }
   uint64_t last_id() const { return next_id_ - 1; }
+  // a bulk job of model A received at `at`
+  Admission AddAt(Scheduler& s, const std::string& tenant, int64_t rows, Clock::time_point at) {
+    return Add(s, tenant, rows, A, Priority::kBulk, Clock::time_point::max(), at);
+  }
+  static Clock::time_point::duration Us(int64_t us) { return std::chrono::microseconds(us); }
+  // 256-row quanta, this anticipation, and "greedy" with 8 jobs of 1024 rows received at t0
+  Scheduler GreedyBacklog(int64_t anticipation_us) {
+    SchedulerConfig c;
+    c.quantum_rows = 256;
+    c.anticipation_us = anticipation_us;
+    Scheduler s(c);
+    for (int i = 0; i < 8; ++i) EXPECT_TRUE(AddAt(s, "greedy", 1024, t0_).admitted);
+    return s;
+  }
 
   // a, b and c each with `jobs` queued jobs of 1024 rows, and a scheduler of 256-row quanta
   Scheduler Backlogged(int jobs) {
@@ -439,6 +455,100 @@ TEST_F(SchedulerTest, ReleaseOfUnknownOrPreemptedJobsChangesNothing) {
   EXPECT_EQ(s.queued(), 2);
 }
 
+// anticipation: a pipelining tenant (two requests in flight) whose queue runs empty while it is
+// behind is waited for, up to anticipation_us after its last arrival, before a tenant ahead of it
+// in virtual time is served; its next request then goes first, and when the wait ends the others
+// are served again
+TEST_F(SchedulerTest, APipeliningTenantBehindTheOthersIsWaitedForBoundedly) {
+  Scheduler s = GreedyBacklog(1000);
+  ASSERT_TRUE(AddAt(s, "small", 1, t0_).admitted);
+  ASSERT_TRUE(AddAt(s, "small", 1, t0_ + Us(10)).admitted);  // beside the first: pipelining
+
+  // small's two rows, then one greedy turn (it starts at 0, behind small at 2); the next greedy
+  // turn would start at 256, ahead of small (absent, at 2): the batch stops there
+  ScheduledBatch first = s.Next(t0_ + Us(20), Fixed(4096));
+  auto by = RowsByTenant(first);
+  EXPECT_EQ(by["small"], 2);
+  EXPECT_EQ(by["greedy"], 256) << "the batch went on past a tenant behind it on its way";
+  EXPECT_EQ(first.hold_until, t0_ + Us(10) + Us(1000));
+
+  // still inside the wait: nothing, and the time to look again
+  ScheduledBatch held = s.Next(t0_ + Us(500), Fixed(4096));
+  EXPECT_TRUE(held.slices.empty());
+  EXPECT_EQ(held.hold_until, t0_ + Us(1010));
+
+  // its next request arrives: it keeps its place (2; it was on its way, not idle), so it is
+  // served and greedy (at 512) still waits; the wait starts again from this arrival
+  ASSERT_TRUE(AddAt(s, "small", 1, t0_ + Us(600)).admitted);
+  ScheduledBatch next = s.Next(t0_ + Us(610), Fixed(4096));
+  by = RowsByTenant(next);
+  EXPECT_EQ(by["small"], 1);
+  EXPECT_EQ(by["greedy"], 0);
+  EXPECT_EQ(next.hold_until, t0_ + Us(1600));
+
+  // no arrival within the wait: it counts as idle, and greedy takes whole batches again
+  ScheduledBatch after = s.Next(t0_ + Us(1600), Fixed(4096));
+  EXPECT_EQ(RowsByTenant(after)["greedy"], 4096);
+  EXPECT_EQ(after.hold_until, Clock::time_point::max());
+}
+
+TEST_F(SchedulerTest, ATenantWithOneRequestAtATimeIsNeverWaitedFor) {
+  Scheduler s = GreedyBacklog(1000);
+  // one request at a time, each released before the next: latency-bound, not pipelining
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(AddAt(s, "polite", 64, t0_ + Us(100 * k)).admitted);
+    const uint64_t polite = last_id();
+    ScheduledBatch b = s.Next(t0_ + Us(100 * k + 1), Fixed(1024));
+    EXPECT_EQ(RowsByTenant(b)["polite"], 64);
+    EXPECT_EQ(b.rows(), 1024) << "the batch was held for a tenant with nothing more in flight";
+    EXPECT_EQ(b.hold_until, Clock::time_point::max());
+    s.Release(polite);
+  }
+}
+
+TEST_F(SchedulerTest, ATenantArrivingRarelyIsNotWaitedFor) {
+  Scheduler s = GreedyBacklog(1000);
+  // pipelining (nothing released), but its arrivals 5 ms apart: its mean gap is over the wait
+  Clock::time_point at = t0_;
+  for (int k = 0; k < 40; ++k, at += Us(5000)) ASSERT_TRUE(AddAt(s, "sparse", 1, at).admitted);
+  // looked at 1 us after its last arrival: recent enough, but its arrivals are too far apart
+  ScheduledBatch b = s.Next(at - Us(5000) + Us(1), Fixed(1024));
+  EXPECT_EQ(RowsByTenant(b)["sparse"], 40);
+  EXPECT_EQ(b.rows(), 1024);
+  EXPECT_EQ(b.hold_until, Clock::time_point::max());
+}
+
+TEST_F(SchedulerTest, WithoutAnticipationTheSchedulerIsWorkConserving) {
+  Scheduler s = GreedyBacklog(0);
+  ASSERT_TRUE(AddAt(s, "small", 1, t0_).admitted);
+  ASSERT_TRUE(AddAt(s, "small", 1, t0_ + Us(10)).admitted);
+  ScheduledBatch b = s.Next(t0_ + Us(20), Fixed(4096));
+  EXPECT_EQ(RowsByTenant(b)["small"], 2);
+  EXPECT_EQ(b.rows(), 4096);
+  EXPECT_EQ(b.hold_until, Clock::time_point::max());
+}
+
+// the express lane holds a turn as Next would: a 4-row turn that starts ahead of an absent
+// 1-row tenant waits, and one that starts behind it does not
+TEST_F(SchedulerTest, TheExpressTurnIsHeldAsTheBatchTurnIs) {
+  SchedulerConfig c;
+  c.quantum_rows = 256;
+  c.anticipation_us = 1000;
+  Scheduler s(c);
+  for (int k = 0; k < 2; ++k) ASSERT_TRUE(AddAt(s, "one", 1, t0_ + Us(k)).admitted);
+  for (int k = 0; k < 4; ++k) ASSERT_TRUE(AddAt(s, "four", 4, t0_ + Us(k)).admitted);
+  // one's two 1-row jobs (finish tags 1, 2 < four's 4), then one's queue is empty; four's turn
+  // at 0 starts behind one (at 2) and is served, the one at 4 waits
+  ScheduledBatch e = s.NextExpress(t0_ + Us(5), 16, 128);
+  auto by = RowsByTenant(e);
+  EXPECT_EQ(by["one"], 2);
+  EXPECT_EQ(by["four"], 4);
+  EXPECT_EQ(e.hold_until, t0_ + Us(1001));
+  EXPECT_TRUE(s.NextExpress(t0_ + Us(6), 16, 128).slices.empty());
+  ASSERT_TRUE(AddAt(s, "one", 1, t0_ + Us(50)).admitted);
+  EXPECT_EQ(RowsByTenant(s.NextExpress(t0_ + Us(51), 16, 128))["one"], 1);
+}
+
 TEST(SchedulerConfigTest, BadBoundsAreRefusedWithTheFlagName) {
   SchedulerConfig c;
   c.quantum_rows = 0;
@@ -447,6 +557,14 @@ TEST(SchedulerConfigTest, BadBoundsAreRefusedWithTheFlagName) {
     FAIL() << "accepted quantum 0";
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("--quantum-rows"), std::string::npos) << e.what();
+  }
+  SchedulerConfig d;
+  d.anticipation_us = -1;
+  try {
+    Scheduler s(d);
+    FAIL() << "accepted anticipation -1";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("--anticipation-us"), std::string::npos) << e.what();
   }
 }
 
