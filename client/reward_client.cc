@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
+#include "client/reply_port.h"
 #include "core/base/check.h"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
@@ -114,8 +116,18 @@ RewardClient::RewardClient(ClientConfig config) : config_(std::move(config)) {
   if (reply_port_ > 0) {
     // read by the pump thread itself (protocol/udpm_receiver.h): no LCM receive thread and pipe
     // between the socket and the reply
-    const std::string url = protocol::UdpmUrlWith(config_.reply_lcm_url, config_.reply_group, reply_port_);
-    port_receiver_ = std::make_unique<protocol::UdpmReceiver>(url, protocol::kMaxMessageBytes);
+    const auto url_of = [this](int port) {
+      return protocol::UdpmUrlWith(config_.reply_lcm_url, config_.reply_group, port);
+    };
+    if (config_.reply_port == ClientConfig::kAutoReplyPort) {
+      // the free port found above, then others while one is taken before it is bound
+      int first = reply_port_;
+      const auto pick = [&first] { return first > 0 ? std::exchange(first, 0) : protocol::FreeUdpPort(); };
+      port_receiver_ = OpenReceiverOnFreePort(pick, url_of, config_.reply_group.empty() ? url_port : 0,
+                                              protocol::kMaxMessageBytes, &reply_port_);
+    } else {
+      port_receiver_ = std::make_unique<protocol::UdpmReceiver>(url_of(reply_port_), protocol::kMaxMessageBytes);
+    }
   }
   Start();
 }

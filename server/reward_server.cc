@@ -105,7 +105,12 @@ void RewardServer::Start() {
       };
       while (running_) {
         pollfd p{receiver_->fd(), POLLIN, 0};
-        if (::poll(&p, 1, 50) > 0) receiver_->Drain(deliver);
+        if (::poll(&p, 1, 50) <= 0) continue;
+        receiver_->Drain(deliver);
+        const protocol::LcmReassembler::Counters& rc = receiver_->counters();
+        rx_malformed_.store(rc.malformed, std::memory_order_relaxed);
+        rx_too_large_.store(rc.too_large, std::memory_order_relaxed);
+        rx_abandoned_.store(rc.abandoned, std::memory_order_relaxed);
       }
       return;
     }
@@ -234,6 +239,17 @@ MetricsSnapshot RewardServer::Metrics() const {
     m.counters.push_back({f.name, f.description, static_cast<double>(c.*f.value)});
   m.counters.push_back({"express_batches", "Score calls of the express lane (whole small requests, next in the fair queue)",
                         static_cast<double>(batcher_.express_batches())});
+  // datagrams the direct receiver dropped before decoding (0 with --request-receiver lcm: LCM
+  // drops them uncounted)
+  m.counters.push_back({"receiver_malformed_datagrams",
+                        "datagrams on the request socket that are not LCM's or contradict their message, dropped",
+                        static_cast<double>(rx_malformed_.load())});
+  m.counters.push_back({"receiver_too_large_messages",
+                        "messages on the request socket larger than the largest request, dropped unassembled",
+                        static_cast<double>(rx_too_large_.load())});
+  m.counters.push_back({"receiver_abandoned_messages",
+                        "fragmented messages dropped unfinished (a newer one from the sender, or evicted)",
+                        static_cast<double>(rx_abandoned_.load())});
   m.gauges.push_back({"queue_depth", "admitted requests with rows not yet taken by a batch",
                       static_cast<double>(batcher_.depth())});
   m.gauges.push_back({"in_flight", "admitted requests not yet answered", static_cast<double>(batcher_.in_flight())});

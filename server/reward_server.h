@@ -130,6 +130,9 @@ class RewardServer {
   mutable std::mutex tenant_mutex_;
   std::map<std::string, std::unique_ptr<LatencyWindow>> tenant_latency_;
   std::atomic<int64_t> recv_buf_bytes_{0}, max_request_bytes_{0};
+  // the direct receiver's counts of datagrams that were not (whole) requests, copied by the
+  // dispatch thread after each read for the metrics scrape
+  std::atomic<int64_t> rx_malformed_{0}, rx_too_large_{0}, rx_abandoned_{0};
   std::thread dispatch_, status_;
   std::atomic<bool> running_{false};
   std::mutex status_mutex_;

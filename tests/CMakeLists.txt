@@ -72,7 +72,8 @@ evb_add_test(sim_environment_test learning/sim/environment_test.cc)
 target_link_libraries(sim_environment_test PRIVATE evb::sim)
 evb_add_test(sim_fidelity_test learning/sim/fidelity_test.cc)
 target_link_libraries(sim_fidelity_test PRIVATE evb::sim evb::sim_tools)
-evb_add_test(reward_client_test client/reward_client_test.cc client/piece_sizer_test.cc client/sharded_client_test.cc)
+evb_add_test(reward_client_test client/reward_client_test.cc client/piece_sizer_test.cc client/sharded_client_test.cc
+             client/reply_port_test.cc)
 target_link_libraries(reward_client_test PRIVATE evb::client)
 
 # integration: the server as a separate process over real UDP multicast (skips without it)

@@ -30,6 +30,7 @@
 #include "protocol/endpoints.h"
 #include "protocol/udp_buffers.h"
 #include "tests/support/expert_data.h"
+#include "tests/support/http_get.h"
 #include "tests/support/process.h"
 
 namespace evb {
@@ -586,7 +587,7 @@ TEST_F(RewardServerUdpTest, RewardLoadRefusesBadOptionsByName) {
 
 TEST_F(RewardServerUdpTest, GarbageOnTheServersPortDoesNotStopIt) {
   StatusWatcher status(reply_url_);
-  auto server = StartServer("server.log");
+  auto server = StartServer("server.log", {"--metrics-port", "0"});
   ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
   {
     lcm::LCM lcm(url_);
@@ -642,6 +643,21 @@ TEST_F(RewardServerUdpTest, GarbageOnTheServersPortDoesNotStopIt) {
   // the server is alive, counted the junk, and still scores exactly
   ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.decode_errors >= 6; }, 10s)) << Log(*server);
   ASSERT_TRUE(server->running()) << Log(*server);
+  // the raw datagrams that are not LCM's never reached the decoder: the direct receiver counted
+  // them in /metrics (at least the three that are not empty)
+  const std::string log = Log(*server);
+  const auto at = log.find("event=metrics url=http://127.0.0.1:");
+  ASSERT_NE(at, std::string::npos) << log;
+  const int metrics_port = std::stoi(log.substr(at + std::strlen("event=metrics url=http://127.0.0.1:")));
+  double malformed = -1;
+  for (int tries = 0; tries < 100 && malformed < 3; ++tries) {
+    const std::string text = testing_support::HttpGet(metrics_port, "/metrics");
+    const std::string name = "\nevb_receiver_malformed_datagrams_total ";
+    const auto m = text.find(name);
+    if (m != std::string::npos) malformed = std::stod(text.substr(m + name.size()));
+    if (malformed < 3) std::this_thread::sleep_for(50ms);
+  }
+  EXPECT_GE(malformed, 3) << "the direct receiver's malformed datagrams are not in /metrics";
   auto client = StartClient(0, 500);
   ASSERT_EQ(client->Wait(60s), 0) << Log(*client);
   ExpectExactOutputsOf(0);

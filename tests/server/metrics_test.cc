@@ -2,12 +2,9 @@
 // the text format, and the endpoint answering a real HTTP scrape on localhost.
 #include "server/metrics.h"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <gtest/gtest.h>
+
+#include "tests/support/http_get.h"
 
 namespace evb::server {
 namespace {
@@ -52,25 +49,7 @@ TEST(MetricsTest, TheTextHoldsEveryFamilyWithItsLabels) {
     EXPECT_NE(t.find(line), std::string::npos) << "missing: " << line << "\n" << t;
 }
 
-std::string HttpGet(int port, const std::string& path) {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-    close(fd);
-    return "";
-  }
-  const std::string req = "GET " + path + " HTTP/1.0\r\nHost: localhost\r\n\r\n";
-  (void)!write(fd, req.data(), req.size());
-  std::string out;
-  char buf[4096];
-  ssize_t n;
-  while ((n = read(fd, buf, sizeof buf)) > 0) out.append(buf, static_cast<size_t>(n));
-  close(fd);
-  return out;
-}
+using testing_support::HttpGet;
 
 TEST(MetricsTest, TheEndpointAnswersAScrapeOnLocalhost) {
   int scrapes = 0;
