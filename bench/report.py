@@ -293,6 +293,7 @@ def issue16_targets(rate, peer_rate, big, cores, half):
     np32 = peer_rate(("sieve_rff256_numpy_f32",), big, cores, "@openblas")
     rk = rate("BM_Score_Kde_Pca5Scott", big, cores)
     sk, brute = peer_rate(("kde_pca5_sklearn",), big, cores), peer_rate(("kde_pca5_numpy_brute",), big, cores)
+    rk32, brute32 = rate("BM_Score_Kde_Pca5ScottF32", big, cores), peer_rate(("kde_pca5_numpy_brute_f32",), big, cores)
     rows = [
         ("EVB rff 256 (float32), batch 4096, all threads: >= 1.0x the same run's float32 dense GEMM of its main product",
          ratio(r_evb, g32), 1.0, "x"),
@@ -301,6 +302,7 @@ def issue16_targets(rate, peer_rate, big, cores, half):
         ("EVB rff 256 (float32): >= 2.5x NumPy on OpenBLAS in float32", ratio(r_evb, np32), 2.5, "x"),
         ("KDE on 5 PCs, batch 4096: >= 50x scikit-learn", ratio(rk, sk), 50.0, "x"),
         ("KDE on 5 PCs, batch 4096: >= 20x a vectorised NumPy brute force", ratio(rk, brute), 20.0, "x"),
+        ("the same in float32 against the NumPy brute force in float32 (like for like)", ratio(rk32, brute32), 20.0, "x"),
     ]
     lines = ["## Targets (issue 16)", "", "| target | measured | verdict |", "|---|---|---|"]
     for what, value, target, unit in rows:

@@ -17,7 +17,7 @@ line per batch size: peer, batch, best-of-repeats seconds and rows/s.
   kde     scikit-learn KernelDensity (Gaussian, kd_tree, rtol 1e-8) on the rows projected to 5
           principal components, Scott's bandwidth; checked against a NumPy brute-force sum; and a
           vectorised NumPy brute force of the same density (kde_pca5_numpy_brute, the fastest
-          simple peer), checked against scikit-learn
+          simple peer), checked against scikit-learn, in float64 and in float32 (_f32)
   forest  100 scikit-learn regression trees grown as RandomForestRegressor grows them (bootstrap,
           min_samples_leaf 5, max_features 0.15), with their in-bag counts kept, on a smooth random
           target like the project's; the infinitesimal-jackknife variance of forestci written in
@@ -157,22 +157,25 @@ def kde_peer(z, rng, components=5):
     return score
 
 
-def kde_brute_peer(z, rng, components=5, chunk=256):
+def kde_brute_peer(z, rng, components=5, chunk=256, dtype=np.float64):
     """The same KDE (5 principal components, Scott's bandwidth) as a plain vectorised NumPy brute
     force: squared distances by ||u||^2 + ||s||^2 - 2 u s^T (one GEMM per chunk of queries), then
-    a log-sum-exp over the fitted rows; checked against scikit-learn's KernelDensity."""
+    a log-sum-exp over the fitted rows; checked against scikit-learn's KernelDensity. dtype
+    float32: the fit in float64, the projection, distances and exponentials in float32 (as the
+    project's float32 KDE kernel), checked to 1e-3."""
     from sklearn.neighbors import KernelDensity
     _, _, vt = np.linalg.svd(z - z.mean(0), full_matrices=False)
-    proj = vt[:components].T
-    p = z @ proj
-    h = p.std(0) * len(p) ** (-1.0 / (components + 4))
-    scaled = p / h
+    proj64 = vt[:components].T
+    p = z @ proj64
+    h64 = p.std(0) * len(p) ** (-1.0 / (components + 4))
+    scaled64 = p / h64
+    proj, h, scaled = proj64.astype(dtype), h64.astype(dtype), scaled64.astype(dtype)
     sq = (scaled ** 2).sum(1)
-    const = np.log(len(scaled)) + 0.5 * components * np.log(2 * np.pi)
+    const = dtype(np.log(len(scaled)) + 0.5 * components * np.log(2 * np.pi))
 
     def score(x):
-        u = (x @ proj) / h
-        out = np.empty(len(u))
+        u = (x.astype(dtype, copy=False) @ proj) / h
+        out = np.empty(len(u), dtype=dtype)
         for i in range(0, len(u), chunk):
             c = u[i:i + chunk]
             e = -0.5 * np.maximum((c ** 2).sum(1)[:, None] + sq[None, :] - 2.0 * c @ scaled.T, 0.0)
@@ -181,9 +184,10 @@ def kde_brute_peer(z, rng, components=5, chunk=256):
         return out
 
     q = queries(z, 20, rng)
-    ref = -KernelDensity(kernel="gaussian", bandwidth=1.0, algorithm="kd_tree", rtol=1e-8).fit(scaled) \
-        .score_samples((q @ proj) / h)
-    assert np.allclose(score(q), ref, rtol=1e-6, atol=1e-6), "kde brute-force peer disagrees with scikit-learn"
+    ref = -KernelDensity(kernel="gaussian", bandwidth=1.0, algorithm="kd_tree", rtol=1e-8).fit(scaled64) \
+        .score_samples((q @ proj64) / h64)
+    tol = 1e-6 if dtype == np.float64 else 1e-3
+    assert np.allclose(score(q), ref, rtol=tol, atol=tol), "kde brute-force peer disagrees with scikit-learn"
     return score
 
 
@@ -269,7 +273,8 @@ def main():
                                   "sieve_rff256_numpy_f32": sieve_peer(z, rng, dtype=np.float32),
                                   "gemm_evb256_numpy_f64": gemm_peer(z, rng),
                                   "gemm_evb256_numpy_f32": gemm_peer(z, rng, dtype=np.float32)},
-                "kde": lambda: {"kde_pca5_sklearn": kde_peer(z, rng), "kde_pca5_numpy_brute": kde_brute_peer(z, rng)},
+                "kde": lambda: {"kde_pca5_sklearn": kde_peer(z, rng), "kde_pca5_numpy_brute": kde_brute_peer(z, rng),
+                        "kde_pca5_numpy_brute_f32": kde_brute_peer(z, rng, dtype=np.float32)},
                 "red": lambda: {"red_numpy": red_peer(z, rng)},
             }[peer]()
         for name, fn in timed.items():
