@@ -645,7 +645,12 @@ TEST_F(RewardServerUdpTest, GarbageOnTheServersPortDoesNotStopIt) {
   ASSERT_TRUE(server->running()) << Log(*server);
   // the raw datagrams that are not LCM's never reached the decoder: the direct receiver counted
   // them in /metrics (at least the three that are not empty)
-  const std::string log = Log(*server);
+  // (the endpoint starts after the first status: wait for its line)
+  std::string log = Log(*server);
+  for (int tries = 0; tries < 400 && log.find("event=metrics url=") == std::string::npos; ++tries) {
+    std::this_thread::sleep_for(50ms);
+    log = Log(*server);
+  }
   const auto at = log.find("event=metrics url=http://127.0.0.1:");
   ASSERT_NE(at, std::string::npos) << log;
   const int metrics_port = std::stoi(log.substr(at + std::strlen("event=metrics url=http://127.0.0.1:")));
