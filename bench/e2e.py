@@ -3,6 +3,7 @@
 
     /usr/bin/python3 bench/e2e.py [--build build] [--out results/bench] [--smoke]
         [--clients 1,2,4,8,16,32] [--batches 1,64,256,1024,4096] [--seconds 3] [--estimator evb]
+        [--server-args '...']
 
 1. Fits the model (default: EVB rff on the bundled Hopper demonstrations) and starts one
    reward_server on a port of its own (host-only), sampling its resident memory (VmRSS) every
@@ -25,6 +26,7 @@ import json
 import os
 import random
 import re
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -83,6 +85,8 @@ def main():
     ap.add_argument("--batches", default="1,64,256,1024,4096")
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--estimator", default="evb")
+    ap.add_argument("--server-args", default="",
+                    help="more reward_server flags, one string (a variant of the server: e.g. '--scoring-nice 10')")
     ap.add_argument("--smoke", action="store_true", help="tiny sweep (ctest); the numbers mean nothing")
     a = ap.parse_args()
     if a.smoke:
@@ -109,7 +113,8 @@ def main():
         port = random.Random(os.getpid()).randrange(30000, 62000, 2)
         url = f"udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=8388608"
         log = open(os.path.join(work, "server.log"), "w")
-        server = subprocess.Popen([tool("server", "reward_server"), "--model", f"hopper={model}", "--lcm-url", url],
+        server = subprocess.Popen([tool("server", "reward_server"), "--model", f"hopper={model}", "--lcm-url", url]
+                                  + shlex.split(a.server_args),
                                   stdout=log, stderr=log)
         rss = None
         try:
@@ -167,6 +172,7 @@ def main():
             if status:
                 s = status[0]
                 s["kind"] = "server"
+                s["server_args"] = a.server_args
                 s["rss_peak_mb"] = max([r.get("server_rss_peak_mb", 0) for r in records] + [0])
                 records.append(s)
         finally:

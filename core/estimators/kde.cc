@@ -128,20 +128,17 @@ double LogSumOfExpFloat(float* d2, Eigen::Index n, float c) {
   return std::log(static_cast<double>(v.sum())) + static_cast<double>(c) * static_cast<double>(m);
 }
 
-// sum_i exp(c |u - ref_i|^2) taken directly, in one fused sweep, when it is at least this: its
-// terms dropped at e^-87 are then below 1e-17 of it. A smaller sum (a row far from every expert
-// row) is taken again with its largest term factored out (LogSumOfExpFloat).
-constexpr float kDirectSumMin = 1e-20f;
+// A float32 kernel sum (kernels::GaussianSums) at least this is taken as it is: its terms lost
+// to underflow (below 2^-126, subnormal or 0) are then below 1e-17 of it. A smaller sum (a row
+// far from every expert row) is taken again with its largest term factored out.
+constexpr double kDirectSumMin = 1e-20;
 
-// float32: log of sum_i exp(c |u - ref_i|^2) over the columns of ref, without underflow for rows
-// far from every reference row. d2: N floats of aligned scratch (LogSumOfExpFloat).
-double BruteLogSumFloat(const Eigen::MatrixXf& ref, const float* u, float c, float* d2) {
-  const Eigen::Index n = ref.rows();
-  Sweep(ref, u, d2, [c](float s) { return FastExp(std::max(c * s, kFastExpMinFloat)); });
-  const float direct = Eigen::Map<Eigen::VectorXf, Eigen::AlignedMax>(d2, n).sum();
-  if (direct >= kDirectSumMin) return std::log(static_cast<double>(direct));
+// float32: log of sum_i exp(c |u - ref_i|^2) over the columns of ref with the largest term
+// factored out (LogSumOfExpFloat), for rows far from every reference row. d2: N floats of aligned
+// scratch.
+double FarLogSumFloat(const Eigen::MatrixXf& ref, const float* u, float c, float* d2) {
   Sweep(ref, u, d2, [](float s) { return s; });
-  return LogSumOfExpFloat(d2, n, c);
+  return LogSumOfExpFloat(d2, ref.rows(), c);
 }
 
 std::string FormatList(const Vector& v) {
@@ -662,29 +659,40 @@ Kde::Pass Kde::ScoringPass(KdeMethod method) const {
 
 void Kde::PreparePrecision() {
   scaled_cols_f32_.resize(0, 0);
+  sums_f32_ = kernels::GaussianSums();
   if (precision() != Precision::kFloat32) return;
   EVB_THROW_UNLESS(method_used_ == KdeMethod::kBrute,
                    "kde: float32 scoring runs only on the brute-force path, and this model's path is "
                        << KdeMethodName(method_used_)
                        << "; use --precision float64, or --kde-method brute (docs/estimators.md)");
   scaled_cols_f32_ = scaled_cols_.cast<float>();
+  sums_f32_ = kernels::GaussianSums(scaled_);
 }
 
 void Kde::ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const {
   // omega = max(0, log S_ref - log max(S, tol))
   const RowMatrix u = ScaledProject(rows);
   if (precision() == Precision::kFloat32) {
-    // the projection in float64 (it is a small product), the kernel sum in float, as a log
-    EVB_DEMAND(method_used_ == KdeMethod::kBrute && scaled_cols_f32_.rows() == scaled_.rows());
+    // the projection in float64 (it is a small product), the kernel sums in float32
+    // (kernels::GaussianSums), their logs in float64; a row far from every expert row again with
+    // its nearest term factored out
+    EVB_DEMAND(method_used_ == KdeMethod::kBrute && sums_f32_.rows() == scaled_.rows());
     const Eigen::Index k = u.cols();
+    sums_f32_.Apply(u, omega.data());
     std::vector<float> uf(static_cast<size_t>(k));
-    Eigen::VectorXf d2(scaled_cols_f32_.rows());  // aligned storage: LogSumOfExpFloat
+    Eigen::VectorXf d2;  // aligned storage: LogSumOfExpFloat
     const float c = -0.5f;  // the scoring pass's bandwidth multiplier is 1
     const double log_ref = std::log(ref_sum_), log_tol = std::log(options_.tol);
-    const double log_inv_n = -std::log(static_cast<double>(scaled_cols_f32_.rows()));
+    const double log_inv_n = -std::log(static_cast<double>(scaled_.rows()));
     for (Eigen::Index q = 0; q < u.rows(); ++q) {
-      for (Eigen::Index j = 0; j < k; ++j) uf[static_cast<size_t>(j)] = static_cast<float>(u(q, j));
-      const double log_s = BruteLogSumFloat(scaled_cols_f32_, uf.data(), c, d2.data()) + log_inv_n;
+      double log_s = 0.0;
+      if (omega[q] >= kDirectSumMin) {
+        log_s = std::log(omega[q]) + log_inv_n;
+      } else {
+        for (Eigen::Index j = 0; j < k; ++j) uf[static_cast<size_t>(j)] = static_cast<float>(u(q, j));
+        d2.resize(scaled_cols_f32_.rows());
+        log_s = FarLogSumFloat(scaled_cols_f32_, uf.data(), c, d2.data()) + log_inv_n;
+      }
       omega[q] = std::max(0.0, log_ref - std::max(log_s, log_tol));
     }
     return;
@@ -774,7 +782,8 @@ double Kde::omega_max() const { return std::max(0.0, std::log(ref_sum_) - std::l
 int64_t Kde::cache_bytes() const {
   const auto doubles =
       scaled_.size() + scaled_cols_.size() + norms_.size() + projection_.size() + shift_.size();
-  return static_cast<int64_t>(doubles * sizeof(double) + scaled_cols_f32_.size() * sizeof(float)) +
+  return static_cast<int64_t>(doubles * sizeof(double) + scaled_cols_f32_.size() * sizeof(float) +
+                              sums_f32_.bytes()) +
          (tree_ ? tree_->bytes : 0);
 }
 

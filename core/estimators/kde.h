@@ -8,6 +8,7 @@
 #include "core/estimator.h"
 #include "core/base/serialize.h"
 #include "core/base/types.h"
+#include "core/kernels/gaussian_sums.h"
 
 namespace evb {
 
@@ -260,6 +261,7 @@ class Kde : public SupportEstimator {
   RowMatrix scaled_;
   Matrix scaled_cols_;  // the same, column-major: the brute path's layout
   Eigen::MatrixXf scaled_cols_f32_;  // the same in float, when scoring in float32 (else empty)
+  kernels::GaussianSums sums_f32_;   // float32 scoring's kernel sums over scaled_ (else empty)
   double ref_sum_ = 0.0;
   int ref_row_ = -1;
   KdeMethod method_used_ = KdeMethod::kAuto;
