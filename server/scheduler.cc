@@ -211,6 +211,18 @@ void Scheduler::Deactivate(Tenant* t, int cls) {
 
 bool Scheduler::HeldBack(const Tenant* t, int cls, Clock::time_point* until) {
   if (config_.anticipation_us <= 0) return false;
+  // only a backlogged tenant's turn waits: one whose queue is more than this turn. A tenant with
+  // at most a quantum queued is served whole, in less time than the wait would cost it, and is
+  // not taking a pipelining tenant's share by it (without this, eight clients of one 64-row
+  // request at a time, about a millisecond apart, at half the saturating load: queue p99 2.0 ms
+  // against 0.15 with no anticipation, bench/analysis.md)
+  int64_t queued = 0;
+  for (uint64_t id : t->queue) {
+    const Job& j = jobs_.at(id);
+    queued += j.spec.rows - j.next_row;
+    if (queued > config_.quantum_rows) break;
+  }
+  if (queued <= config_.quantum_rows) return false;
   const auto window = std::chrono::microseconds(config_.anticipation_us);
   bool held = false;
   auto& list = absent_[cls];

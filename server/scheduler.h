@@ -101,7 +101,8 @@ struct TenantCounters {
 /// a tenant ahead of it in virtual time is served: the cores it would have taken go to its
 /// requests' way here, and backlogged tenants get equal rows also when one of them is limited by
 /// its per-request costs. A tenant with one request at a time is never waited for (it is
-/// latency-bound: it goes first whenever it sends, as above).
+/// latency-bound: it goes first whenever it sends, as above), and only a backlogged tenant's turn
+/// waits (more than a quantum queued): a turn that empties its tenant's queue is served at once.
 ///
 /// Admission: a tenant over its own bounds is refused. When the global bounds are full, a tenant
 /// within its fair share (the global bounds divided by the tenants with work in flight) is still

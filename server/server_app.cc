@@ -208,7 +208,7 @@ void LogStart(const Options& o, const ServerConfig& config, std::ostream& err) {
       << " client_max_rows=" << config.batching.scheduling.tenant_max_rows
       << " quantum_rows=" << config.batching.scheduling.quantum_rows
       << " anticipation_us=" << config.batching.scheduling.anticipation_us
-      << " tbb_threads=" << tbb::this_task_arena::max_concurrency() << std::endl;
+      << " scoring_nice=" << config.batching.scoring_nice << " tbb_threads=" << tbb::this_task_arena::max_concurrency() << std::endl;
 }
 
 // serves until SIGTERM or SIGINT; SIGHUP reloads every model file

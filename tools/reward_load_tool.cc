@@ -41,8 +41,9 @@ constexpr const char* kAbout =
     "process (--in-process MODEL_FILE). W client processes (default 1; up to 64) each keep up to C requests of N rows in flight\n"
     "(default 2) for S seconds after a warm-up that is not counted. Without --rate each of the C sends its next\n"
     "request as soon as it is answered, from the reply's callback (closed loop, one thread: the achieved rate is\n"
-    "the capacity); with --rate R, C caller threads per process share a schedule of R requests/s in total (open loop:\n"
-    "a thread that falls behind sends at once, so achieved < offered shows saturation). Rows are\n"
+    "the capacity); with --rate R, one thread per process sends on a schedule of R requests/s in total, at most C\n"
+    "unanswered (open loop: a request due while C are unanswered goes when one is answered, so achieved < offered\n"
+    "shows saturation; --in-process: C threads share the schedule). Rows are\n"
     "windows of the given rows with Gaussian noise of X column standard deviations on the actions.\n"
     "Latency is first send to accepted reply; queue and compute are the server's own figures from\n"
     "the reply, transport the rest (encoding, the network, both LCM loops). A request with no\n"
@@ -265,6 +266,87 @@ class Chain : public std::enable_shared_from_this<Chain> {
   long long live_ = 0;
 };
 
+// open loop through the server from one sender thread: each request of the schedule (rate per
+// second) sent by ScoreAsync at its time and taken by its callback on the client's reply thread,
+// at most C in flight (a request due while C are unanswered goes when one is answered, and
+// counts as late if that is more than one slot after its time). The threaded loop above wakes a
+// caller thread per reply besides the client's reply thread: on the 2-core machine eight such
+// processes at half the closed loop's saturation left the cores about 1% idle (perf, 2026-12-24),
+// so the server's latency under load measured mostly the load generator. Latency is from the
+// actual send, as in the threaded loop.
+class Paced : public std::enable_shared_from_this<Paced> {
+ public:
+  using Clock = std::chrono::steady_clock;
+  Paced(const Settings& s, const std::vector<Batch>& pool, client::RewardClient* client)
+      : s_(s), pool_(pool), client_(client) {}
+
+  Outcome Run() {
+    const auto begin = Clock::now();
+    const auto counted_from = begin + std::chrono::milliseconds(s_.warmup_ms);
+    const auto end =
+        counted_from + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s_.seconds));
+    const auto slot = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / s_.rate));
+    for (int64_t k = 0;; ++k) {
+      const auto due = begin + slot * k;
+      if (due >= end) break;
+      if (Clock::now() < due) std::this_thread::sleep_until(due);
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        room_.wait(lock, [&] { return in_flight_ < s_.concurrency || stopped_; });
+        if (stopped_) break;
+        ++in_flight_;
+      }
+      const auto sent = Clock::now();
+      if (sent >= end) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        --in_flight_;
+        break;
+      }
+      const bool counted = sent >= counted_from;
+      if (counted && sent - due > slot) ++late_;
+      const Batch& b = pool_[static_cast<size_t>(k) % pool_.size()];
+      client_->ScoreAsync(s_.model_name, b.obs, b.act, [self = shared_from_this(), counted](client::ScoreResult r) {
+        std::lock_guard<std::mutex> lock(self->mutex_);
+        Outcome& o = self->out_;
+        if (counted) {
+          o.retries += r.attempts - 1;
+          o.overloaded += r.overloaded_replies;
+          if (r.ok()) {
+            self->samples_.push_back({r.latency_us * 1e-3, r.queue_us * 1e-3, r.compute_us * 1e-3});
+          } else {
+            if (o.first_failure.empty()) o.first_failure = std::string(client::ScoreStatusName(r.status)) + ": " + r.error;
+            ++(r.status == client::ScoreStatus::kDeadlineExceeded ? o.lost : o.failed);
+          }
+        }
+        // refused input: sending more of it would not help
+        if (!r.ok() && r.status != client::ScoreStatus::kDeadlineExceeded) self->stopped_ = true;
+        --self->in_flight_;
+        self->room_.notify_all();
+      });
+    }
+    std::unique_lock<std::mutex> lock(mutex_);
+    room_.wait(lock, [&] { return in_flight_ == 0; });
+    out_.seconds = std::chrono::duration<double>(Clock::now() - counted_from).count();
+    out_.late = late_;
+    out_.samples.resize(static_cast<Eigen::Index>(samples_.size()), 3);
+    for (size_t i = 0; i < samples_.size(); ++i)
+      for (int j = 0; j < 3; ++j) out_.samples(static_cast<Eigen::Index>(i), j) = samples_[i][static_cast<size_t>(j)];
+    return out_;
+  }
+
+ private:
+  const Settings& s_;
+  const std::vector<Batch>& pool_;
+  client::RewardClient* client_;
+  std::mutex mutex_;
+  std::condition_variable room_;
+  std::vector<std::array<double, 3>> samples_;
+  Outcome out_;
+  long long in_flight_ = 0;
+  int64_t late_ = 0;  // the sender's thread only
+  bool stopped_ = false;
+};
+
 // everything the command line says
 struct Options {
   Settings run;
@@ -474,8 +556,15 @@ int RunRewardLoad(int argc, const char* const* argv, std::ostream& out, std::ost
       const std::vector<Batch> pool = MakeBatches(obs, act, static_cast<int>(s.batch_rows), o.noise, o.seed);
       std::unique_ptr<client::RewardClient> client;
       if (!model) client = std::make_unique<client::RewardClient>(config);
-      // closed loop through the server: one thread of chained requests; otherwise C threads
-      outcome = (client && s.rate <= 0) ? std::make_shared<Chain>(s, pool, client.get())->Run() : RunThreads(s, pool, model.get(), client.get());
+      // through the server: one thread of chained requests (closed loop) or one paced sender
+      // (open loop); in this process C threads
+      if (client && s.rate <= 0) {
+        outcome = std::make_shared<Chain>(s, pool, client.get())->Run();
+      } else if (client) {
+        outcome = std::make_shared<Paced>(s, pool, client.get())->Run();
+      } else {
+        outcome = RunThreads(s, pool, model.get(), client.get());
+      }
       if (!o.child_report.empty()) {  // a child: the parent merges, and prints
         WriteNpy(o.child_report + ".samples.npy", outcome.samples);
         WriteNpy(o.child_report + ".counters.npy", CountersRow(outcome));

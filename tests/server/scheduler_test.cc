@@ -530,9 +530,36 @@ TEST_F(SchedulerTest, WithoutAnticipationTheSchedulerIsWorkConserving) {
 
 // the express lane holds a turn as Next would: a 4-row turn that starts ahead of an absent
 // 1-row tenant waits, and one that starts behind it does not
-TEST_F(SchedulerTest, TheExpressTurnIsHeldAsTheBatchTurnIs) {
+TEST_F(SchedulerTest, ATurnThatEmptiesItsTenantsQueueIsNotHeld) {
+  // a pipelining tenant behind, absent; the other's second turn is ahead of it but takes the
+  // last rows it has queued (a paced client at half load has one request queued): it is served
+  // at once, not held for the absent one
   SchedulerConfig c;
   c.quantum_rows = 256;
+  c.anticipation_us = 1000;
+  Scheduler s(c);
+  for (int k = 0; k < 2; ++k) ASSERT_TRUE(AddAt(s, "paced", 256, t0_).admitted);
+  ASSERT_TRUE(AddAt(s, "small", 1, t0_).admitted);
+  ASSERT_TRUE(AddAt(s, "small", 1, t0_ + Us(10)).admitted);  // pipelining
+  ScheduledBatch b = s.Next(t0_ + Us(20), Fixed(4096));
+  auto by = RowsByTenant(b);
+  EXPECT_EQ(by["small"], 2);
+  EXPECT_EQ(by["paced"], 512) << "a turn that empties its tenant's queue waited for an absent tenant";
+  EXPECT_EQ(b.hold_until, Clock::time_point::max());
+  // one row more queued than a turn: backlogged, and ahead of small (at 3 after its row), so its
+  // turn waits for small as any backlogged tenant's does
+  ASSERT_TRUE(AddAt(s, "small", 1, t0_ + Us(30)).admitted);
+  ASSERT_TRUE(AddAt(s, "paced", 257, t0_ + Us(31)).admitted);
+  ScheduledBatch h = s.Next(t0_ + Us(40), Fixed(4096));
+  by = RowsByTenant(h);
+  EXPECT_EQ(by["small"], 1);
+  EXPECT_EQ(by["paced"], 0);
+  EXPECT_EQ(h.hold_until, t0_ + Us(1030));
+}
+
+TEST_F(SchedulerTest, TheExpressTurnIsHeldAsTheBatchTurnIs) {
+  SchedulerConfig c;
+  c.quantum_rows = 4;  // four's 16 rows queued are more than a turn: it is backlogged
   c.anticipation_us = 1000;
   Scheduler s(c);
   for (int k = 0; k < 2; ++k) ASSERT_TRUE(AddAt(s, "one", 1, t0_ + Us(k)).admitted);
