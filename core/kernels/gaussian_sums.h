@@ -27,9 +27,10 @@ namespace evb::kernels {
 ///
 /// Row-stable: a query's sum is the same instructions in the same order wherever it sits in the
 /// call (a short last group runs the same instructions for fewer queries), so it is
-/// bit-identical alone and in any batch. Relative error of each term: under 4e-7 from the
-/// polynomial and the roundings of E (tests/core/kernels/gaussian_sums_test.cc measures the whole
-/// sum against a float64 direct sum).
+/// bit-identical alone and in any batch. Relative error of each term: under 3e-7 from the
+/// polynomial, plus about |E| x 1e-7 from the float roundings of E (larger for the far terms,
+/// which weigh little); on whole sums within 1.2e-6 of a float64 direct sum in
+/// tests/core/kernels/gaussian_sums_test.cc (its bound: 2e-6).
 ///
 /// Threading: const methods are safe for concurrent callers.
 class GaussianSums {
