@@ -190,6 +190,19 @@ Outcome RunThreads(const Settings& s, const std::vector<Batch>& pool, const Rewa
   return out;
 }
 
+// a counted reply of a callback-driven loop (Chain, Paced): its retries and overloaded replies,
+// then its latency sample or its failure
+void CountReply(const client::ScoreResult& r, Outcome* o, std::vector<std::array<double, 3>>* samples) {
+  o->retries += r.attempts - 1;
+  o->overloaded += r.overloaded_replies;
+  if (r.ok()) {
+    samples->push_back({r.latency_us * 1e-3, r.queue_us * 1e-3, r.compute_us * 1e-3});
+    return;
+  }
+  if (o->first_failure.empty()) o->first_failure = std::string(client::ScoreStatusName(r.status)) + ": " + r.error;
+  ++(r.status == client::ScoreStatus::kDeadlineExceeded ? o->lost : o->failed);
+}
+
 // closed loop through the server from one thread: C requests in flight, each sent by the
 // callback of the one before it (on the client's reply thread). The threaded loop above also
 // wakes a caller thread per reply, about half of this process's CPU per request (43 against 20 us, 1-row requests) in the
@@ -237,15 +250,7 @@ class Chain : public std::enable_shared_from_this<Chain> {
         std::lock_guard<std::mutex> lock(self->mutex_);
         Outcome& o = self->out_;
         if (sent >= self->counted_from_) {
-          o.retries += r.attempts - 1;
-          o.overloaded += r.overloaded_replies;
-          if (r.ok()) {
-            self->samples_.push_back({r.latency_us * 1e-3, r.queue_us * 1e-3, r.compute_us * 1e-3});
-          } else {
-            if (o.first_failure.empty())
-              o.first_failure = std::string(client::ScoreStatusName(r.status)) + ": " + r.error;
-            ++(r.status == client::ScoreStatus::kDeadlineExceeded ? o.lost : o.failed);
-          }
+          CountReply(r, &o, &self->samples_);
         }
         // refused input: sending more of it would not help
         if (!r.ok() && r.status != client::ScoreStatus::kDeadlineExceeded) return self->End();
@@ -309,14 +314,7 @@ class Paced : public std::enable_shared_from_this<Paced> {
         std::lock_guard<std::mutex> lock(self->mutex_);
         Outcome& o = self->out_;
         if (counted) {
-          o.retries += r.attempts - 1;
-          o.overloaded += r.overloaded_replies;
-          if (r.ok()) {
-            self->samples_.push_back({r.latency_us * 1e-3, r.queue_us * 1e-3, r.compute_us * 1e-3});
-          } else {
-            if (o.first_failure.empty()) o.first_failure = std::string(client::ScoreStatusName(r.status)) + ": " + r.error;
-            ++(r.status == client::ScoreStatus::kDeadlineExceeded ? o.lost : o.failed);
-          }
+          CountReply(r, &o, &self->samples_);
         }
         // refused input: sending more of it would not help
         if (!r.ok() && r.status != client::ScoreStatus::kDeadlineExceeded) self->stopped_ = true;
