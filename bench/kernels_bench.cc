@@ -77,8 +77,11 @@ const std::vector<Variant>& Variants() {
       {"Ij_Trees30", "ij", {{"trees", "30"}}, 64000},
       {"Ij_Trees100", "ij", {}, 64000},
       {"Ij_Trees300", "ij", {{"trees", "300"}}, 16000},
-      {"Ntk_Exact", "ntk", {}, 4000},
-      {"Ntk_Inducing500", "ntk", {{"inducing", "500"}}, 64000},
+      // ntk scores in float32 by default since 2026-12-24; these keep their names and float64
+      {"Ntk_Exact", "ntk", {{"precision", "float64"}}, 4000},
+      {"Ntk_Inducing500", "ntk", {{"inducing", "500"}, {"precision", "float64"}}, 64000},
+      {"Ntk_ExactF32", "ntk", {}, 4000},
+      {"Ntk_Inducing500F32", "ntk", {{"inducing", "500"}}, 64000},
       // kde scores in float32 by default since 2026-12-23; these keep their names and float64
       // (the peers' accuracy: the targets compare them), the F32 variants are the default kernel
       {"Kde_Cv", "kde", {{"precision", "float64"}}, 16000},

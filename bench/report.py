@@ -319,7 +319,9 @@ def issue16_targets(rate, peer_rate, big, cores, half):
     # the other estimators with float32 kernels (kde's brute-force path, red): the speed-up, same run
     for f32, f64, what in (("BM_Score_Kde_Pca5ScottF32", "BM_Score_Kde_Pca5Scott", "KDE on 5 PCs, Scott"),
                            ("BM_Score_Kde_CvF32", "BM_Score_Kde_Cv", "KDE, its defaults"),
-                           ("BM_Score_RedF32", "BM_Score_Red", "RED, its defaults")):
+                           ("BM_Score_RedF32", "BM_Score_Red", "RED, its defaults"),
+                           ("BM_Score_Ntk_Inducing500F32", "BM_Score_Ntk_Inducing500", "NTK, 500 inducing points"),
+                           ("BM_Score_Ntk_ExactF32", "BM_Score_Ntk_Exact", "NTK, exact")):
         a, b = rate(f32, big, cores), rate(f64, big, cores)
         if a and b:
             lines += [f"{what} in float32 against float64 (batch {big}, all threads): "

@@ -49,6 +49,8 @@ configs=(
   "kde float32|--estimator kde --precision float32"
   "kde pca5 float32|--estimator kde --pca 5 --precision float32"
   "red float32|--estimator red --precision float32"
+  "ntk float32|--estimator ntk --precision float32"
+  "ntk nystrom500 float32|--estimator ntk --inducing 500 --precision float32"
 )
 for env in Hopper Walker2d HalfCheetah; do
   for entry in "${configs[@]}"; do

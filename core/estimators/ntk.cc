@@ -207,8 +207,10 @@ void Ntk::Fit(const RowMatrix& rows, uint64_t seed) {
   EVB_THROW_UNLESS(kernel_.Diagonal(rows).maxCoeff() > 0.0,
                    "ntk: every fit row has zero prior variance Theta(x, x) (all-zero rows with "
                    "--bias 0); use --bias > 0");
-  // reset, so that a failed fit leaves an unfitted estimator
+  // reset, so that a failed fit leaves an unfitted estimator (of the same scoring precision)
+  const Precision precision_kept = precision();
   *this = Ntk(options_);
+  set_precision(precision_kept);
   if (m == 0) {
     FitExact(rows);
   } else {
@@ -217,6 +219,7 @@ void Ntk::Fit(const RowMatrix& rows, uint64_t seed) {
   dim_ = static_cast<int>(rows.cols());
   rows_ = n;
   seed_ = seed;
+  PreparePrecision();
 }
 
 void Ntk::FitExact(const RowMatrix& rows) {
@@ -343,8 +346,49 @@ void Ntk::FitNystrom(const RowMatrix& rows, int64_t m_requested, uint64_t seed) 
   factor_a_ = std::move(a);
 }
 
+void Ntk::PreparePrecision() {
+  if (precision() != Precision::kFloat32 || mode_ == Mode::kUnfitted) {
+    residual_f_ = kernels::TriangularRowNorms();
+    posterior_f_ = kernels::TriangularRowNorms();
+    return;
+  }
+  // the triangular inverses in float64, rounded once: |L^-1 k| = ||k^T L^-T||, and in Nystrom
+  // mode sqrt(r) |L_A^-1 L_Z^-1 k| = ||k^T (sqrt(r) L_A^-1 L_Z^-1)^T|| (a product of lower
+  // triangular matrices is lower triangular)
+  Matrix inverse = Matrix::Identity(factor_.rows(), factor_.cols());
+  factor_.triangularView<Eigen::Lower>().solveInPlace(inverse);
+  residual_f_ = kernels::TriangularRowNorms(inverse.transpose().cast<float>());
+  if (mode_ == Mode::kNystrom) {
+    factor_a_.triangularView<Eigen::Lower>().solveInPlace(inverse);
+    inverse *= std::sqrt(ridge_);
+    posterior_f_ = kernels::TriangularRowNorms(inverse.transpose().cast<float>());
+  } else {
+    posterior_f_ = kernels::TriangularRowNorms();
+  }
+}
+
+void Ntk::ScoreBlockFloat32(RowsRef rows, Eigen::Ref<Vector> omega) const {
+  // the prior variance and the cross kernel in float64 as in ScoreBlock; the two quadratic forms
+  // as norms of products with the inverse factors, in float32 (PreparePrecision)
+  const Eigen::Index n = rows.rows();
+  Vector v = kernel_.Diagonal(rows);
+  const RowMatrixF k = kernel_.Cross(points_, rows).transpose().cast<float>();
+  Vector norms(n);
+  residual_f_.Apply(k.data(), n, k.cols(), norms.data());
+  v -= norms.cwiseAbs2();
+  if (mode_ == Mode::kNystrom) {
+    posterior_f_.Apply(k.data(), n, k.cols(), norms.data());
+    v += norms.cwiseAbs2();
+  }
+  omega = v.cwiseMax(0.0).cwiseSqrt();
+}
+
 void Ntk::ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const {
   EVB_DEMAND(mode_ != Mode::kUnfitted);
+  if (precision() == Precision::kFloat32) {
+    ScoreBlockFloat32(rows, omega);
+    return;
+  }
   // prior variance Theta(x, x) and cross kernel Theta(P, x) (P = X or Z)
   Vector v = kernel_.Diagonal(rows);
   Matrix k = kernel_.Cross(points_, rows);
@@ -445,7 +489,9 @@ void Ntk::Load(ByteReader& in) {
   }
   loaded.dim_ = static_cast<int>(loaded.points_.cols());
   loaded.ridge_ = o.lambda * loaded.mean_diag_;
+  const Precision precision_kept = precision();
   *this = std::move(loaded);
+  set_precision(precision_kept);
 }
 
 Description Ntk::Describe() const {
@@ -458,7 +504,8 @@ Description Ntk::Describe() const {
   const auto m = static_cast<int64_t>(points_.rows());
   // bytes of the cached points and dense factors
   const int64_t cache_bytes =
-      static_cast<int64_t>(sizeof(double)) * (points_.size() + factor_.size() + factor_a_.size());
+      static_cast<int64_t>(sizeof(double)) * (points_.size() + factor_.size() + factor_a_.size()) +
+      static_cast<int64_t>(residual_f_.bytes() + posterior_f_.bytes());
   d.emplace_back("rows", rows_);
   d.emplace_back("dim", int64_t{dim_});
   d.emplace_back("inducing_points", mode_ == Mode::kNystrom ? m : int64_t{0});

@@ -8,6 +8,7 @@
 #include "core/estimator.h"
 #include "core/base/serialize.h"
 #include "core/base/types.h"
+#include "core/kernels/triangular_row_norms.h"
 
 namespace evb {
 
@@ -120,6 +121,13 @@ class Ntk : public SupportEstimator {
   explicit Ntk(const NtkOptions& options = NtkOptions{});
 
   std::string kind() const override { return "ntk"; }
+  /// float32 scoring: the prior variance and the cross kernel stay float64; the quadratic forms
+  /// are norms of products with the triangular inverses, computed in float64 at fit time and
+  /// rounded once (kernels::TriangularRowNorms), so v's error is relative to Theta(x, x).
+  bool supports_float32() const override { return true; }
+  /// float32 by default: on the three bundled environments it leaves the AUC unchanged to 4
+  /// decimals and the reward within 1e-4 (docs/estimators.md "Precision").
+  Precision default_precision() const override { return Precision::kFloat32; }
   /// Throws InputError for fewer than 2 rows, non-finite values, M > N or a Gram factorisation
   /// that fails (the message suggests a larger --lambda).
   void Fit(const RowMatrix& rows, uint64_t seed) override;
@@ -152,8 +160,10 @@ class Ntk : public SupportEstimator {
 
  protected:
   void ScoreBlock(RowsRef rows, Eigen::Ref<Vector> omega) const override;
+  void PreparePrecision() override;
 
  private:
+  void ScoreBlockFloat32(RowsRef rows, Eigen::Ref<Vector> omega) const;
   void FitExact(const RowMatrix& rows);
   void FitNystrom(const RowMatrix& rows, int64_t m_requested, uint64_t seed);
   // indices of at most m inducing rows of X, ascending
@@ -178,6 +188,9 @@ class Ntk : public SupportEstimator {
   Matrix factor_;
   // nystrom only: L_A of Phi^T Phi + r I
   Matrix factor_a_;
+  // float32 only: (L^-1)^T (exact) or (L_Z^-1)^T, and (sqrt(r) L_A^-1 L_Z^-1)^T (nystrom), packed
+  kernels::TriangularRowNorms residual_f_;
+  kernels::TriangularRowNorms posterior_f_;
 };
 
 }  // namespace evb

@@ -65,12 +65,15 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"ntk", {}}, Case{"ntk", {{"inducing", "100"}}}, Case{"kde", {}},
                       Case{"red", {{"epochs", "2"}}}, Case{"evb", {{"features", "64"}}, "HalfCheetah"},
                       Case{"ij", {{"trees", "20"}}, "Walker2d"},
-                      // evb and red score in float32 by default; their float64 kernels too
+                      // evb, red and ntk score in float32 by default; their float64 kernels too
                       Case{"evb", {{"precision", "float64"}}},
                       Case{"evb", {{"features", "512"}, {"precision", "float64"}}},
                       Case{"evb", {{"basis", "paper-linear"}, {"precision", "float64"}}},
                       Case{"kde", {{"precision", "float32"}}},
-                      Case{"red", {{"epochs", "2"}, {"precision", "float64"}}}),
+                      Case{"red", {{"epochs", "2"}, {"precision", "float64"}}},
+                      // ntk too since 2026-12-24
+                      Case{"ntk", {{"precision", "float64"}}},
+                      Case{"ntk", {{"inducing", "100"}, {"precision", "float64"}}}),
     [](const ::testing::TestParamInfo<Case>& p) {
       return std::string(p.param.kind) + std::to_string(p.index);
     });

@@ -429,6 +429,39 @@ TEST(NtkTest, SaveLoadGivesBitIdenticalScores) {
   }
 }
 
+TEST(NtkTest, Float32VarianceIsTheFloat64OneWithinItsRoundingAndSurvivesFitAndLoad) {
+  // v = Theta(x, x) - |phi|^2 (+ r |psi|^2): the quadratic forms in float32 are norms of
+  // products with the rounded inverse factors, so v's error is relative to Theta(x, x), not to
+  // v; without the posterior term (Nystrom) the error near the data would be about r
+  const RowMatrix x = RandomRows(220, 5, 71);
+  RowMatrix q(90, 5);
+  q.topRows(40) = RandomRows(40, 5, 72);
+  q.middleRows(40, 40) = x.topRows(40) + RandomRows(40, 5, 73, 0.02);
+  q.bottomRows(10) = RandomRows(10, 5, 74, 6.0);
+  for (int64_t m : {int64_t{0}, int64_t{80}}) {
+    Ntk dut(Options(3, 2e-3, m, 0.3));
+    dut.set_precision(Precision::kFloat32);
+    dut.Fit(x, 4);  // a fit keeps the precision it was given
+    ASSERT_EQ(dut.precision(), Precision::kFloat32) << m;
+    const Vector omega32 = dut.Score(q);
+    dut.set_precision(Precision::kFloat64);
+    const Vector omega64 = dut.Score(q);
+    EXPECT_FALSE((omega32.array() == omega64.array()).all()) << m << ": float32 gave the float64 bits";
+    const Vector theta = dut.kernel().Diagonal(q);
+    for (Eigen::Index i = 0; i < q.rows(); ++i)
+      EXPECT_NEAR(omega32[i] * omega32[i], omega64[i] * omega64[i], 2e-5 * theta[i]) << m << " row " << i;
+    // a float32 estimator that loads a payload stays float32, with the same bits
+    Ntk loaded;
+    loaded.set_precision(Precision::kFloat32);
+    const std::vector<uint8_t> bytes = Saved(dut);
+    ByteReader in(bytes);
+    loaded.Load(in);
+    EXPECT_EQ(loaded.precision(), Precision::kFloat32);
+    const Vector again = loaded.Score(q);
+    EXPECT_EQ(std::memcmp(again.data(), omega32.data(), sizeof(double) * q.rows()), 0) << m;
+  }
+}
+
 TEST(NtkTest, TruncatedOrCorruptedPayloadThrowsFormatError) {
   const RowMatrix x = RandomRows(40, 3, 71);
   for (int64_t m : {int64_t{0}, int64_t{15}}) {
