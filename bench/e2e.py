@@ -2,7 +2,8 @@
 """End-to-end benchmark of reward_server (issue 6, part 4), side by side in one run.
 
     /usr/bin/python3 bench/e2e.py [--build build] [--out results/bench] [--smoke]
-        [--clients 1,2,4,8,16,32] [--batches 1,64,256,1024,4096] [--seconds 3] [--estimator evb]
+        [--clients 1,2,4,8,16,32] [--batches 1,64,256,1024,4096] [--seconds 3] [--open-seconds 10]
+        [--estimator evb]
         [--server-args '...']
 
 1. Fits the model (default: EVB rff on the bundled Hopper demonstrations) and starts one
@@ -15,7 +16,9 @@
 3. In process: the same batches scored by `reward_load --in-process` (what reward_score does) at
    1 and all threads: the transport's efficiency is server rows/s over in-process rows/s.
 4. Latency against load: 64-row requests from 8 processes, open loop (`--rate`) at fractions of
-   the closed-loop saturation rate measured in step 2.
+   the closed-loop saturation rate measured in step 2, --open-seconds each (10: at half load the
+   p99 is then the 870th slowest of 87,000 requests, where one stall of a few ms could move a
+   3-second point's p99 by itself).
 5. Rollout throughput: `rollout_bench` (the bundled Hopper expert's policy, 4096 steps a round)
    with rewards from the server and scored locally.
 Writes OUT/e2e.jsonl (one record per point, "kind" closed / inprocess / open / rollout / server),
@@ -84,13 +87,16 @@ def main():
     ap.add_argument("--clients", default="1,2,4,8,16,32")
     ap.add_argument("--batches", default="1,64,256,1024,4096")
     ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--open-seconds", type=float, default=10.0,
+                    help="seconds of each latency-against-load point (step 4): its p99 rests on 1%% of "
+                         "rate x seconds requests")
     ap.add_argument("--estimator", default="evb")
     ap.add_argument("--server-args", default="",
                     help="more reward_server flags, one string (a variant of the server: e.g. '--scoring-nice 10')")
     ap.add_argument("--smoke", action="store_true", help="tiny sweep (ctest); the numbers mean nothing")
     a = ap.parse_args()
     if a.smoke:
-        a.clients, a.batches, a.seconds = "1,2", "16,64", 0.3
+        a.clients, a.batches, a.seconds, a.open_seconds = "1,2", "16,64", 0.3, 0.3
     clients = [int(x) for x in a.clients.split(",")]
     batches = [int(x) for x in a.batches.split(",")]
     if any(w < 1 or w > 64 for w in clients) or any(b < 1 for b in batches):
@@ -152,8 +158,10 @@ def main():
                     print(f"== open loop: {w} processes, {b} rows, {rate:.0f} requests/s ({f:.2f} x saturation)",
                           file=sys.stderr, flush=True)
                     rss.take_peak()
-                    r = run_json(load + ["--batch-rows", str(b), "--processes", str(w), "--concurrency", "4",
-                                         "--rate", f"{rate:.3f}"], f"open loop at {rate:.0f}/s")[0]
+                    timed = load[:]
+                    timed[timed.index("--seconds") + 1] = str(a.open_seconds)
+                    r = run_json(timed + ["--batch-rows", str(b), "--processes", str(w), "--concurrency", "4",
+                                          "--rate", f"{rate:.3f}"], f"open loop at {rate:.0f}/s")[0]
                     r.update(kind="open", load_fraction=f, saturation_requests_per_s=saturation,
                              server_rss_peak_mb=rss.take_peak())
                     records.append(r)
