@@ -72,6 +72,7 @@ struct Settings {
   int bc_epochs = 0;
   bool demo_replay = false;  // --algo sac: the demonstrations in the replay buffer from the start
   double demo_share = 0;     // with demo_replay: their fixed share of every minibatch (0: none)
+  bool executed_actions = false;  // the demonstrations' actions clipped to the environment's bounds
   // what a resumed run must repeat (the budget may grow; workers, paths and ports may change)
   std::string Describe() const {
     std::ostringstream s;
@@ -83,6 +84,7 @@ struct Settings {
       << "\nbc_epochs " << bc_epochs << "\n";
     if (demo_replay) s << "demo_replay 1\n";  // only when on: runs from before the flag still resume
     if (demo_share > 0) s << "demo_share " << demo_share << "\n";
+    if (executed_actions) s << "executed_actions 1\n";
     return s.str();
   }
 };
@@ -122,6 +124,10 @@ void AddOptions(CLI::App& app, Options* o) {
                  "with --demo-replay: S in (0, 1) keeps the demonstrations apart and takes S of every minibatch from "
                  "them (0: they join the agent's buffer)")
       ->capture_default_str();
+  app.add_flag("--executed-actions", s.executed_actions,
+               "fit the reward, replay and clone the demonstrations with their actions clipped to the environment's "
+               "action bounds: the controls the simulator executes (RED's experts' Gaussian actions exceed the "
+               "bounds; the learner's actions never do)");
   app.add_option("--out", o->dir, "the run's directory DIR");
   app.add_option("--lcm-url", o->url_flag, "the server's URL (default: a quiet port)");
   o->server_bin = SiblingProgram("reward_server");
@@ -197,6 +203,10 @@ Demonstrations LoadDemonstrations(const Settings& s) {
   EVB_THROW_UNLESS(d.obs.cols() == d.env->obs_dim() && d.act.cols() == d.env->act_dim(),
                    s.obs_path << " and " << s.act_path << " are " << d.obs.cols() << " + " << d.act.cols()
                               << " wide; " << s.env << " needs " << d.env->obs_dim() << " + " << d.env->act_dim());
+  if (s.executed_actions) {
+    const Eigen::VectorXd low = d.env->action_low(), high = d.env->action_high();
+    for (Eigen::Index j = 0; j < d.act.cols(); ++j) d.act.col(j) = d.act.col(j).cwiseMax(low[j]).cwiseMin(high[j]);
+  }
   d.returns = sim::MeasureFidelity(s.env, d.obs, d.act, s.fit.traj_len).returns;
   rl::MeanStd(d.returns, &d.mean_return, &d.std_return);
   return d;

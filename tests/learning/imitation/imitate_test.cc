@@ -10,6 +10,8 @@
 #include <sstream>
 #include <thread>
 
+#include "core/io/npy.h"
+#include "core/model_file.h"
 #include "learning/imitation/commands.h"
 #include "learning/rl/csv_log.h"
 #include "tests/support/process.h"
@@ -186,6 +188,30 @@ TEST_F(ImitateTest, SacWithDemoReplayStartsWithTheDemonstrationsInItsBuffer) {
       << out.str();
   EXPECT_TRUE(Exists(dir_ + "sac/final.json"));
   EXPECT_NE(Read(dir_ + "sac/run.txt").find("demo_replay 1"), std::string::npos);
+}
+
+// --executed-actions: the reward is fitted on the demonstrated actions clipped to the action
+// bounds (the standardiser's action means are the clipped columns' means, not the raw ones), and
+// the setting is part of the run's identity
+TEST_F(ImitateTest, ExecutedActionsFitTheRewardOnTheClippedDemonstratedActions) {
+  std::string err;
+  const std::string out = dir_ + "exec";
+  // (evb's rff default: paper-linear does not standardise its rows)
+  ASSERT_EQ(RunInProcess({"--env", "Hopper", "--estimator", "evb", "--obs",
+                          Data("Hopper-v2.observations.npy"), "--act", Data("Hopper-v2.actions.npy"), "--algo",
+                          "sac", "--executed-actions", "--env-steps", "1000", "--eval-episodes", "1", "--out", out},
+                         &err),
+            0)
+      << err;
+  const RowMatrix act = ReadNpy(Data("Hopper-v2.actions.npy"));
+  const Vector mean = LoadModel(out + "/model").standardizer().mean();
+  ASSERT_EQ(mean.size(), 11 + act.cols());
+  for (Eigen::Index j = 0; j < act.cols(); ++j) {
+    const double clipped = act.col(j).cwiseMax(-1.0).cwiseMin(1.0).mean(), raw = act.col(j).mean();
+    ASSERT_GT(std::abs(clipped - raw), 1e-3) << "column " << j << " would not tell the two apart";
+    EXPECT_NEAR(mean[11 + j], clipped, 1e-12) << "column " << j;
+  }
+  EXPECT_NE(Read(out + "/run.txt").find("executed_actions 1"), std::string::npos);
 }
 
 TEST_F(ImitateTest, BehaviourCloningAloneIsEvaluatedWithoutAServer) {
