@@ -203,11 +203,13 @@ Demonstrations LoadDemonstrations(const Settings& s) {
   EVB_THROW_UNLESS(d.obs.cols() == d.env->obs_dim() && d.act.cols() == d.env->act_dim(),
                    s.obs_path << " and " << s.act_path << " are " << d.obs.cols() << " + " << d.act.cols()
                               << " wide; " << s.env << " needs " << d.env->obs_dim() << " + " << d.env->act_dim());
+  // the expert's return with the actions as demonstrated (the control cost charges the action as
+  // given, so clipping would raise it)
+  d.returns = sim::MeasureFidelity(s.env, d.obs, d.act, s.fit.traj_len).returns;
   if (s.executed_actions) {
     const Eigen::VectorXd low = d.env->action_low(), high = d.env->action_high();
     for (Eigen::Index j = 0; j < d.act.cols(); ++j) d.act.col(j) = d.act.col(j).cwiseMax(low[j]).cwiseMin(high[j]);
   }
-  d.returns = sim::MeasureFidelity(s.env, d.obs, d.act, s.fit.traj_len).returns;
   rl::MeanStd(d.returns, &d.mean_return, &d.std_return);
   return d;
 }

@@ -212,6 +212,8 @@ TEST_F(ImitateTest, ExecutedActionsFitTheRewardOnTheClippedDemonstratedActions) 
     EXPECT_NEAR(mean[11 + j], clipped, 1e-12) << "column " << j;
   }
   EXPECT_NE(Read(out + "/run.txt").find("executed_actions 1"), std::string::npos);
+  // the expert's return is still that of the actions as demonstrated (Hopper's 3779.6)
+  EXPECT_NEAR(JsonNumber(Read(out + "/final.json"), "expert_return"), 3779.6, 1.0);
 }
 
 TEST_F(ImitateTest, BehaviourCloningAloneIsEvaluatedWithoutAServer) {
