@@ -73,6 +73,7 @@ struct Settings {
   bool demo_replay = false;  // --algo sac: the demonstrations in the replay buffer from the start
   double demo_share = 0;     // with demo_replay: their fixed share of every minibatch (0: none)
   bool executed_actions = false;  // the demonstrations' actions clipped to the environment's bounds
+  double reward_cap = 1;          // --algo sac: the learner takes min(r, cap) / cap (1: r)
   // what a resumed run must repeat (the budget may grow; workers, paths and ports may change)
   std::string Describe() const {
     std::ostringstream s;
@@ -85,6 +86,7 @@ struct Settings {
     if (demo_replay) s << "demo_replay 1\n";  // only when on: runs from before the flag still resume
     if (demo_share > 0) s << "demo_share " << demo_share << "\n";
     if (executed_actions) s << "executed_actions 1\n";
+    if (reward_cap < 1) s << "reward_cap " << reward_cap << "\n";
     return s.str();
   }
 };
@@ -128,6 +130,11 @@ void AddOptions(CLI::App& app, Options* o) {
                "fit the reward, replay and clone the demonstrations with their actions clipped to the environment's "
                "action bounds: the controls the simulator executes (RED's experts' Gaussian actions exceed the "
                "bounds; the learner's actions never do)");
+  app.add_option("--reward-cap", s.reward_cap,
+                 "with --algo sac: C in (0, 1) makes the learner take min(r, C) / C, so that every transition whose "
+                 "reward reaches C (e.g. the expert's held-out 0.9 quantile, --calibration-r) is worth 1 (1: r as "
+                 "it is)")
+      ->capture_default_str();
   app.add_option("--out", o->dir, "the run's directory DIR");
   app.add_option("--lcm-url", o->url_flag, "the server's URL (default: a quiet port)");
   o->server_bin = SiblingProgram("reward_server");
@@ -158,6 +165,8 @@ void Complete(const CLI::App& app, Options* o) {
   EVB_THROW_UNLESS(!s.demo_replay || s.algo == "sac", "--demo-replay needs --algo sac (a replay buffer)");
   EVB_THROW_UNLESS(s.demo_share == 0 || s.demo_replay, "--demo-share needs --demo-replay");
   EVB_THROW_UNLESS(s.demo_share >= 0 && s.demo_share < 1, "--demo-share must be in [0, 1), got " << s.demo_share);
+  EVB_THROW_UNLESS(s.reward_cap > 0 && s.reward_cap <= 1, "--reward-cap must be in (0, 1], got " << s.reward_cap);
+  EVB_THROW_UNLESS(s.reward_cap == 1 || s.algo == "sac", "--reward-cap needs --algo sac");
   EVB_THROW_UNLESS(s.algo != "sac" || s.bc_epochs == 0, "--algo sac learns from scratch: no --bc-epochs");
   EVB_THROW_UNLESS(s.env_steps >= 0, "--env-steps must be >= 0, got " << s.env_steps);
   EVB_THROW_UNLESS(
@@ -367,7 +376,7 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
       const RowMatrix none;
       const learner::LearnerRunResult r = learner::RunOffPolicyImitation(
           o.s.env, o.dir, o.s.seed, o.s.env_steps, o.eval_episodes, model, o.s.demo_replay ? demos.obs : none,
-          o.s.demo_replay ? demos.act : none, o.s.fit.traj_len, o.s.demo_share, out);
+          o.s.demo_replay ? demos.act : none, o.s.fit.traj_len, o.s.demo_share, o.s.reward_cap, out);
       WriteSummary(o, demos, model, r,
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count(), out);
       return 0;

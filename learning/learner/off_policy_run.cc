@@ -93,6 +93,7 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
       << so.gamma << ", reward scale " << so.reward_scale << ", absorbing reward "
       << (options.log_reward_floor > 0 ? std::log(options.log_reward_floor) : so.absorbing_reward)
       << (options.log_reward_floor > 0 ? ", log reward floored at " + std::to_string(options.log_reward_floor) : "")
+      << (options.reward_cap < 1 ? ", reward capped at " + std::to_string(options.reward_cap) : "")
       << "), reward " << (rewards != nullptr ? rewards->name() : std::string("the true one (no imitation)"))
       << ", " << iterations << " iterations of " << per << " steps, out " << dir << std::endl;
 
@@ -142,9 +143,10 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
 LearnerRunResult RunOffPolicyImitation(const std::string& env, const std::string& dir, uint64_t seed,
                                        int64_t env_steps, int eval_episodes, const RewardModel& model,
                                        const RowMatrix& demo_obs, const RowMatrix& demo_act, int demo_traj_len,
-                                       double demo_share, std::ostream& out) {
+                                       double demo_share, double reward_cap, std::ostream& out) {
   OffPolicyRunConfig c;
   c.trainer.demo_share = demo_share;
+  c.trainer.reward_cap = reward_cap;
   c.demo_obs = demo_obs;
   c.demo_act = demo_act;
   c.demo_traj_len = demo_traj_len;

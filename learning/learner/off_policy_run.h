@@ -48,10 +48,11 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
 /// resume on, rewards scored in process by model (the reward reward_server would serve for it);
 /// demonstration replay of demo_obs / demo_act (trajectories of demo_traj_len rows) unless they
 /// are empty (`imitate --demo-replay`), with demo_share of each minibatch from them
-/// (SacTrainerOptions::demo_share; `imitate --demo-share`).
+/// (SacTrainerOptions::demo_share; `imitate --demo-share`), and the learner's reward capped at
+/// reward_cap (SacTrainerOptions::reward_cap; `imitate --reward-cap`; 1: none).
 LearnerRunResult RunOffPolicyImitation(const std::string& env, const std::string& dir, uint64_t seed,
                                        int64_t env_steps, int eval_episodes, const RewardModel& model,
                                        const RowMatrix& demo_obs, const RowMatrix& demo_act, int demo_traj_len,
-                                       double demo_share, std::ostream& out);
+                                       double demo_share, double reward_cap, std::ostream& out);
 
 }  // namespace evb::learner

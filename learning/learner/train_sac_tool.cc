@@ -67,6 +67,9 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
   app.add_option("--log-reward-floor", t.log_reward_floor,
                  "0: the reward as is; F > 0: log(max(r, F)), the absorbing state log F")
       ->capture_default_str();
+  app.add_option("--reward-cap", t.reward_cap,
+                 "1: the reward as is; C in (0, 1): min(r, C) / C, every transition at or above C worth 1")
+      ->capture_default_str();
   app.add_option("--lr", t.sac.actor_lr, "Adam step of actor and critics")->capture_default_str();
   app.add_option("--checkpoint-every", c.checkpoint_every, "iterations (1000 steps) between checkpoints")
       ->capture_default_str();
@@ -115,6 +118,7 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
     summary["resumed"] = r.resumed ? 1 : 0;
     summary["demo_replay"] = demo_obs.empty() ? 0 : 1;
     summary["demo_share"] = t.demo_share;
+    summary["reward_cap"] = t.reward_cap;
     WriteFileAtomically(c.dir + "/final.json", cli::JsonLine(summary) + "\n");
     return 0;
   });

@@ -38,6 +38,7 @@ void Validate(const SacTrainerOptions& o) {
                                            << o.chunk_steps << ")");
   EVB_THROW_UNLESS(o.log_reward_floor >= 0 && o.log_reward_floor < 1,
                    "the log-reward floor must be in [0, 1), got " << o.log_reward_floor);
+  EVB_THROW_UNLESS(o.reward_cap > 0 && o.reward_cap <= 1, "the reward cap must be in (0, 1], got " << o.reward_cap);
   EVB_THROW_UNLESS(o.demo_share >= 0 && o.demo_share < 1, "the demonstrations' minibatch share must be in [0, 1), got "
                                                              << o.demo_share);
   EVB_THROW_UNLESS(o.eval_every >= 0 && o.eval_episodes >= 1,
@@ -96,7 +97,7 @@ int64_t SacTrainer::AddDemonstrations(const RowMatrix& obs, const RowMatrix& act
   rewards_->Rewards(obs, act, &reward);
   EVB_THROW_UNLESS(reward.size() == obs.rows() && reward.allFinite(),
                    rewards_->name() << " gave no finite reward for every demonstration row");
-  if (options_.log_reward_floor > 0) reward = reward.array().max(options_.log_reward_floor).log().matrix();
+  ToLearnerReward(&reward);
   const int act_dim = env_.act_dim();
   const bool apart = options_.demo_share > 0;
   if (apart) demos_ = ReplayBuffer(obs.rows(), env_.obs_dim(), act_dim);
@@ -113,6 +114,11 @@ int64_t SacTrainer::AddDemonstrations(const RowMatrix& obs, const RowMatrix& act
     ++added;
   }
   return added;
+}
+
+void SacTrainer::ToLearnerReward(Vector* reward) const {
+  if (options_.reward_cap < 1) *reward = reward->array().min(options_.reward_cap).matrix() / options_.reward_cap;
+  if (options_.log_reward_floor > 0) *reward = reward->array().max(options_.log_reward_floor).log().matrix();
 }
 
 SacUpdateStats SacTrainer::Update() {
@@ -185,8 +191,7 @@ SacIterationStats SacTrainer::RunIteration() {
     }
     s.reward_seconds += Since(reward_start);
     learned_reward += c_reward.sum();  // the source's reward, whatever the learner makes of it
-    if (options_.log_reward_floor > 0)
-      c_reward = c_reward.array().max(options_.log_reward_floor).log().matrix();
+    ToLearnerReward(&c_reward);
     for (int t = 0; t < chunk; ++t)
       buffer_.Add(c_obs.row(t), c_act.row(t), static_cast<float>(c_reward[t]), c_next.row(t), c_terminal[t] != 0);
     true_reward += c_true.sum();

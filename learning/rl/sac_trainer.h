@@ -34,6 +34,12 @@ struct SacTrainerOptions {
   /// absorbing state gets log(floor), the value of a state off the expert's support (this
   /// replaces sac.absorbing_reward). Must be in [0, 1).
   double log_reward_floor = 0;
+  /// 1: the source's reward as it is. In (0, 1): the learner takes min(r, cap) / cap, so every
+  /// transition whose support reward reaches the cap is worth 1 and no state inside that level
+  /// set is worth more than another: the support as a set, not as a density, which takes away
+  /// the pull toward the support's densest part (issue 18, docs/learners.md). Applied before
+  /// log_reward_floor.
+  double reward_cap = 1;
   /// Demonstration replay (AddDemonstrations). 0: the expert's transitions join the agent's
   /// buffer, so their share of a minibatch falls as the agent's arrive (0.4% of a 1M buffer).
   /// In (0, 1): they are kept in a buffer of their own and every minibatch takes
@@ -107,6 +113,8 @@ class SacTrainer {
   static std::string ProgressLine(const SacIterationStats& s);
 
  private:
+  // the source's rewards as the learner stores them (reward_cap, then log_reward_floor)
+  void ToLearnerReward(Vector* reward) const;
   Eigen::VectorXd ToEnvAction(const FloatRows& a) const;
   SacUpdateStats Update();  // one gradient update on a minibatch of the buffer(s)
 

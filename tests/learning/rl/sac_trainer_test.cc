@@ -105,6 +105,41 @@ TEST(SacTrainerTest, LogRewardIsStoredFlooredAndSetsTheAbsorbingReward) {
   EXPECT_THROW(SacTrainer(env, eval_env, &rewards, o, 5), InputError);
 }
 
+TEST(SacTrainerTest, CappedRewardIsStoredAsMinOverTheCapAndAppliesToDemonstrationsToo) {
+  testing::CountingEnv env(4, 3), eval_env(4, 3);
+  SacTrainerOptions o = SmallOptions();
+  o.sac.hidden = {4};
+  o.steps_per_iteration = 50;
+  o.reward_cap = 0.5;
+  // rewards 0.8, 0.6, 0.4, 0.2 for observations k = 0, 1, 2, 3: the first two reach the cap
+  CallbackRewardSource rewards("test", [](RowsRef obs, RowsRef, Vector* r) {
+    *r = (0.8 - 0.2 * obs.col(0).array()).matrix();
+  });
+  SacTrainer trainer(env, eval_env, &rewards, o, 5);
+  // two 2-row demonstration trajectories (obs k = 0, 1 and 2, 3): one transition each
+  RowMatrix demo_obs(4, env.obs_dim()), demo_act = RowMatrix::Zero(4, env.act_dim());
+  demo_obs.setZero();
+  for (int i = 0; i < 4; ++i) demo_obs(i, 0) = i;
+  ASSERT_EQ(trainer.AddDemonstrations(demo_obs, demo_act, 2), 2);
+  trainer.RunIteration();
+  ReplayBatch b;
+  Rng rng(6);
+  trainer.buffer().Sample(300, rng, &b);
+  bool saw_capped = false, saw_below = false;
+  for (int i = 0; i < 300; ++i) {
+    const float k = b.obs(i, 0);
+    const double raw = 0.8 - 0.2 * k;
+    EXPECT_NEAR(b.reward[i], std::min(raw, 0.5) / 0.5, 1e-6) << "k " << k;
+    saw_capped |= raw >= 0.5;
+    saw_below |= raw < 0.5;
+  }
+  EXPECT_TRUE(saw_capped && saw_below);
+  o.reward_cap = 0.0;
+  EXPECT_THROW(SacTrainer(env, eval_env, &rewards, o, 5), InputError);
+  o.reward_cap = 1.5;
+  EXPECT_THROW(SacTrainer(env, eval_env, &rewards, o, 5), InputError);
+}
+
 // demonstration replay: each trajectory's consecutive rows become transitions (the last row has
 // no successor), with the source's reward, the action mapped from the bounds onto (-1, 1) and
 // clipped, none terminal; refused without a learned reward, after the first step or for shapes
