@@ -170,6 +170,10 @@ TEST_F(ImitateTest, BadOptionsAreRefusedNamingTheProblem) {
   EXPECT_NE(err.find("--tau and --calibrate exclude each other"), std::string::npos) << err;
   EXPECT_EQ(RunInProcess({"--env", "Hopper", "--demo-replay", "--out", dir_ + "g"}, &err), 2);
   EXPECT_NE(err.find("--demo-replay needs --algo sac"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--algo", "sac", "--reward-cap", "0", "--out", dir_ + "h"}, &err), 2);
+  EXPECT_NE(err.find("--reward-cap must be in (0, 1], got 0"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--reward-cap", "0.5", "--out", dir_ + "i"}, &err), 2);
+  EXPECT_NE(err.find("--reward-cap needs --algo sac"), std::string::npos) << err;
 }
 
 // --algo sac --demo-replay: the four demonstrations' transitions (1000-row trajectories, the last
