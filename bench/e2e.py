@@ -127,16 +127,17 @@ def main():
             run_json([tool("tools", "reward_status"), "--lcm-url", url, "--timeout-ms", "10000", "--json"],
                      "reward_status (is the server up?)")
             rss = RssSampler(server.pid)
-            load = [tool("tools", "reward_load"), "--model", "hopper", "--obs", obs, "--act", act, "--json",
-                    "--lcm-url", url, "--seconds", str(a.seconds), "--self", tool("tools", "reward_load")]
+            def load(seconds):
+                return [tool("tools", "reward_load"), "--model", "hopper", "--obs", obs, "--act", act, "--json",
+                        "--lcm-url", url, "--seconds", str(seconds), "--self", tool("tools", "reward_load")]
             cores = os.cpu_count() or 1
             # 2. closed loop
             for b in batches:
                 for w in clients:
                     print(f"== closed loop: {w} processes x 2 in flight, {b} rows", file=sys.stderr, flush=True)
                     rss.take_peak()
-                    r = run_json(load + ["--batch-rows", str(b), "--processes", str(w), "--concurrency", "2"],
-                                 f"reward_load W={w} B={b}")[0]
+                    r = run_json(load(a.seconds) + ["--batch-rows", str(b), "--processes", str(w),
+                                                    "--concurrency", "2"], f"reward_load W={w} B={b}")[0]
                     r.update(kind="closed", server_rss_peak_mb=rss.take_peak())
                     records.append(r)
                 # 3. in process, 1 and all threads (one caller thread per core)
@@ -158,10 +159,9 @@ def main():
                     print(f"== open loop: {w} processes, {b} rows, {rate:.0f} requests/s ({f:.2f} x saturation)",
                           file=sys.stderr, flush=True)
                     rss.take_peak()
-                    timed = load[:]
-                    timed[timed.index("--seconds") + 1] = str(a.open_seconds)
-                    r = run_json(timed + ["--batch-rows", str(b), "--processes", str(w), "--concurrency", "4",
-                                          "--rate", f"{rate:.3f}"], f"open loop at {rate:.0f}/s")[0]
+                    r = run_json(load(a.open_seconds) + ["--batch-rows", str(b), "--processes", str(w),
+                                                         "--concurrency", "4", "--rate", f"{rate:.3f}"],
+                                 f"open loop at {rate:.0f}/s")[0]
                     r.update(kind="open", load_fraction=f, saturation_requests_per_s=saturation,
                              server_rss_peak_mb=rss.take_peak())
                     records.append(r)

@@ -208,9 +208,7 @@ void Ntk::Fit(const RowMatrix& rows, uint64_t seed) {
                    "ntk: every fit row has zero prior variance Theta(x, x) (all-zero rows with "
                    "--bias 0); use --bias > 0");
   // reset, so that a failed fit leaves an unfitted estimator (of the same scoring precision)
-  const Precision precision_kept = precision();
-  *this = Ntk(options_);
-  set_precision(precision_kept);
+  Replace(Ntk(options_));
   if (m == 0) {
     FitExact(rows);
   } else {
@@ -358,13 +356,19 @@ void Ntk::PreparePrecision() {
   Matrix inverse = Matrix::Identity(factor_.rows(), factor_.cols());
   factor_.triangularView<Eigen::Lower>().solveInPlace(inverse);
   residual_f_ = kernels::TriangularRowNorms(inverse.transpose().cast<float>());
+  posterior_f_ = kernels::TriangularRowNorms();
   if (mode_ == Mode::kNystrom) {
     factor_a_.triangularView<Eigen::Lower>().solveInPlace(inverse);
     inverse *= std::sqrt(ridge_);
     posterior_f_ = kernels::TriangularRowNorms(inverse.transpose().cast<float>());
-  } else {
-    posterior_f_ = kernels::TriangularRowNorms();
   }
+}
+
+void Ntk::Replace(Ntk&& other) {
+  // the assignment also copies the base's precision (other's default); this one stays
+  const Precision kept = precision();
+  *this = std::move(other);
+  set_precision(kept);
 }
 
 void Ntk::ScoreBlockFloat32(RowsRef rows, Eigen::Ref<Vector> omega) const {
@@ -489,9 +493,7 @@ void Ntk::Load(ByteReader& in) {
   }
   loaded.dim_ = static_cast<int>(loaded.points_.cols());
   loaded.ridge_ = o.lambda * loaded.mean_diag_;
-  const Precision precision_kept = precision();
-  *this = std::move(loaded);
-  set_precision(precision_kept);
+  Replace(std::move(loaded));
 }
 
 Description Ntk::Describe() const {

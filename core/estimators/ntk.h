@@ -164,6 +164,8 @@ class Ntk : public SupportEstimator {
 
  private:
   void ScoreBlockFloat32(RowsRef rows, Eigen::Ref<Vector> omega) const;
+  // takes other's state but keeps this estimator's scoring precision (and prepares its caches)
+  void Replace(Ntk&& other);
   void FitExact(const RowMatrix& rows);
   void FitNystrom(const RowMatrix& rows, int64_t m_requested, uint64_t seed);
   // indices of at most m inducing rows of X, ascending
