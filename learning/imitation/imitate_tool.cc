@@ -74,6 +74,7 @@ struct Settings {
   double demo_share = 0;     // with demo_replay: their fixed share of every minibatch (0: none)
   bool executed_actions = false;  // the demonstrations' actions clipped to the environment's bounds
   double reward_cap = 1;          // --algo sac: the learner takes min(r, cap) / cap (1: r)
+  double log_reward_floor = 0;    // --algo sac: the learner takes log(max(r, floor)) (0: r)
   // what a resumed run must repeat (the budget may grow; workers, paths and ports may change)
   std::string Describe() const {
     std::ostringstream s;
@@ -87,6 +88,7 @@ struct Settings {
     if (demo_share > 0) s << "demo_share " << demo_share << "\n";
     if (executed_actions) s << "executed_actions 1\n";
     if (reward_cap < 1) s << "reward_cap " << reward_cap << "\n";
+    if (log_reward_floor > 0) s << "log_reward_floor " << log_reward_floor << "\n";
     return s.str();
   }
 };
@@ -135,6 +137,10 @@ void AddOptions(CLI::App& app, Options* o) {
                  "reward reaches C (e.g. the expert's held-out 0.9 quantile, --calibration-r) is worth 1 (1: r as "
                  "it is)")
       ->capture_default_str();
+  app.add_option("--log-reward-floor", s.log_reward_floor,
+                 "with --algo sac: F in (0, 1) makes the learner take log(max(r, F)), for r = exp(-tau Omega) the "
+                 "dense -tau Omega clipped at log F, and gives the absorbing state log F (0: r as it is)")
+      ->capture_default_str();
   app.add_option("--out", o->dir, "the run's directory DIR");
   app.add_option("--lcm-url", o->url_flag, "the server's URL (default: a quiet port)");
   o->server_bin = SiblingProgram("reward_server");
@@ -167,6 +173,9 @@ void Complete(const CLI::App& app, Options* o) {
   EVB_THROW_UNLESS(s.demo_share >= 0 && s.demo_share < 1, "--demo-share must be in [0, 1), got " << s.demo_share);
   EVB_THROW_UNLESS(s.reward_cap > 0 && s.reward_cap <= 1, "--reward-cap must be in (0, 1], got " << s.reward_cap);
   EVB_THROW_UNLESS(s.reward_cap == 1 || s.algo == "sac", "--reward-cap needs --algo sac");
+  EVB_THROW_UNLESS(s.log_reward_floor >= 0 && s.log_reward_floor < 1,
+                   "--log-reward-floor must be in [0, 1), got " << s.log_reward_floor);
+  EVB_THROW_UNLESS(s.log_reward_floor == 0 || s.algo == "sac", "--log-reward-floor needs --algo sac");
   EVB_THROW_UNLESS(s.algo != "sac" || s.bc_epochs == 0, "--algo sac learns from scratch: no --bc-epochs");
   EVB_THROW_UNLESS(s.env_steps >= 0, "--env-steps must be >= 0, got " << s.env_steps);
   EVB_THROW_UNLESS(
@@ -374,9 +383,13 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
     // the off-policy learner scores with the model in process: no server, no workers
     if (o.s.algo == "sac") {
       const RowMatrix none;
+      learner::OffPolicyImitationOptions sac;
+      sac.demo_share = o.s.demo_share;
+      sac.reward_cap = o.s.reward_cap;
+      sac.log_reward_floor = o.s.log_reward_floor;
       const learner::LearnerRunResult r = learner::RunOffPolicyImitation(
           o.s.env, o.dir, o.s.seed, o.s.env_steps, o.eval_episodes, model, o.s.demo_replay ? demos.obs : none,
-          o.s.demo_replay ? demos.act : none, o.s.fit.traj_len, o.s.demo_share, o.s.reward_cap, out);
+          o.s.demo_replay ? demos.act : none, o.s.fit.traj_len, sac, out);
       WriteSummary(o, demos, model, r,
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count(), out);
       return 0;

@@ -143,10 +143,11 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
 LearnerRunResult RunOffPolicyImitation(const std::string& env, const std::string& dir, uint64_t seed,
                                        int64_t env_steps, int eval_episodes, const RewardModel& model,
                                        const RowMatrix& demo_obs, const RowMatrix& demo_act, int demo_traj_len,
-                                       double demo_share, double reward_cap, std::ostream& out) {
+                                       const OffPolicyImitationOptions& options, std::ostream& out) {
   OffPolicyRunConfig c;
-  c.trainer.demo_share = demo_share;
-  c.trainer.reward_cap = reward_cap;
+  c.trainer.demo_share = options.demo_share;
+  c.trainer.reward_cap = options.reward_cap;
+  c.trainer.log_reward_floor = options.log_reward_floor;
   c.demo_obs = demo_obs;
   c.demo_act = demo_act;
   c.demo_traj_len = demo_traj_len;

@@ -44,15 +44,21 @@ struct OffPolicyRunConfig {
 /// LearnerRunResult that apply (no workers: worker_steps_per_second and rerequests stay 0).
 LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource* rewards, std::ostream& out);
 
-/// imitate's off-policy path (`imitate --algo sac`): RunOffPolicy with the default settings and
-/// resume on, rewards scored in process by model (the reward reward_server would serve for it);
-/// demonstration replay of demo_obs / demo_act (trajectories of demo_traj_len rows) unless they
-/// are empty (`imitate --demo-replay`), with demo_share of each minibatch from them
-/// (SacTrainerOptions::demo_share; `imitate --demo-share`), and the learner's reward capped at
-/// reward_cap (SacTrainerOptions::reward_cap; `imitate --reward-cap`; 1: none).
+/// What `imitate --algo sac` may change of the default settings (each is the SacTrainerOptions
+/// field of the same name; the defaults leave the learner as DefaultSacTrainerOptions has it).
+struct OffPolicyImitationOptions {
+  double demo_share = 0;        ///< `imitate --demo-share`: the demonstrations' share of a minibatch
+  double reward_cap = 1;        ///< `imitate --reward-cap`: min(r, cap) / cap (1: none)
+  double log_reward_floor = 0;  ///< `imitate --log-reward-floor`: log(max(r, floor)) (0: none)
+};
+
+/// imitate's off-policy path (`imitate --algo sac`): RunOffPolicy with the default settings but
+/// for options, and resume on, rewards scored in process by model (the reward reward_server would
+/// serve for it); demonstration replay of demo_obs / demo_act (trajectories of demo_traj_len rows)
+/// unless they are empty (`imitate --demo-replay`).
 LearnerRunResult RunOffPolicyImitation(const std::string& env, const std::string& dir, uint64_t seed,
                                        int64_t env_steps, int eval_episodes, const RewardModel& model,
                                        const RowMatrix& demo_obs, const RowMatrix& demo_act, int demo_traj_len,
-                                       double demo_share, double reward_cap, std::ostream& out);
+                                       const OffPolicyImitationOptions& options, std::ostream& out);
 
 }  // namespace evb::learner

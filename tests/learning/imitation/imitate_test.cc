@@ -174,6 +174,11 @@ TEST_F(ImitateTest, BadOptionsAreRefusedNamingTheProblem) {
   EXPECT_NE(err.find("--reward-cap must be in (0, 1], got 0"), std::string::npos) << err;
   EXPECT_EQ(RunInProcess({"--env", "Hopper", "--reward-cap", "0.5", "--out", dir_ + "i"}, &err), 2);
   EXPECT_NE(err.find("--reward-cap needs --algo sac"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--algo", "sac", "--log-reward-floor", "1", "--out", dir_ + "j"}, &err),
+            2);
+  EXPECT_NE(err.find("--log-reward-floor must be in [0, 1), got 1"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--log-reward-floor", "0.001", "--out", dir_ + "k"}, &err), 2);
+  EXPECT_NE(err.find("--log-reward-floor needs --algo sac"), std::string::npos) << err;
 }
 
 // --algo sac --demo-replay: the four demonstrations' transitions (1000-row trajectories, the last
@@ -218,6 +223,29 @@ TEST_F(ImitateTest, ExecutedActionsFitTheRewardOnTheClippedDemonstratedActions) 
   EXPECT_NE(Read(out + "/run.txt").find("executed_actions 1"), std::string::npos);
   // the expert's return is still that of the actions as demonstrated (Hopper's 3779.6)
   EXPECT_NEAR(JsonNumber(Read(out + "/final.json"), "expert_return"), 3779.6, 1.0);
+}
+
+// --log-reward-floor reaches the off-policy learner (its settings line names the floor and the
+// absorbing reward log F) and is part of the run's identity
+TEST_F(ImitateTest, LogRewardFloorReachesTheOffPolicyLearner) {
+  std::vector<std::string> args{"imitate", "--env", "Hopper", "--estimator", "evb", "--basis", "paper-linear",
+                                "--obs", Data("Hopper-v2.observations.npy"), "--act", Data("Hopper-v2.actions.npy"),
+                                "--algo", "sac", "--log-reward-floor", "0.001", "--env-steps", "1000",
+                                "--eval-episodes", "1", "--out", dir_ + "log"};
+  std::vector<const char*> argv;
+  for (const auto& a : args) argv.push_back(a.c_str());
+  std::ostringstream out, err;
+  ASSERT_EQ(RunImitate(static_cast<int>(argv.size()), argv.data(), out, err), 0) << err.str();
+  EXPECT_NE(out.str().find("absorbing reward -6.90776, log reward floored at 0.001000"), std::string::npos)
+      << out.str();
+  EXPECT_NE(Read(dir_ + "log/run.txt").find("log_reward_floor 0.001\n"), std::string::npos);
+  // the same directory under another floor is another run: refused
+  args[14] = "0.01";
+  argv.clear();
+  for (const auto& a : args) argv.push_back(a.c_str());
+  std::ostringstream out2, err2;
+  EXPECT_EQ(RunImitate(static_cast<int>(argv.size()), argv.data(), out2, err2), 2);
+  EXPECT_NE(err2.str().find("holds a run with other settings"), std::string::npos) << err2.str();
 }
 
 TEST_F(ImitateTest, BehaviourCloningAloneIsEvaluatedWithoutAServer) {
