@@ -38,6 +38,9 @@ Batcher::Batcher(BatchingConfig config, ReplySink sink)
   EVB_THROW_UNLESS(config_.express_rows >= 0 && config_.express_rows <= kSmallHeadRows,
                    "--express-rows must be in [0, " << kSmallHeadRows << "] (0: no express lane), got "
                                                     << config_.express_rows);
+  EVB_THROW_UNLESS(config_.inline_rows >= 0 && config_.inline_rows <= kSmallHeadRows,
+                   "--inline-rows must be in [0, " << kSmallHeadRows << "] (0: never on the receive thread), got "
+                                                   << config_.inline_rows);
 }
 
 Batcher::~Batcher() { Stop(); }
@@ -49,6 +52,7 @@ void Batcher::Start() {
     stopping_ = false;
     // a positive queue delay asks small requests to wait for company: no express lane then
     express_on_ = config_.express_rows > 0 && config_.max_queue_delay_us == 0;
+    inline_on_ = config_.inline_rows > 0 && config_.max_queue_delay_us == 0;
   }
   for (int i = 0; i < config_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
   if (express_on_) express_ = std::thread([this] { ExpressLoop(); });
@@ -75,7 +79,7 @@ int64_t Batcher::SliceRows(const RewardModel* model) const {
   return std::clamp(rows, std::min(cap, kMinSliceRows), cap);
 }
 
-Admission Batcher::Submit(Item item) {
+Admission Batcher::Submit(Item item, Wake wake) {
   if (item.tenant.empty()) item.tenant = item.request.client_id;
   if (item.request.rows == 0) {  // nothing to score: answered at once
     Reply reply = ErrorReply(item.request, Reply::STATUS_OK, "");
@@ -115,10 +119,18 @@ Admission Batcher::Submit(Item item) {
       job.item = std::move(item);
       jobs_.emplace(spec.id, std::move(job));
       wake_express = express_on_ && spec.rows <= config_.express_rows;
-      if (wake_express) express_wake_ = true;
+      if (wake == Wake::kAtFlush) {
+        // the scorer is woken (or the request scored) by the caller's Flush
+        at_flush_.push_back(spec.id);
+        (wake_express ? at_flush_express_ : at_flush_workers_) = true;
+      } else if (wake_express) {
+        express_wake_ = true;
+      }
     }
   }
-  if (a.admitted) {
+  if (a.admitted && wake == Wake::kAtFlush) {
+    // nothing to wake yet
+  } else if (a.admitted) {
     // a request the express lane may take wakes only it (waking a worker too cost a futex wake-up
     // and a look at the queue per small request, for nothing when the express lane takes it); the
     // express lane wakes a worker when the queue's next turn is not one it takes
@@ -139,6 +151,49 @@ Admission Batcher::Submit(Item item) {
     sink_(r, j.item, 0);
   }
   return a;
+}
+
+int Batcher::Flush() {
+  ScheduledBatch batch;
+  std::shared_ptr<const RewardModel> model;
+  bool wake_express = false, wake_workers = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (at_flush_.empty()) return 0;
+    // nothing queued but what this read brought (no one older is waiting), and its next turns
+    // small, whole and of known cost: those turns scored here, in the fair queue's order
+    // (NextExpress charges them as a worker would), the rest handed over
+    bool here = inline_on_ && !stopping_ && static_cast<int>(at_flush_.size()) == scheduler_.queued();
+    for (size_t k = 0; here && k < at_flush_.size(); ++k) {
+      auto j = jobs_.find(at_flush_[k]);
+      // (answered already, preempted by a later request of the same read; or taken by a scorer)
+      here = j != jobs_.end() && !j->second.started;
+      if (!here) break;
+      const auto rate = rows_per_us_.find(j->second.item.model.get());
+      here = rate != rows_per_us_.end() && config_.inline_rows <= rate->second * kInlineMaxUs;
+    }
+    if (here) {
+      batch = scheduler_.NextExpress(Clock::now(), config_.inline_rows, config_.inline_rows);
+      if (!batch.slices.empty()) {
+        Started(batch, &model);
+        ++inline_batches_;
+      }
+    }
+    // what is left (a larger turn, another model, a turn held back) to the scorers Submit would
+    // have woken
+    if (scheduler_.queued() > 0) {
+      wake_express = at_flush_express_;
+      wake_workers = at_flush_workers_ || !at_flush_express_;
+      if (wake_express) express_wake_ = true;
+    }
+    at_flush_.clear();
+    at_flush_express_ = at_flush_workers_ = false;
+  }
+  if (wake_express) express_cv_.notify_one();
+  if (wake_workers) cv_.notify_one();
+  if (batch.slices.empty()) return 0;
+  ScoreAndAnswer(batch, *model, 0, /*measure_rate=*/false);
+  return static_cast<int>(batch.slices.size());
 }
 
 Batcher::Clock::time_point Batcher::OldestWaiting(int64_t* waiting_rows) const {
@@ -413,6 +468,11 @@ int64_t Batcher::batches() const {
 int64_t Batcher::express_batches() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return express_batches_;
+}
+
+int64_t Batcher::inline_batches() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return inline_batches_;
 }
 
 int64_t Batcher::expired() const {

@@ -36,6 +36,13 @@ struct BatchingConfig {
   /// light client's request does not wait for a worker busy with a 2 ms batch. 0: no express
   /// lane; none either with a positive max_queue_delay_us (requests asked to wait for company).
   int express_rows = 16;
+  /// Scoring on the receive thread: when nothing is queued but the requests one read of the
+  /// socket brought, the receive thread scores the fair queue's next turns itself while they are
+  /// whole requests of one model, up to this many rows in all (at most kInlineMaxUs of work at
+  /// the model's measured rate), and replies; the rest go to the batch workers and the express
+  /// lane (Flush). No hand-over for a request an idle server can answer at once: one wake-up a
+  /// request fewer. 0: never; none either with a positive max_queue_delay_us.
+  int inline_rows = 64;
   /// Nice levels (0-19) added to the threads that score batches: the batch workers and the TBB
   /// workers that help them (server/thread_priority.h). The receive, reply, status and express
   /// threads keep the server's priority, so a request's wake-ups, and whatever else runs on the
@@ -54,6 +61,9 @@ inline constexpr int64_t kFirstSliceRows = 1024;
 /// 2 ms of other clients' rows.
 inline constexpr int64_t kSmallRequestRows = 64;
 inline constexpr int64_t kSmallHeadRows = 128;
+/// The most work, at a model's measured rate, the receive thread scores itself (inline_rows):
+/// what a request arriving meanwhile waits, in the socket, at most for it.
+inline constexpr double kInlineMaxUs = 100;
 
 /// The batcher: admitted requests go to the Scheduler (per-client fair queuing on rows,
 /// priorities, deadlines, per-client admission); worker threads take its batches (row slices of
@@ -89,11 +99,19 @@ class Batcher {
   Batcher& operator=(const Batcher&) = delete;
 
   void Start();
+  /// When an admitted request's scorer is woken: at once (a batch worker or the express lane), or
+  /// at the submitting thread's next Flush.
+  enum class Wake { kNow, kAtFlush };
   /// Admits (queues) the request, or refuses it: then it is answered REJECTED_OVERLOADED with
   /// the reason through the sink before Submit returns, as are the queued requests it preempts.
   /// A request of no rows is answered at once. Every request gets exactly one sink call; Submit
-  /// never blocks on scoring.
-  Admission Submit(Item item);
+  /// never blocks on scoring. With Wake::kAtFlush the caller must call Flush after it (one thread
+  /// submits so: the receive thread, which calls Flush once the socket is drained).
+  Admission Submit(Item item, Wake wake = Wake::kNow);
+  /// After Submits with Wake::kAtFlush: scores them on this thread when they are all that is
+  /// queued and small enough (BatchingConfig::inline_rows), else wakes the scorers Submit would
+  /// have woken. Returns the requests scored here.
+  int Flush();
   /// Scores everything still queued, then joins the workers.
   void Stop();
   /// Requests with rows not yet taken by a worker.
@@ -101,9 +119,10 @@ class Batcher {
   /// Requests admitted and not yet answered, and their rows.
   int in_flight() const;
   int64_t in_flight_rows() const;
-  /// Batches scored so far, and of them the express lane's.
+  /// Batches scored so far, and of them the express lane's and the receive thread's (Flush).
   int64_t batches() const;
   int64_t express_batches() const;
+  int64_t inline_batches() const;
   /// Requests answered STATUS_DEADLINE_EXCEEDED, and preempted, so far.
   int64_t expired() const;
   int64_t preempted() const;
@@ -154,12 +173,17 @@ class Batcher {
   std::condition_variable express_cv_;
   bool express_wake_ = false;  // a small request was admitted since the express lane last looked
   bool express_on_ = false;    // the express lane runs (set by Start before any Submit)
+  bool inline_on_ = false;     // Flush may score (set by Start)
+  // admitted with Wake::kAtFlush since the last Flush: ids, and whether one was for the express
+  // lane and one for the workers
+  std::vector<uint64_t> at_flush_;
+  bool at_flush_express_ = false, at_flush_workers_ = false;
   Scheduler scheduler_;
   std::map<uint64_t, Job> jobs_;
   uint64_t next_id_ = 1;
   std::map<const RewardModel*, double> rows_per_us_;  // measured, smoothed
   bool stopping_ = false;
-  int64_t batches_ = 0, express_batches_ = 0, expired_ = 0, preempted_ = 0;
+  int64_t batches_ = 0, express_batches_ = 0, inline_batches_ = 0, expired_ = 0, preempted_ = 0;
   std::vector<std::thread> workers_;
   std::thread express_;
 };

@@ -107,6 +107,8 @@ void RewardServer::Start() {
         pollfd p{receiver_->fd(), POLLIN, 0};
         if (::poll(&p, 1, 50) <= 0) continue;
         receiver_->Drain(deliver);
+        // what the read admitted: scored here when it is all there is and small, else handed over
+        batcher_.Flush();
         const protocol::LcmReassembler::Counters& rc = receiver_->counters();
         rx_malformed_.store(rc.malformed, std::memory_order_relaxed);
         rx_too_large_.store(rc.too_large, std::memory_order_relaxed);
@@ -116,9 +118,11 @@ void RewardServer::Start() {
     }
     // pump: wait for one message, then drain what is queued
     while (running_) {
-      if (lcm_.handleTimeout(50) > 0)
+      if (lcm_.handleTimeout(50) > 0) {
         while (running_ && lcm_.handleTimeout(0) > 0) {
         }
+        batcher_.Flush();
+      }
     }
   });
   PublishStatus(false);
@@ -239,6 +243,9 @@ MetricsSnapshot RewardServer::Metrics() const {
     m.counters.push_back({f.name, f.description, static_cast<double>(c.*f.value)});
   m.counters.push_back({"express_batches", "Score calls of the express lane (whole small requests, next in the fair queue)",
                         static_cast<double>(batcher_.express_batches())});
+  m.counters.push_back({"inline_batches",
+                        "Score calls of the receive thread itself (all that one read brought, small, nothing else queued)",
+                        static_cast<double>(batcher_.inline_batches())});
   // datagrams the direct receiver dropped before decoding (0 with --request-receiver lcm: LCM
   // drops them uncounted)
   m.counters.push_back({"receiver_malformed_datagrams",
@@ -347,7 +354,8 @@ void RewardServer::Admit(evblcm::reward_request request, std::shared_ptr<const R
   item.priority = static_cast<Priority>(request.priority);  // validated: 0-2
   item.request = std::move(request);
   item.model = std::move(model);
-  batcher_.Submit(std::move(item));
+  // woken at the dispatch loop's Flush, once the socket is drained
+  batcher_.Submit(std::move(item), Batcher::Wake::kAtFlush);
 }
 
 void RewardServer::OnRejected(const protocol::Rejection& r) {

@@ -65,6 +65,10 @@ void AddOptions(CLI::App& app, Options* o) {
                  "the express lane scores whole requests of up to this many rows when next in the fair queue "
                  "(0: no express lane)")
       ->capture_default_str();
+  app.add_option("--inline-rows", c.batching.inline_rows,
+                 "the receive thread scores what one read of the socket brought itself when that is all there is "
+                 "to score, of one model and at most this many rows (0: always a batch worker or the express lane)")
+      ->capture_default_str();
   app.add_option("--scoring-nice", c.batching.scoring_nice,
                  "nice levels added to the threads that score batches, so receiving and replying (and the "
                  "host's other processes) go first (0: one priority)")

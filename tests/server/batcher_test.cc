@@ -374,6 +374,100 @@ TEST_F(BatcherTest, TheExpressLaneAnswersASmallRequestWhileTheWorkersAreBusy) {
   EXPECT_EQ(seen.at(1).reward, alone.reward);
 }
 
+// Flush (the receive thread, after a read): what the read brought, when it is all that is queued,
+// is scored on the calling thread up to inline_rows in the fair queue's order and the rest handed
+// to a worker; with anything older queued, or before the model's rate is known, all of it is
+// handed over; replies are the bits of the request scored alone either way
+TEST_F(BatcherTest, FlushScoresWhatOneReadBroughtOnItsOwnThreadOnlyWhenNothingElseIsQueued) {
+  BatchingConfig config;
+  config.workers = 1;
+  config.express_rows = 0;
+  config.inline_rows = 4;
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::map<int64_t, Reply> seen;
+  std::map<int64_t, std::thread::id> on;
+  bool hold = false, held = false;
+  Batcher dut(config, [&](Reply& reply, const Batcher::Item&, int) {
+    std::unique_lock<std::mutex> lock(mutex);
+    seen[reply.request_id] = reply;
+    on[reply.request_id] = std::this_thread::get_id();
+    cv.notify_all();
+    if (reply.request_id == 10 && hold) {  // the worker, with the large request's reply: held
+      held = true;
+      cv.wait_for(lock, std::chrono::seconds(30), [&] { return !hold; });
+    }
+  });
+  const auto wait_for = [&](int64_t id) {
+    std::unique_lock<std::mutex> lock(mutex);
+    return cv.wait_for(lock, std::chrono::seconds(30), [&] { return seen.count(id) > 0; });
+  };
+  const auto expect_alone = [&](int64_t id, const std::string& client, int first, int rows) {
+    std::lock_guard<std::mutex> lock(mutex);
+    const Reply alone = ScoreRequest(testing_support::MakeRequest(e_.obs, e_.act, id, client, "m", first, rows), *model_a_);
+    ASSERT_EQ(seen.at(id).status, Reply::STATUS_OK) << seen.at(id).error;
+    EXPECT_EQ(seen.at(id).omega, alone.omega) << "request " << id;
+    EXPECT_EQ(seen.at(id).reward, alone.reward) << "request " << id;
+  };
+  const std::thread::id self = std::this_thread::get_id();
+  dut.Start();
+  EXPECT_EQ(dut.Flush(), 0);  // nothing submitted
+
+  // the model's rate is not known yet: handed over (the worker's batch measures it)
+  ASSERT_TRUE(dut.Submit(Item(1, 0, 3, model_a_, "a"), Batcher::Wake::kAtFlush).admitted);
+  EXPECT_EQ(dut.Flush(), 0);
+  ASSERT_TRUE(wait_for(1));
+  ASSERT_TRUE(dut.Submit(Item(2, 0, 512, model_a_, "a")).admitted);  // a larger batch: a steadier rate
+  ASSERT_TRUE(wait_for(2));
+
+  // one read of two 3-row requests of two new clients: the first turn (the first to arrive) here,
+  // the second (4 rows at most here) to the worker
+  ASSERT_TRUE(dut.Submit(Item(3, 10, 3, model_a_, "c"), Batcher::Wake::kAtFlush).admitted);
+  ASSERT_TRUE(dut.Submit(Item(4, 20, 3, model_a_, "d"), Batcher::Wake::kAtFlush).admitted);
+  EXPECT_EQ(dut.Flush(), 1);
+  ASSERT_TRUE(wait_for(3));
+  ASSERT_TRUE(wait_for(4));
+  EXPECT_EQ(dut.inline_batches(), 1);
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    EXPECT_EQ(on.at(1) == self, false) << "scored before the model's rate was known";
+    EXPECT_EQ(on.at(3) == self, true) << "the read's first turn was not scored by Flush";
+    EXPECT_EQ(on.at(4) == self, false) << "Flush scored beyond inline_rows";
+  }
+  expect_alone(1, "a", 0, 3);
+  expect_alone(3, "c", 10, 3);
+  expect_alone(4, "d", 20, 3);
+
+  // an older request queued behind a busy worker: the read's small request waits its turn there
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    hold = true;
+  }
+  ASSERT_TRUE(dut.Submit(Item(10, 0, 300, model_a_, "big")).admitted);
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(30), [&] { return held; }));
+  }
+  ASSERT_TRUE(dut.Submit(Item(11, 300, 200, model_a_, "big")).admitted);  // queued: the worker is held
+  ASSERT_TRUE(dut.Submit(Item(12, 600, 2, model_a_, "light"), Batcher::Wake::kAtFlush).admitted);
+  EXPECT_EQ(dut.Flush(), 0);
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    EXPECT_EQ(seen.count(12), 0u) << "answered while an older request was queued";
+    hold = false;
+  }
+  cv.notify_all();
+  ASSERT_TRUE(wait_for(11));
+  ASSERT_TRUE(wait_for(12));
+  dut.Stop();
+  EXPECT_EQ(dut.inline_batches(), 1);
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    EXPECT_EQ(on.at(12) == self, false);
+  }
+  expect_alone(12, "light", 600, 2);
+}
+
 // anticipation on threads: a pipelining client behind the big one that stops sending holds the
 // big client's remaining rows for the wait (200 ms here) after its last arrival, no longer: every
 // request is answered, the big one's last no sooner than the wait's end, and bit-identical
@@ -480,6 +574,11 @@ TEST_F(BatcherTest, RejectsBadConfiguration) {
   EXPECT_THROW(Batcher(c, sink), InputError);
   c = BatchingConfig{};
   c.express_rows = kSmallHeadRows + 1;
+  EXPECT_THROW(Batcher(c, sink), InputError);
+  c = BatchingConfig{};
+  c.inline_rows = kSmallHeadRows + 1;
+  EXPECT_THROW(Batcher(c, sink), InputError);
+  c.inline_rows = -1;
   EXPECT_THROW(Batcher(c, sink), InputError);
   c = BatchingConfig{};
   c.scoring_nice = 20;
