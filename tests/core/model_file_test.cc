@@ -11,12 +11,14 @@
 #include "core/fit.h"
 #include "core/registry.h"
 #include "core/io/npy.h"
+#include "tests/support/scratch_dir.h"
 
 namespace evb {
 namespace {
 
 std::string TempPath(const std::string& name) {
-  return ::testing::TempDir() + "model_file_test_" + std::to_string(::getpid()) + "_" + name;
+  static const testing_support::ScratchDir dir("model_file_test_");  // removed at exit
+  return dir.File(name);
 }
 
 std::vector<uint8_t> ReadBytes(const std::string& path) {

@@ -32,6 +32,7 @@
 #include "tests/support/expert_data.h"
 #include "tests/support/http_get.h"
 #include "tests/support/process.h"
+#include "tests/support/scratch_dir.h"
 
 namespace evb {
 namespace {
@@ -86,6 +87,8 @@ class StatusWatcher {
 
 class RewardServerUdpTest : public ::testing::Test {
  protected:
+  // first: removed after the processes writing into it are gone
+  testing_support::ScratchDir scratch_{"evb_udp_"};
   void SetUp() override {
     // a port pair of this process's own, so parallel test runs never hear each other; below
     // 30000, where imitate's servers and workers never are (learning/imitation/server_process.cc), so a
@@ -99,8 +102,7 @@ class RewardServerUdpTest : public ::testing::Test {
         GTEST_SKIP() << "no UDP multicast here (lcm_create failed for " << url_
                      << "; needs a multicast route, e.g. ip route add 224.0.0.0/4 dev lo)";
     }
-    dir_ = ::testing::TempDir() + "evb_udp_" + std::to_string(::getpid()) + "_" + std::to_string(port_) + "/";
-    ASSERT_EQ(std::system(("mkdir -p " + dir_).c_str()), 0);
+    dir_ = scratch_.path();
     const auto e = testing_support::LoadExpert("Hopper", 4000);
     model_path_ = dir_ + "hopper.model";
     testing_support::SaveSmallEvbModel({e.obs.topRows(1000), e.act.topRows(1000)}, model_path_);

@@ -2,7 +2,9 @@
 """check_layout.py on small made-up trees: a clean one passes, and each kind of violation (an
 include against the layering, a std:: distribution, a network header in core/) is reported with
 its file and line. Then the real tree (argv[1]) must pass."""
+import atexit
 import pathlib
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -18,6 +20,7 @@ def run(root):
 
 def tree(files):
     d = pathlib.Path(tempfile.mkdtemp(prefix="layout_"))
+    atexit.register(shutil.rmtree, d, True)  # the test leaves no trees behind
     for rel, text in files.items():
         f = d / rel
         f.parent.mkdir(parents=True, exist_ok=True)

@@ -14,6 +14,7 @@
 #include "evblcm/reward_request.hpp"
 #include "evblcm/rollout_batch.hpp"
 #include "evblcm/server_status.hpp"
+#include "tests/support/scratch_dir.h"
 
 namespace evb::protocol {
 namespace {
@@ -146,7 +147,8 @@ TEST(AuthTest, AReceiverWithoutAKeyNamesAnEnvelopeAndPassesEverythingElse) {
 }
 
 TEST(AuthTest, KeyFilesMustBeLongAndPrivate) {
-  const std::string dir = ::testing::TempDir();
+  const testing_support::ScratchDir scratch("auth_test_");
+  const std::string dir = scratch.path();
   const std::string good = dir + "auth_test_good.key", open = dir + "auth_test_open.key",
                     shrt = dir + "auth_test_short.key";
   std::ofstream(good) << kKeyA << "\n";

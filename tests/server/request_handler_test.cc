@@ -13,6 +13,7 @@
 #include "protocol/decoders.h"
 #include "tests/support/expert_data.h"
 #include "tests/support/requests.h"
+#include "tests/support/scratch_dir.h"
 
 namespace evb::server {
 namespace {
@@ -21,11 +22,12 @@ using Reply = evblcm::reward_reply;
 
 class RequestHandlerTest : public ::testing::Test {
  protected:
+  testing_support::ScratchDir scratch_{"request_handler_test_"};
   void SetUp() override {
     const testing_support::ExpertRows e = testing_support::LoadExpert("Hopper", 1000);
     obs_ = e.obs;
     act_ = e.act;
-    path_ = ::testing::TempDir() + "request_handler_test_" + std::to_string(::getpid()) + ".model";
+    path_ = scratch_.File("hopper.model");
     testing_support::SaveSmallEvbModel(e, path_);
     store_.Load("hopper", path_);
   }

@@ -20,6 +20,7 @@
 #include "core/io/npy.h"
 #include "tests/support/expert_data.h"
 #include "tests/support/requests.h"
+#include "tests/support/scratch_dir.h"
 
 namespace evb::server {
 namespace {
@@ -50,11 +51,12 @@ class ReplyCollector {
 
 class RewardServerTest : public ::testing::Test {
  protected:
+  testing_support::ScratchDir scratch_{"reward_server_test_"};
   void SetUp() override {
     const testing_support::ExpertRows e = testing_support::LoadExpert("Walker2d", 1000);
     obs_ = e.obs;
     act_ = e.act;
-    const std::string path = ::testing::TempDir() + "reward_server_test_" + std::to_string(::getpid()) + ".model";
+    const std::string path = scratch_.File("walker.model");
     testing_support::SaveSmallEvbModel(e, path);
     models_.Load("walker", path);
     ASSERT_TRUE(lcm_.good());
@@ -266,7 +268,8 @@ TEST_P(RoundTripTest, ServerRepliesEqualOfflineScoring) {
   fit.estimator = GetParam().kind;
   fit.traj_len = 500;
   if (*GetParam().option) fit.options.Set(GetParam().option, GetParam().value);
-  const std::string path = ::testing::TempDir() + "round_trip_" + fit.estimator + std::to_string(::getpid()) + ".model";
+  const testing_support::ScratchDir scratch("round_trip_");
+  const std::string path = scratch.File(fit.estimator + ".model");
   SaveModel(path, FitRewardModel(e.obs, e.act, fit));
   ModelStore models;
   models.Load("m", path);

@@ -21,6 +21,7 @@
 #include "server/reward_server.h"
 #include "tests/support/expert_data.h"
 #include "tests/support/requests.h"
+#include "tests/support/scratch_dir.h"
 
 namespace evb::server {
 namespace {
@@ -35,11 +36,12 @@ int64_t NowMicros() {
 
 class TenantsServerTest : public ::testing::Test {
  protected:
+  testing_support::ScratchDir scratch_{"tenants_server_test_"};
   void SetUp() override {
     const testing_support::ExpertRows e = testing_support::LoadExpert("Hopper", 1000);
     obs_ = e.obs;
     act_ = e.act;
-    const std::string path = ::testing::TempDir() + "tenants_server_test_" + std::to_string(::getpid()) + ".model";
+    const std::string path = scratch_.File("hopper.model");
     testing_support::SaveSmallEvbModel(e, path);
     models_.Load("hopper", path);
     ASSERT_TRUE(lcm_.good());

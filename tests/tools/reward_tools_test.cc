@@ -13,6 +13,7 @@
 #include "tools/client_commands.h"
 #include "tools/commands.h"
 #include "tools/fit_flags.h"
+#include "tests/support/scratch_dir.h"
 
 namespace evb::tools {
 namespace {
@@ -35,8 +36,9 @@ ToolRun Call(Runner runner, std::vector<std::string> args) {
 
 class RewardToolsTest : public ::testing::Test {
  protected:
+  testing_support::ScratchDir scratch_{"reward_tools_test_"};
   void SetUp() override {
-    dir_ = ::testing::TempDir() + "reward_tools_test_" + std::to_string(::getpid()) + "_";
+    dir_ = scratch_.path();
     const std::string data = EVB_DATA_DIR;
     obs_ = ReadNpy(data + "/Hopper-v2.observations.npy").topRows(1000);
     act_ = ReadNpy(data + "/Hopper-v2.actions.npy").topRows(1000);

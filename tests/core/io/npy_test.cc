@@ -9,15 +9,15 @@
 #include <gtest/gtest.h>
 
 #include "core/base/check.h"
+#include "tests/support/scratch_dir.h"
 
 namespace evb {
 namespace {
 
 class NpyTest : public ::testing::Test {
  protected:
-  std::string Path(const std::string& name) {
-    return ::testing::TempDir() + "npy_test_" + std::to_string(::getpid()) + "_" + name;
-  }
+  testing_support::ScratchDir scratch_{"npy_test_"};
+  std::string Path(const std::string& name) { return scratch_.File(name); }
   // a hand-built .npy with the given header dict and payload
   std::string Write(const std::string& name, const std::string& dict, const std::string& payload, int major = 1) {
     std::string header = dict;

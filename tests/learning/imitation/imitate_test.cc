@@ -15,6 +15,7 @@
 #include "learning/imitation/commands.h"
 #include "learning/rl/csv_log.h"
 #include "tests/support/process.h"
+#include "tests/support/scratch_dir.h"
 
 namespace evb::imitation {
 namespace {
@@ -51,9 +52,9 @@ int RunInProcess(std::vector<std::string> args, std::string* err_text) {
 
 class ImitateTest : public ::testing::Test {
  protected:
+  testing_support::ScratchDir scratch_{"evb_imitate_"};
   void SetUp() override {
-    dir_ = ::testing::TempDir() + "evb_imitate_" + std::to_string(::getpid()) + "/";
-    ASSERT_EQ(std::system(("rm -rf " + dir_ + " && mkdir -p " + dir_).c_str()), 0);
+    dir_ = scratch_.path();
   }
   // a tiny run: the paper-linear model (fitted in milliseconds), 10 iterations of 200 steps
   std::vector<std::string> Args(const std::string& out) const {

@@ -19,6 +19,7 @@
 #include "learning/sim/locomotion.h"
 #include "tests/support/expert_data.h"
 #include "tests/support/process.h"
+#include "tests/support/scratch_dir.h"
 #include "learning/learner/rollout_pool.h"
 #include "learning/learner/server_check.h"
 
@@ -32,6 +33,8 @@ using namespace std::chrono_literals;
 
 class RolloutWorkerUdpTest : public ::testing::Test {
  protected:
+  // first: removed after the processes writing into it are gone
+  testing_support::ScratchDir scratch_{"evb_rollout_udp_"};
   void SetUp() override {
     // four ports of this process's own (reward requests, replies, policy updates, batches),
     // outside the ranges of reward_server_udp_test (20000-27999) and of imitate's runs (30000 and
@@ -44,8 +47,7 @@ class RolloutWorkerUdpTest : public ::testing::Test {
         GTEST_SKIP() << "no UDP multicast here (lcm_create failed for " << url_
                      << "; needs a multicast route, e.g. ip route add 224.0.0.0/4 dev lo)";
     }
-    dir_ = ::testing::TempDir() + "evb_rollout_udp_" + std::to_string(::getpid()) + "/";
-    ASSERT_EQ(std::system(("rm -rf " + dir_ + " && mkdir -p " + dir_).c_str()), 0);
+    dir_ = scratch_.path();
     const auto e = testing_support::LoadExpert("Hopper", 1000);
     model_path_ = dir_ + "hopper.model";
     testing_support::SaveSmallEvbModel({e.obs, e.act}, model_path_);

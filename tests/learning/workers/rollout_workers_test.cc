@@ -17,6 +17,7 @@
 #include "server/reward_server.h"
 #include "learning/sim/locomotion.h"
 #include "tests/support/expert_data.h"
+#include "tests/support/scratch_dir.h"
 #include "learning/learner/rollout_pool.h"
 #include "learning/workers/rollout_worker.h"
 #include "learning/workers/wire.h"
@@ -97,7 +98,8 @@ class RolloutWorkersTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     const auto e = testing_support::LoadExpert("Hopper", 1000);
-    model_path_ = ::testing::TempDir() + "evb_workers_hopper_" + std::to_string(::getpid()) + ".model";
+    scratch_ = std::make_unique<testing_support::ScratchDir>("evb_workers_");
+    model_path_ = scratch_->File("hopper.model");
     testing_support::SaveSmallEvbModel({e.obs, e.act}, model_path_);
   }
 
@@ -169,6 +171,8 @@ class RolloutWorkersTest : public ::testing::Test {
     EXPECT_EQ(a.ends, b.ends);
   }
 
+  static void TearDownTestSuite() { scratch_.reset(); }
+  static inline std::unique_ptr<testing_support::ScratchDir> scratch_;
   static inline std::string model_path_;
   server::ModelStore models_;
   std::unique_ptr<InProcessRewardServer> server_;
