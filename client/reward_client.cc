@@ -366,12 +366,17 @@ void RewardClient::SubmitOne(const std::string& model, RowsRef obs, RowsRef act,
   r.rows = static_cast<int32_t>(obs.rows());
   r.obs_dim = static_cast<int32_t>(obs.cols());
   r.act_dim = static_cast<int32_t>(act.cols());
+  // (in recycled memory: client/buffer_pool.h says why)
   if (config_.float32_rows) {
+    r.obs_f32 = rows_f32_pool_.Take();
+    r.act_f32 = rows_f32_pool_.Take();
     r.obs_f32.resize(static_cast<size_t>(obs.size()));
     r.act_f32.resize(static_cast<size_t>(act.size()));
     Eigen::Map<RowMatrixF>(r.obs_f32.data(), obs.rows(), obs.cols()) = obs.cast<float>();
     Eigen::Map<RowMatrixF>(r.act_f32.data(), act.rows(), act.cols()) = act.cast<float>();
   } else {
+    r.obs = rows_pool_.Take();
+    r.act = rows_pool_.Take();
     r.obs.assign(obs.data(), obs.data() + obs.size());
     r.act.assign(act.data(), act.data() + act.size());
   }
@@ -411,6 +416,11 @@ void RewardClient::SubmitOne(const std::string& model, RowsRef obs, RowsRef act,
   const auto encoded = SendLocked(&r, deadline_at, std::move(done));
   lock.unlock();
   Publish(*encoded);  // outside the lock: a large message must not stall the reply thread
+  // the rows are in the encoding now
+  rows_pool_.Give(std::move(r.obs));
+  rows_pool_.Give(std::move(r.act));
+  rows_f32_pool_.Give(std::move(r.obs_f32));
+  rows_f32_pool_.Give(std::move(r.act_f32));
 }
 
 std::shared_ptr<const std::vector<uint8_t>> RewardClient::SendLocked(evblcm::reward_request* r,
@@ -418,8 +428,11 @@ std::shared_ptr<const std::vector<uint8_t>> RewardClient::SendLocked(evblcm::rew
   const int64_t id = next_id_++;
   r->request_id = id;
   r->send_utime = NowMicros();
-  auto encoded = std::make_shared<std::vector<uint8_t>>(static_cast<size_t>(r->getEncodedSize()));
-  r->encode(encoded->data(), 0, static_cast<int>(encoded->size()));
+  std::vector<uint8_t> bytes = encoded_pool_->Take();
+  bytes.resize(static_cast<size_t>(r->getEncodedSize()));
+  r->encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+  // back to the pool once the request is answered and no resend holds it
+  std::shared_ptr<const std::vector<uint8_t>> encoded = ShareFromPool(std::move(bytes), encoded_pool_);
   Pending& p = pending_[id];
   p.encoded = encoded;
   p.rows = r->rows;

@@ -19,6 +19,7 @@
 #include "core/base/types.h"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
+#include "client/buffer_pool.h"
 #include "client/piece_sizer.h"
 #include "evblcm/server_status.hpp"
 #include "protocol/auth.h"
@@ -237,6 +238,11 @@ class RewardClient {
   std::unique_ptr<protocol::Channel<evblcm::reward_reply>> port_replies_;
   std::unique_ptr<protocol::Channel<evblcm::server_status>> status_;  // the server's max_request_bytes
   std::unique_ptr<PieceSizer> sizer_;                                  // in bytes
+  // recycled request memory (client/buffer_pool.h): the rows copied into a request, and the
+  // encodings, given back when their pending request is answered
+  VectorPool<double> rows_pool_{4};
+  VectorPool<float> rows_f32_pool_{4};
+  std::shared_ptr<VectorPool<uint8_t>> encoded_pool_ = std::make_shared<VectorPool<uint8_t>>(4);
   std::atomic<int64_t> pieces_{0};
   std::thread pump_;
   std::atomic<std::thread::id> pump_id_{};  // set by the pump thread itself

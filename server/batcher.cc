@@ -397,7 +397,12 @@ void Batcher::SplitSmallRequests(const ScheduledBatch& batch, ScheduledBatch* sm
 
 double Batcher::ScoreAndAnswer(const ScheduledBatch& batch, const RewardModel& model, double waited_us,
                                bool measure_rate) {
-  const auto start = Clock::now();
+  ConcurrencyMeter::Token token;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    token = scoring_.Begin(Clock::now());
+  }
+  const auto start = token.start;
   std::string failure;
   try {
     Score(batch, model);
@@ -412,10 +417,14 @@ double Batcher::ScoreAndAnswer(const ScheduledBatch& batch, const RewardModel& m
   {
     std::lock_guard<std::mutex> lock(mutex_);
     ++batches_;
+    // the machine's rate: a call that shared the cores with others took longer by about their
+    // number (server/concurrency_meter.h)
+    const double sharing = scoring_.End(token, end);
     // a small head's rate is mostly per-call overhead: it would shrink the slices of every batch
     if (measure_rate && failure.empty() && us > 0) {
-      auto [it, fresh] = rows_per_us_.try_emplace(&model, rows / us);
-      if (!fresh) it->second += kRateSmoothing * (rows / us - it->second);
+      const double rate = rows / us * sharing;
+      auto [it, fresh] = rows_per_us_.try_emplace(&model, rate);
+      if (!fresh) it->second += kRateSmoothing * (rate - it->second);
     }
     for (const Slice& s : batch.slices) {
       Job& j = jobs_.at(s.job);

@@ -14,6 +14,7 @@
 #include "core/model.h"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
+#include "server/concurrency_meter.h"
 #include "server/scheduler.h"
 
 namespace evb::server {
@@ -181,7 +182,8 @@ class Batcher {
   Scheduler scheduler_;
   std::map<uint64_t, Job> jobs_;
   uint64_t next_id_ = 1;
-  std::map<const RewardModel*, double> rows_per_us_;  // measured, smoothed
+  std::map<const RewardModel*, double> rows_per_us_;  // measured (the machine's), smoothed
+  ConcurrencyMeter scoring_;  // the Score calls running, for a shared call's rate
   bool stopping_ = false;
   int64_t batches_ = 0, express_batches_ = 0, inline_batches_ = 0, expired_ = 0, preempted_ = 0;
   std::vector<std::thread> workers_;

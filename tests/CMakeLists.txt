@@ -59,7 +59,7 @@ evb_add_test(rl_sac_test learning/rl/sac_test.cc learning/rl/sac_trainer_test.cc
 target_link_libraries(rl_sac_test PRIVATE evb::rl)
 evb_add_test(off_policy_run_test learning/learner/off_policy_run_test.cc)
 target_link_libraries(off_policy_run_test PRIVATE evb::off_policy)
-evb_add_test(scheduler_test server/scheduler_test.cc server/metrics_test.cc server/tenants_server_test.cc
+evb_add_test(scheduler_test server/scheduler_test.cc server/concurrency_meter_test.cc server/metrics_test.cc server/tenants_server_test.cc
              server/reply_lanes_test.cc)
 target_link_libraries(scheduler_test PRIVATE evb::server)
 evb_add_test(batcher_test server/batcher_test.cc)
@@ -73,7 +73,7 @@ evb_add_test(sim_environment_test learning/sim/environment_test.cc)
 target_link_libraries(sim_environment_test PRIVATE evb::sim)
 evb_add_test(sim_fidelity_test learning/sim/fidelity_test.cc)
 target_link_libraries(sim_fidelity_test PRIVATE evb::sim evb::sim_tools)
-evb_add_test(reward_client_test client/reward_client_test.cc client/piece_sizer_test.cc client/sharded_client_test.cc
+evb_add_test(reward_client_test client/reward_client_test.cc client/piece_sizer_test.cc client/buffer_pool_test.cc client/sharded_client_test.cc
              client/reply_port_test.cc)
 target_link_libraries(reward_client_test PRIVATE evb::client)
 
