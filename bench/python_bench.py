@@ -3,8 +3,10 @@
 
 - the reward client: one closed-loop caller (one request in flight) scoring Hopper rows through a
   reward_server, evb.RewardClient.score from Python against reward_load's C++ RewardClient
-  (--processes 1 --concurrency 1), at 64 and 4096 rows per request: rows/s and median latency;
-  the difference of the medians is what Python adds per request;
+  (--processes 1 --concurrency 1), at 64 and 4096 rows per request: rows/s, the mean time of a
+  call (rows / rows/s: the caller's whole cycle, its own work included) and median latency; the
+  difference of the mean call times is what Python adds per request (the C++ client's latency
+  samples start after it has encoded the request, Python's timing is the whole call);
 - the environments: Hopper steps/s of evb.envs.make (one environment, one step per call) and of
   evb.envs.make_vec (n environments per call, C++ threads), with zero actions, against the same
   vector stepped in a C++ loop with no Python between steps (VecEnv._time_zero_action_steps).
@@ -100,17 +102,23 @@ def main():
     try:
         evb.status(url, timeout_ms=10000)
         rng = np.random.default_rng(0)
-        print("| rows/request | C++ client rows/s | Python client rows/s | Python / C++ | C++ p50 latency us "
-              "| Python p50 latency us | added us/request |")
-        print("|---|---|---|---|---|---|---|")
+        print("| rows/request | C++ client rows/s | Python client rows/s | Python / C++ | C++ call us | Python call us "
+              "| added us/request | C++ p50 latency us | Python p50 latency us |")
+        print("|---|---|---|---|---|---|---|---|---|")
         for rows in (64, 4096):
             c = cpp_client(build, url, rows, args.seconds)
             c_rows, c_p50 = c["rows_per_s"], c["latency_p50_ms"] * 1e3
             py_rows, _, py_p50 = python_client(evb, url, obs, act, rows, args.seconds, rng)
-            print(f"| {rows} | {c_rows:.0f} | {py_rows:.0f} | {py_rows / c_rows:.1%} | {c_p50:.0f} | {py_p50:.0f} "
-                  f"| {py_p50 - c_p50:+.0f} |")
+            # like for like: a closed loop of one caller makes a call every rows / (rows/s) seconds,
+            # all of its work included (checks, copy, encoding, waiting, the reply's arrays); the
+            # C++ client's latency samples start after its encoding (RewardClient's first send),
+            # Python's timing is the whole call, so their medians differ by the encoding too
+            c_call, py_call = 1e6 * rows / c_rows, 1e6 * rows / py_rows
+            print(f"| {rows} | {c_rows:.0f} | {py_rows:.0f} | {py_rows / c_rows:.1%} | {c_call:.0f} | {py_call:.0f} "
+                  f"| {py_call - c_call:+.0f} | {c_p50:.0f} | {py_p50:.0f} |")
             records.append({"kind": "python_client", "rows": rows, "cpp_rows_per_s": c_rows,
-                            "python_rows_per_s": py_rows, "cpp_p50_us": c_p50, "python_p50_us": py_p50})
+                            "python_rows_per_s": py_rows, "cpp_p50_us": c_p50, "python_p50_us": py_p50,
+                            "cpp_call_us": c_call, "python_call_us": py_call})
     finally:
         server.terminate()
         server.wait(timeout=10)

@@ -185,6 +185,14 @@ def tenant_section(records, figs, link):
     return lines
 
 
+def added_us(r):
+    """What the Python client adds to a call: the difference of the mean call times, like for like
+    (records before 2026-12-24 have only the medians, whose difference also counts the encoding)."""
+    if "cpp_call_us" in r:
+        return r["python_call_us"] - r["cpp_call_us"]
+    return r["python_p50_us"] - r["cpp_p50_us"]
+
+
 def python_section(records):
     """The Python package against the C++ code it wraps (bench/python_bench.py): the client at 64 and
     4096 rows per request, the environments' steps/s, and the three targets of issue 17."""
@@ -195,7 +203,10 @@ def python_section(records):
              f"`bench/python_bench.py` (run {run.get('date', '?')}, load average {run.get('loadavg_1min', float('nan')):.2f} "
              "at its start): one closed-loop caller, one request in flight, through one `reward_server` (EVB rff 256 "
              "on Hopper): `evb.RewardClient.score` from Python against `reward_load --processes 1 --concurrency 1` "
-             "(the C++ `RewardClient`); latencies are medians, \"added\" is their difference. Environment steps "
+             "(the C++ `RewardClient`); \"call\" is the mean time of a call, rows / (rows/s), the caller's whole "
+             "cycle (its own checks, copies and encoding included), and \"added\" the difference of the two; the "
+             "latencies are medians (the C++ client's samples start after it has encoded the request, Python's "
+             "timing is the whole call: runs before 2026-12-24 compared those medians). Environment steps "
              "are Hopper with zero actions: `evb.envs.make` and `make_vec` called from Python against the same "
              "vector stepped by a C++ loop with no Python between steps.", ""]
     if clients or envs:
@@ -205,7 +216,7 @@ def python_section(records):
             f = big["python_rows_per_s"] / big["cpp_rows_per_s"]
             lines.append(f"| Python client at 4096 rows: >= 90% of the C++ client's rows/s | {100 * f:.0f}% | {verdict(f, 0.9)} |")
         for rows, r in sorted(clients.items()):
-            added = r["python_p50_us"] - r["cpp_p50_us"]
+            added = added_us(r)
             lines.append(f"| Python client at {rows} rows: < 50 us added per request | {added:+.0f} us | "
                          f"{verdict(added, 50.0, False)} |")
         vec = [r for r in envs if r["what"] == "evb.envs.make_vec"]
@@ -215,12 +226,13 @@ def python_section(records):
             lines.append(f"| make_vec (n = {r['n']}): >= 90% of the C++ loop's steps/s | {100 * f:.0f}% | {verdict(f, 0.9)} |")
         lines.append("")
     if clients:
-        lines += ["| rows/request | C++ client rows/s | Python client rows/s | Python / C++ | C++ p50 us | Python p50 us "
-                  "| added us |", "|---|---|---|---|---|---|---|"]
+        lines += ["| rows/request | C++ client rows/s | Python client rows/s | Python / C++ | C++ call us | Python call us "
+                  "| added us | C++ p50 us | Python p50 us |", "|---|---|---|---|---|---|---|---|---|"]
         for rows, r in sorted(clients.items()):
+            calls = (f"{r['cpp_call_us']:.0f} | {r['python_call_us']:.0f}" if "cpp_call_us" in r else "- | -")
             lines.append(f"| {rows} | {r['cpp_rows_per_s']:.0f} | {r['python_rows_per_s']:.0f} | "
-                         f"{100 * r['python_rows_per_s'] / r['cpp_rows_per_s']:.1f}% | {r['cpp_p50_us']:.0f} | "
-                         f"{r['python_p50_us']:.0f} | {r['python_p50_us'] - r['cpp_p50_us']:+.0f} |")
+                         f"{100 * r['python_rows_per_s'] / r['cpp_rows_per_s']:.1f}% | {calls} | {added_us(r):+.0f} | "
+                         f"{r['cpp_p50_us']:.0f} | {r['python_p50_us']:.0f} |")
         lines.append("")
     if envs:
         lines += ["| Hopper, zero actions | Python steps/s | the C++ loop | Python / C++ |", "|---|---|---|---|"]
