@@ -63,7 +63,8 @@ inline constexpr int64_t kFirstSliceRows = 1024;
 inline constexpr int64_t kSmallRequestRows = 64;
 inline constexpr int64_t kSmallHeadRows = 128;
 /// The most work, at a model's measured rate, the receive thread scores itself (inline_rows):
-/// what a request arriving meanwhile waits, in the socket, at most for it.
+/// what a request arriving meanwhile waits, in the socket, for it. (The rate is the machine's,
+/// all cores; the receive thread scores on one, so the wait is up to the cores times this.)
 inline constexpr double kInlineMaxUs = 100;
 
 /// The batcher: admitted requests go to the Scheduler (per-client fair queuing on rows,
