@@ -9,13 +9,12 @@
 namespace evb::client {
 
 /// Vectors kept for reuse: a request's rows and its encoding (about 460 KB each at 4096 Hopper
-/// rows) take the memory of earlier requests instead of fresh pages. Why it matters: glibc hands
-/// the top of its main heap back to the kernel once more than its trim threshold is free (about
-/// twice the largest allocation it has seen freed), so a caller on the process's main thread
-/// (a Python program's, a rollout worker's) paid the page faults and zeroing of every request's
-/// megabyte again: Python's client at 4096 rows used 2.75 ms of CPU a request, most of it in page
-/// faults and memset, against 0.56 ms with this pool (the C++ load tool, whose requests come from
-/// its reply thread's own heap: 0.37 ms; docs/protocol.md "Client memory").
+/// rows) take the memory of earlier requests instead of fresh pages. glibc hands the top of its
+/// main heap back to the kernel once more than its trim threshold is free, so a caller on the
+/// process's main thread (a Python program's, a rollout worker's) could pay the page faults and
+/// zeroing of every request's megabyte again: seen with the server of the time as 3.1 ms of the
+/// caller's CPU a call at 4096 rows, 0.45-0.50 ms with this pool (docs/protocol.md "Client
+/// memory", bench/fresh_server.py, which also says what the server's change did to that state).
 ///
 /// Take and Give from any thread. At most `keep` vectors are kept; Give drops the others.
 template <typename T>

@@ -11,9 +11,10 @@ namespace evb::server {
 /// rows over its time times this, the rate of the whole machine: two calls sharing the cores
 /// each take about twice as long. Taken at face value, that halved rate cut a lone client's
 /// 4096-row requests into slices which the two batch workers then scored side by side, each
-/// again at about half the rate, so the server stayed there: on a fresh server a Python client's
-/// 4096-row requests went out in 1.6 batches each and took 4.3-4.6 ms against 2.1-2.3 ms whole
-/// (2026-12-24, docs/server.md "Bounded batches, sliced requests").
+/// again at about half the rate, so the server stayed there: with a Python caller of 4096-row
+/// requests on a fresh server (bench/fresh_server.py, client and server of 4d84530) 1.5-2.0 Score
+/// calls a request and a median call of 4.9 ms, against 1.02 and 2.28 ms with this server
+/// (docs/protocol.md "Client memory" has all four combinations of the two changes).
 ///
 /// Not thread-safe: the owner serialises calls (the batcher's mutex).
 class ConcurrencyMeter {
