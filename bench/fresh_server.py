@@ -26,6 +26,8 @@ import urllib.request
 
 import numpy as np
 
+import python_bench  # (this directory: request_windows)
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
@@ -71,15 +73,9 @@ def main():
             time.sleep(0.05)
         if metrics_port is None:
             sys.exit("fresh_server: the server printed no metrics URL")
-        # the callers' rows: 16 windows of the demonstrations with noisy actions, as
-        # python_bench.py makes them (a caller that has made and dropped large arrays, as programs do)
-        rows, rng = a.rows, np.random.default_rng(0)
-        windows = []
-        for _ in range(16):
-            start = int(rng.integers(0, len(obs) - rows)) if rows < len(obs) else 0
-            o = np.resize(obs[start:], (rows, obs.shape[1]))
-            x = np.resize(act[start:], (rows, act.shape[1])) + rng.normal(0, 0.1 * act.std(0), (rows, act.shape[1]))
-            windows.append((np.ascontiguousarray(o), np.ascontiguousarray(x)))
+        # the callers' rows as python_bench.py makes them (a caller that has made and dropped large
+        # arrays, as programs do)
+        windows = python_bench.request_windows(obs, act, a.rows, np.random.default_rng(0))
         with evb.RewardClient(url, deadline_ms=10000) as client:
             for o, x in windows:
                 client.score("hopper", o, x)
@@ -95,7 +91,7 @@ def main():
         text = urllib.request.urlopen(f"http://127.0.0.1:{metrics_port}/metrics", timeout=10).read().decode()
         cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         batches, requests = metric(text, "evb_batches_total"), metric(text, "evb_requests_total")
-        print(f"fresh_server: {rows} rows, {len(calls)} calls: median call {1e6 * np.median(calls):.0f} us, "
+        print(f"fresh_server: {a.rows} rows, {len(calls)} calls: median call {1e6 * np.median(calls):.0f} us, "
               f"Python CPU {1e6 * cpu / len(calls):.0f} us a call, "
               f"{batches / requests:.2f} Score calls a request ({batches:.0f} / {requests:.0f})")
     finally:

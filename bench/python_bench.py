@@ -31,15 +31,22 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
+def request_windows(obs, act, rows, rng, count=16):
+    """`count` (obs, act) pairs of `rows` rows: windows of the demonstrations (wrapping around) with
+    seeded noise on the actions, C-contiguous, as a caller would send them."""
+    windows = []
+    for _ in range(count):
+        start = int(rng.integers(0, len(obs) - rows)) if rows < len(obs) else 0
+        o = np.resize(obs[start:], (rows, obs.shape[1]))
+        a = np.resize(act[start:], (rows, act.shape[1])) + rng.normal(0, 0.1 * act.std(0), (rows, act.shape[1]))
+        windows.append((np.ascontiguousarray(o), np.ascontiguousarray(a)))
+    return windows
+
+
 def python_client(evb, url, obs, act, rows, seconds, rng):
     """Closed loop: rows/s and mean latency (us) of client.score over `seconds` after a warm-up."""
     with evb.RewardClient(url, deadline_ms=10000) as client:
-        windows = []
-        for _ in range(16):
-            start = int(rng.integers(0, len(obs) - rows)) if rows < len(obs) else 0
-            o = np.resize(obs[start:], (rows, obs.shape[1]))
-            a = np.resize(act[start:], (rows, act.shape[1])) + rng.normal(0, 0.1 * act.std(0), (rows, act.shape[1]))
-            windows.append((np.ascontiguousarray(o), np.ascontiguousarray(a)))
+        windows = request_windows(obs, act, rows, rng)
         for o, a in windows:  # warm-up
             client.score("hopper", o, a)
         latencies = []

@@ -167,10 +167,12 @@ int Batcher::Flush() {
     for (size_t k = 0; here && k < at_flush_.size(); ++k) {
       auto j = jobs_.find(at_flush_[k]);
       // (answered already, preempted by a later request of the same read; or taken by a scorer)
-      here = j != jobs_.end() && !j->second.started;
-      if (!here) break;
-      const auto rate = rows_per_us_.find(j->second.item.model.get());
-      here = rate != rows_per_us_.end() && config_.inline_rows <= rate->second * kInlineMaxUs;
+      if (j == jobs_.end() || j->second.started) {
+        here = false;
+      } else {
+        const auto rate = rows_per_us_.find(j->second.item.model.get());
+        here = rate != rows_per_us_.end() && config_.inline_rows <= rate->second * kInlineMaxUs;
+      }
     }
     if (here) {
       batch = scheduler_.NextExpress(Clock::now(), config_.inline_rows, config_.inline_rows);
