@@ -14,6 +14,7 @@
 #include "protocol/endpoints.h"
 #include "protocol/publisher.h"
 #include "protocol/udp_buffers.h"
+#include "server/log_line.h"
 #include "server/metrics.h"
 #include "server/reward_server.h"
 #include "tools/cli/flags.h"
@@ -124,8 +125,8 @@ void CheckReceiveBuffer(const Options& o, const ModelStore& models, RewardServer
               " but the kernel granted " + std::to_string(*got / 2) + " (SO_RCVBUF " + std::to_string(*got) +
               "): net.core.rmem_max is " + std::to_string(protocol::KernelRmemMax()) +
               "; raise it with 'sysctl -w net.core.rmem_max=" + std::to_string(asked) + "'";
-  err << "reward_server: event=receive_buffer so_rcvbuf=" << *got << " max_request_bytes=" << largest << "\n";
-  if (!warning.empty()) err << warning << "\n";
+  LogLine(err) << "reward_server: event=receive_buffer so_rcvbuf=" << *got << " max_request_bytes=" << largest;
+  if (!warning.empty()) LogLine(err) << warning;
 }
 
 // the configuration, checked before anything is loaded
@@ -183,9 +184,9 @@ void LoadModels(const std::vector<std::pair<std::string, std::string>>& specs, M
   for (const auto& [name, path] : specs) {
     models->Load(name, path);
     const auto m = models->Find(name);
-    err << "reward_server: event=model name=" << name << " path=" << path << " estimator=" << m->estimator().kind()
+    LogLine(err) << "reward_server: event=model name=" << name << " path=" << path << " estimator=" << m->estimator().kind()
         << " obs_dim=" << m->info().obs_dim << " act_dim=" << m->info().act_dim << " tau=" << m->transform().tau
-        << " precision=" << PrecisionName(m->precision()) << "\n";
+        << " precision=" << PrecisionName(m->precision());
   }
 }
 
@@ -201,7 +202,7 @@ sigset_t BlockSignals() {
 }
 
 void LogStart(const Options& o, const ServerConfig& config, std::ostream& err) {
-  err << "reward_server: event=start url=" << o.url << " reply_url=" << o.reply_url
+  LogLine(err) << "reward_server: event=start url=" << o.url << " reply_url=" << o.reply_url
       << " request_channel=" << config.request_channel << " reply_prefix=" << config.reply_prefix
       << " status_channel=" << config.status_channel << " status_period_ms=" << config.status_period_ms
       << " max_rows=" << config.limits.max_rows << " max_in_flight=" << config.max_in_flight
@@ -212,7 +213,7 @@ void LogStart(const Options& o, const ServerConfig& config, std::ostream& err) {
       << " client_max_rows=" << config.batching.scheduling.tenant_max_rows
       << " quantum_rows=" << config.batching.scheduling.quantum_rows
       << " anticipation_us=" << config.batching.scheduling.anticipation_us
-      << " scoring_nice=" << config.batching.scoring_nice << " tbb_threads=" << tbb::this_task_arena::max_concurrency() << std::endl;
+      << " scoring_nice=" << config.batching.scoring_nice << " tbb_threads=" << tbb::this_task_arena::max_concurrency();
 }
 
 // serves until SIGTERM or SIGINT; SIGHUP reloads every model file
@@ -222,14 +223,14 @@ void ServeUntilStopped(sigset_t signals, ModelStore& models, std::ostream& err) 
     sigwait(&signals, &sig);
     if (sig != SIGHUP) return;
     const auto failures = models.ReloadAll();
-    for (const auto& f : failures) err << "reward_server: event=error kind=reload detail=\"" << f << "\"\n";
-    err << "reward_server: event=reload failed=" << failures.size() << std::endl;
+    for (const auto& f : failures) LogLine(err) << "reward_server: event=error kind=reload detail=\"" << f << "\"";
+    LogLine(err) << "reward_server: event=reload failed=" << failures.size();
   }
 }
 
 void LogStop(const ServerCounters& c, std::ostream& err) {
   // every counter of the table, in its order (protocol/server_counters.h)
-  err << "reward_server: event=stop " << protocol::FormatCounters(c) << std::endl;
+  LogLine(err) << "reward_server: event=stop " << protocol::FormatCounters(c);
 }
 
 }  // namespace
@@ -245,8 +246,8 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     ModelStore models;
     LoadModels(specs, &models, err);
     if (config.auth_key)
-      err << "reward_server: event=auth key_id=" << config.auth_key->IdHex()
-          << " window_ms=" << config.auth_window.count() << " (only sealed requests are answered)\n";
+      LogLine(err) << "reward_server: event=auth key_id=" << config.auth_key->IdHex()
+          << " window_ms=" << config.auth_window.count() << " (only sealed requests are answered)";
 
     const sigset_t signals = BlockSignals();
     lcm::LCM lcm(o.url);
@@ -261,8 +262,8 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     std::unique_ptr<MetricsEndpoint> metrics;
     if (o.metrics_port >= 0) {
       metrics = std::make_unique<MetricsEndpoint>(o.metrics_address, o.metrics_port, [&] { return server.Metrics(); });
-      err << "reward_server: event=metrics url=http://" << o.metrics_address << ":" << metrics->port() << "/metrics"
-          << std::endl;
+      LogLine(err) << "reward_server: event=metrics url=http://" << o.metrics_address << ":" << metrics->port()
+                   << "/metrics";
     }
     ServeUntilStopped(signals, models, err);
     server.Stop();

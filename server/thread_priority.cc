@@ -11,6 +11,8 @@
 #include <iostream>
 #include <utility>
 
+#include "server/log_line.h"
+
 namespace evb::server {
 
 void NameThisThread(const std::string& name) {
@@ -31,7 +33,8 @@ std::string LowerThisThreadPriority(int increment) {
 
 void LowerThisServerThread(int increment, const char* thread) {
   const std::string error = LowerThisThreadPriority(increment);
-  if (!error.empty()) std::cerr << "reward_server: warning: " << thread << " keeps its priority (" << error << ")\n";
+  if (!error.empty())
+    LogLine(std::cerr) << "reward_server: warning: " << thread << " keeps its priority (" << error << ")";
 }
 
 ScoringTbbWorkersObserver::ScoringTbbWorkersObserver(std::string name, int increment)
