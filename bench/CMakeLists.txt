@@ -46,3 +46,11 @@ if(EVB_BUILD_TESTS)
                        ENVIRONMENT "RESULTS_MD=${PROJECT_BINARY_DIR}/bench_smoke/RESULTS.md;FIGURES=${PROJECT_BINARY_DIR}/bench_smoke/figures"
                        PASS_REGULAR_EXPRESSION "bench/report: [0-9]+ kernel results, [0-9]+ peer results, [1-9][0-9]* end-to-end records")
 endif()
+
+# bench/fresh_server.py on a tiny budget: one Python caller on a fresh server (needs the module)
+if(EVB_BUILD_TESTS AND EVB_BUILD_PYTHON)
+  add_test(NAME fresh_server_smoke COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/bench/fresh_server.py
+                                           --build ${PROJECT_BINARY_DIR} --rows 64 --seconds 0.3)
+  set_tests_properties(fresh_server_smoke PROPERTIES LABELS bench TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "fresh_server: 64 rows, [1-9][0-9]* calls: median call")
+endif()
