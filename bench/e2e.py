@@ -4,7 +4,7 @@
     /usr/bin/python3 bench/e2e.py [--build build] [--out results/bench] [--smoke]
         [--clients 1,2,4,8,16,32] [--batches 1,64,256,1024,4096] [--seconds 3] [--open-seconds 10]
         [--estimator evb]
-        [--server-args '...']
+        [--server-args '...'] [--server-prefix '...']
 
 1. Fits the model (default: EVB rff on the bundled Hopper demonstrations) and starts one
    reward_server on a port of its own (host-only), sampling its resident memory (VmRSS) every
@@ -93,6 +93,9 @@ def main():
     ap.add_argument("--estimator", default="evb")
     ap.add_argument("--server-args", default="",
                     help="more reward_server flags, one string (a variant of the server: e.g. '--scoring-nice 10')")
+    ap.add_argument("--server-prefix", default="",
+                    help="a command the server runs under, one string (e.g. 'nice -n -10': its threads "
+                         "ahead of the clients'; recorded)")
     ap.add_argument("--smoke", action="store_true", help="tiny sweep (ctest); the numbers mean nothing")
     a = ap.parse_args()
     if a.smoke:
@@ -119,7 +122,7 @@ def main():
         port = random.Random(os.getpid()).randrange(30000, 62000, 2)
         url = f"udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=8388608"
         log = open(os.path.join(work, "server.log"), "w")
-        server = subprocess.Popen([tool("server", "reward_server"), "--model", f"hopper={model}", "--lcm-url", url]
+        server = subprocess.Popen(shlex.split(a.server_prefix) + [tool("server", "reward_server"), "--model", f"hopper={model}", "--lcm-url", url]
                                   + shlex.split(a.server_args),
                                   stdout=log, stderr=log)
         rss = None
@@ -181,6 +184,7 @@ def main():
                 s = status[0]
                 s["kind"] = "server"
                 s["server_args"] = a.server_args
+                s["server_prefix"] = a.server_prefix
                 s["rss_peak_mb"] = max([r.get("server_rss_peak_mb", 0) for r in records] + [0])
                 records.append(s)
         finally:
