@@ -70,6 +70,12 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
   app.add_option("--reward-cap", t.reward_cap,
                  "1: the reward as is; C in (0, 1): min(r, C) / C, every transition at or above C worth 1")
       ->capture_default_str();
+  app.add_option("--smooth-reward-weight", t.smooth_reward_weight,
+                 "0: the reward as is; W > 0: (r + W r^K) / (1 + W), r^K a smoother support reward")
+      ->capture_default_str();
+  app.add_option("--smooth-reward-power", t.smooth_reward_power,
+                 "K in (0, 1) of --smooth-reward-weight (0.152: the default calibration's reward from --calibration-r 0.5's)")
+      ->capture_default_str();
   app.add_option("--lr", t.sac.actor_lr, "Adam step of actor and critics")->capture_default_str();
   app.add_option("--checkpoint-every", c.checkpoint_every, "iterations (1000 steps) between checkpoints")
       ->capture_default_str();
@@ -119,6 +125,8 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
     summary["demo_replay"] = demo_obs.empty() ? 0 : 1;
     summary["demo_share"] = t.demo_share;
     summary["reward_cap"] = t.reward_cap;
+    summary["smooth_reward_weight"] = t.smooth_reward_weight;
+    summary["smooth_reward_power"] = t.smooth_reward_power;
     WriteFileAtomically(c.dir + "/final.json", cli::JsonLine(summary) + "\n");
     return 0;
   });

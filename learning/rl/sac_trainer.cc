@@ -39,6 +39,10 @@ void Validate(const SacTrainerOptions& o) {
   EVB_THROW_UNLESS(o.log_reward_floor >= 0 && o.log_reward_floor < 1,
                    "the log-reward floor must be in [0, 1), got " << o.log_reward_floor);
   EVB_THROW_UNLESS(o.reward_cap > 0 && o.reward_cap <= 1, "the reward cap must be in (0, 1], got " << o.reward_cap);
+  EVB_THROW_UNLESS(std::isfinite(o.smooth_reward_weight) && o.smooth_reward_weight >= 0,
+                   "the smooth reward's weight must be >= 0, got " << o.smooth_reward_weight);
+  EVB_THROW_UNLESS(o.smooth_reward_power > 0 && o.smooth_reward_power < 1,
+                   "the smooth reward's power must be in (0, 1), got " << o.smooth_reward_power);
   EVB_THROW_UNLESS(o.demo_share >= 0 && o.demo_share < 1, "the demonstrations' minibatch share must be in [0, 1), got "
                                                              << o.demo_share);
   EVB_THROW_UNLESS(o.eval_every >= 0 && o.eval_episodes >= 1,
@@ -117,6 +121,12 @@ int64_t SacTrainer::AddDemonstrations(const RowMatrix& obs, const RowMatrix& act
 }
 
 void SacTrainer::ToLearnerReward(Vector* reward) const {
+  if (options_.smooth_reward_weight > 0) {
+    const double w = options_.smooth_reward_weight;
+    // r^k of a support reward in [0, 1]; a negative r (not a support reward) would have no real power
+    EVB_THROW_UNLESS((reward->array() >= 0).all(), "a smooth reward needs rewards >= 0 (support rewards)");
+    *reward = ((reward->array() + w * reward->array().pow(options_.smooth_reward_power)) / (1.0 + w)).matrix();
+  }
   if (options_.reward_cap < 1) *reward = reward->array().min(options_.reward_cap).matrix() / options_.reward_cap;
   if (options_.log_reward_floor > 0) *reward = reward->array().max(options_.log_reward_floor).log().matrix();
 }

@@ -40,6 +40,14 @@ struct SacTrainerOptions {
   /// the pull toward the support's densest part (issue 18, docs/learners.md). Applied before
   /// log_reward_floor.
   double reward_cap = 1;
+  /// 0: the source's reward as it is. > 0: the learner takes (r + w r^k) / (1 + w), w this
+  /// weight and k smooth_reward_power in (0, 1). For a support reward r = exp(-tau Omega), r^k
+  /// is the same reward at k times the model's tau: smoother, so off the expert's support, where
+  /// r is about 0, it still rises toward the support (k = ln 0.9 / ln 0.5 = 0.152 turns the
+  /// reward of `reward_fit --calibration-r 0.5` into that of the default calibration, r* = 0.9 at
+  /// the same quantile). Applied first, before reward_cap and log_reward_floor.
+  double smooth_reward_weight = 0;
+  double smooth_reward_power = 0.152;
   /// Demonstration replay (AddDemonstrations). 0: the expert's transitions join the agent's
   /// buffer, so their share of a minibatch falls as the agent's arrive (0.4% of a 1M buffer).
   /// In (0, 1): they are kept in a buffer of their own and every minibatch takes

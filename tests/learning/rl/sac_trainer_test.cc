@@ -140,6 +140,42 @@ TEST(SacTrainerTest, CappedRewardIsStoredAsMinOverTheCapAndAppliesToDemonstratio
   EXPECT_THROW(SacTrainer(env, eval_env, &rewards, o, 5), InputError);
 }
 
+TEST(SacTrainerTest, SmoothRewardIsMixedInBeforeTheCapAndBadSettingsAreRefused) {
+  testing::CountingEnv env(4, 3), eval_env(4, 3);
+  SacTrainerOptions o = SmallOptions();
+  o.sac.hidden = {4};
+  o.steps_per_iteration = 50;
+  o.smooth_reward_weight = 0.5;
+  o.smooth_reward_power = 0.25;
+  o.reward_cap = 0.9;
+  // rewards exp(-4k) for observations k = 0, 1, 2: 1, 0.018, 0.00034; their fourth roots 1, e^-1, e^-2
+  CallbackRewardSource rewards("test", [](RowsRef obs, RowsRef, Vector* r) {
+    *r = (-4.0 * obs.col(0).array()).exp().matrix();
+  });
+  SacTrainer trainer(env, eval_env, &rewards, o, 5);
+  trainer.RunIteration();
+  ReplayBatch b;
+  Rng rng(6);
+  trainer.buffer().Sample(200, rng, &b);
+  bool saw[3] = {false, false, false};
+  for (int i = 0; i < 200; ++i) {
+    const int k = static_cast<int>(b.obs(i, 0));
+    ASSERT_GE(k, 0);
+    ASSERT_LE(k, 2);
+    saw[k] = true;
+    const double mixed = (std::exp(-4.0 * k) + 0.5 * std::exp(-1.0 * k)) / 1.5;  // k = 0: 1, over the cap
+    EXPECT_NEAR(b.reward[i], std::min(mixed, 0.9) / 0.9, 1e-6) << "k " << k;
+  }
+  EXPECT_TRUE(saw[0] && saw[1] && saw[2]);
+  o.smooth_reward_weight = -0.1;
+  EXPECT_THROW(SacTrainer(env, eval_env, &rewards, o, 5), InputError);
+  o.smooth_reward_weight = 0.5;
+  for (const double bad : {0.0, 1.0, -0.5}) {
+    o.smooth_reward_power = bad;
+    EXPECT_THROW(SacTrainer(env, eval_env, &rewards, o, 5), InputError) << bad;
+  }
+}
+
 // demonstration replay: each trajectory's consecutive rows become transitions (the last row has
 // no successor), with the source's reward, the action mapped from the bounds onto (-1, 1) and
 // clipped, none terminal; refused without a learned reward, after the first step or for shapes
