@@ -75,6 +75,8 @@ struct Settings {
   bool executed_actions = false;  // the demonstrations' actions clipped to the environment's bounds
   double reward_cap = 1;          // --algo sac: the learner takes min(r, cap) / cap (1: r)
   double log_reward_floor = 0;    // --algo sac: the learner takes log(max(r, floor)) (0: r)
+  double smooth_reward_weight = 0;     // --algo sac: (r + w r^k) / (1 + w) (0: r)
+  double smooth_reward_power = 0.152;  // its k
   // what a resumed run must repeat (the budget may grow; workers, paths and ports may change)
   std::string Describe() const {
     std::ostringstream s;
@@ -89,6 +91,8 @@ struct Settings {
     if (executed_actions) s << "executed_actions 1\n";
     if (reward_cap < 1) s << "reward_cap " << reward_cap << "\n";
     if (log_reward_floor > 0) s << "log_reward_floor " << log_reward_floor << "\n";
+    if (smooth_reward_weight > 0)
+      s << "smooth_reward_weight " << smooth_reward_weight << " power " << smooth_reward_power << "\n";
     return s.str();
   }
 };
@@ -141,6 +145,15 @@ void AddOptions(CLI::App& app, Options* o) {
                  "with --algo sac: F in (0, 1) makes the learner take log(max(r, F)), for r = exp(-tau Omega) the "
                  "dense -tau Omega clipped at log F, and gives the absorbing state log F (0: r as it is)")
       ->capture_default_str();
+  app.add_option("--smooth-reward-weight", s.smooth_reward_weight,
+                 "with --algo sac: W > 0 makes the learner take (r + W r^K) / (1 + W), K --smooth-reward-power: "
+                 "r^K is the support reward at K times the model's tau, which still rises toward the support "
+                 "where r is about 0 (applied before --reward-cap and --log-reward-floor; 0: r as it is)")
+      ->capture_default_str();
+  app.add_option("--smooth-reward-power", s.smooth_reward_power,
+                 "K in (0, 1) of --smooth-reward-weight (0.152 = ln 0.9 / ln 0.5: from --calibration-r 0.5's "
+                 "reward to the default calibration's)")
+      ->capture_default_str();
   app.add_option("--out", o->dir, "the run's directory DIR");
   app.add_option("--lcm-url", o->url_flag, "the server's URL (default: a quiet port)");
   o->server_bin = SiblingProgram("reward_server");
@@ -176,6 +189,11 @@ void Complete(const CLI::App& app, Options* o) {
   EVB_THROW_UNLESS(s.log_reward_floor >= 0 && s.log_reward_floor < 1,
                    "--log-reward-floor must be in [0, 1), got " << s.log_reward_floor);
   EVB_THROW_UNLESS(s.log_reward_floor == 0 || s.algo == "sac", "--log-reward-floor needs --algo sac");
+  EVB_THROW_UNLESS(std::isfinite(s.smooth_reward_weight) && s.smooth_reward_weight >= 0,
+                   "--smooth-reward-weight must be >= 0, got " << s.smooth_reward_weight);
+  EVB_THROW_UNLESS(s.smooth_reward_weight == 0 || s.algo == "sac", "--smooth-reward-weight needs --algo sac");
+  EVB_THROW_UNLESS(s.smooth_reward_power > 0 && s.smooth_reward_power < 1,
+                   "--smooth-reward-power must be in (0, 1), got " << s.smooth_reward_power);
   EVB_THROW_UNLESS(s.algo != "sac" || s.bc_epochs == 0, "--algo sac learns from scratch: no --bc-epochs");
   EVB_THROW_UNLESS(s.env_steps >= 0, "--env-steps must be >= 0, got " << s.env_steps);
   EVB_THROW_UNLESS(
@@ -387,6 +405,8 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
       sac.demo_share = o.s.demo_share;
       sac.reward_cap = o.s.reward_cap;
       sac.log_reward_floor = o.s.log_reward_floor;
+      sac.smooth_reward_weight = o.s.smooth_reward_weight;
+      sac.smooth_reward_power = o.s.smooth_reward_power;
       const learner::LearnerRunResult r = learner::RunOffPolicyImitation(
           o.s.env, o.dir, o.s.seed, o.s.env_steps, o.eval_episodes, model, o.s.demo_replay ? demos.obs : none,
           o.s.demo_replay ? demos.act : none, o.s.fit.traj_len, sac, out);

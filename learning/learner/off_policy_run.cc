@@ -93,6 +93,9 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
       << so.gamma << ", reward scale " << so.reward_scale << ", absorbing reward "
       << (options.log_reward_floor > 0 ? std::log(options.log_reward_floor) : so.absorbing_reward)
       << (options.log_reward_floor > 0 ? ", log reward floored at " + std::to_string(options.log_reward_floor) : "")
+      << (options.smooth_reward_weight > 0 ? ", smooth reward weight " + std::to_string(options.smooth_reward_weight) +
+                                                 " power " + std::to_string(options.smooth_reward_power)
+                                           : "")
       << (options.reward_cap < 1 ? ", reward capped at " + std::to_string(options.reward_cap) : "")
       << "), reward " << (rewards != nullptr ? rewards->name() : std::string("the true one (no imitation)"))
       << ", " << iterations << " iterations of " << per << " steps, out " << dir << std::endl;
@@ -148,6 +151,8 @@ LearnerRunResult RunOffPolicyImitation(const std::string& env, const std::string
   c.trainer.demo_share = options.demo_share;
   c.trainer.reward_cap = options.reward_cap;
   c.trainer.log_reward_floor = options.log_reward_floor;
+  c.trainer.smooth_reward_weight = options.smooth_reward_weight;
+  c.trainer.smooth_reward_power = options.smooth_reward_power;
   c.demo_obs = demo_obs;
   c.demo_act = demo_act;
   c.demo_traj_len = demo_traj_len;

@@ -40,13 +40,14 @@ double JsonNumber(const std::string& json, const std::string& key) {
   return std::stod(json.substr(at + key.size() + 4));
 }
 
-int RunInProcess(std::vector<std::string> args, std::string* err_text) {
+int RunInProcess(std::vector<std::string> args, std::string* err_text, std::string* out_text = nullptr) {
   args.insert(args.begin(), "imitate");
   std::vector<const char*> argv;
   for (const auto& a : args) argv.push_back(a.c_str());
   std::ostringstream out, err;
   const int code = RunImitate(static_cast<int>(argv.size()), argv.data(), out, err);
   *err_text = err.str();
+  if (out_text != nullptr) *out_text = out.str();
   return code;
 }
 
@@ -180,6 +181,14 @@ TEST_F(ImitateTest, BadOptionsAreRefusedNamingTheProblem) {
   EXPECT_NE(err.find("--log-reward-floor must be in [0, 1), got 1"), std::string::npos) << err;
   EXPECT_EQ(RunInProcess({"--env", "Hopper", "--log-reward-floor", "0.001", "--out", dir_ + "k"}, &err), 2);
   EXPECT_NE(err.find("--log-reward-floor needs --algo sac"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--algo", "sac", "--smooth-reward-weight", "-1", "--out", dir_ + "l"}, &err),
+            2);
+  EXPECT_NE(err.find("--smooth-reward-weight must be >= 0, got -1"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--smooth-reward-weight", "0.25", "--out", dir_ + "m"}, &err), 2);
+  EXPECT_NE(err.find("--smooth-reward-weight needs --algo sac"), std::string::npos) << err;
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--algo", "sac", "--smooth-reward-power", "1", "--out", dir_ + "n"}, &err),
+            2);
+  EXPECT_NE(err.find("--smooth-reward-power must be in (0, 1), got 1"), std::string::npos) << err;
 }
 
 // --algo sac --demo-replay: the four demonstrations' transitions (1000-row trajectories, the last
@@ -224,6 +233,21 @@ TEST_F(ImitateTest, ExecutedActionsFitTheRewardOnTheClippedDemonstratedActions) 
   EXPECT_NE(Read(out + "/run.txt").find("executed_actions 1"), std::string::npos);
   // the expert's return is still that of the actions as demonstrated (Hopper's 3779.6)
   EXPECT_NEAR(JsonNumber(Read(out + "/final.json"), "expert_return"), 3779.6, 1.0);
+}
+
+// --smooth-reward-weight and its power reach the off-policy learner (its settings line) and are
+// part of the run's identity
+TEST_F(ImitateTest, SmoothRewardReachesTheOffPolicyLearner) {
+  std::string err, out;
+  ASSERT_EQ(RunInProcess({"--env", "Hopper", "--estimator", "evb", "--basis", "paper-linear", "--obs",
+                          Data("Hopper-v2.observations.npy"), "--act", Data("Hopper-v2.actions.npy"), "--algo", "sac",
+                          "--smooth-reward-weight", "0.25", "--env-steps", "1000", "--eval-episodes", "1", "--out",
+                          dir_ + "smooth"},
+                         &err, &out),
+            0)
+      << err;
+  EXPECT_NE(out.find("smooth reward weight 0.250000 power 0.152000"), std::string::npos) << out;
+  EXPECT_NE(Read(dir_ + "smooth/run.txt").find("smooth_reward_weight 0.25 power 0.152\n"), std::string::npos);
 }
 
 // --log-reward-floor reaches the off-policy learner (its settings line names the floor and the
