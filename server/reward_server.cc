@@ -6,9 +6,10 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cstdio>
+#include <iostream>
 
 #include "protocol/udp_buffers.h"
+#include "server/log_line.h"
 #include "server/thread_priority.h"
 
 namespace evb::server {
@@ -26,8 +27,8 @@ int64_t NowMicros() {
 // cannot flood the log (the status message counts them all)
 void LogError(const char* kind, int64_t count, const std::string& what) {
   if (count > 50 && count % 1000 != 0) return;
-  std::fprintf(stderr, "reward_server: event=error kind=%s count=%lld detail=\"%s\"\n", kind,
-               static_cast<long long>(count), what.c_str());
+  LogLine(std::cerr) << "reward_server: event=error kind=" << kind << " count=" << count << " detail=\"" << what
+                     << "\"";
 }
 
 // the batcher's settings with the server's admission bounds (ServerConfig keeps them at the top
