@@ -139,6 +139,10 @@ set_tests_properties(netns_host_traffic_test PROPERTIES TIMEOUT 180 SKIP_RETURN_
 add_test(NAME soak_summary_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/soak_summary_test.py
                                         ${PROJECT_SOURCE_DIR})
 set_tests_properties(soak_summary_test PROPERTIES TIMEOUT 60)
+# the tuning runs' learning curves (scripts/sac_tuning_curves.py) on made-up runs
+add_test(NAME sac_tuning_curves_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/sac_tuning_curves_test.py
+                                             ${PROJECT_SOURCE_DIR})
+set_tests_properties(sac_tuning_curves_test PROPERTIES TIMEOUT 60)
 # the traffic model of docs/scaling.md (scripts/traffic_model.py) against lcm-gen's encoder
 add_test(NAME traffic_model_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/traffic_model_test.py
                                          ${PROJECT_SOURCE_DIR})
