@@ -27,8 +27,8 @@ int64_t NowMicros() {
 // cannot flood the log (the status message counts them all)
 void LogError(const char* kind, int64_t count, const std::string& what) {
   if (count > 50 && count % 1000 != 0) return;
-  LogLine(std::cerr) << "reward_server: event=error kind=" << kind << " count=" << count << " detail=\"" << what
-                     << "\"";
+  LogLine(std::cerr) << "reward_server: event=error kind=" << kind << " count=" << count << " detail=\""
+                     << what << "\"";
 }
 
 // the batcher's settings with the server's admission bounds (ServerConfig keeps them at the top

@@ -125,7 +125,8 @@ void CheckReceiveBuffer(const Options& o, const ModelStore& models, RewardServer
               " but the kernel granted " + std::to_string(*got / 2) + " (SO_RCVBUF " + std::to_string(*got) +
               "): net.core.rmem_max is " + std::to_string(protocol::KernelRmemMax()) +
               "; raise it with 'sysctl -w net.core.rmem_max=" + std::to_string(asked) + "'";
-  LogLine(err) << "reward_server: event=receive_buffer so_rcvbuf=" << *got << " max_request_bytes=" << largest;
+  LogLine(err) << "reward_server: event=receive_buffer so_rcvbuf=" << *got
+               << " max_request_bytes=" << largest;
   if (!warning.empty()) LogLine(err) << warning;
 }
 
@@ -184,9 +185,10 @@ void LoadModels(const std::vector<std::pair<std::string, std::string>>& specs, M
   for (const auto& [name, path] : specs) {
     models->Load(name, path);
     const auto m = models->Find(name);
-    LogLine(err) << "reward_server: event=model name=" << name << " path=" << path << " estimator=" << m->estimator().kind()
-        << " obs_dim=" << m->info().obs_dim << " act_dim=" << m->info().act_dim << " tau=" << m->transform().tau
-        << " precision=" << PrecisionName(m->precision());
+    LogLine(err) << "reward_server: event=model name=" << name << " path=" << path
+                 << " estimator=" << m->estimator().kind() << " obs_dim=" << m->info().obs_dim
+                 << " act_dim=" << m->info().act_dim << " tau=" << m->transform().tau
+                 << " precision=" << PrecisionName(m->precision());
   }
 }
 
@@ -203,17 +205,20 @@ sigset_t BlockSignals() {
 
 void LogStart(const Options& o, const ServerConfig& config, std::ostream& err) {
   LogLine(err) << "reward_server: event=start url=" << o.url << " reply_url=" << o.reply_url
-      << " request_channel=" << config.request_channel << " reply_prefix=" << config.reply_prefix
-      << " status_channel=" << config.status_channel << " status_period_ms=" << config.status_period_ms
-      << " max_rows=" << config.limits.max_rows << " max_in_flight=" << config.max_in_flight
-      << " max_queued_rows=" << config.max_queued_rows << " batch_rows=" << config.batching.max_batch_rows
-      << " batch_delay_us=" << config.batching.max_queue_delay_us << " batch_workers=" << config.batching.workers
-      << " max_batch_ms=" << config.batching.max_batch_ms
-      << " client_max_in_flight=" << config.batching.scheduling.tenant_max_in_flight
-      << " client_max_rows=" << config.batching.scheduling.tenant_max_rows
-      << " quantum_rows=" << config.batching.scheduling.quantum_rows
-      << " anticipation_us=" << config.batching.scheduling.anticipation_us
-      << " scoring_nice=" << config.batching.scoring_nice << " tbb_threads=" << tbb::this_task_arena::max_concurrency();
+               << " request_channel=" << config.request_channel << " reply_prefix=" << config.reply_prefix
+               << " status_channel=" << config.status_channel
+               << " status_period_ms=" << config.status_period_ms << " max_rows=" << config.limits.max_rows
+               << " max_in_flight=" << config.max_in_flight << " max_queued_rows=" << config.max_queued_rows
+               << " batch_rows=" << config.batching.max_batch_rows
+               << " batch_delay_us=" << config.batching.max_queue_delay_us
+               << " batch_workers=" << config.batching.workers
+               << " max_batch_ms=" << config.batching.max_batch_ms
+               << " client_max_in_flight=" << config.batching.scheduling.tenant_max_in_flight
+               << " client_max_rows=" << config.batching.scheduling.tenant_max_rows
+               << " quantum_rows=" << config.batching.scheduling.quantum_rows
+               << " anticipation_us=" << config.batching.scheduling.anticipation_us
+               << " scoring_nice=" << config.batching.scoring_nice
+               << " tbb_threads=" << tbb::this_task_arena::max_concurrency();
 }
 
 // serves until SIGTERM or SIGINT; SIGHUP reloads every model file
@@ -223,7 +228,8 @@ void ServeUntilStopped(sigset_t signals, ModelStore& models, std::ostream& err) 
     sigwait(&signals, &sig);
     if (sig != SIGHUP) return;
     const auto failures = models.ReloadAll();
-    for (const auto& f : failures) LogLine(err) << "reward_server: event=error kind=reload detail=\"" << f << "\"";
+    for (const auto& f : failures)
+      LogLine(err) << "reward_server: event=error kind=reload detail=\"" << f << "\"";
     LogLine(err) << "reward_server: event=reload failed=" << failures.size();
   }
 }
@@ -247,7 +253,7 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     LoadModels(specs, &models, err);
     if (config.auth_key)
       LogLine(err) << "reward_server: event=auth key_id=" << config.auth_key->IdHex()
-          << " window_ms=" << config.auth_window.count() << " (only sealed requests are answered)";
+                   << " window_ms=" << config.auth_window.count() << " (only sealed requests are answered)";
 
     const sigset_t signals = BlockSignals();
     lcm::LCM lcm(o.url);
@@ -262,8 +268,8 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     std::unique_ptr<MetricsEndpoint> metrics;
     if (o.metrics_port >= 0) {
       metrics = std::make_unique<MetricsEndpoint>(o.metrics_address, o.metrics_port, [&] { return server.Metrics(); });
-      LogLine(err) << "reward_server: event=metrics url=http://" << o.metrics_address << ":" << metrics->port()
-                   << "/metrics";
+      LogLine(err) << "reward_server: event=metrics url=http://" << o.metrics_address << ":"
+                   << metrics->port() << "/metrics";
     }
     ServeUntilStopped(signals, models, err);
     server.Stop();

@@ -92,10 +92,12 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
   out << ", batch " << so.batch_size << ", " << options.updates_per_step << " updates per step, gamma "
       << so.gamma << ", reward scale " << so.reward_scale << ", absorbing reward "
       << (options.log_reward_floor > 0 ? std::log(options.log_reward_floor) : so.absorbing_reward)
-      << (options.log_reward_floor > 0 ? ", log reward floored at " + std::to_string(options.log_reward_floor) : "")
-      << (options.smooth_reward_weight > 0 ? ", smooth reward weight " + std::to_string(options.smooth_reward_weight) +
-                                                 " power " + std::to_string(options.smooth_reward_power)
-                                           : "")
+      << (options.log_reward_floor > 0 ? ", log reward floored at " + std::to_string(options.log_reward_floor)
+                                       : "")
+      << (options.smooth_reward_weight > 0
+              ? ", smooth reward weight " + std::to_string(options.smooth_reward_weight) + " power " +
+                    std::to_string(options.smooth_reward_power)
+              : "")
       << (options.reward_cap < 1 ? ", reward capped at " + std::to_string(options.reward_cap) : "")
       << "), reward " << (rewards != nullptr ? rewards->name() : std::string("the true one (no imitation)"))
       << ", " << iterations << " iterations of " << per << " steps, out " << dir << std::endl;

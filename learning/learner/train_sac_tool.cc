@@ -74,7 +74,8 @@ int RunTrainSac(int argc, const char* const* argv, std::ostream& out, std::ostre
                  "0: the reward as is; W > 0: (r + W r^K) / (1 + W), r^K a smoother support reward")
       ->capture_default_str();
   app.add_option("--smooth-reward-power", t.smooth_reward_power,
-                 "K in (0, 1) of --smooth-reward-weight (0.152: the default calibration's reward from --calibration-r 0.5's)")
+                 "K in (0, 1) of --smooth-reward-weight (0.152: the default calibration's reward from "
+                 "--calibration-r 0.5's)")
       ->capture_default_str();
   app.add_option("--lr", t.sac.actor_lr, "Adam step of actor and critics")->capture_default_str();
   app.add_option("--checkpoint-every", c.checkpoint_every, "iterations (1000 steps) between checkpoints")

@@ -125,7 +125,8 @@ void SacTrainer::ToLearnerReward(Vector* reward) const {
     const double w = options_.smooth_reward_weight;
     // r^k of a support reward in [0, 1]; a negative r (not a support reward) would have no real power
     EVB_THROW_UNLESS((reward->array() >= 0).all(), "a smooth reward needs rewards >= 0 (support rewards)");
-    *reward = ((reward->array() + w * reward->array().pow(options_.smooth_reward_power)) / (1.0 + w)).matrix();
+    *reward =
+        ((reward->array() + w * reward->array().pow(options_.smooth_reward_power)) / (1.0 + w)).matrix();
   }
   if (options_.reward_cap < 1) *reward = reward->array().min(options_.reward_cap).matrix() / options_.reward_cap;
   if (options_.log_reward_floor > 0) *reward = reward->array().max(options_.log_reward_floor).log().matrix();

@@ -43,7 +43,8 @@ class WritesKeptApart : public std::streambuf {
 TEST(LogLineTest, ALineOfManyPartsIsOneWriteEndingInANewline) {
   WritesKeptApart buf;
   std::ostream out(&buf);
-  LogLine(out) << "reward_server: event=metrics url=http://" << "127.0.0.1" << ':' << 44025 << "/metrics";
+  LogLine(out) << "reward_server: event=metrics url=http://"
+               << "127.0.0.1" << ':' << 44025 << "/metrics";
   const auto writes = buf.writes();
   ASSERT_EQ(writes.size(), 1u);
   EXPECT_EQ(writes[0], "reward_server: event=metrics url=http://127.0.0.1:44025/metrics\n");

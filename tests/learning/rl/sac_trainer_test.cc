@@ -149,9 +149,8 @@ TEST(SacTrainerTest, SmoothRewardIsMixedInBeforeTheCapAndBadSettingsAreRefused) 
   o.smooth_reward_power = 0.25;
   o.reward_cap = 0.9;
   // rewards exp(-4k) for observations k = 0, 1, 2: 1, 0.018, 0.00034; their fourth roots 1, e^-1, e^-2
-  CallbackRewardSource rewards("test", [](RowsRef obs, RowsRef, Vector* r) {
-    *r = (-4.0 * obs.col(0).array()).exp().matrix();
-  });
+  CallbackRewardSource rewards(
+      "test", [](RowsRef obs, RowsRef, Vector* r) { *r = (-4.0 * obs.col(0).array()).exp().matrix(); });
   SacTrainer trainer(env, eval_env, &rewards, o, 5);
   trainer.RunIteration();
   ReplayBatch b;
