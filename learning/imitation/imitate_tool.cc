@@ -76,7 +76,7 @@ struct Settings {
   double reward_cap = 1;          // --algo sac: the learner takes min(r, cap) / cap (1: r)
   double log_reward_floor = 0;    // --algo sac: the learner takes log(max(r, floor)) (0: r)
   double smooth_reward_weight = 0;     // --algo sac: (r + w r^k) / (1 + w) (0: r)
-  double smooth_reward_power = 0.152;  // its k
+  double smooth_reward_power = rl::kDefaultSmoothRewardPower;  // its k
   // what a resumed run must repeat (the budget may grow; workers, paths and ports may change)
   std::string Describe() const {
     std::ostringstream s;

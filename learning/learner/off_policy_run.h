@@ -51,7 +51,7 @@ struct OffPolicyImitationOptions {
   double reward_cap = 1;        ///< `imitate --reward-cap`: min(r, cap) / cap (1: none)
   double log_reward_floor = 0;  ///< `imitate --log-reward-floor`: log(max(r, floor)) (0: none)
   double smooth_reward_weight = 0;     ///< `imitate --smooth-reward-weight`: (r + w r^k) / (1 + w) (0: none)
-  double smooth_reward_power = 0.152;  ///< `imitate --smooth-reward-power`: its k
+  double smooth_reward_power = rl::kDefaultSmoothRewardPower;  ///< `imitate --smooth-reward-power`: its k
 };
 
 /// imitate's off-policy path (`imitate --algo sac`): RunOffPolicy with the default settings but

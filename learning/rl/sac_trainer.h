@@ -14,6 +14,12 @@
 
 namespace evb::rl {
 
+/// ln 0.9 / ln 0.5 = 0.15200 to five figures: the power that turns the support reward of
+/// `reward_fit --calibration-r 0.5` into that of the default calibration (r* = 0.9 at the same
+/// held-out quantile), the default of SacTrainerOptions::smooth_reward_power and of the flags
+/// that set it.
+inline constexpr double kDefaultSmoothRewardPower = 0.152;
+
 /// Settings of the off-policy training loop around Sac.
 struct SacTrainerOptions {
   SacOptions sac;
@@ -43,11 +49,11 @@ struct SacTrainerOptions {
   /// 0: the source's reward as it is. > 0: the learner takes (r + w r^k) / (1 + w), w this
   /// weight and k smooth_reward_power in (0, 1). For a support reward r = exp(-tau Omega), r^k
   /// is the same reward at k times the model's tau: smoother, so off the expert's support, where
-  /// r is about 0, it still rises toward the support (k = ln 0.9 / ln 0.5 = 0.152 turns the
-  /// reward of `reward_fit --calibration-r 0.5` into that of the default calibration, r* = 0.9 at
-  /// the same quantile). Applied first, before reward_cap and log_reward_floor.
+  /// r is about 0, it still rises toward the support (kDefaultSmoothRewardPower turns the reward
+  /// of `reward_fit --calibration-r 0.5` into that of the default calibration). Applied first,
+  /// before reward_cap and log_reward_floor.
   double smooth_reward_weight = 0;
-  double smooth_reward_power = 0.152;
+  double smooth_reward_power = kDefaultSmoothRewardPower;
   /// Demonstration replay (AddDemonstrations). 0: the expert's transitions join the agent's
   /// buffer, so their share of a minibatch falls as the agent's arrive (0.4% of a 1M buffer).
   /// In (0, 1): they are kept in a buffer of their own and every minibatch takes
