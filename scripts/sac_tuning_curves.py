@@ -4,11 +4,12 @@ evaluation return (the progress log's eval_return, every 10 iterations) against 
 steps, as a percentage of the expert's return, one line per variant, the 90% target dashed.
 
     scripts/sac_tuning_curves.py --variants evb-rff-demo,evb-rff-r05-smooth1-demo [--seed 101]
-        [--root results/imitation/scratch/tuning] [--out docs/results/sac_tuning_curves.png]
+        [--root results/imitation/scratch/tuning] [--experts results/imitation/summary.csv]
+        [--out docs/results/sac_tuning_curves.png]
 
-A variant with no run for an environment is left out of that panel (said on stderr). The
-experts' returns are those of docs/results.md (the demonstrations' actions as recorded).
-Writes the PNG atomically.
+A variant with no run for an environment is left out of that panel (said on stderr). Each
+expert's return is the one imitate measured and wrote into the summary's expert_return column
+(the demonstrations replayed with their actions as recorded). Writes the PNG atomically.
 """
 import argparse
 import csv
@@ -20,7 +21,17 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-EXPERT_RETURN = {"Hopper": 3779.6, "HalfCheetah": 4161.1, "Walker2d": 5533.0}
+ENVS = ["Hopper", "HalfCheetah", "Walker2d"]
+
+
+def expert_returns(summary):
+    """{env: expert_return} of an imitation summary (every row of an environment has the same)."""
+    with open(summary) as f:
+        found = {r["env"]: float(r["expert_return"]) for r in csv.DictReader(f) if r.get("expert_return")}
+    missing = [e for e in ENVS if e not in found]
+    if missing:
+        sys.exit(f"sac_tuning_curves: error: {summary} has no expert_return for {', '.join(missing)}")
+    return found
 
 
 def evaluations(path):
@@ -35,14 +46,18 @@ def main():
     p.add_argument("--variants", required=True, help="comma-separated variant directories (labels as given)")
     p.add_argument("--seed", type=int, default=101)
     p.add_argument("--root", default="results/imitation/scratch/tuning")
+    p.add_argument("--experts", default="results/imitation/summary.csv",
+                   help="an imitation summary whose expert_return column gives each expert's return")
     p.add_argument("--out", default="docs/results/sac_tuning_curves.png")
     a = p.parse_args()
+    experts = expert_returns(a.experts)
     variants = [v for v in a.variants.split(",") if v]
     if not variants:
         sys.exit("sac_tuning_curves: error: --variants names no variant")
-    fig, axes = plt.subplots(1, len(EXPERT_RETURN), figsize=(15, 4.2), sharey=True)
+    fig, axes = plt.subplots(1, len(ENVS), figsize=(15, 4.2), sharey=True)
     drawn = 0
-    for ax, (env, expert) in zip(axes, EXPERT_RETURN.items()):
+    for ax, env in zip(axes, ENVS):
+        expert = experts[env]
         for v in variants:
             path = os.path.join(a.root, env, v, f"seed{a.seed}", "progress.csv")
             if not os.path.exists(path):
