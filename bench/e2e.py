@@ -122,7 +122,8 @@ def main():
         port = random.Random(os.getpid()).randrange(30000, 62000, 2)
         url = f"udpm://239.255.76.67:{port}?ttl=0&recv_buf_size=8388608"
         log = open(os.path.join(work, "server.log"), "w")
-        server = subprocess.Popen(shlex.split(a.server_prefix) + [tool("server", "reward_server"), "--model", f"hopper={model}", "--lcm-url", url]
+        server = subprocess.Popen(shlex.split(a.server_prefix)
+                                  + [tool("server", "reward_server"), "--model", f"hopper={model}", "--lcm-url", url]
                                   + shlex.split(a.server_args),
                                   stdout=log, stderr=log)
         rss = None
