@@ -143,6 +143,10 @@ set_tests_properties(soak_summary_test PROPERTIES TIMEOUT 60)
 add_test(NAME sac_tuning_curves_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/sac_tuning_curves_test.py
                                              ${PROJECT_SOURCE_DIR})
 set_tests_properties(sac_tuning_curves_test PROPERTIES TIMEOUT 60)
+# the tuning runs' table (scripts/sac_tuning_table.py) on made-up runs
+add_test(NAME sac_tuning_table_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/sac_tuning_table_test.py
+                                            ${PROJECT_SOURCE_DIR})
+set_tests_properties(sac_tuning_table_test PROPERTIES TIMEOUT 60)
 # the traffic model of docs/scaling.md (scripts/traffic_model.py) against lcm-gen's encoder
 add_test(NAME traffic_model_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/traffic_model_test.py
                                          ${PROJECT_SOURCE_DIR})
