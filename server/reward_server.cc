@@ -1,7 +1,6 @@
 #include "server/reward_server.h"
 
 #include <poll.h>
-#include <sched.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -57,20 +56,6 @@ std::string DefaultServerId() {
   if (gethostname(host, sizeof host - 1) != 0) host[0] = '\0';
   return std::string(host) + ":" + std::to_string(getpid());
 }
-// whether fd becomes readable within us microseconds, looked at without sleeping: between
-// looks the thread yields its core to whatever else is runnable, and with nothing else runnable
-// the core keeps looking instead of halting (a halted virtual CPU is slow to wake)
-bool PollAwake(int fd, int us) {
-  if (us <= 0) return false;
-  const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(us);
-  do {
-    pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, 0) > 0) return true;
-    sched_yield();
-  } while (std::chrono::steady_clock::now() < until);
-  return false;
-}
-
 }  // namespace
 
 RewardServer::RewardServer(lcm::LCM& request_lcm, lcm::LCM& reply_lcm, const ModelStore& models,
@@ -119,14 +104,9 @@ void RewardServer::Start() {
       const auto deliver = [this](std::string_view channel, const uint8_t* data, size_t size) {
         if (channel == config_.request_channel) requests_.Receive(data, size);
       };
-      bool just_read = false;
       while (running_) {
-        if (!(just_read && PollAwake(receiver_->fd(), config_.receive_poll_us))) {
-          pollfd p{receiver_->fd(), POLLIN, 0};
-          just_read = false;
-          if (::poll(&p, 1, 50) <= 0) continue;
-        }
-        just_read = true;
+        pollfd p{receiver_->fd(), POLLIN, 0};
+        if (::poll(&p, 1, 50) <= 0) continue;
         receiver_->Drain(deliver);
         // what the read admitted: scored here when it is all there is and small, else handed over
         batcher_.Flush();

@@ -61,11 +61,6 @@ struct ServerConfig {
   /// a system call; request_url must be udpm and request_lcm is then not subscribed); false, it
   /// pumps request_lcm. reward_server sets it for a udpm URL (--request-receiver).
   bool direct_receive = false;
-  /// With direct_receive: after a read that brought requests, the dispatch thread polls the
-  /// socket without sleeping (yielding its core to any runnable thread between looks) for up to
-  /// this many microseconds before it blocks, so a request arriving within that window finds it
-  /// awake (0: it blocks at once). reward_server's --receive-poll-us.
-  int receive_poll_us = 0;
   /// Reply ports kept open at once (least recently used closed first).
   int max_reply_ports = 128;  // each costs three descriptors (LCM's send socket and notify pipe)
 };

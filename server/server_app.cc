@@ -96,11 +96,6 @@ void AddOptions(CLI::App& app, Options* o) {
                  "system call) or 'lcm' (LCM's receive thread, handed over through its pipe)")
       ->check(CLI::IsMember({"direct", "lcm"}))
       ->capture_default_str();
-  app.add_option("--receive-poll-us", c.receive_poll_us,
-                 "with the direct receiver: after a read, look at the socket without sleeping for up to this many "
-                 "microseconds before blocking, yielding the core between looks (0: block at once)")
-      ->check(CLI::Range(0, 1000))
-      ->capture_default_str();
   cli::AddThreadsOption(app, &o->threads);
   app.add_option("--server-id", c.server_id, "names this server in its status (default: host:pid)");
   app.add_option("--auth-key-file", o->auth_key_file, "answer only requests sealed with this key (docs/security.md)");
