@@ -5,10 +5,11 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
-#include <cerrno>
 #include <algorithm>
+#include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 
 #include "core/base/check.h"
 #include "protocol/endpoints.h"
@@ -29,13 +30,30 @@ void SplitGroupPort(const std::string& url, std::string* group, int* port) {
   *port = static_cast<int>(p);
 }
 
+// the SCM_TIMESTAMPNS of a received datagram's control messages, in ns since the epoch; 0: none
+int64_t ReceiptTime(const msghdr& h) {
+  for (const cmsghdr* c = CMSG_FIRSTHDR(&h); c != nullptr;
+       c = CMSG_NXTHDR(const_cast<msghdr*>(&h), const_cast<cmsghdr*>(c))) {
+    if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS &&
+        c->cmsg_len >= CMSG_LEN(sizeof(timespec))) {
+      timespec t;
+      std::memcpy(&t, CMSG_DATA(c), sizeof t);
+      return int64_t{t.tv_sec} * 1000000000 + t.tv_nsec;
+    }
+  }
+  return 0;
+}
+
 [[noreturn]] void Fail(const std::string& url, const char* step) {
   throw InputError("cannot receive on " + url + ": " + step + " failed: " + std::strerror(errno));
 }
 }  // namespace
 
 UdpmReceiver::UdpmReceiver(const std::string& url, size_t max_message_bytes)
-    : assembler_(max_message_bytes), buffers_(kBatch * kDatagram), from_(kBatch) {
+    : assembler_(max_message_bytes),
+      buffers_(kBatch * kDatagram),
+      from_(kBatch),
+      control_(kBatch * kControl) {
   std::string group;
   SplitGroupPort(url, &group, &port_);
   const std::string problem = MulticastGroupProblem(group);
@@ -45,6 +63,8 @@ UdpmReceiver::UdpmReceiver(const std::string& url, size_t max_message_bytes)
   try {
     const int one = 1;
     if (::setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one) != 0) Fail(url, "SO_REUSEADDR");
+    // receipt timestamps are a measurement, not a need: without them arrival_unix_ns() is 0
+    (void)::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one);
     const int64_t asked = RequestedRecvBufBytes(url);
     if (asked > 0) {
       const int size = static_cast<int>(std::min<int64_t>(asked, 1 << 30));
@@ -76,6 +96,7 @@ int64_t UdpmReceiver::receive_buffer_bytes() const {
 }
 
 int UdpmReceiver::Drain(const LcmReassembler::Deliver& deliver) {
+  static_assert(kControl >= CMSG_SPACE(sizeof(timespec)), "room for a receipt timestamp");
   int total = 0;
   for (;;) {
     mmsghdr msgs[kBatch];
@@ -88,14 +109,18 @@ int UdpmReceiver::Drain(const LcmReassembler::Deliver& deliver) {
       msgs[i].msg_hdr.msg_iovlen = 1;
       msgs[i].msg_hdr.msg_name = &from_[i];
       msgs[i].msg_hdr.msg_namelen = sizeof(sockaddr_in);
+      msgs[i].msg_hdr.msg_control = control_.data() + static_cast<size_t>(i) * kControl;
+      msgs[i].msg_hdr.msg_controllen = kControl;
     }
     const int got = ::recvmmsg(fd_, msgs, kBatch, MSG_DONTWAIT, nullptr);
     if (got <= 0) return total;  // EAGAIN (nothing queued) or an error: poll tells again
     for (int i = 0; i < got; ++i) {
       const sockaddr_in& a = from_[i];
       const uint64_t sender = (uint64_t{a.sin_addr.s_addr} << 16) | a.sin_port;
+      arrival_ns_ = ReceiptTime(msgs[i].msg_hdr);
       assembler_.Add(static_cast<const uint8_t*>(iov[i].iov_base), msgs[i].msg_len, sender, deliver);
     }
+    arrival_ns_ = 0;
     total += got;
     if (got < kBatch) return total;
   }

@@ -14,7 +14,8 @@ namespace evb::protocol {
 /// messages (LcmReassembler parses LCM's datagrams), with no LCM receive thread and notify pipe
 /// between (protocol/lcm_datagrams.h says what that saves). It binds and joins as LCM's own
 /// receive socket does (SO_REUSEADDR, so LCM instances and other receivers share the port; the
-/// URL's recv_buf_size as SO_RCVBUF), and reads non-blocking with recvmmsg, many datagrams a
+/// URL's recv_buf_size as SO_RCVBUF), asks the kernel to timestamp each datagram's receipt
+/// (SO_TIMESTAMPNS), and reads non-blocking with recvmmsg, many datagrams a
 /// system call. A receiver only receives: publish through an lcm::LCM (or OpenPublisher).
 ///
 /// Threading: one thread reads (Drain); fd() and the accessors from any thread.
@@ -39,15 +40,23 @@ class UdpmReceiver {
 
   const LcmReassembler::Counters& counters() const { return assembler_.counters(); }
 
+  /// Inside a Drain's deliver: when the datagram that completed the message reached the socket,
+  /// the kernel's receive timestamp (SO_TIMESTAMPNS, CLOCK_REALTIME nanoseconds since the epoch);
+  /// 0 when the kernel gave none. Read it to count the time a message waited in the socket.
+  int64_t arrival_unix_ns() const { return arrival_ns_; }
+
  private:
   static constexpr int kBatch = 16;            // datagrams a recvmmsg
   static constexpr size_t kDatagram = 65536;   // the largest UDP payload, rounded up
+  static constexpr size_t kControl = 64;       // a datagram's control messages: its timestamp
 
   int fd_ = -1;
   int port_ = 0;
   LcmReassembler assembler_;
   std::vector<uint8_t> buffers_;  // kBatch x kDatagram
   std::vector<sockaddr_in> from_;
+  std::vector<char> control_;  // kBatch control buffers, each room for one timestamp
+  int64_t arrival_ns_ = 0;
 };
 
 }  // namespace evb::protocol

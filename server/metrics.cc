@@ -70,7 +70,9 @@ std::vector<MetricFamily> Families(const MetricsSnapshot& s) {
     out.push_back(std::move(f));
   }
   // latency
-  MetricFamily f = Family("request_latency_seconds", "receipt to reply publication, per request answered",
+  MetricFamily f = Family("request_latency_seconds",
+                          "receipt (the request's arrival in the server's socket, with the direct receiver) "
+                          "to reply publication, per request answered",
                           MetricType::Histogram);
   ClientMetric m;
   const auto& cum = s.latency.cumulative;

@@ -51,6 +51,18 @@ Batcher::Clock::time_point DeadlineOf(const evblcm::reward_request& r, Batcher::
   return received + std::chrono::microseconds(r.deadline_us - transit);
 }
 
+// how long a datagram the kernel received at arrival_ns (CLOCK_REALTIME) has waited in the
+// socket; zero when unknown (0) or implausible (negative or over a second: the clock was set)
+Batcher::Clock::duration SocketWait(int64_t arrival_ns) {
+  if (arrival_ns == 0) return {};
+  const int64_t now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                             std::chrono::system_clock::now().time_since_epoch())
+                             .count();
+  const int64_t wait = now_ns - arrival_ns;
+  if (wait < 0 || wait > 1000000000) return {};
+  return std::chrono::duration_cast<Batcher::Clock::duration>(std::chrono::nanoseconds(wait));
+}
+
 std::string DefaultServerId() {
   char host[256] = {0};
   if (gethostname(host, sizeof host - 1) != 0) host[0] = '\0';
@@ -102,7 +114,10 @@ void RewardServer::Start() {
       // wait for datagrams, then read every one queued (recvmmsg batches) and handle each whole
       // request on this thread
       const auto deliver = [this](std::string_view channel, const uint8_t* data, size_t size) {
-        if (channel == config_.request_channel) requests_.Receive(data, size);
+        if (channel != config_.request_channel) return;
+        socket_wait_ = SocketWait(receiver_->arrival_unix_ns());
+        requests_.Receive(data, size);
+        socket_wait_ = {};
       };
       while (running_) {
         pollfd p{receiver_->fd(), POLLIN, 0};
@@ -349,8 +364,9 @@ void RewardServer::Admit(evblcm::reward_request request, std::shared_ptr<const R
   // admission, fairness between clients, deadlines: the batcher's scheduler (server/scheduler.h);
   // whatever it decides, the request is answered exactly once through OnReply
   Batcher::Item item;
-  item.received = Batcher::Clock::now();
-  item.deadline = DeadlineOf(request, item.received, NowMicros());
+  const auto now = Batcher::Clock::now();
+  item.received = now - socket_wait_;  // its arrival in the socket, where the direct receiver knows it
+  item.deadline = DeadlineOf(request, now, NowMicros());
   item.tenant = request.group.empty() ? request.client_id : request.group;
   item.priority = static_cast<Priority>(request.priority);  // validated: 0-2
   item.request = std::move(request);

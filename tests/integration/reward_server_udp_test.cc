@@ -477,6 +477,32 @@ TEST_F(RewardServerUdpTest, ClientsRideOutAPausedServer) {
   EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
 }
 
+// a request that waited in the server's socket while the server could not read (SIGSTOP) counts
+// that wait in its server latency (from the kernel's receipt time, not from the read): the one
+// request of 1000 rows, sent early in the 600 ms pause, is answered with a latency of most of it
+TEST_F(RewardServerUdpTest, ServerLatencyCountsFromTheRequestsArrivalInTheSocket) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log");
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
+  server->Signal(SIGSTOP);
+  // one request, not retried within the pause
+  auto client = std::make_unique<ChildProcess>(
+      std::vector<std::string>{Bin("bin/reward_client"), "--model", "hopper", "--obs", Path("obs", 0),
+                               "--act", Path("act", 0), "--out", Path("out", 0), "--batch-rows", "1000",
+                               "--lcm-url", url_, "--retry-ms", "5000", "--deadline-ms", "30000"},
+      dir_ + "client0.log");
+  std::this_thread::sleep_for(600ms);
+  server->Signal(SIGCONT);
+  ASSERT_EQ(client->Wait(60s), 0) << Log(*client);
+  ExpectExactOutputsOf(0);
+  evblcm::server_status s{};
+  ASSERT_TRUE(status.WaitFor([](const auto& st) { return st.replies_ok == 1; }, 10s, &s)) << Log(*server);
+  EXPECT_GE(s.latency_max_us, 300000) << "the request's wait in the socket is not counted";
+  EXPECT_EQ(s.duplicate_requests, 0);
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
 TEST_F(RewardServerUdpTest, ClientsGetExactScoresThroughALossyDuplicatingReorderingRelay) {
   // the clients talk to the relay's side of the quartet, the server listens on its own pair; the
   // relay forwards the reply URL, so the clients take their replies there (--reply-port 0), not

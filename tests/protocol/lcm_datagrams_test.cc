@@ -10,6 +10,7 @@
 #include <lcm/lcm-cpp.hpp>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/base/check.h"
@@ -239,6 +240,44 @@ TEST(UdpmReceiverTest, ReceivesWhatLcmPublishesShortAndFragmented) {
   }
   EXPECT_EQ(receiver.counters().malformed, 0);
   EXPECT_EQ(receiver.Drain([](std::string_view, const uint8_t*, size_t) {}), 0);  // nothing left
+}
+
+int64_t UnixNanos() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// each message comes with the kernel's receipt time of its last datagram: after the publish, before
+// the read that came 50 ms later (so the server can count the time a request waited in its socket)
+TEST(UdpmReceiverTest, EachMessageComesWithItsReceiptTime) {
+  const std::string url = "udpm://239.255.93.8:43933?ttl=0&recv_buf_size=4194304";
+  UdpmReceiver receiver(url, 8 << 20);
+  lcm::LCM sender(url);
+  ASSERT_TRUE(sender.good());
+  for (const size_t size : {size_t{100}, size_t{200000}}) {  // one datagram, then fragments
+    const std::vector<uint8_t> payload = Bytes(size, 7);
+    const int64_t before = UnixNanos();
+    ASSERT_EQ(sender.publish("TS", payload.data(), static_cast<unsigned>(payload.size())), 0);
+    const int64_t after = UnixNanos();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    int64_t arrival = -1, read_at = 0;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (arrival < 0 && std::chrono::steady_clock::now() < until) {
+      pollfd p{receiver.fd(), POLLIN, 0};
+      if (::poll(&p, 1, 100) > 0)
+        receiver.Drain([&](std::string_view c, const uint8_t*, size_t n) {
+          if (c != "TS" || n != size) return;
+          arrival = receiver.arrival_unix_ns();
+          read_at = UnixNanos();
+        });
+    }
+    ASSERT_GE(arrival, 0) << size << " bytes did not arrive";
+    EXPECT_GE(arrival, before) << size;
+    EXPECT_LE(arrival, after + 5000000) << size;  // the loopback delivers within the publish call
+    EXPECT_GE(read_at - arrival, 50000000) << size;
+  }
+  EXPECT_EQ(receiver.arrival_unix_ns(), 0);  // outside a delivery: none
 }
 
 TEST(UdpmReceiverTest, BadUrlsFailNamingTheProblem) {
