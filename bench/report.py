@@ -660,7 +660,9 @@ def main():
                   f"{s['requests']} requests, {s['replies_ok']} answered OK, {s['rows']} rows in {s['batches']} "
                   f"batches (mean {s['mean_batch_rows']:.0f} rows), {s['rejected_overloaded']} rejected as overloaded, "
                   f"{s['duplicate_requests']} duplicates ignored, {s['decode_errors'] + s['bad_request'] + s['internal_errors']} "
-                  f"errors; peak resident memory {s['rss_peak_mb']:.0f} MB.", ""]
+                  f"errors; peak resident memory {s['rss_peak_mb']:.0f} MB. The server ran "
+                  + (f"under `{s['server_prefix']}`." if s.get("server_prefix") else "at the clients' priority."),
+                  ""]
 
     # ---- mixed tenants (bench/tenants.py)
     if tenants:

@@ -61,8 +61,12 @@ for blas in blas openblas-pthread; do
       "$root/bench/peers/peers.py" all --data "$root/data" "${peer_args[@]}" > "$out/peers_${blas}_t$t.jsonl"
   done
 done
-echo "== end to end"
-/usr/bin/python3 "$root/bench/e2e.py" --build "$build" --out "$out" "${e2e_args[@]}"
+# the server as deploy/ runs it: at nice -10 (systemd's Nice=-10, docs/server.md "Threads and
+# priorities"), which needs root; otherwise at the clients' priority, and the report says which
+prefix=()
+[ "$(id -u)" = 0 ] && prefix=(--server-prefix "nice -n -10")
+echo "== end to end${prefix:+ (server at nice -10)}"
+/usr/bin/python3 "$root/bench/e2e.py" --build "$build" --out "$out" "${prefix[@]}" "${e2e_args[@]}"
 echo "== mixed tenants"
 /usr/bin/python3 "$root/bench/tenants.py" --build "$build" --out "$out" "${e2e_args[@]}"
 echo "== mixed tenants, every client on the shared reply URL"
