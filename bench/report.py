@@ -572,8 +572,9 @@ def main():
         lines += ["## Through the server (closed loop)", "",
                   "`reward_load --processes W --concurrency 2` against one `reward_server` holding the EVB rff "
                   "model; in-process: the same batches scored in one process (the better of 1 and all threads). "
-                  "Latency is first send to accepted reply; queue and compute are the server's own figures, "
-                  "transport the rest.", "",
+                  "Latency is first send to accepted reply; queue and compute are the server's own figures (queue "
+                  "from the request's arrival in the server's socket, so a wait there for the server to read it "
+                  "is queue), transport the rest.", "",
                   "| W | batch | rows/s | requests/s | in-process rows/s | server / in-process | p50 ms | p90 ms | "
                   "p99 ms | max ms | queue p50 | compute p50 | transport p50 | transport p99 | retries | "
                   "overloaded | lost | server RSS MB |", "|" + "---|" * 18]

@@ -84,7 +84,11 @@ class Batcher {
   struct Item {
     evblcm::reward_request request;
     std::shared_ptr<const RewardModel> model;
+    /// When the dispatch thread read it: scheduling (anticipation, --batch-delay-us) counts from here.
     Clock::time_point received;
+    /// How long it lay in the server's socket before that read (the kernel's receipt timestamp to
+    /// the read; zero where unknown): part of its queue time (the reply's queue_us) and latency.
+    Clock::duration socket_wait{};
     /// Whose share it counts against: the group it names, else its client id (empty: client id).
     std::string tenant;
     Priority priority = Priority::kBulk;

@@ -341,7 +341,8 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
         LogError("internal", Count(&ServerCounters::internal_errors), reply.error);
     }
     PublishReply(reply, item.request.reply_port, item.request.reply_group);
-    const double us = std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.received).count();
+    const double us =
+        std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.received + item.socket_wait).count();
     histogram_.Record(us);
     if (reply.status == Reply::STATUS_OK) {
       latency_.Record(us);
@@ -364,9 +365,9 @@ void RewardServer::Admit(evblcm::reward_request request, std::shared_ptr<const R
   // admission, fairness between clients, deadlines: the batcher's scheduler (server/scheduler.h);
   // whatever it decides, the request is answered exactly once through OnReply
   Batcher::Item item;
-  const auto now = Batcher::Clock::now();
-  item.received = now - socket_wait_;  // its arrival in the socket, where the direct receiver knows it
-  item.deadline = DeadlineOf(request, now, NowMicros());
+  item.received = Batcher::Clock::now();
+  item.socket_wait = socket_wait_;  // known with the direct receiver
+  item.deadline = DeadlineOf(request, item.received, NowMicros());
   item.tenant = request.group.empty() ? request.client_id : request.group;
   item.priority = static_cast<Priority>(request.priority);  // validated: 0-2
   item.request = std::move(request);

@@ -123,7 +123,7 @@ class RewardServer {
   lcm::LCM& lcm_;  // requests: pumped by the dispatch thread (unless direct_receive)
   std::unique_ptr<protocol::UdpmReceiver> receiver_;  // with direct_receive: read by the dispatch thread
   // with direct_receive, while a request is handled on the dispatch thread: how long it waited in
-  // the socket (the kernel's receipt timestamp to now), so that its queue time counts from there
+  // the socket (the kernel's receipt timestamp to now), added to its queue time and latency
   Batcher::Clock::duration socket_wait_{};
   const ModelStore& models_;
   ServerConfig config_;
