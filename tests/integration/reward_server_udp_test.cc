@@ -477,27 +477,54 @@ TEST_F(RewardServerUdpTest, ClientsRideOutAPausedServer) {
   EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
 }
 
+// the bytes queued in the receive queues of the host's UDP sockets bound to port (/proc/net/udp's
+// rx_queue); -1 when the table cannot be read
+long QueuedUdpBytes(int port) {
+  std::ifstream in("/proc/net/udp");
+  if (!in) return -1;
+  std::string line;
+  std::getline(in, line);  // the header
+  long total = 0;
+  while (std::getline(in, line)) {
+    std::istringstream fields(line);
+    std::string slot, local, remote, state, queues;
+    fields >> slot >> local >> remote >> state >> queues;
+    const auto colon = local.find(':'), queue_colon = queues.find(':');
+    if (colon == std::string::npos || queue_colon == std::string::npos) continue;
+    if (std::stol(local.substr(colon + 1), nullptr, 16) == port)
+      total += std::stol(queues.substr(queue_colon + 1), nullptr, 16);
+  }
+  return total;
+}
+
 // a request that waited in the server's socket while the server could not read (SIGSTOP) counts
 // that wait in its server latency (from the kernel's receipt time, not from the read): the one
-// request of 1000 rows, sent early in the 600 ms pause, is answered with a latency of most of it
+// request of 1000 rows, seen queued in the stopped server's socket and left there 500 ms more, is
+// answered with a server latency of at least that
 TEST_F(RewardServerUdpTest, ServerLatencyCountsFromTheRequestsArrivalInTheSocket) {
+  if (QueuedUdpBytes(port_) < 0) GTEST_SKIP() << "no /proc/net/udp here to see the request queued";
   StatusWatcher status(reply_url_);
   auto server = StartServer("server.log");
   ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
   server->Signal(SIGSTOP);
-  // one request, not retried within the pause
+  // one request, not retried while the server is stopped
   auto client = std::make_unique<ChildProcess>(
       std::vector<std::string>{Bin("bin/reward_client"), "--model", "hopper", "--obs", Path("obs", 0),
                                "--act", Path("act", 0), "--out", Path("out", 0), "--batch-rows", "1000",
-                               "--lcm-url", url_, "--retry-ms", "5000", "--deadline-ms", "30000"},
+                               "--lcm-url", url_, "--retry-ms", "20000", "--deadline-ms", "60000"},
       dir_ + "client0.log");
-  std::this_thread::sleep_for(600ms);
+  const auto give_up = std::chrono::steady_clock::now() + 20s;
+  while (QueuedUdpBytes(port_) <= 0 && std::chrono::steady_clock::now() < give_up)
+    std::this_thread::sleep_for(5ms);
+  const bool queued = QueuedUdpBytes(port_) > 0;
+  std::this_thread::sleep_for(500ms);
   server->Signal(SIGCONT);
+  ASSERT_TRUE(queued) << "the request never reached the server's socket";
   ASSERT_EQ(client->Wait(60s), 0) << Log(*client);
   ExpectExactOutputsOf(0);
   evblcm::server_status s{};
   ASSERT_TRUE(status.WaitFor([](const auto& st) { return st.replies_ok == 1; }, 10s, &s)) << Log(*server);
-  EXPECT_GE(s.latency_max_us, 300000) << "the request's wait in the socket is not counted";
+  EXPECT_GE(s.latency_max_us, 500000) << "the request's wait in the socket is not counted";
   EXPECT_EQ(s.duplicate_requests, 0);
   server->Signal(SIGTERM);
   EXPECT_EQ(server->Wait(10s), 0) << Log(*server);

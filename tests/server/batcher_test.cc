@@ -296,6 +296,36 @@ TEST_F(BatcherTest, QueueDelayLetsALoneRequestWaitForCompany) {
   EXPECT_EQ(batch_rows[2], 5);
 }
 
+// a request's wait in the server's socket (Item::socket_wait) is part of its queue time, but the
+// batch delay runs from the read: a lone request that lay 300 ms in the socket still waits the
+// 300 ms delay for company, and its reply's queue_us counts both (backdating its arrival by the
+// socket wait would end the delay at once: about 300,000 us)
+TEST_F(BatcherTest, TheSocketWaitCountsInTheQueueTimeAndTheBatchDelayRunsFromTheRead) {
+  BatchingConfig config;
+  config.max_queue_delay_us = 300'000;
+  config.workers = 1;
+  std::mutex mutex;
+  std::condition_variable answered;
+  std::vector<Reply> replies;
+  Batcher dut(config, [&](Reply& r, const Batcher::Item&, int) {
+    std::lock_guard<std::mutex> lock(mutex);
+    replies.push_back(r);
+    answered.notify_all();
+  });
+  dut.Start();
+  Batcher::Item item = Item(0, 0, 5, model_a_);
+  item.socket_wait = std::chrono::milliseconds(300);
+  dut.Submit(std::move(item));
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    ASSERT_TRUE(answered.wait_for(lock, std::chrono::seconds(10), [&] { return !replies.empty(); }));
+  }
+  dut.Stop();
+  ASSERT_EQ(replies.size(), 1u);
+  EXPECT_EQ(replies[0].status, Reply::STATUS_OK);
+  EXPECT_GE(replies[0].queue_us, 599'000);
+}
+
 // the remaining slices of a request already being scored do not wait for company: the delay is
 // for requests nobody has started (with only started ones queued there is no "oldest waiting";
 // the worker once added the delay to time_point::max(), a signed overflow UBSan stops on)
