@@ -41,6 +41,8 @@ Batcher::Batcher(BatchingConfig config, ReplySink sink)
   EVB_THROW_UNLESS(config_.inline_rows >= 0 && config_.inline_rows <= kSmallHeadRows,
                    "--inline-rows must be in [0, " << kSmallHeadRows << "] (0: never on the receive thread), got "
                                                    << config_.inline_rows);
+  EVB_THROW_UNLESS(config_.inline_max_us > 0,
+                   "the inline work bound must be positive, got " << config_.inline_max_us);
 }
 
 Batcher::~Batcher() { Stop(); }
@@ -171,7 +173,7 @@ int Batcher::Flush() {
         here = false;
       } else {
         const auto rate = rows_per_us_.find(j->second.item.model.get());
-        here = rate != rows_per_us_.end() && config_.inline_rows <= rate->second * kInlineMaxUs;
+        here = rate != rows_per_us_.end() && config_.inline_rows <= rate->second * config_.inline_max_us;
       }
     }
     if (here) {

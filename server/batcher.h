@@ -19,6 +19,11 @@
 
 namespace evb::server {
 
+/// The most work, at a model's measured rate, the receive thread scores itself (inline_rows):
+/// what a request arriving meanwhile waits, in the socket, for it. (The rate is the machine's,
+/// all cores; the receive thread scores on one, so the wait is up to the cores times this.)
+inline constexpr double kInlineMaxUs = 100;
+
 /// How admitted requests become Score calls (documented defaults, docs/server.md "Scheduling").
 struct BatchingConfig {
   /// Rows one Score call may take at most.
@@ -44,6 +49,9 @@ struct BatchingConfig {
   /// lane (Flush). No hand-over for a request an idle server can answer at once: one wake-up a
   /// request fewer. 0: never; none either with a positive max_queue_delay_us.
   int inline_rows = 64;
+  /// The bound on that work in microseconds at the model's measured rate (kInlineMaxUs; a test
+  /// on a slow, loaded build raises it so that the decision does not rest on the rate measured).
+  double inline_max_us = kInlineMaxUs;
   /// Nice levels (0-19) added to the threads that score batches: the batch workers and the TBB
   /// workers that help them (server/thread_priority.h). The receive, reply, status and express
   /// threads keep the server's priority, so a request's wake-ups, and whatever else runs on the
@@ -62,11 +70,6 @@ inline constexpr int64_t kFirstSliceRows = 1024;
 /// 2 ms of other clients' rows.
 inline constexpr int64_t kSmallRequestRows = 64;
 inline constexpr int64_t kSmallHeadRows = 128;
-/// The most work, at a model's measured rate, the receive thread scores itself (inline_rows):
-/// what a request arriving meanwhile waits, in the socket, for it. (The rate is the machine's,
-/// all cores; the receive thread scores on one, so the wait is up to the cores times this.)
-inline constexpr double kInlineMaxUs = 100;
-
 /// The batcher: admitted requests go to the Scheduler (per-client fair queuing on rows,
 /// priorities, deadlines, per-client admission); worker threads take its batches (row slices of
 /// requests of one model), score each with one Score call, and hand each request's reply to the

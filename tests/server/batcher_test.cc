@@ -413,6 +413,9 @@ TEST_F(BatcherTest, FlushScoresWhatOneReadBroughtOnItsOwnThreadOnlyWhenNothingEl
   config.workers = 1;
   config.express_rows = 0;
   config.inline_rows = 4;
+  // any measured rate will do (under TSan on a loaded machine 4 rows may take over 100 us): what
+  // is tested is what Flush takes, not the rate's threshold
+  config.inline_max_us = 1e9;
   std::mutex mutex;
   std::condition_variable cv;
   std::map<int64_t, Reply> seen;
@@ -609,6 +612,9 @@ TEST_F(BatcherTest, RejectsBadConfiguration) {
   c.inline_rows = kSmallHeadRows + 1;
   EXPECT_THROW(Batcher(c, sink), InputError);
   c.inline_rows = -1;
+  EXPECT_THROW(Batcher(c, sink), InputError);
+  c = BatchingConfig{};
+  c.inline_max_us = 0;
   EXPECT_THROW(Batcher(c, sink), InputError);
   c = BatchingConfig{};
   c.scoring_nice = 20;
