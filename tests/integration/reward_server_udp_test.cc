@@ -523,7 +523,10 @@ TEST_F(RewardServerUdpTest, ServerLatencyCountsFromTheRequestsArrivalInTheSocket
   ASSERT_EQ(client->Wait(60s), 0) << Log(*client);
   ExpectExactOutputsOf(0);
   evblcm::server_status s{};
-  ASSERT_TRUE(status.WaitFor([](const auto& st) { return st.replies_ok == 1; }, 10s, &s)) << Log(*server);
+  // the reply is counted before its latency is recorded: a status may fall between the two
+  ASSERT_TRUE(
+      status.WaitFor([](const auto& st) { return st.replies_ok == 1 && st.latency_max_us > 0; }, 10s, &s))
+      << Log(*server);
   EXPECT_GE(s.latency_max_us, 500000) << "the request's wait in the socket is not counted";
   EXPECT_EQ(s.duplicate_requests, 0);
   server->Signal(SIGTERM);
