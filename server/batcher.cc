@@ -149,7 +149,7 @@ Admission Batcher::Submit(Item item, Wake wake) {
     Reply r = ErrorReply(j.item.request, Reply::STATUS_REJECTED_OVERLOADED,
                          "preempted: server full and client '" + j.item.tenant +
                              "' over its fair share; a client within its share took the room; retry later");
-    r.queue_us = Micros(Clock::now() - j.item.received + j.item.socket_wait);
+    r.queue_us = Micros(Clock::now() - j.item.arrived());
     sink_(r, j.item, 0);
   }
   return a;
@@ -222,7 +222,7 @@ void Batcher::Answer(uint64_t id, int8_t status, const std::string& error) {
     scheduler_.Release(id);
   }
   Reply r = ErrorReply(job.item.request, status, error);
-  r.queue_us = Micros(Clock::now() - job.item.received + job.item.socket_wait);
+  r.queue_us = Micros(Clock::now() - job.item.arrived());
   sink_(r, job.item, 0);
 }
 
@@ -451,7 +451,7 @@ double Batcher::ScoreAndAnswer(const ScheduledBatch& batch, const RewardModel& m
       scheduler_.Release(id);
     }
     if (!job.failure.empty()) job.reply = ErrorReply(job.item.request, Reply::STATUS_INTERNAL_ERROR, job.failure);
-    job.reply.queue_us = Micros(job.start - job.item.received + job.item.socket_wait);
+    job.reply.queue_us = Micros(job.start - job.item.arrived());
     job.reply.compute_us = static_cast<int32_t>(job.compute_us);
     sink_(job.reply, job.item, job.batch_rows);
   }

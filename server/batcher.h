@@ -92,6 +92,8 @@ class Batcher {
     /// How long it lay in the server's socket before that read (the kernel's receipt timestamp to
     /// the read; zero where unknown): part of its queue time (the reply's queue_us) and latency.
     Clock::duration socket_wait{};
+    /// Its arrival in the socket: where its queue time and latency count from.
+    Clock::time_point arrived() const { return received - socket_wait; }
     /// Whose share it counts against: the group it names, else its client id (empty: client id).
     std::string tenant;
     Priority priority = Priority::kBulk;

@@ -23,6 +23,12 @@ int64_t NowMicros() {
       .count();
 }
 
+int64_t NowNanos() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
 // one line per error; past the first 50 of a kind only every 1000th, so a flood of garbage
 // cannot flood the log (the status message counts them all)
 void LogError(const char* kind, int64_t count, const std::string& what) {
@@ -52,12 +58,10 @@ Batcher::Clock::time_point DeadlineOf(const evblcm::reward_request& r, Batcher::
 }
 
 // how long a datagram the kernel received at arrival_ns (CLOCK_REALTIME) has waited in the
-// socket; zero when unknown (0) or implausible (negative or over a second: the clock was set)
-Batcher::Clock::duration SocketWait(int64_t arrival_ns) {
+// socket at now_ns; zero when unknown (0) or implausible (negative or over a second: the clock
+// was set)
+Batcher::Clock::duration SocketWait(int64_t arrival_ns, int64_t now_ns) {
   if (arrival_ns == 0) return {};
-  const int64_t now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                             std::chrono::system_clock::now().time_since_epoch())
-                             .count();
   const int64_t wait = now_ns - arrival_ns;
   if (wait < 0 || wait > 1000000000) return {};
   return std::chrono::duration_cast<Batcher::Clock::duration>(std::chrono::nanoseconds(wait));
@@ -115,9 +119,9 @@ void RewardServer::Start() {
       // request on this thread
       const auto deliver = [this](std::string_view channel, const uint8_t* data, size_t size) {
         if (channel != config_.request_channel) return;
-        socket_wait_ = SocketWait(receiver_->arrival_unix_ns());
+        arrival_ns_ = receiver_->arrival_unix_ns();
         requests_.Receive(data, size);
-        socket_wait_ = {};
+        arrival_ns_ = 0;
       };
       while (running_) {
         pollfd p{receiver_->fd(), POLLIN, 0};
@@ -342,7 +346,7 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
     }
     PublishReply(reply, item.request.reply_port, item.request.reply_group);
     const double us =
-        std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.received + item.socket_wait).count();
+        std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.arrived()).count();
     histogram_.Record(us);
     if (reply.status == Reply::STATUS_OK) {
       latency_.Record(us);
@@ -366,8 +370,9 @@ void RewardServer::Admit(evblcm::reward_request request, std::shared_ptr<const R
   // whatever it decides, the request is answered exactly once through OnReply
   Batcher::Item item;
   item.received = Batcher::Clock::now();
-  item.socket_wait = socket_wait_;  // known with the direct receiver
-  item.deadline = DeadlineOf(request, item.received, NowMicros());
+  const int64_t now_ns = NowNanos();                   // one clock read for the socket wait and the deadline
+  item.socket_wait = SocketWait(arrival_ns_, now_ns);  // known with the direct receiver
+  item.deadline = DeadlineOf(request, item.received, now_ns / 1000);
   item.tenant = request.group.empty() ? request.client_id : request.group;
   item.priority = static_cast<Priority>(request.priority);  // validated: 0-2
   item.request = std::move(request);
