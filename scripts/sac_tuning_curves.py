@@ -21,13 +21,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+import tuning_runs  # noqa: E402
+
 ENVS = ["Hopper", "HalfCheetah", "Walker2d"]
 
 
 def expert_returns(summary):
-    """{env: expert_return} of an imitation summary (every row of an environment has the same)."""
-    with open(summary) as f:
-        found = {r["env"]: float(r["expert_return"]) for r in csv.DictReader(f) if r.get("expert_return")}
+    """{env: expert_return} of an imitation summary; an environment without one is an error."""
+    found = tuning_runs.expert_returns(summary)
     missing = [e for e in ENVS if e not in found]
     if missing:
         sys.exit(f"sac_tuning_curves: error: {summary} has no expert_return for {', '.join(missing)}")

@@ -18,14 +18,7 @@ import math
 import os
 import sys
 
-
-def expert_returns(path):
-    """Each environment's expert return from an imitation summary (its expert_return column)."""
-    experts = {}
-    if os.path.exists(path):
-        for r in csv.DictReader(open(path)):
-            experts.setdefault(r["env"], float(r["expert_return"]))
-    return experts
+import tuning_runs
 
 
 def window_return(rows, window):
@@ -49,7 +42,7 @@ def main():
     a = p.parse_args()
     if a.every <= 0 or a.window <= 0:
         sys.exit("sac_tuning_table: --every and --window must be positive")
-    experts = expert_returns(a.experts)
+    experts = tuning_runs.expert_returns(a.experts)
     runs = sorted(glob.glob(os.path.join(a.root, "*", "*", "seed*", "progress.csv")))
     longest = 0
     table = []
