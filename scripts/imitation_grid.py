@@ -100,6 +100,17 @@ def read_final(directory):
         return json.load(f)
 
 
+def start_message(directory):
+    """What starting a cell will do: resume from its checkpoint, or start (over)."""
+    was = progress_of(directory)
+    if was and os.path.exists(os.path.join(directory, "checkpoint")):
+        return f"resuming at {was[0]} steps"
+    if was:
+        # progress.csv is committed, the checkpoint is not: a fresh checkout starts the cell again
+        return f"starting over (progress.csv reached {was[0]} steps, but there is no checkpoint)"
+    return "starting"
+
+
 def progress_of(directory):
     """(steps, steps/s of the last rows) from a running cell's progress.csv, or None."""
     path = os.path.join(directory, "progress.csv")
@@ -240,9 +251,8 @@ def main():
         while pending and len(running) < a.parallel:
             env, method, seed = pending.pop(0)
             d = cell_dir(config, env, method, seed)
-            was = progress_of(d)
             print(f"[{done_count + len(running) + 1}/{len(todo)}] {env} {method} seed {seed}: "
-                  + (f"resuming at {was[0]} steps" if was else "starting"), flush=True)
+                  + start_message(d), flush=True)
             running.append(Running((env, method, seed), imitate_args(config, a.imitate, env, method, seed), d))
         time.sleep(1.0)
         for r in list(running):

@@ -1,10 +1,11 @@
 #!/usr/bin/python3
 """scripts/imitation_grid.py with a stand-in for imitate: every cell of the grid runs once, a
 collection failure (exit 3) is resumed, bad options (exit 2) are reported and left, finished
-cells are skipped on the next start, method_envs limits a method to some environments, and the
-summary holds one row per finished run. Run by ctest (imitation_grid_test) with the repository
+cells are skipped on the next start, method_envs limits a method to some environments, the
+summary holds one row per finished run, and a cell is said to resume only when it has a checkpoint. Run by ctest (imitation_grid_test) with the repository
 root as the first argument."""
 import csv
+import importlib.util
 import json
 import os
 import stat
@@ -137,6 +138,23 @@ class GridTest(unittest.TestCase):
         self.assertEqual(len(lines), 2)  # Hopper and Walker2d, seed 1 only
         self.assertTrue(all("--seed 1 " in line for line in lines), lines)
         self.assertEqual(len(r.stdout.splitlines()), 8)
+
+
+    def test_a_cell_resumes_only_from_a_checkpoint(self):
+        # progress.csv is committed and the checkpoint is not: in a fresh checkout the cell starts over
+        spec = importlib.util.spec_from_file_location("imitation_grid", SCRIPT)
+        grid = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(grid)
+        d = os.path.join(self.root, "cell")
+        os.makedirs(d)
+        self.assertEqual(grid.start_message(d), "starting")
+        with open(os.path.join(d, "progress.csv"), "w") as f:
+            f.write("iteration,total_steps,steps_per_second\n1,1000,700\n2,2000,710\n")
+        message = grid.start_message(d)
+        self.assertTrue(message.startswith("starting over"), message)
+        self.assertIn("2000 steps", message)
+        open(os.path.join(d, "checkpoint"), "w").close()
+        self.assertEqual(grid.start_message(d), "resuming at 2000 steps")
 
 
 if __name__ == "__main__":
