@@ -613,13 +613,19 @@ def main():
                   f"schedule at fractions of the closed-loop saturation ({r0['saturation_requests_per_s']:.0f} "
                   "requests/s with 2 in flight each).", "",
                   "| load | offered requests/s | achieved | p50 ms | p90 ms | p99 ms | max ms | queue p99 | "
-                  "compute p99 | transport p99 | late sends | overloaded | lost |", "|" + "---|" * 13]
+                  "compute p99 | transport p99 | of it, reply wait p99 | late sends | overloaded | lost |",
+                  "|" + "---|" * 14]
         for r in opened:
+            # the reply's wait in the client's port (reward_load's reply_wait; older runs lack it)
+            wait = f"{r['reply_wait_p99_ms']:.2f}" if r.get("reply_wait_known") else "-"
             lines.append(f"| {r['load_fraction']:.2f} | {r['offered_requests_per_s']:.0f} | {r['requests_per_s']:.0f} | "
                          f"{r['latency_p50_ms']:.2f} | {r['latency_p90_ms']:.2f} | {r['latency_p99_ms']:.2f} | "
                          f"{r['latency_max_ms']:.1f} | {r['queue_p99_ms']:.2f} | {r['compute_p99_ms']:.2f} | "
-                         f"{r['transport_p99_ms']:.2f} | {r['late']} | {r['overloaded']} | {r['lost'] + r['failures']} |")
-        lines.append("")
+                         f"{r['transport_p99_ms']:.2f} | {wait} | {r['late']} | {r['overloaded']} | "
+                         f"{r['lost'] + r['failures']} |")
+        lines += ["", "The reply wait is the part of the transport a reply spent in the client's own reply port "
+                  "(kernel receipt to the client thread's read): the client host's scheduling of the client, "
+                  "not the server or the network.", ""]
         if figs:
             fig, ax = plt.subplots(figsize=(7, 4.5))
             x = [r["offered_requests_per_s"] for r in opened]

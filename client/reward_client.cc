@@ -312,6 +312,7 @@ void RewardClient::Submit(const std::string& model, RowsRef obs, RowsRef act, Ca
         all.latency_us = std::max(all.latency_us, p.latency_us);
         all.queue_us = std::max(all.queue_us, p.queue_us);
         all.compute_us = std::max(all.compute_us, p.compute_us);
+        all.reply_wait_us = std::max(all.reply_wait_us, p.reply_wait_us);
         if (!p.ok() && all.ok()) {
           all.status = p.status;
           all.error = p.error;
@@ -494,7 +495,10 @@ void RewardClient::Pump() {
       if (::poll(fds, 2, 5) > 0) {
         if (fds[0].revents & POLLIN)
           port_receiver_->Drain([this](std::string_view channel, const uint8_t* data, size_t size) {
-            if (channel == port_replies_->name()) port_replies_->Receive(data, size);
+            if (channel != port_replies_->name()) return;
+            reply_arrival_ns_ = port_receiver_->arrival_unix_ns();
+            port_replies_->Receive(data, size);
+            reply_arrival_ns_ = 0;
           });
         if (fds[1].revents & POLLIN) reply_lcm_->handle();
       }
@@ -586,6 +590,9 @@ void RewardClient::OnReply(evblcm::reward_reply&& reply) {
   result.latency_us = std::chrono::duration<double, std::micro>(now - p.first_send).count();
   result.queue_us = reply.queue_us;
   result.compute_us = reply.compute_us;
+  if (reply_arrival_ns_ != 0)
+    result.reply_wait_us =
+        static_cast<double>(protocol::SocketWaitNanos(reply_arrival_ns_, protocol::UnixNanosNow())) * 1e-3;
   if (reply.status == Reply::STATUS_OK) {
     if (reply.rows != p.rows || reply.omega.size() != static_cast<size_t>(p.rows) ||
         reply.reward.size() != static_cast<size_t>(p.rows)) {

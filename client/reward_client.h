@@ -55,6 +55,10 @@ struct ScoreResult {
   double latency_us = 0;       ///< first send to the accepted reply (or to the failure)
   int32_t queue_us = 0;        ///< the accepted reply's server-side queue time
   int32_t compute_us = 0;      ///< the accepted reply's server-side batch compute time
+  /// How long the accepted reply waited in the client's own reply port (kernel receipt to the
+  /// client thread's read; SO_TIMESTAMPNS): the part of latency_us that is this host's scheduling
+  /// of the client. -1 when not known (a reply read through LCM's reply URL, not a reply port).
+  double reply_wait_us = -1;
   bool ok() const { return status == ScoreStatus::kOk; }
 };
 
@@ -232,6 +236,8 @@ class RewardClient {
   // the reply URL with reply_port_ (null when 0), read by the pump thread itself
   std::unique_ptr<protocol::UdpmReceiver> port_receiver_;
   int reply_port_ = 0;
+  // while the pump delivers a reply read off port_receiver_: its kernel receipt time (0 otherwise)
+  int64_t reply_arrival_ns_ = 0;
   std::unique_ptr<protocol::Channel<evblcm::reward_request>> requests_;
   std::unique_ptr<protocol::Channel<evblcm::reward_reply>> replies_;  // reply_prefix + client_id
   // the same channel for the replies port_receiver_ reads (fed by Receive: it subscribes to nothing)

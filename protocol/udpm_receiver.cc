@@ -126,4 +126,16 @@ int UdpmReceiver::Drain(const LcmReassembler::Deliver& deliver) {
   }
 }
 
+int64_t UnixNanosNow() {
+  timespec t{};
+  ::clock_gettime(CLOCK_REALTIME, &t);
+  return static_cast<int64_t>(t.tv_sec) * 1000000000 + t.tv_nsec;
+}
+
+int64_t SocketWaitNanos(int64_t arrival_unix_ns, int64_t now_unix_ns) {
+  if (arrival_unix_ns == 0) return 0;
+  const int64_t wait = now_unix_ns - arrival_unix_ns;
+  return wait < 0 || wait > 1000000000 ? 0 : wait;
+}
+
 }  // namespace evb::protocol

@@ -59,4 +59,13 @@ class UdpmReceiver {
   int64_t arrival_ns_ = 0;
 };
 
+/// CLOCK_REALTIME in nanoseconds since the epoch: the clock of arrival_unix_ns().
+int64_t UnixNanosNow();
+
+/// How long a message received at `arrival_unix_ns` (UdpmReceiver::arrival_unix_ns()) had waited
+/// in its socket when it was read at `now_unix_ns`, in nanoseconds; 0 when the arrival is unknown
+/// (0) or the difference is not a plausible wait (negative, or over a second: the realtime clock
+/// was stepped between the two).
+int64_t SocketWaitNanos(int64_t arrival_unix_ns, int64_t now_unix_ns);
+
 }  // namespace evb::protocol

@@ -23,12 +23,6 @@ int64_t NowMicros() {
       .count();
 }
 
-int64_t NowNanos() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
 // one line per error; past the first 50 of a kind only every 1000th, so a flood of garbage
 // cannot flood the log (the status message counts them all)
 void LogError(const char* kind, int64_t count, const std::string& what) {
@@ -58,13 +52,10 @@ Batcher::Clock::time_point DeadlineOf(const evblcm::reward_request& r, Batcher::
 }
 
 // how long a datagram the kernel received at arrival_ns (CLOCK_REALTIME) has waited in the
-// socket at now_ns; zero when unknown (0) or implausible (negative or over a second: the clock
-// was set)
+// socket at now_ns (protocol::SocketWaitNanos: zero when unknown or implausible)
 Batcher::Clock::duration SocketWait(int64_t arrival_ns, int64_t now_ns) {
-  if (arrival_ns == 0) return {};
-  const int64_t wait = now_ns - arrival_ns;
-  if (wait < 0 || wait > 1000000000) return {};
-  return std::chrono::duration_cast<Batcher::Clock::duration>(std::chrono::nanoseconds(wait));
+  return std::chrono::duration_cast<Batcher::Clock::duration>(
+      std::chrono::nanoseconds(protocol::SocketWaitNanos(arrival_ns, now_ns)));
 }
 
 std::string DefaultServerId() {
@@ -370,7 +361,7 @@ void RewardServer::Admit(evblcm::reward_request request, std::shared_ptr<const R
   // whatever it decides, the request is answered exactly once through OnReply
   Batcher::Item item;
   item.received = Batcher::Clock::now();
-  const int64_t now_ns = NowNanos();                   // one clock read for the socket wait and the deadline
+  const int64_t now_ns = protocol::UnixNanosNow();     // one clock read for the socket wait and the deadline
   item.socket_wait = SocketWait(arrival_ns_, now_ns);  // known with the direct receiver
   item.deadline = DeadlineOf(request, item.received, now_ns / 1000);
   item.tenant = request.group.empty() ? request.client_id : request.group;

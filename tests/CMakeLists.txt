@@ -79,7 +79,7 @@ target_link_libraries(reward_client_test PRIVATE evb::client)
 
 # integration: the server as a separate process over real UDP multicast (skips without it)
 evb_add_test(reward_server_udp_test integration/reward_server_udp_test.cc LABEL integration)
-target_link_libraries(reward_server_udp_test PRIVATE evb::protocol evb::lcmtypes)
+target_link_libraries(reward_server_udp_test PRIVATE evb::client evb::protocol evb::lcmtypes)
 add_dependencies(reward_server_udp_test reward_server reward_client reward_load reward_status fault_relay)
 
 evb_add_test(fault_relay_test tools/fault_relay_test.cc)

@@ -37,20 +37,23 @@ namespace evb::tools {
 
 namespace {
 constexpr const char* kAbout =
-    "reward_load: a load generator for reward_server (--model NAME), or for a model file in this\n"
-    "process (--in-process MODEL_FILE). W client processes (default 1; up to 64) each keep up to C requests of N rows in flight\n"
-    "(default 2) for S seconds after a warm-up that is not counted. Without --rate each of the C sends its next\n"
-    "request as soon as it is answered, from the reply's callback (closed loop, one thread: the achieved rate is\n"
-    "the capacity); with --rate R, one thread per process sends on a schedule of R requests/s in total, at most C\n"
-    "unanswered (open loop: a request due while C are unanswered goes when one is answered, so achieved < offered\n"
-    "shows saturation; --in-process: C threads share the schedule). Rows are\n"
-    "windows of the given rows with Gaussian noise of X column standard deviations on the actions.\n"
-    "Latency is first send to accepted reply; queue and compute are the server's own figures from\n"
-    "the reply, transport the rest (encoding, the network, both LCM loops). A request with no\n"
-    "answer by its deadline is lost. --in-process scores the same batches with the model file in\n"
-    "this process (C threads) instead of through the server. --latencies-out writes every counted\n"
-    "request's (latency, queue, compute) in ms. --self: this program's path for W > 1 (default:\n"
-    "reward_load next to the running program). Exit 3 when any request was lost or failed.";
+    "reward_load: a load generator for reward_server (--model NAME), or for a model file in this process\n"
+    "(--in-process MODEL_FILE). W client processes (default 1; up to 64) each keep up to C requests of N\n"
+    "rows in flight (default 2) for S seconds after a warm-up that is not counted. Without --rate each of\n"
+    "the C sends its next request as soon as it is answered, from the reply's callback (closed loop, one\n"
+    "thread: the achieved rate is the capacity); with --rate R, one thread per process sends on a\n"
+    "schedule of R requests/s in total, at most C unanswered (open loop: a request due while C are\n"
+    "unanswered goes when one is answered, so achieved < offered shows saturation; --in-process: C\n"
+    "threads share the schedule). Rows are windows of the given rows with Gaussian noise of X column\n"
+    "standard deviations on the actions. Latency is first send to accepted reply; queue and compute are\n"
+    "the server's own figures from the reply, transport the rest (encoding, the network, both LCM loops);\n"
+    "reply_wait, part of the transport, is the time the reply waited in the client's own reply port\n"
+    "before the client read it (this host's scheduling of the client; counted over the replies read off a\n"
+    "reply port). A request with no answer by its deadline is lost. --in-process scores the same batches\n"
+    "with the model file in this process (C threads) instead of through the server. --latencies-out\n"
+    "writes every counted request's (latency, queue, compute, reply wait or -1) in ms. --self: this\n"
+    "program's path for W > 1 (default: reward_load next to the running program). Exit 3 when any request\n"
+    "was lost or failed.";
 
 // a fixed pool of batches, so generation stays out of the timed loop
 struct Batch {
@@ -78,9 +81,27 @@ std::vector<Batch> MakeBatches(const RowMatrix& obs, const RowMatrix& act, int r
   return pool;
 }
 
-// what one process measured: samples (latency, queue, compute in ms) and counters
+// one request's times in ms: latency, server queue, server compute, and the reply's wait in the
+// client's port (-1: not known, a reply read through the shared reply URL)
+constexpr int kSampleColumns = 4;
+using Sample = std::array<double, kSampleColumns>;
+
+Sample SampleOf(const client::ScoreResult& r) {
+  return {r.latency_us * 1e-3, r.queue_us * 1e-3, r.compute_us * 1e-3,
+          r.reply_wait_us < 0 ? -1.0 : r.reply_wait_us * 1e-3};
+}
+
+RowMatrix SampleMatrix(const std::vector<Sample>& samples) {
+  RowMatrix m(static_cast<Eigen::Index>(samples.size()), kSampleColumns);
+  for (size_t i = 0; i < samples.size(); ++i)
+    for (int j = 0; j < kSampleColumns; ++j)
+      m(static_cast<Eigen::Index>(i), j) = samples[i][static_cast<size_t>(j)];
+  return m;
+}
+
+// what one process measured: samples (latency, queue, compute, reply wait in ms) and counters
 struct Outcome {
-  RowMatrix samples;  // n x 3
+  RowMatrix samples;  // n x kSampleColumns
   double seconds = 0;
   int64_t late = 0;  // of the counted sends, those that went out behind their schedule
   int64_t retries = 0, overloaded = 0, lost = 0, failed = 0;
@@ -126,7 +147,7 @@ Outcome RunThreads(const Settings& s, const std::vector<Batch>& pool, const Rewa
       s.rate > 0 ? std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / s.rate))
                  : Clock::duration::zero();
   std::mutex mutex;
-  std::vector<std::array<double, 3>> samples;
+  std::vector<Sample> samples;
   Outcome out;
   std::atomic<int64_t> late{0}, retries{0}, overloaded{0}, lost{0}, failed{0};
   std::vector<std::thread> threads;
@@ -148,7 +169,7 @@ Outcome RunThreads(const Settings& s, const std::vector<Batch>& pool, const Rewa
         if (sent >= end) return;
         const bool counted = sent >= counted_from;
         const Batch& b = pool[static_cast<size_t>(k) % pool.size()];
-        std::array<double, 3> sample{0, 0, 0};
+        Sample sample{0, 0, 0, -1};
         if (model) {
           Vector omega, reward;
           model->Score(b.rows, &omega, &reward);
@@ -170,7 +191,7 @@ Outcome RunThreads(const Settings& s, const std::vector<Batch>& pool, const Rewa
             if (!is_lost) return;  // refused input: sending more of it would not help
             continue;
           }
-          sample = {r.latency_us * 1e-3, r.queue_us * 1e-3, r.compute_us * 1e-3};
+          sample = SampleOf(r);
         }
         if (counted) {
           if (behind) ++late;
@@ -183,20 +204,17 @@ Outcome RunThreads(const Settings& s, const std::vector<Batch>& pool, const Rewa
   for (auto& t : threads) t.join();
   out.seconds = std::chrono::duration<double>(Clock::now() - counted_from).count();
   out.late = late, out.retries = retries, out.overloaded = overloaded, out.lost = lost, out.failed = failed;
-  out.samples.resize(static_cast<Eigen::Index>(samples.size()), 3);
-  for (size_t i = 0; i < samples.size(); ++i)
-    for (int j = 0; j < 3; ++j)
-      out.samples(static_cast<Eigen::Index>(i), j) = samples[i][static_cast<size_t>(j)];
+  out.samples = SampleMatrix(samples);
   return out;
 }
 
 // a counted reply of a callback-driven loop (Chain, Paced): its retries and overloaded replies,
 // then its latency sample or its failure
-void CountReply(const client::ScoreResult& r, Outcome* o, std::vector<std::array<double, 3>>* samples) {
+void CountReply(const client::ScoreResult& r, Outcome* o, std::vector<Sample>* samples) {
   o->retries += r.attempts - 1;
   o->overloaded += r.overloaded_replies;
   if (r.ok()) {
-    samples->push_back({r.latency_us * 1e-3, r.queue_us * 1e-3, r.compute_us * 1e-3});
+    samples->push_back(SampleOf(r));
     return;
   }
   if (o->first_failure.empty()) o->first_failure = std::string(client::ScoreStatusName(r.status)) + ": " + r.error;
@@ -224,9 +242,7 @@ class Chain : public std::enable_shared_from_this<Chain> {
     std::unique_lock<std::mutex> lock(mutex_);
     idle_.wait(lock, [&] { return live_ == 0; });
     out_.seconds = std::chrono::duration<double>(Clock::now() - counted_from_).count();
-    out_.samples.resize(static_cast<Eigen::Index>(samples_.size()), 3);
-    for (size_t i = 0; i < samples_.size(); ++i)
-      for (int j = 0; j < 3; ++j) out_.samples(static_cast<Eigen::Index>(i), j) = samples_[i][static_cast<size_t>(j)];
+    out_.samples = SampleMatrix(samples_);
     return out_;
   }
 
@@ -265,7 +281,7 @@ class Chain : public std::enable_shared_from_this<Chain> {
   const Clock::time_point counted_from_, end_;
   std::mutex mutex_;
   std::condition_variable idle_;
-  std::vector<std::array<double, 3>> samples_;
+  std::vector<Sample> samples_;
   Outcome out_;
   int64_t next_ = 0;  // the next batch of the pool
   long long live_ = 0;
@@ -326,9 +342,7 @@ class Paced : public std::enable_shared_from_this<Paced> {
     room_.wait(lock, [&] { return in_flight_ == 0; });
     out_.seconds = std::chrono::duration<double>(Clock::now() - counted_from).count();
     out_.late = late_;
-    out_.samples.resize(static_cast<Eigen::Index>(samples_.size()), 3);
-    for (size_t i = 0; i < samples_.size(); ++i)
-      for (int j = 0; j < 3; ++j) out_.samples(static_cast<Eigen::Index>(i), j) = samples_[i][static_cast<size_t>(j)];
+    out_.samples = SampleMatrix(samples_);
     return out_;
   }
 
@@ -338,7 +352,7 @@ class Paced : public std::enable_shared_from_this<Paced> {
   client::RewardClient* client_;
   std::mutex mutex_;
   std::condition_variable room_;
-  std::vector<std::array<double, 3>> samples_;
+  std::vector<Sample> samples_;
   Outcome out_;
   long long in_flight_ = 0;
   int64_t late_ = 0;  // the sender's thread only
@@ -374,7 +388,8 @@ void AddOptions(CLI::App& app, Options* o) {
   app.add_option("--seed", o->seed, "seeds the batches")->capture_default_str();
   app.add_option("--label", o->label, "a label for the report");
   app.add_flag("--json", o->json, "print the report as one JSON line");
-  app.add_option("--latencies-out", o->latencies_out, "write (latency, queue, compute) per request, ms");
+  app.add_option("--latencies-out", o->latencies_out,
+                 "write (latency, queue, compute, reply wait or -1) per request, ms");
   o->self = SiblingProgram("reward_load");
   app.add_option("--self", o->self, "this program, for W > 1")->capture_default_str();
   // internal: where a child process leaves its samples and counters
@@ -451,7 +466,7 @@ Outcome RunChildren(const CLI::App& app, const Options& o) {
   EVB_THROW_UNLESS(problems.empty(), "load processes failed to run:" << problems);
   Eigen::Index n = 0;
   for (const auto& p : parts) n += p.rows();
-  outcome.samples.resize(n, 3);
+  outcome.samples.resize(n, kSampleColumns);
   n = 0;
   for (const auto& p : parts) {
     if (p.rows() > 0) outcome.samples.middleRows(n, p.rows()) = p;
@@ -470,6 +485,12 @@ cli::Json Report(const Options& o, const Outcome& outcome) {
   const Vector queue = n ? Vector(samples.col(1)) : Vector();
   const Vector compute = n ? Vector(samples.col(2)) : Vector();
   const Vector transport = n ? Vector((lat - queue - compute).cwiseMax(0.0)) : Vector();
+  // the reply's wait in the client's port, over the replies that have one
+  std::vector<double> known_waits;
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (samples(i, 3) >= 0) known_waits.push_back(samples(i, 3));
+  const Vector reply_wait =
+      Eigen::Map<const Vector>(known_waits.data(), static_cast<Eigen::Index>(known_waits.size()));
   const auto q = [&](const Vector& v, double p) { return v.size() ? Quantile(v, p) : 0.0; };
   const double elapsed = std::max(outcome.seconds, 1e-9);
   const double achieved = static_cast<double>(n) / elapsed;
@@ -490,13 +511,18 @@ cli::Json Report(const Options& o, const Outcome& outcome) {
   j["requests"] = static_cast<long long>(n);
   j["rows"] = static_cast<long long>(n * s.batch_rows);
   j["late"] = outcome.late;
-  for (const auto& [name, v] : std::vector<std::pair<std::string, const Vector*>>{
-           {"latency", &lat}, {"queue", &queue}, {"compute", &compute}, {"transport", &transport}}) {
+  for (const auto& [name, v] :
+       std::vector<std::pair<std::string, const Vector*>>{{"latency", &lat},
+                                                          {"queue", &queue},
+                                                          {"compute", &compute},
+                                                          {"transport", &transport},
+                                                          {"reply_wait", &reply_wait}}) {
     j[name + "_p50_ms"] = q(*v, 0.5);
     j[name + "_p90_ms"] = q(*v, 0.9);
     j[name + "_p99_ms"] = q(*v, 0.99);
     j[name + "_max_ms"] = v->size() ? v->maxCoeff() : 0.0;
   }
+  j["reply_wait_known"] = static_cast<long long>(known_waits.size());
   j["retries"] = outcome.retries;
   j["overloaded"] = outcome.overloaded;
   j["lost"] = outcome.lost;

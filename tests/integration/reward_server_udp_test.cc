@@ -7,26 +7,27 @@
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 
 #include <atomic>
 #include <cmath>
 #include <cstring>
-#include <sys/stat.h>
-
 #include <fstream>
-#include <map>
-#include <thread>
+#include <future>
 #include <lcm/lcm-cpp.hpp>
+#include <map>
 #include <mutex>
 #include <random>
 #include <sstream>
+#include <thread>
 
+#include "client/reward_client.h"
 #include "core/fit.h"
+#include "core/io/npy.h"
+#include "core/model_file.h"
 #include "evblcm/reward_reply.hpp"
 #include "evblcm/reward_request.hpp"
 #include "evblcm/server_status.hpp"
-#include "core/model_file.h"
-#include "core/io/npy.h"
 #include "protocol/endpoints.h"
 #include "protocol/udp_buffers.h"
 #include "tests/support/expert_data.h"
@@ -529,6 +530,51 @@ TEST_F(RewardServerUdpTest, ServerLatencyCountsFromTheRequestsArrivalInTheSocket
       << Log(*server);
   EXPECT_GE(s.latency_max_us, 500000) << "the request's wait in the socket is not counted";
   EXPECT_EQ(s.duplicate_requests, 0);
+  server->Signal(SIGTERM);
+  EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
+}
+
+// the client's own side of a reply's latency (ScoreResult::reply_wait_us, from the kernel's
+// receipt in the client's reply port to the read): a reply that arrived while the client's reply
+// thread was busy in another request's callback (500 ms) waited there most of that time; with
+// the thread free the wait is small and within the latency; a reply read through the shared
+// reply URL (no port of its own) has none to report
+TEST_F(RewardServerUdpTest, AReplysWaitInTheClientsPortIsMeasured) {
+  StatusWatcher status(reply_url_);
+  auto server = StartServer("server.log");
+  ASSERT_TRUE(status.WaitFor([](const auto& s) { return s.num_models == 1; }, 10s)) << Log(*server);
+  const auto e = testing_support::LoadExpert("Hopper", 20);
+  const RowMatrix obs = e.obs.topRows(8), act = e.act.topRows(8);
+  client::ClientConfig config;
+  config.lcm_url = url_;
+  config.client_id = "wait-test";
+  client::RewardClient on_port(config);
+  ASSERT_GT(on_port.reply_port(), 0);
+  const client::ScoreResult free_thread = on_port.Score("hopper", obs, act);
+  ASSERT_TRUE(free_thread.ok()) << free_thread.error;
+  EXPECT_GE(free_thread.reply_wait_us, 0.0);
+  EXPECT_LE(free_thread.reply_wait_us, free_thread.latency_us);
+
+  std::promise<void> in_callback;
+  std::promise<client::ScoreResult> first;
+  on_port.ScoreAsync("hopper", obs, act, [&](client::ScoreResult r) {
+    in_callback.set_value();
+    std::this_thread::sleep_for(500ms);  // the reply thread busy: the next reply waits in the port
+    first.set_value(std::move(r));
+  });
+  in_callback.get_future().wait();
+  const client::ScoreResult waited = on_port.Score("hopper", obs, act);
+  ASSERT_TRUE(first.get_future().get().ok());
+  ASSERT_TRUE(waited.ok()) << waited.error;
+  EXPECT_GE(waited.reply_wait_us, 200000.0) << "the reply's wait in the client's port is not measured";
+  EXPECT_LE(waited.reply_wait_us, waited.latency_us);
+
+  config.client_id = "wait-test-shared";
+  config.reply_port = 0;  // the shared reply URL, read through LCM
+  client::RewardClient shared(config);
+  const client::ScoreResult through_lcm = shared.Score("hopper", obs, act);
+  ASSERT_TRUE(through_lcm.ok()) << through_lcm.error;
+  EXPECT_EQ(through_lcm.reply_wait_us, -1.0);
   server->Signal(SIGTERM);
   EXPECT_EQ(server->Wait(10s), 0) << Log(*server);
 }
