@@ -535,13 +535,16 @@ std::string ReportLine(const Options& o, const cli::Json& j) {
   line << std::setprecision(4) << "reward_load" << (o.label.empty() ? "" : " " + o.label) << ": "
        << j["mode"].get<std::string>() << ", " << o.run.batch_rows << " rows, " << o.processes
        << " process(es) x " << o.run.concurrency << " in flight"
-       << (o.rate > 0 ? ", offered " + cli::FormatNumber(o.rate) + " requests/s" : std::string(", closed loop"))
+       << (o.rate > 0 ? ", offered " + cli::FormatNumber(o.rate) + " requests/s"
+                      : std::string(", closed loop"))
        << ": " << j["rows_per_s"].get<double>() << " rows/s, " << j["requests_per_s"].get<double>()
        << " requests/s; latency p50 " << j["latency_p50_ms"].get<double>() << " ms, p90 "
        << j["latency_p90_ms"].get<double>() << " ms, p99 " << j["latency_p99_ms"].get<double>()
        << " ms (p50 queue " << j["queue_p50_ms"].get<double>() << ", compute "
-       << j["compute_p50_ms"].get<double>() << ", transport " << j["transport_p50_ms"].get<double>()
-       << " ms); retries " << j["retries"].get<int64_t>() << ", overloaded " << j["overloaded"].get<int64_t>()
+       << j["compute_p50_ms"].get<double>() << ", transport " << j["transport_p50_ms"].get<double>() << " ms";
+  if (j["reply_wait_known"].get<long long>() > 0)
+    line << "; reply wait in the client's port p99 " << j["reply_wait_p99_ms"].get<double>() << " ms";
+  line << "); retries " << j["retries"].get<int64_t>() << ", overloaded " << j["overloaded"].get<int64_t>()
        << ", lost " << j["lost"].get<int64_t>() << ", failures " << j["failures"].get<int64_t>() << "\n";
   return line.str();
 }
