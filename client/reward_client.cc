@@ -495,10 +495,7 @@ void RewardClient::Pump() {
       if (::poll(fds, 2, 5) > 0) {
         if (fds[0].revents & POLLIN)
           port_receiver_->Drain([this](std::string_view channel, const uint8_t* data, size_t size) {
-            if (channel != port_replies_->name()) return;
-            reply_arrival_ns_ = port_receiver_->arrival_unix_ns();
-            port_replies_->Receive(data, size);
-            reply_arrival_ns_ = 0;
+            if (channel == port_replies_->name()) port_replies_->Receive(data, size);
           });
         if (fds[1].revents & POLLIN) reply_lcm_->handle();
       }
@@ -590,9 +587,12 @@ void RewardClient::OnReply(evblcm::reward_reply&& reply) {
   result.latency_us = std::chrono::duration<double, std::micro>(now - p.first_send).count();
   result.queue_us = reply.queue_us;
   result.compute_us = reply.compute_us;
-  if (reply_arrival_ns_ != 0)
+  // read off the own port, the receiver knows when the reply arrived (0 outside its Drain: a reply
+  // through the shared reply URL)
+  const int64_t arrival_ns = port_receiver_ ? port_receiver_->arrival_unix_ns() : 0;
+  if (arrival_ns != 0)
     result.reply_wait_us =
-        static_cast<double>(protocol::SocketWaitNanos(reply_arrival_ns_, protocol::UnixNanosNow())) * 1e-3;
+        static_cast<double>(protocol::SocketWaitNanos(arrival_ns, protocol::UnixNanosNow())) * 1e-3;
   if (reply.status == Reply::STATUS_OK) {
     if (reply.rows != p.rows || reply.omega.size() != static_cast<size_t>(p.rows) ||
         reply.reward.size() != static_cast<size_t>(p.rows)) {

@@ -236,8 +236,6 @@ class RewardClient {
   // the reply URL with reply_port_ (null when 0), read by the pump thread itself
   std::unique_ptr<protocol::UdpmReceiver> port_receiver_;
   int reply_port_ = 0;
-  // while the pump delivers a reply read off port_receiver_: its kernel receipt time (0 otherwise)
-  int64_t reply_arrival_ns_ = 0;
   std::unique_ptr<protocol::Channel<evblcm::reward_request>> requests_;
   std::unique_ptr<protocol::Channel<evblcm::reward_reply>> replies_;  // reply_prefix + client_id
   // the same channel for the replies port_receiver_ reads (fed by Receive: it subscribes to nothing)

@@ -42,7 +42,8 @@ class UdpmReceiver {
 
   /// Inside a Drain's deliver: when the datagram that completed the message reached the socket,
   /// the kernel's receive timestamp (SO_TIMESTAMPNS, CLOCK_REALTIME nanoseconds since the epoch);
-  /// 0 when the kernel gave none. Read it to count the time a message waited in the socket.
+  /// 0 when the kernel gave none, and 0 outside a Drain. Read it (on the thread that drains) to
+  /// count the time a message waited in the socket.
   int64_t arrival_unix_ns() const { return arrival_ns_; }
 
  private:

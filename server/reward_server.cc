@@ -110,9 +110,7 @@ void RewardServer::Start() {
       // request on this thread
       const auto deliver = [this](std::string_view channel, const uint8_t* data, size_t size) {
         if (channel != config_.request_channel) return;
-        arrival_ns_ = receiver_->arrival_unix_ns();
         requests_.Receive(data, size);
-        arrival_ns_ = 0;
       };
       while (running_) {
         pollfd p{receiver_->fd(), POLLIN, 0};
@@ -362,7 +360,8 @@ void RewardServer::Admit(evblcm::reward_request request, std::shared_ptr<const R
   Batcher::Item item;
   item.received = Batcher::Clock::now();
   const int64_t now_ns = protocol::UnixNanosNow();     // one clock read for the socket wait and the deadline
-  item.socket_wait = SocketWait(arrival_ns_, now_ns);  // known with the direct receiver
+  // known with the direct receiver (its arrival time is that of the request being delivered)
+  item.socket_wait = SocketWait(receiver_ ? receiver_->arrival_unix_ns() : 0, now_ns);
   item.deadline = DeadlineOf(request, item.received, now_ns / 1000);
   item.tenant = request.group.empty() ? request.client_id : request.group;
   item.priority = static_cast<Priority>(request.priority);  // validated: 0-2

@@ -122,9 +122,6 @@ class RewardServer {
 
   lcm::LCM& lcm_;  // requests: pumped by the dispatch thread (unless direct_receive)
   std::unique_ptr<protocol::UdpmReceiver> receiver_;  // with direct_receive: read by the dispatch thread
-  // with direct_receive, while a request is handled on the dispatch thread: the kernel's receipt
-  // time of its datagram (CLOCK_REALTIME ns; 0: unknown), whence its wait in the socket
-  int64_t arrival_ns_ = 0;
   const ModelStore& models_;
   ServerConfig config_;
   Batcher batcher_;
