@@ -1,9 +1,3 @@
-#include <pthread.h>
-#include <sched.h>
-#include <sys/resource.h>
-#include <sys/syscall.h>
-#include <unistd.h>
-#include <cstdlib>
 #include "client/reward_client.h"
 
 #include <poll.h>
@@ -491,10 +485,6 @@ void RewardClient::Publish(const std::vector<uint8_t>& encoded) {
 
 void RewardClient::Pump() {
   pump_id_ = std::this_thread::get_id();
-  if (const char* e = std::getenv("EVB_EXPERIMENT_REPLY")) {
-    if (std::string(e) == "fifo") { sched_param sp{}; sp.sched_priority = 1; pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp); }
-    if (std::string(e) == "nice") { setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), -10); }
-  }
   while (running_) {
     if (!port_receiver_) {
       reply_lcm_->handleTimeout(5);
