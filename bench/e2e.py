@@ -3,7 +3,7 @@
 
     /usr/bin/python3 bench/e2e.py [--build build] [--out results/bench] [--smoke]
         [--clients 1,2,4,8,16,32] [--batches 1,64,256,1024,4096] [--seconds 3] [--open-seconds 10]
-        [--estimator evb]
+        [--estimator evb] [--half-repeats 3]
         [--server-args '...'] [--server-prefix '...']
 
 1. Fits the model (default: EVB rff on the bundled Hopper demonstrations) and starts one
@@ -18,7 +18,8 @@
 4. Latency against load: 64-row requests from 8 processes, open loop (`--rate`) at fractions of
    the closed-loop saturation rate measured in step 2, --open-seconds each (10: at half load the
    p99 is then the 870th slowest of 87,000 requests, where one stall of a few ms could move a
-   3-second point's p99 by itself).
+   3-second point's p99 by itself); the half-load point --half-repeats times (3), one after
+   another, since its p99 moves between runs of the same binary.
 5. Rollout throughput: `rollout_bench` (the bundled Hopper expert's policy, 4096 steps a round)
    with rewards from the server and scored locally.
 Writes OUT/e2e.jsonl (one record per point, "kind" closed / inprocess / open / rollout / server),
@@ -90,6 +91,9 @@ def main():
     ap.add_argument("--open-seconds", type=float, default=10.0,
                     help="seconds of each latency-against-load point (step 4): its p99 rests on 1%% of "
                          "rate x seconds requests")
+    ap.add_argument("--half-repeats", type=int, default=3,
+                    help="runs of the half-load open-loop point, one after another (the report takes their median "
+                         "and shows the spread)")
     ap.add_argument("--estimator", default="evb")
     ap.add_argument("--server-args", default="",
                     help="more reward_server flags, one string (a variant of the server: e.g. '--scoring-nice 10')")
@@ -102,6 +106,10 @@ def main():
         a.clients, a.batches, a.seconds, a.open_seconds = "1,2", "16,64", 0.3, 0.3
     clients = [int(x) for x in a.clients.split(",")]
     batches = [int(x) for x in a.batches.split(",")]
+    if a.smoke:
+        a.half_repeats = min(a.half_repeats, 2)
+    if a.half_repeats < 1:
+        sys.exit(f"bench/e2e: error: --half-repeats must be at least 1, got {a.half_repeats}")
     if any(w < 1 or w > 64 for w in clients) or any(b < 1 for b in batches):
         sys.exit("bench/e2e: error: --clients must be in [1, 64] and --batches positive")
     tool = lambda sub, name: os.path.join(a.build, "bin", name)  # noqa: E731  (every program is in bin/)
@@ -158,15 +166,19 @@ def main():
             sat = [r for r in records if r["kind"] == "closed" and r["processes"] == w and r["batch_rows"] == b]
             if sat:
                 saturation = sat[0]["requests_per_s"]
-                for f in [0.1, 0.25, 0.5, 0.75, 1.0, 1.25]:
+                # the half-load point --half-repeats times (its p99 moves between runs of one binary)
+                points = [(f, 0) for f in [0.1, 0.25, 0.5, 0.75, 1.0, 1.25]]
+                points[2:3] = [(0.5, k) for k in range(a.half_repeats)]
+                for f, repeat in points:
                     rate = max(1.0, f * saturation)
-                    print(f"== open loop: {w} processes, {b} rows, {rate:.0f} requests/s ({f:.2f} x saturation)",
-                          file=sys.stderr, flush=True)
+                    again = f", repeat {repeat + 1} of {a.half_repeats}" if f == 0.5 and a.half_repeats > 1 else ""
+                    print(f"== open loop: {w} processes, {b} rows, {rate:.0f} requests/s ({f:.2f} x saturation"
+                          f"{again})", file=sys.stderr, flush=True)
                     rss.take_peak()
                     r = run_json(load(a.open_seconds) + ["--batch-rows", str(b), "--processes", str(w),
                                                          "--concurrency", "4", "--rate", f"{rate:.3f}"],
                                  f"open loop at {rate:.0f}/s")[0]
-                    r.update(kind="open", load_fraction=f, saturation_requests_per_s=saturation,
+                    r.update(kind="open", load_fraction=f, repeat=repeat, saturation_requests_per_s=saturation,
                              server_rss_peak_mb=rss.take_peak())
                     records.append(r)
             # 5. rollout throughput

@@ -18,6 +18,7 @@ import argparse
 import json
 import os
 import re
+import statistics
 import sys
 
 import matplotlib
@@ -244,6 +245,51 @@ def python_section(records):
     return lines
 
 
+def vector_math_medians(path):
+    """values/s of each bench/vector_math_bench function (median of the repetitions), by name."""
+    if not path or not os.path.exists(path):
+        return {}
+    out = {}
+    for b in json.load(open(path)).get("benchmarks", []):
+        if b.get("run_type") == "aggregate" and b.get("aggregate_name") == "median" and not b.get("error_occurred"):
+            out[b.get("run_name", b["name"]).split("_median")[0]] = b["items_per_second"]
+    return out
+
+
+def kde_exp_bound_section(rate, exp_rates, brute, cores, big):
+    """The exact KDE evaluates one exp per (query row, expert row) term: its rows/s against the rate
+    at which the same core computes those exps alone (FastExp, bench/vector_math_bench.cc, one
+    thread, times the threads), and what the 20x target over the float64 NumPy brute force needs."""
+    pairs = (("BM_Score_Kde_Pca5Scott", "BM_Exp_FastExpF64", "float64"),
+             ("BM_Score_Kde_Pca5ScottF32", "BM_Exp_FastExpF32", "float32"))
+    rows = []
+    for kernel, fn, precision in pairs:
+        e = exp_rates.get(fn)
+        for t in sorted({1, cores}):
+            k = rate(kernel, big, t)
+            if k and e:
+                bound = t * e / FIT_ROWS
+                rows.append(f"| `{kernel}` ({precision}) | {t} | {k:.3g} | {1e9 * t / (k * FIT_ROWS):.2f} | "
+                            f"{e:.3g} | {bound:.3g} | {100 * k / bound:.0f}% |")
+    if not rows:
+        return []
+    lines = ["## KDE against the rate of its exps alone", "",
+             f"The exact KDE computes one exp for each of the {FIT_ROWS} expert rows per query row, besides "
+             f"{KDE_COMPONENTS} differences and squares. The bound is the rows/s at which the threads would "
+             "compute only those exps with the kernel's own vectorised `FastExp` (the one-thread rate of "
+             "`bench/vector_math_bench.cc` above, times the threads, over the expert rows); the ns per term is "
+             "a thread's time for one (query, expert) pair.", "",
+             "| kernel | threads | kernel rows/s | ns per term, a thread | exp alone, values/s a thread | "
+             "bound rows/s | kernel / bound |", "|---|---|---|---|---|---|---|"] + rows + [""]
+    e64 = exp_rates.get("BM_Exp_FastExpF64")
+    if brute and e64:
+        need = 20 * brute
+        lines += [f"20x the float64 NumPy brute force ({brute:.3g} rows/s at {cores} threads) is {need:.3g} rows/s: "
+                  f"{100 * need / (cores * e64 / FIT_ROWS):.0f}% of the rate of the float64 exps alone, with no "
+                  "time left for the distances.", ""]
+    return lines
+
+
 def vector_math_section(path):
     """cos and exp (bench/vector_math_bench.cc): the project's inline FastCos / FastExp against SLEEF's
     AVX2 functions and the C library, values/s on one thread (medians of the repetitions), with the
@@ -292,6 +338,32 @@ def vector_math_section(path):
     return lines
 
 
+def half_load_points(e2e):
+    """The open-loop points at half the saturating load, grouped by (rows, processes): each group's
+    runs (bench/e2e.py --half-repeats runs the point more than once) and the run of the median p99
+    (for an even count, the lower middle run's record, with the median itself)."""
+    groups = {}
+    for r in e2e:
+        if r.get("kind") == "open" and abs(r["load_fraction"] - 0.5) < 1e-9:
+            groups.setdefault((r["batch_rows"], r["processes"]), []).append(r)
+    out = []
+    for (rows, processes), runs in sorted(groups.items()):
+        p99s = sorted(r["latency_p99_ms"] for r in runs)
+        middle = sorted(runs, key=lambda r: r["latency_p99_ms"])[(len(runs) - 1) // 2]
+        out.append({"batch_rows": rows, "processes": processes, "runs": runs, "p99s": p99s,
+                    "p99_median": statistics.median(p99s), "median_run": middle,
+                    "offered": statistics.mean(r["offered_requests_per_s"] for r in runs)})
+    return out
+
+
+def half_load_measured(g):
+    """'0.93 ms' for one run, else the median and every run's p99."""
+    if len(g["p99s"]) == 1:
+        return f"{g['p99_median']:.2f} ms"
+    return (f"median {g['p99_median']:.2f} ms of {len(g['p99s'])} runs ("
+            + ", ".join(f"{x:.2f}" for x in g["p99s"]) + ")")
+
+
 def issue16_targets(rate, peer_rate, big, cores, half):
     """Issue 16's targets: EVB rff 256 in float32 (its default) against the same run's float32
     GEMM, the machine's FMA peak and NumPy in both precisions; KDE against both of its peers."""
@@ -320,11 +392,11 @@ def issue16_targets(rate, peer_rate, big, cores, half):
     for what, value, target, unit in rows:
         shown = (f"{value:.3g}" + ("x" if unit == "x" else "")) if value is not None else "-"
         lines.append(f"| {what} | {shown} | {verdict(value, target, unit=unit)} |")
-    for r in half:
-        if r["batch_rows"] == 64 and r["processes"] == 8:
+    for g in half:
+        if g["batch_rows"] == 64 and g["processes"] == 8:
             lines.append(f"| 8 clients of 64-row requests at half the saturating load: p99 < 1 ms | "
-                         f"{r['latency_p99_ms']:.2f} ms | "
-                         f"{verdict(r['latency_p99_ms'], 1.0, higher_is_better=False, unit=' ms')} |")
+                         f"{half_load_measured(g)} | "
+                         f"{verdict(g['p99_median'], 1.0, higher_is_better=False, unit=' ms')} |")
     lines.append("")
     lines += [f"EVB rff 256 in float32 against float64 (batch {big}, all threads): "
               f"{fmt(ratio(r_evb, r_evb64))}x ({fmt(r_evb)} against {fmt(r_evb64)} rows/s).", ""]
@@ -440,7 +512,7 @@ def main():
             inproc[r["batch_rows"]] = max(inproc.get(r["batch_rows"], 0), r["rows_per_s"])
     eff8 = [(r["batch_rows"], r["rows_per_s"] / inproc[r["batch_rows"]]) for r in closed
             if r["processes"] == 8 and r["batch_rows"] >= 256 and inproc.get(r["batch_rows"])]
-    half = [r for r in e2e if r.get("kind") == "open" and abs(r["load_fraction"] - 0.5) < 1e-9]
+    half = half_load_points(e2e)
     lost = sum(r.get("lost", 0) + r.get("failures", 0) for r in e2e if r.get("kind") in ("closed", "open"))
     sent = sum(r.get("requests", 0) for r in e2e if r.get("kind") in ("closed", "open"))
     lines += ["## Targets (issue 6)", "", "| target | measured | verdict |", "|---|---|---|"]
@@ -458,10 +530,10 @@ def main():
                      f"{verdict(100 * e, 80, unit=' points')} |")
     if not eff8:
         lines.append("| server, 8 clients, batches of 256+: >= 80% of in-process throughput | - | not measured |")
-    for r in half:
-        lines.append(f"| {r['batch_rows']}-row requests at half the saturating load ({r['offered_requests_per_s']:.0f} "
-                     f"requests/s from {r['processes']} processes): p99 < 2 ms | {r['latency_p99_ms']:.2f} ms | "
-                     f"{verdict(r['latency_p99_ms'], 2.0, higher_is_better=False, unit=' ms')} |")
+    for g in half:
+        lines.append(f"| {g['batch_rows']}-row requests at half the saturating load ({g['offered']:.0f} "
+                     f"requests/s from {g['processes']} processes): p99 < 2 ms | {half_load_measured(g)} | "
+                     f"{verdict(g['p99_median'], 2.0, higher_is_better=False, unit=' ms')} |")
     if not half:
         lines.append("| 64-row requests at half the saturating load: p99 < 2 ms | - | not measured |")
     if e2e:
@@ -550,6 +622,8 @@ def main():
                     bound = bw / nbytes
                     lines.append(f"| `{name}` | {what} | {big} | {t} | {k:.3g} | {bound:.3g} | {100 * k / bound:.0f}% |")
         lines.append("")
+    lines += kde_exp_bound_section(rate, vector_math_medians(a.vector_math),
+                                   peer_rate(("kde_pca5_numpy_brute",), big, cores), cores, big)
 
     # ---- fits
     if fits:
@@ -615,18 +689,32 @@ def main():
                   "| load | offered requests/s | achieved | p50 ms | p90 ms | p99 ms | max ms | queue p99 | "
                   "compute p99 | transport p99 | of it, reply wait p99 | late sends | overloaded | lost |",
                   "|" + "---|" * 14]
+        repeats = {}
         for r in opened:
+            repeats[r["load_fraction"]] = repeats.get(r["load_fraction"], 0) + 1
+        for r in opened:
+            load = f"{r['load_fraction']:.2f}"
+            if repeats[r["load_fraction"]] > 1:
+                load += f" (run {r.get('repeat', 0) + 1})"
             # the reply's wait in the client's port (reward_load's reply_wait; older runs lack it)
             wait = f"{r['reply_wait_p99_ms']:.2f}" if r.get("reply_wait_known") else "-"
-            lines.append(f"| {r['load_fraction']:.2f} | {r['offered_requests_per_s']:.0f} | {r['requests_per_s']:.0f} | "
+            lines.append(f"| {load} | {r['offered_requests_per_s']:.0f} | {r['requests_per_s']:.0f} | "
                          f"{r['latency_p50_ms']:.2f} | {r['latency_p90_ms']:.2f} | {r['latency_p99_ms']:.2f} | "
                          f"{r['latency_max_ms']:.1f} | {r['queue_p99_ms']:.2f} | {r['compute_p99_ms']:.2f} | "
                          f"{r['transport_p99_ms']:.2f} | {wait} | {r['late']} | {r['overloaded']} | "
                          f"{r['lost'] + r['failures']} |")
         lines += ["", "The reply wait is the part of the transport a reply spent in the client's own reply port "
                   "(kernel receipt to the client thread's read): the client host's scheduling of the client, "
-                  "not the server or the network.", ""]
+                  "not the server or the network."
+                  + (" The half-load point runs several times, one run after another; the targets take the median "
+                     "of their p99s and the figure shows the run of that median." if any(
+                         n > 1 for n in repeats.values()) else ""), ""]
         if figs:
+            # one run a load: at a repeated load, the run of the median p99
+            median_runs = {g["median_run"]["load_fraction"]: g["median_run"] for g in half
+                           if g["batch_rows"] == r0["batch_rows"] and g["processes"] == r0["processes"]}
+            opened = [r for r in opened if repeats[r["load_fraction"]] == 1] + list(median_runs.values())
+            opened.sort(key=lambda r: r["load_fraction"])
             fig, ax = plt.subplots(figsize=(7, 4.5))
             x = [r["offered_requests_per_s"] for r in opened]
             for key, style in [("latency_p50_ms", "o-"), ("latency_p90_ms", "s-"), ("latency_p99_ms", "^-"),

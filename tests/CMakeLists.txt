@@ -135,6 +135,10 @@ add_test(NAME netns_host_traffic_test COMMAND bash ${PROJECT_SOURCE_DIR}/tests/i
                                               ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}/data)
 set_tests_properties(netns_host_traffic_test PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77 LABELS integration)
 
+# bench/report.py's half-load median and the KDE's bound by its exps, on made-up records
+add_test(NAME bench_report_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/bench/report_test.py
+                                        ${PROJECT_SOURCE_DIR})
+set_tests_properties(bench_report_test PROPERTIES TIMEOUT 60)
 # the soak's verdict (scripts/soak_summary.py) on a made-up run
 add_test(NAME soak_summary_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/soak_summary_test.py
                                         ${PROJECT_SOURCE_DIR})
