@@ -28,16 +28,25 @@ LatencySummary LatencyWindow::Summary() const {
   LatencySummary s;
   s.count = static_cast<int32_t>(v.size());
   if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  // nearest rank: the smallest value with at least q of the window at or below it
-  const auto rank = [&](double q) {
+  // nearest rank: the smallest value with at least q of the window at or below it, the k-th
+  // smallest for k = ceil(q n). Selected, not sorted (the status thread summarises a window per
+  // listed client every period): each nth_element works on the part above the previous rank, so
+  // the three ranks and the maximum cost a few passes over the window
+  const auto index = [&](double q) {
     const auto k = static_cast<size_t>(std::ceil(q * static_cast<double>(v.size())));
-    return v[std::max<size_t>(k, 1) - 1];
+    return std::max<size_t>(k, 1) - 1;
   };
-  s.p50 = rank(0.50);
-  s.p90 = rank(0.90);
-  s.p99 = rank(0.99);
-  s.max = v.back();
+  size_t from = 0;
+  double* at[3] = {&s.p50, &s.p90, &s.p99};
+  const double qs[3] = {0.50, 0.90, 0.99};
+  for (int i = 0; i < 3; ++i) {
+    const size_t k = std::max(index(qs[i]), from);
+    std::nth_element(v.begin() + static_cast<std::ptrdiff_t>(from),
+                     v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+    *at[i] = v[k];
+    from = k;
+  }
+  s.max = *std::max_element(v.begin() + static_cast<std::ptrdiff_t>(from), v.end());
   return s;
 }
 

@@ -137,6 +137,7 @@ void RewardServer::Start() {
   PublishStatus(false);
   status_ = std::thread([this] {
     NameThisThread("evb-status");
+    LowerThisServerThread(kStatusNice, "evb-status");
     StatusLoop();
   });
 }
@@ -206,7 +207,11 @@ evblcm::server_status RewardServer::Status(bool stopping) const {
   std::sort(tenants.begin(), tenants.end(),
             [](const auto& a, const auto& b) { return a.second.requests > b.second.requests; });
   if (tenants.size() > kStatusTenants) tenants.resize(kStatusTenants);
-  for (const auto& [name, t] : tenants) {
+  std::vector<std::string> names;
+  for (const auto& [name, t] : tenants) names.push_back(name);
+  const std::vector<std::shared_ptr<const LatencyWindow>> windows = TenantWindows(names);
+  for (size_t i = 0; i < tenants.size(); ++i) {
+    const auto& [name, t] = tenants[i];
     evblcm::tenant_status ts;
     ts.name = name;
     ts.requests = t.requests;
@@ -214,7 +219,7 @@ evblcm::server_status RewardServer::Status(bool stopping) const {
     ts.rejected = t.rejected;
     ts.deadline_expired = t.expired;
     ts.in_flight = t.in_flight;
-    const LatencySummary tl = TenantSummary(name);
+    const LatencySummary tl = windows[i] ? windows[i]->Summary() : LatencySummary{};
     ts.latency_p50_us = tl.p50;
     ts.latency_p99_us = tl.p99;
     s.tenants.push_back(std::move(ts));
@@ -223,21 +228,32 @@ evblcm::server_status RewardServer::Status(bool stopping) const {
   return s;
 }
 
-LatencyWindow& RewardServer::TenantLatency(const std::string& tenant) {
+std::shared_ptr<LatencyWindow> RewardServer::TenantLatency(const std::string& tenant) {
   std::lock_guard<std::mutex> lock(tenant_mutex_);
   auto& w = tenant_latency_[tenant];
   if (!w) {
-    // bounded like the scheduler's table: forget the least recently created beyond the cap
-    if (tenant_latency_.size() > kMaxTenantWindows) tenant_latency_.erase(tenant_latency_.begin());
-    w = std::make_unique<LatencyWindow>(kTenantLatencyWindow);
+    w = std::make_shared<LatencyWindow>(kTenantLatencyWindow);
+    // bounded like the scheduler's table: beyond the cap another window is forgotten (the
+    // first by name; never the one just made, which `w` refers to)
+    if (tenant_latency_.size() > kMaxTenantWindows) {
+      auto victim = tenant_latency_.begin();
+      if (victim->first == tenant) ++victim;
+      tenant_latency_.erase(victim);
+    }
   }
-  return *w;
+  return w;
 }
 
-LatencySummary RewardServer::TenantSummary(const std::string& tenant) const {
+std::vector<std::shared_ptr<const LatencyWindow>> RewardServer::TenantWindows(
+    const std::vector<std::string>& tenants) const {
+  std::vector<std::shared_ptr<const LatencyWindow>> out;
+  out.reserve(tenants.size());
   std::lock_guard<std::mutex> lock(tenant_mutex_);
-  auto it = tenant_latency_.find(tenant);
-  return it == tenant_latency_.end() || !it->second ? LatencySummary{} : it->second->Summary();
+  for (const std::string& t : tenants) {
+    auto it = tenant_latency_.find(t);
+    out.push_back(it == tenant_latency_.end() ? nullptr : it->second);
+  }
+  return out;
 }
 
 void RewardServer::SetReceiveBuffer(int64_t so_rcvbuf, int64_t max_request_bytes) {
@@ -339,7 +355,7 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
     histogram_.Record(us);
     if (reply.status == Reply::STATUS_OK) {
       latency_.Record(us);
-      TenantLatency(item.tenant).Record(us);
+      TenantLatency(item.tenant)->Record(us);
     }
   } catch (const std::exception& e) {
     LogError("internal", Count(&ServerCounters::internal_errors), e.what());

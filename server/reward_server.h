@@ -10,19 +10,20 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "evblcm/server_status.hpp"
 #include "evblcm/tenant_status.hpp"
 #include "protocol/auth.h"
 #include "protocol/channel.h"
-#include "protocol/udpm_receiver.h"
 #include "protocol/endpoints.h"
 #include "protocol/server_counters.h"
+#include "protocol/udpm_receiver.h"
 #include "server/batcher.h"
-#include "server/reply_lanes.h"
 #include "server/latency_window.h"
 #include "server/metrics.h"
 #include "server/model_store.h"
+#include "server/reply_lanes.h"
 #include "server/request_handler.h"
 
 namespace evb::server {
@@ -102,6 +103,9 @@ class RewardServer {
   static constexpr int32_t kProtocolVersion = 5;
   /// Clients listed in the status message, at most (the metrics endpoint lists all it keeps).
   static constexpr size_t kStatusTenants = 64;
+  /// Nice levels the status thread runs below the server's other threads: its summaries (a
+  /// window per listed client, once a period) yield to the requests' threads.
+  static constexpr int kStatusNice = 10;
 
  private:
   void OnRequest(evblcm::reward_request&& request);
@@ -114,9 +118,13 @@ class RewardServer {
   void PublishReply(evblcm::reward_reply& reply, int32_t reply_port, const std::string& reply_group);
   void PublishStatus(bool stopping);
   void StatusLoop();
-  /// A client's (or group's) window of answered-OK latencies, made on first use.
-  LatencyWindow& TenantLatency(const std::string& tenant);
-  LatencySummary TenantSummary(const std::string& tenant) const;
+  /// A client's (or group's) window of answered-OK latencies, made on first use. Shared: a
+  /// window forgotten by the map (beyond kMaxTenantWindows) lives on while a caller holds it.
+  std::shared_ptr<LatencyWindow> TenantLatency(const std::string& tenant);
+  /// The windows of these tenants (null for one without), taken under the map's lock in one pass;
+  /// the caller summarises them outside it, so the replies' TenantLatency never waits for a sort.
+  std::vector<std::shared_ptr<const LatencyWindow>> TenantWindows(
+      const std::vector<std::string>& tenants) const;
   static constexpr size_t kMaxTenantWindows = 1024;
   static constexpr int kTenantLatencyWindow = 1024;
 
@@ -128,7 +136,7 @@ class RewardServer {
   LatencyWindow latency_;
   LatencyHistogram histogram_;  // every answered request, for the metrics endpoint
   mutable std::mutex tenant_mutex_;
-  std::map<std::string, std::unique_ptr<LatencyWindow>> tenant_latency_;
+  std::map<std::string, std::shared_ptr<LatencyWindow>> tenant_latency_;
   std::atomic<int64_t> recv_buf_bytes_{0}, max_request_bytes_{0};
   // the direct receiver's counts of datagrams that were not (whole) requests, copied by the
   // dispatch thread after each read for the metrics scrape

@@ -64,7 +64,7 @@ evb_add_test(scheduler_test server/scheduler_test.cc server/concurrency_meter_te
 target_link_libraries(scheduler_test PRIVATE evb::server)
 evb_add_test(batcher_test server/batcher_test.cc)
 target_link_libraries(batcher_test PRIVATE evb::server)
-evb_add_test(thread_priority_test server/thread_priority_test.cc server/log_line_test.cc)
+evb_add_test(thread_priority_test server/thread_priority_test.cc server/log_line_test.cc server/latency_window_test.cc)
 target_link_libraries(thread_priority_test PRIVATE evb::server)
 
 evb_add_test(sim_model_test learning/sim/model_test.cc)

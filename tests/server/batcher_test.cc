@@ -4,24 +4,22 @@
 // preemption are answered with their status.
 #include "server/batcher.h"
 
+#include <gtest/gtest.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <condition_variable>
-#include <filesystem>
-#include <fstream>
 #include <functional>
 #include <map>
 #include <mutex>
 #include <thread>
 
-#include <gtest/gtest.h>
-
 #include "core/fit.h"
 #include "server/request_handler.h"
 #include "tests/support/expert_data.h"
 #include "tests/support/requests.h"
+#include "tests/support/thread_nice.h"
 
 namespace evb::server {
 namespace {
@@ -541,19 +539,7 @@ TEST_F(BatcherTest, AClientWaitedForThatStopsSendingHoldsTheOthersOnlyForTheWait
   EXPECT_EQ(seen.at(2).first.reward, alone.reward);
 }
 
-// the nice values of this process's threads named `name` (/proc/self/task/TID/comm)
-std::vector<int> NiceOfThreads(const std::string& name) {
-  std::vector<int> nice;
-  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
-    std::ifstream comm(task.path() / "comm");
-    std::string got;
-    if (!std::getline(comm, got) || got != name) continue;
-    errno = 0;
-    const int n = getpriority(PRIO_PROCESS, static_cast<id_t>(std::stoi(task.path().filename().string())));
-    if (n != -1 || errno == 0) nice.push_back(n);
-  }
-  return nice;
-}
+using testing_support::NiceOfThreads;
 
 TEST_F(BatcherTest, ScoringThreadsRunBelowTheRestOfTheServer) {
   errno = 0;

@@ -1,10 +1,12 @@
 // The server's LCM loop in process over memq://: replies equal ScoreRequest, bad requests get
 // their error reply, garbage and other types on the request channel do not stop it.
 #include "server/reward_server.h"
-#include "server/server_app.h"
 
+#include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <condition_variable>
 #include <map>
@@ -12,15 +14,15 @@
 #include <sstream>
 #include <thread>
 
-#include <gtest/gtest.h>
-
-#include "core/fit.h"
-#include "core/model_file.h"
 #include "core/base/check.h"
+#include "core/fit.h"
 #include "core/io/npy.h"
+#include "core/model_file.h"
+#include "server/server_app.h"
 #include "tests/support/expert_data.h"
 #include "tests/support/requests.h"
 #include "tests/support/scratch_dir.h"
+#include "tests/support/thread_nice.h"
 
 namespace evb::server {
 namespace {
@@ -212,6 +214,31 @@ TEST_F(RewardServerTest, StatusReportsModelsCountersAndLatency) {
   EXPECT_GE(last.batches, 1);
   EXPECT_LE(last.batches, 5);
   EXPECT_DOUBLE_EQ(last.mean_batch_rows, 500.0 / static_cast<double>(last.batches));
+}
+
+// the periodic status (a latency summary per listed client) runs RewardServer::kStatusNice
+// levels below the threads that answer requests, so its work once a period waits for theirs
+TEST_F(RewardServerTest, TheStatusThreadRunsBelowTheRequestThreads) {
+  errno = 0;
+  const int base = getpriority(PRIO_PROCESS, 0);  // this (the main) thread's
+  ASSERT_FALSE(base == -1 && errno != 0);
+  if (base > 19 - RewardServer::kStatusNice)
+    GTEST_SKIP() << "the test runs at nice " << base << ": no room to lower a thread by "
+                 << RewardServer::kStatusNice;
+  ServerConfig config;
+  config.status_period_ms = 20;
+  RewardServer dut(lcm_, lcm_, models_, config);
+  dut.Start();
+  std::vector<int> status, dispatch;
+  for (int tries = 0; tries < 500; ++tries) {  // the threads name (and lower) themselves once started
+    status = testing_support::NiceOfThreads("evb-status");
+    dispatch = testing_support::NiceOfThreads("evb-dispatch");
+    if (status == std::vector<int>{base + RewardServer::kStatusNice} && !dispatch.empty()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  dut.Stop();
+  EXPECT_EQ(status, std::vector<int>{base + RewardServer::kStatusNice});
+  EXPECT_EQ(dispatch, std::vector<int>{base}) << "the dispatch thread keeps the server's priority";
 }
 
 TEST_F(RewardServerTest, ARetryOfARequestStillInFlightIsAnsweredOnce) {
