@@ -164,6 +164,7 @@ Admission Scheduler::Admit(const JobSpec& job) {
     list.erase(std::remove(list.begin(), list.end(), &t), list.end());
   }
   t.queue.push_back(job.id);
+  ++queued_;
   if (!t.active) {
     // a tenant with nothing queued becomes active at the class's virtual clock: it has no
     // credit for its idle time, and no debt either; except one that was waited for: it was not
@@ -193,6 +194,7 @@ void Scheduler::Drop(uint64_t id) {
   auto q = std::find(t.queue.begin(), t.queue.end(), id);
   if (q == t.queue.end()) return;
   t.queue.erase(q);
+  --queued_;
   if (t.queue.empty() && t.active) Deactivate(&t, cls);
 }
 
@@ -249,12 +251,14 @@ bool Scheduler::HeldBack(const Tenant* t, int cls, Clock::time_point* until) {
 
 void Scheduler::Expire(Clock::time_point now, ScheduledBatch* batch) {
   // only jobs not started: once a slice is scored the rest is scored too
+  // (a tenant with anything queued is active: the active lists, not every tenant kept)
   std::vector<uint64_t> expired;
-  for (const auto& [key, t] : tenant_queues_)
-    for (uint64_t id : t.queue) {
-      const Job& j = jobs_.at(id);
-      if (j.next_row == 0 && j.spec.deadline < now) expired.push_back(id);
-    }
+  for (int c = 0; c < kPriorities; ++c)
+    for (const Tenant* t : active_[c])
+      for (uint64_t id : t->queue) {
+        const Job& j = jobs_.at(id);
+        if (j.next_row == 0 && j.spec.deadline < now) expired.push_back(id);
+      }
   for (uint64_t id : expired) {
     ++counters_[jobs_.at(id).spec.tenant].expired;
     Drop(id);
@@ -312,7 +316,10 @@ void Scheduler::Serve(Tenant* t, int cls, int64_t n, ScheduledBatch* batch) {
   // the clock moves to the served tenant's virtual time before its rows
   vclock_[cls] = t->vtime;
   t->vtime += n;
-  if (j.next_row == j.spec.rows) t->queue.pop_front();
+  if (j.next_row == j.spec.rows) {
+    t->queue.pop_front();
+    --queued_;
+  }
   if (t->queue.empty()) Deactivate(t, cls);
 }
 
@@ -392,12 +399,6 @@ void Scheduler::Release(uint64_t id) {
     for (auto it = tenant_queues_.begin(); it != tenant_queues_.end();)
       it = forgettable(it->first, it->second) ? tenant_queues_.erase(it) : std::next(it);
   if (counters_.size() > kMaxTenantsKept && c.in_flight == 0) counters_.erase(tenant);
-}
-
-int Scheduler::queued() const {
-  int n = 0;
-  for (const auto& [key, t] : tenant_queues_) n += static_cast<int>(t.queue.size());
-  return n;
 }
 
 }  // namespace evb::server

@@ -151,8 +151,10 @@ class Scheduler {
   /// leave the admission bounds. Unknown ids are ignored.
   void Release(uint64_t job);
 
-  /// Jobs with rows not yet handed to a batch.
-  int queued() const;
+  /// Jobs with rows not yet handed to a batch (a count kept as jobs enter and leave the
+  /// queues: the batcher asks several times a request, under its lock, and a server keeps the
+  /// queues of up to kMaxTenantsKept clients it has seen).
+  int queued() const { return queued_; }
   /// Jobs admitted and not yet released.
   int in_flight() const { return in_flight_; }
   int64_t in_flight_rows() const { return in_flight_rows_; }
@@ -215,6 +217,7 @@ class Scheduler {
   std::map<std::string, TenantCounters> counters_;
   int in_flight_ = 0;
   int64_t in_flight_rows_ = 0;
+  int queued_ = 0;  // the jobs in the tenants' queues
 };
 
 }  // namespace evb::server

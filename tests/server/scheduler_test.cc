@@ -3,11 +3,12 @@
 // and per-tenant admission with preemption of over-share tenants.
 #include "server/scheduler.h"
 
+#include <gtest/gtest.h>
+
 #include <map>
 #include <numeric>
+#include <random>
 #include <set>
-
-#include <gtest/gtest.h>
 
 namespace evb::server {
 namespace {
@@ -593,6 +594,74 @@ TEST(SchedulerConfigTest, BadBoundsAreRefusedWithTheFlagName) {
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("--anticipation-us"), std::string::npos) << e.what();
   }
+}
+
+}  // namespace
+}  // namespace evb::server
+
+namespace evb::server {
+namespace {
+
+// queued() is a count kept as jobs enter and leave the queues; against one kept here from what
+// the scheduler returns (admitted, preempted, expired, every row handed out) over a seeded random
+// run of many tenants, two classes, deadlines, slices, releases and the admission bound
+TEST_F(SchedulerTest, TheQueuedCountFollowsAdmissionsBatchesPreemptionsAndExpiries) {
+  SchedulerConfig c;
+  c.quantum_rows = 64;
+  c.max_in_flight = 40;
+  c.tenant_max_in_flight = 12;
+  Scheduler s(c);
+  std::mt19937 rng(1224);
+  std::vector<std::string> names;
+  for (char a = 'a'; a <= 'z'; ++a) names.push_back(std::string(2, a));
+  std::set<uint64_t> queued, in_flight;
+  std::map<uint64_t, int64_t> handed;
+  int preemptions = 0, expiries = 0, rejections = 0, releases = 0;
+  Clock::time_point now = t0_;
+  for (int step = 0; step < 4000; ++step) {
+    now += Us(50);
+    const int action = std::uniform_int_distribution<int>(0, 9)(rng);
+    if (action < 5) {
+      const std::string& tenant = names[std::uniform_int_distribution<size_t>(0, names.size() - 1)(rng)];
+      const int64_t rows = std::uniform_int_distribution<int64_t>(1, 300)(rng);
+      const bool urgent = std::uniform_int_distribution<int>(0, 3)(rng) == 0;
+      const Clock::time_point deadline =
+          std::uniform_int_distribution<int>(0, 4)(rng) == 0 ? now + Us(200) : Clock::time_point::max();
+      const Admission a =
+          Add(s, tenant, rows, A, urgent ? Priority::kInteractive : Priority::kBulk, deadline, now);
+      preemptions += static_cast<int>(a.preempted.size());
+      rejections += a.admitted ? 0 : 1;
+      for (uint64_t p : a.preempted) {
+        queued.erase(p);
+        in_flight.erase(p);
+      }
+      if (a.admitted) {
+        queued.insert(last_id());
+        in_flight.insert(last_id());
+      }
+    } else if (action < 9) {
+      const ScheduledBatch b = s.Next(now, Fixed(std::uniform_int_distribution<int64_t>(16, 512)(rng)));
+      for (const Slice& sl : b.slices)
+        if ((handed[sl.job] += sl.end - sl.begin) == rows_of_.at(sl.job)) queued.erase(sl.job);
+      for (uint64_t e : b.expired) queued.erase(e);
+      expiries += static_cast<int>(b.expired.size());
+    } else if (!in_flight.empty()) {
+      // release one whose rows are all handed out (or that expired): what the batcher does once answered
+      for (auto it = in_flight.begin(); it != in_flight.end(); ++it)
+        if (!queued.contains(*it)) {
+          s.Release(*it);
+          ++releases;
+          in_flight.erase(it);
+          break;
+        }
+    }
+    ASSERT_EQ(s.queued(), static_cast<int>(queued.size())) << "at step " << step;
+  }
+  // the run went through every path that changes the count
+  EXPECT_GT(preemptions, 0);
+  EXPECT_GT(expiries, 0);
+  EXPECT_GT(rejections, 0);
+  EXPECT_GT(releases, 100);
 }
 
 }  // namespace
