@@ -167,8 +167,8 @@ def main():
             if sat:
                 saturation = sat[0]["requests_per_s"]
                 # the half-load point --half-repeats times (its p99 moves between runs of one binary)
-                points = [(f, 0) for f in [0.1, 0.25, 0.5, 0.75, 1.0, 1.25]]
-                points[2:3] = [(0.5, k) for k in range(a.half_repeats)]
+                points = [(f, k) for f in [0.1, 0.25, 0.5, 0.75, 1.0, 1.25]
+                          for k in range(a.half_repeats if f == 0.5 else 1)]
                 for f, repeat in points:
                     rate = max(1.0, f * saturation)
                     again = f", repeat {repeat + 1} of {a.half_repeats}" if f == 0.5 and a.half_repeats > 1 else ""

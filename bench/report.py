@@ -245,15 +245,25 @@ def python_section(records):
     return lines
 
 
-def vector_math_medians(path):
-    """values/s of each bench/vector_math_bench function (median of the repetitions), by name."""
+def vector_math_runs(path):
+    """bench/vector_math_bench's runs by function name: the median record of each (a single run's
+    record without repetitions), or {"error": message} for one that failed; {} without the file."""
     if not path or not os.path.exists(path):
         return {}
-    out = {}
+    runs = {}
     for b in json.load(open(path)).get("benchmarks", []):
-        if b.get("run_type") == "aggregate" and b.get("aggregate_name") == "median" and not b.get("error_occurred"):
-            out[b.get("run_name", b["name"]).split("_median")[0]] = b["items_per_second"]
-    return out
+        if b.get("run_type") == "aggregate" and b.get("aggregate_name") != "median":
+            continue
+        if b.get("error_occurred"):
+            runs[b.get("run_name", b["name"])] = {"error": b.get("error_message", "error")}
+            continue
+        runs[b.get("run_name", b["name"]).split("_median")[0]] = b
+    return runs
+
+
+def vector_math_medians(path):
+    """values/s of each bench/vector_math_bench function that ran (median of the repetitions)."""
+    return {name: r["items_per_second"] for name, r in vector_math_runs(path).items() if "error" not in r}
 
 
 def kde_exp_bound_section(rate, exp_rates, brute, cores, big):
@@ -294,16 +304,7 @@ def vector_math_section(path):
     """cos and exp (bench/vector_math_bench.cc): the project's inline FastCos / FastExp against SLEEF's
     AVX2 functions and the C library, values/s on one thread (medians of the repetitions), with the
     error each one measured on the timed arguments."""
-    if not path or not os.path.exists(path):
-        return []
-    runs = {}
-    for b in json.load(open(path)).get("benchmarks", []):
-        if b.get("run_type") == "aggregate" and b.get("aggregate_name") != "median":
-            continue
-        if b.get("error_occurred"):
-            runs[b.get("run_name", b["name"])] = {"error": b.get("error_message", "error")}
-            continue
-        runs[b.get("run_name", b["name"]).split("_median")[0]] = b
+    runs = vector_math_runs(path)
     if not runs:
         return []
     lines = ["## Vectorised cos and exp", "",
@@ -348,10 +349,10 @@ def half_load_points(e2e):
             groups.setdefault((r["batch_rows"], r["processes"]), []).append(r)
     out = []
     for (rows, processes), runs in sorted(groups.items()):
-        p99s = sorted(r["latency_p99_ms"] for r in runs)
-        middle = sorted(runs, key=lambda r: r["latency_p99_ms"])[(len(runs) - 1) // 2]
+        runs.sort(key=lambda r: r["latency_p99_ms"])
+        p99s = [r["latency_p99_ms"] for r in runs]
         out.append({"batch_rows": rows, "processes": processes, "runs": runs, "p99s": p99s,
-                    "p99_median": statistics.median(p99s), "median_run": middle,
+                    "p99_median": statistics.median(p99s), "median_run": runs[(len(runs) - 1) // 2],
                     "offered": statistics.mean(r["offered_requests_per_s"] for r in runs)})
     return out
 

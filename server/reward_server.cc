@@ -228,20 +228,21 @@ evblcm::server_status RewardServer::Status(bool stopping) const {
   return s;
 }
 
-std::shared_ptr<LatencyWindow> RewardServer::TenantLatency(const std::string& tenant) {
+void RewardServer::RecordTenantLatency(const std::string& tenant, double us) {
   std::lock_guard<std::mutex> lock(tenant_mutex_);
   auto& w = tenant_latency_[tenant];
   if (!w) {
     w = std::make_shared<LatencyWindow>(kTenantLatencyWindow);
     // bounded like the scheduler's table: beyond the cap another window is forgotten (the
-    // first by name; never the one just made, which `w` refers to)
+    // first by name; never the one just made, which `w` refers to; a status still holding a
+    // forgotten one keeps it alive)
     if (tenant_latency_.size() > kMaxTenantWindows) {
       auto victim = tenant_latency_.begin();
       if (victim->first == tenant) ++victim;
       tenant_latency_.erase(victim);
     }
   }
-  return w;
+  w->Record(us);
 }
 
 std::vector<std::shared_ptr<const LatencyWindow>> RewardServer::TenantWindows(
@@ -355,7 +356,7 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
     histogram_.Record(us);
     if (reply.status == Reply::STATUS_OK) {
       latency_.Record(us);
-      TenantLatency(item.tenant)->Record(us);
+      RecordTenantLatency(item.tenant, us);
     }
   } catch (const std::exception& e) {
     LogError("internal", Count(&ServerCounters::internal_errors), e.what());

@@ -118,11 +118,11 @@ class RewardServer {
   void PublishReply(evblcm::reward_reply& reply, int32_t reply_port, const std::string& reply_group);
   void PublishStatus(bool stopping);
   void StatusLoop();
-  /// A client's (or group's) window of answered-OK latencies, made on first use. Shared: a
-  /// window forgotten by the map (beyond kMaxTenantWindows) lives on while a caller holds it.
-  std::shared_ptr<LatencyWindow> TenantLatency(const std::string& tenant);
+  /// Records an answered-OK latency in the client's (or group's) window, made on first use;
+  /// under the map's lock, which the status holds only to take the windows it summarises.
+  void RecordTenantLatency(const std::string& tenant, double us);
   /// The windows of these tenants (null for one without), taken under the map's lock in one pass;
-  /// the caller summarises them outside it, so the replies' TenantLatency never waits for a sort.
+  /// the caller summarises them outside it, so the replies' RecordTenantLatency never waits for a sort.
   std::vector<std::shared_ptr<const LatencyWindow>> TenantWindows(
       const std::vector<std::string>& tenants) const;
   static constexpr size_t kMaxTenantWindows = 1024;
