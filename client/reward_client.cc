@@ -1,4 +1,5 @@
 #include "client/reward_client.h"
+#include "server/experiment_slice.h"
 
 #include <poll.h>
 
@@ -485,6 +486,7 @@ void RewardClient::Publish(const std::vector<uint8_t>& encoded) {
 
 void RewardClient::Pump() {
   pump_id_ = std::this_thread::get_id();
+  ExperimentSlice("EVB_EXP_CLIENT_SLICE_US");
   while (running_) {
     if (!port_receiver_) {
       reply_lcm_->handleTimeout(5);
