@@ -1,5 +1,4 @@
 #include "client/reward_client.h"
-#include "server/experiment_slice.h"
 
 #include <poll.h>
 
@@ -486,7 +485,6 @@ void RewardClient::Publish(const std::vector<uint8_t>& encoded) {
 
 void RewardClient::Pump() {
   pump_id_ = std::this_thread::get_id();
-  ExperimentSlice("EVB_EXP_CLIENT_SLICE_US");
   while (running_) {
     if (!port_receiver_) {
       reply_lcm_->handleTimeout(5);

@@ -1,5 +1,4 @@
 #include "server/batcher.h"
-#include "server/experiment_slice.h"
 
 #include <algorithm>
 #include <cmath>
@@ -263,7 +262,6 @@ void Batcher::Score(const ScheduledBatch& batch, const RewardModel& model) {
 
 void Batcher::WorkerLoop() {
   NameThisThread("evb-batch");
-  ExperimentSlice("EVB_EXP_BATCH_SLICE_US");
   LowerThisServerThread(config_.scoring_nice, "a batch worker");
   const ScoringTbbWorkersObserver tbb_workers("evb-score", config_.scoring_nice);
   const auto slice_rows = [this](const void* m) { return SliceRows(static_cast<const RewardModel*>(m)); };

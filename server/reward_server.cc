@@ -1,5 +1,4 @@
 #include "server/reward_server.h"
-#include "server/experiment_slice.h"
 
 #include <poll.h>
 #include <unistd.h>
@@ -106,7 +105,6 @@ void RewardServer::Start() {
   running_ = true;
   dispatch_ = std::thread([this] {
     NameThisThread("evb-dispatch");
-    ExperimentSlice("EVB_EXP_SERVER_SLICE_US");
     if (receiver_) {
       // wait for datagrams, then read every one queued (recvmmsg batches) and handle each whole
       // request on this thread
