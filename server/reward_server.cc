@@ -350,7 +350,8 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
       default:
         LogError("internal", Count(&ServerCounters::internal_errors), reply.error);
     }
-    PublishReply(reply, item.request.reply_port, item.request.reply_group);
+    // recorded before the reply goes out, so a client that has its reply and then asks for the
+    // status finds it in the latency figures as well as in the counts
     const double us =
         std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.arrived()).count();
     histogram_.Record(us);
@@ -358,6 +359,7 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
       latency_.Record(us);
       RecordTenantLatency(item.tenant, us);
     }
+    PublishReply(reply, item.request.reply_port, item.request.reply_group);
   } catch (const std::exception& e) {
     LogError("internal", Count(&ServerCounters::internal_errors), e.what());
   }
