@@ -1,8 +1,5 @@
 #include "server/batcher.h"
 
-#include <cstdlib>
-#include <tbb/task_arena.h>
-
 #include <algorithm>
 #include <cmath>
 
@@ -412,16 +409,7 @@ double Batcher::ScoreAndAnswer(const ScheduledBatch& batch, const RewardModel& m
   const auto start = token.start;
   std::string failure;
   try {
-    static const long serial_rows = [] {
-      const char* v = std::getenv("EVB_EXP_SERIAL_ROWS");
-      return v ? std::atol(v) : 0L;
-    }();
-    if (static_cast<long>(batch.rows()) <= serial_rows) {
-      thread_local tbb::task_arena alone(1);
-      alone.execute([&] { Score(batch, model); });
-    } else {
-      Score(batch, model);
-    }
+    Score(batch, model);
   } catch (const std::exception& e) {
     // models turn bad rows into errors at validation; this is allocation failure and the like
     failure = std::string("scoring failed: ") + e.what();
