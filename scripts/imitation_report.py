@@ -3,7 +3,7 @@
 
     /usr/bin/python3 scripts/imitation_report.py [--summary results/imitation/summary.csv]
         [--runs results/imitation/runs] [--paper-curves data/seed-results]
-        [--doc docs/results.md] [--figures docs/results]
+        [--doc docs/results.md] [--figures docs/results] [--prefix P] [--cells M1,M2]
 
 Reads the summary (one row per run, written by scripts/imitation_grid.py) and every run's
 progress.csv, and writes, between the markers of --doc (created with just the generated parts
@@ -14,6 +14,9 @@ when it does not exist):
                     a fraction of the mean, wall time and steps/s per run, and the paper's number
   <!-- targets -->  EVB against the targets (>= 90% of the expert, seed std < 10% of the mean)
   <!-- figures -->  the figure list
+  <!-- cells -->    with --cells M1,M2: one line per run of those methods, with the peak of its
+                    training return, its mean episode length and learned reward a step over
+                    the last 50 iterations
 (with --prefix P the blocks are P-table, P-targets and P-figures), and the PNGs in --figures:
 learning_curves.png (true return against steps, mean and std band over seeds, one row for the
 methods trained from scratch with the paper's curves dashed, one for those with BC pre-training
@@ -148,6 +151,40 @@ def targets(rows, envs):
             lines.append(f"- {method} on {env} ({n} seed{'s' if n != 1 else ''}): {verdict}: {fm:.0f} +- {fs:.0f}, {pct(frac)} of the "
                          f"expert's {expert:.0f}" + (f"; {'; '.join(why)}" if why else ""))
     return "\n".join(lines) if lines else "- no EVB runs finished yet"
+
+
+def cells(rows, runs, envs, methods, tail=50):
+    """One line per run of `methods`: its final and evaluation return, the peak of its training
+    return (the largest per-iteration mean_true_return of progress.csv, at that iteration's
+    total_steps), and over the last `tail` iterations its mean episode length and learned reward a step."""
+    lines = ["| env | method | seed | final return | % expert | eval return | % expert | training peak (at step) "
+             f"| % expert | last {tail} iterations: episode length | learned reward a step |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for env in envs:
+        for method in methods:
+            for r in sorted((r for r in rows if r["env"] == env and r["method"] == method), key=lambda r: r["seed"]):
+                expert = r["expert_return"]
+                peak, length, learned = "-", "-", "-"
+                path = os.path.join(runs, env, method, f"seed{int(r['seed'])}", "progress.csv")
+                if os.path.exists(path):
+                    with open(path) as f:
+                        prog = list(csv.DictReader(f))
+                    ret = np.array([float(x["mean_true_return"]) for x in prog])
+                    if len(ret) and not np.all(np.isnan(ret)):
+                        i = int(np.nanargmax(ret))
+                        peak = f"{ret[i]:.0f} ({int(float(prog[i]['total_steps'])):,}) | {pct(ret[i] / expert)}"
+                    lens = np.array([float(x["mean_episode_length"]) for x in prog[-tail:]])
+                    if len(lens) and not np.all(np.isnan(lens)):
+                        length = f"{np.nanmean(lens):.0f}"
+                    rew = np.array([float(x["mean_learned_reward"]) for x in prog[-tail:]])
+                    if len(rew) and not np.all(np.isnan(rew)):
+                        learned = f"{np.nanmean(rew):.3g}"
+                if peak == "-":
+                    peak = "- | -"
+                lines.append(f"| {env} | {method} | {int(r['seed'])} | {r['final_return']:.0f} | "
+                             f"{pct(r['final_return'] / expert)} | {r['eval_return']:.0f} | "
+                             f"{pct(r['eval_return'] / expert)} | {peak} | {length} | {learned} |")
+    return "\n".join(lines)
 
 
 def read_curve(runs, env, method, seed):
@@ -309,6 +346,8 @@ def main():
     p.add_argument("--figures", default="docs/results")
     p.add_argument("--prefix", default="", help="block names NAME become PREFIX-NAME (e.g. a tuning grid's "
                    "blocks beside the reported grid's in one doc)")
+    p.add_argument("--cells", default="", help="comma-separated methods: also write block (PREFIX-)cells, one "
+                   "line per run of these methods with its training peak and late episode length")
     a = p.parse_args()
     block = (lambda n: f"{a.prefix}-{n}") if a.prefix else (lambda n: n)
     if not os.path.exists(a.summary):
@@ -319,6 +358,10 @@ def main():
     envs = [e for e in ENVS if any(r["env"] == e for r in rows)] + \
         sorted({r["env"] for r in rows} - set(ENVS))
     methods = method_order(rows)
+    cell_methods = [m for m in a.cells.split(",") if m]
+    unknown = [m for m in cell_methods if m not in methods]
+    if unknown:
+        sys.exit(f"imitation_report: error: --cells names methods with no runs in {a.summary}: {unknown}")
     os.makedirs(a.figures, exist_ok=True)
     figs = {"learning_curves.png": "learning curves (paper Figs. 5-9)",
             "final_returns.png": "every seed's final return as a fraction of the expert's",
@@ -332,6 +375,8 @@ def main():
     text = replace_block(text, block("table"), table(rows, envs, methods, a.paper_curves))
     text = replace_block(text, block("targets"), targets(rows, envs))
     text = replace_block(text, block("figures"), "\n".join(f"![{d}]({rel}/{f})" for f, d in figs.items()))
+    if a.cells:
+        text = replace_block(text, block("cells"), cells(rows, a.runs, envs, cell_methods))
     write_atomically(a.doc, text)
     print(f"imitation_report: {len(rows)} runs ({len(envs)} environments, {len(methods)} methods); wrote {a.doc} "
           f"and {', '.join(os.path.join(a.figures, f) for f in figs)}")

@@ -111,6 +111,40 @@ class ReportTest(unittest.TestCase):
         self.assertEqual(len({str(colors[m]) for m in ["bc-only", "evb-rff-bc", "red", "evb-linear",
                                                        "evb-rff-r099"]}), 5)
 
+    def test_cells_give_each_runs_peak_and_late_episode_length(self):
+        # evb-linear seed 2 (final 3500): training returns 350 .. 3500 over steps 1024 .. 10240; a
+        # higher one at iteration 4 is its peak; episode lengths 300 but nan in the last iteration
+        path = os.path.join(self.root, "runs", "Hopper", "evb-linear", "seed2", "progress.csv")
+        with open(path) as f:
+            prog = list(csv.reader(f))
+        prog[4][PROGRESS.index("mean_true_return")] = "3900.4"
+        prog[10][PROGRESS.index("mean_true_return")] = "nan"
+        prog[10][PROGRESS.index("mean_episode_length")] = "nan"
+        prog[9][PROGRESS.index("mean_episode_length")] = "120"
+        prog[10][PROGRESS.index("mean_learned_reward")] = "nan"
+        prog[9][PROGRESS.index("mean_learned_reward")] = "0.0"
+        with open(path, "w", newline="") as f:
+            csv.writer(f).writerows(prog)
+        r = subprocess.run(
+            [PYTHON, SCRIPT, "--summary", os.path.join(self.root, "summary.csv"), "--runs",
+             os.path.join(self.root, "runs"), "--paper-curves", os.path.join(ROOT, "data", "seed-results"),
+             "--doc", self.doc, "--figures", self.figures, "--prefix", "g", "--cells", "evb-linear"],
+            capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        text = read(self.doc)
+        self.assertIn("<!-- g-cells:begin -->", text)
+        # over the last 50 iterations (the nans left out): lengths eight of 300 and one of 120,
+        # learned rewards eight of 0.9 and one of 0
+        self.assertIn("| Hopper | evb-linear | 2 | 3500 | 93% | 3550 | 94% | 3900 (4,096) | 103% | 280 | 0.8 |", text)
+        self.assertIn("| Hopper | evb-linear | 5 | 3800 | 101% | 3850 | 102% | 3800 (10,240) | 101% | 300 | 0.9 |", text)
+        self.assertNotIn("| Hopper | red | 1 |", text)
+        bad = subprocess.run(
+            [PYTHON, SCRIPT, "--summary", os.path.join(self.root, "summary.csv"), "--runs",
+             os.path.join(self.root, "runs"), "--paper-curves", os.path.join(ROOT, "data", "seed-results"),
+             "--doc", self.doc, "--figures", self.figures, "--cells", "evb-nope"], capture_output=True, text=True)
+        self.assertNotEqual(bad.returncode, 0)
+        self.assertIn("evb-nope", bad.stderr)
+
     def test_missing_summary_is_an_error_naming_it(self):
         r = self.run_report(os.path.join(self.root, "nope.csv"))
         self.assertNotEqual(r.returncode, 0)
