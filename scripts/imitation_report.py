@@ -15,8 +15,8 @@ when it does not exist):
   <!-- targets -->  EVB against the targets (>= 90% of the expert, seed std < 10% of the mean)
   <!-- figures -->  the figure list
   <!-- cells -->    with --cells M1,M2: one line per run of those methods, with the peak of its
-                    training return, its mean episode length and learned reward a step over
-                    the last 50 iterations
+                    training return (a running mean of 20 iterations, the curve of the figure),
+                    its mean episode length and learned reward a step over the last 50 iterations
 (with --prefix P the blocks are P-table, P-targets and P-figures), and the PNGs in --figures:
 learning_curves.png (true return against steps, mean and std band over seeds, one row for the
 methods trained from scratch with the paper's curves dashed, one for those with BC pre-training
@@ -153,11 +153,13 @@ def targets(rows, envs):
     return "\n".join(lines) if lines else "- no EVB runs finished yet"
 
 
-def cells(rows, runs, envs, methods, tail=50):
+def cells(rows, runs, envs, methods, tail=50, window=20):
     """One line per run of `methods`: its final and evaluation return, the peak of its training
-    return (the largest per-iteration mean_true_return of progress.csv, at that iteration's
-    total_steps), and over the last `tail` iterations its mean episode length and learned reward a step."""
-    lines = ["| env | method | seed | final return | % expert | eval return | % expert | training peak (at step) "
+    return (the largest running mean over `window` iterations of progress.csv's mean_true_return,
+    at the total_steps of the iteration it ends at), and over the last `tail` iterations its mean
+    episode length and learned reward a step."""
+    lines = ["| env | method | seed | final return | % expert | eval return | % expert | training peak, running mean "
+             f"of {window} (at step) "
              f"| % expert | last {tail} iterations: episode length | learned reward a step |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for env in envs:
@@ -169,7 +171,9 @@ def cells(rows, runs, envs, methods, tail=50):
                 if os.path.exists(path):
                     with open(path) as f:
                         prog = list(csv.DictReader(f))
-                    ret = np.array([float(x["mean_true_return"]) for x in prog])
+                    # the curve of learning_curves.png: a running mean of `window` iterations (one
+                    # iteration's mean can be a single episode)
+                    ret = smooth(np.array([float(x["mean_true_return"]) for x in prog]), window)
                     if len(ret) and not np.all(np.isnan(ret)):
                         i = int(np.nanargmax(ret))
                         peak = f"{ret[i]:.0f} ({int(float(prog[i]['total_steps'])):,}) | {pct(ret[i] / expert)}"

@@ -112,8 +112,11 @@ class ReportTest(unittest.TestCase):
                                                        "evb-rff-r099"]}), 5)
 
     def test_cells_give_each_runs_peak_and_late_episode_length(self):
-        # evb-linear seed 2 (final 3500): training returns 350 .. 3500 over steps 1024 .. 10240; a
-        # higher one at iteration 4 is its peak; episode lengths 300 but nan in the last iteration
+        # evb-linear seed 2 (final 3500): training returns 350 .. 3500 over steps 1024 .. 10240, a
+        # lone 3900.4 at iteration 4 and none in the last; episode lengths 300 but 120 and nan at the end.
+        # The peak is of the running mean of 20 iterations (the figure's curve), not the lone value:
+        # at iteration 9 (9216 steps) the mean of 350 700 1050 3900.4 1750 .. 3150 is 2027.8, and the
+        # nan at iteration 10 leaves it there (the first of equal means is taken)
         path = os.path.join(self.root, "runs", "Hopper", "evb-linear", "seed2", "progress.csv")
         with open(path) as f:
             prog = list(csv.reader(f))
@@ -135,8 +138,9 @@ class ReportTest(unittest.TestCase):
         self.assertIn("<!-- g-cells:begin -->", text)
         # over the last 50 iterations (the nans left out): lengths eight of 300 and one of 120,
         # learned rewards eight of 0.9 and one of 0
-        self.assertIn("| Hopper | evb-linear | 2 | 3500 | 93% | 3550 | 94% | 3900 (4,096) | 103% | 280 | 0.8 |", text)
-        self.assertIn("| Hopper | evb-linear | 5 | 3800 | 101% | 3850 | 102% | 3800 (10,240) | 101% | 300 | 0.9 |", text)
+        self.assertIn("| Hopper | evb-linear | 2 | 3500 | 93% | 3550 | 94% | 2028 (9,216) | 54% | 280 | 0.8 |", text)
+        # seed 5: 380 .. 3800, so the running mean keeps rising: 2090 at the last iteration
+        self.assertIn("| Hopper | evb-linear | 5 | 3800 | 101% | 3850 | 102% | 2090 (10,240) | 55% | 300 | 0.9 |", text)
         self.assertNotIn("| Hopper | red | 1 |", text)
         bad = subprocess.run(
             [PYTHON, SCRIPT, "--summary", os.path.join(self.root, "summary.csv"), "--runs",
