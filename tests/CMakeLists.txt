@@ -139,6 +139,10 @@ set_tests_properties(netns_host_traffic_test PROPERTIES TIMEOUT 180 SKIP_RETURN_
 add_test(NAME bench_report_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/bench/report_test.py
                                         ${PROJECT_SOURCE_DIR})
 set_tests_properties(bench_report_test PROPERTIES TIMEOUT 60)
+# bench/sched_blame.py's charging of a wake-up delay to what ran meanwhile, on a made-up timehist
+add_test(NAME sched_blame_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/bench/sched_blame_test.py
+                                       ${PROJECT_SOURCE_DIR})
+set_tests_properties(sched_blame_test PROPERTIES TIMEOUT 60)
 # the soak's verdict (scripts/soak_summary.py) on a made-up run
 add_test(NAME soak_summary_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/scripts/soak_summary_test.py
                                         ${PROJECT_SOURCE_DIR})
