@@ -8,6 +8,7 @@
 #
 #   bench/halfload_ab.sh OUT ROUNDS 'LABEL=SERVER ARGS' ['LABEL=SERVER ARGS' ...] [--build DIR]
 #   e.g. bench/halfload_ab.sh /tmp/ab.jsonl 3 'default=' 'scoringnice=--scoring-nice 10'
+# (leading NAME=VALUE words of a variant's arguments go into the server's environment)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 out=${1:?usage: halfload_ab.sh OUT ROUNDS LABEL=ARGS...} rounds=${2:?rounds}
@@ -45,8 +46,13 @@ for round in $(seq "$rounds"); do
   for v in "${variants[@]}"; do
     label=${v%%=*} args=${v#*=}
     url="udpm://239.255.76.67:$(( (RANDOM % 10000) * 2 + 40000 ))?ttl=0&recv_buf_size=8388608"
-    # shellcheck disable=SC2086
-    "${prefix[@]}" "$bin/reward_server" --model "hopper=$work/model" --lcm-url "$url" $args > "$work/server.log" 2>&1 &
+    # leading NAME=VALUE words are the server's environment, the rest its arguments
+    envs=() rest=()
+    for w in $args; do
+      if [ ${#rest[@]} -eq 0 ] && [[ $w =~ ^[A-Za-z_][A-Za-z0-9_]*= ]]; then envs+=("$w"); else rest+=("$w"); fi
+    done
+    "${prefix[@]}" env "${envs[@]}" "$bin/reward_server" --model "hopper=$work/model" --lcm-url "$url" \
+      "${rest[@]}" > "$work/server.log" 2>&1 &
     server=$!
     "$bin/reward_status" --lcm-url "$url" --timeout-ms 10000 --json > /dev/null
     load=("$bin/reward_load" --model hopper --obs "$data/Hopper-v2.observations.npy"
