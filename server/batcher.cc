@@ -1,8 +1,5 @@
 #include "server/batcher.h"
 
-#include <sched.h>
-#include <cstdlib>
-
 #include <algorithm>
 #include <cmath>
 
@@ -315,10 +312,6 @@ void Batcher::WorkerLoop() {
     double head_us = 0;
     if (!small.slices.empty()) head_us = ScoreAndAnswer(small, *model, 0, /*measure_rate=*/false);
     if (!rest.slices.empty()) ScoreAndAnswer(rest, *model, head_us, /*measure_rate=*/true);
-    {
-      static const bool y = std::getenv("EVB_EXP_YIELD") != nullptr;
-      if (y) sched_yield();
-    }
     // (no wake-up here: this worker looks at the queue next, and wakes another if more is queued)
   }
 }

@@ -1,9 +1,5 @@
 #include "server/reward_server.h"
 
-#include <sched.h>
-#include <cstdlib>
-namespace { bool ExperimentYield() { static const bool y = std::getenv("EVB_EXP_YIELD") != nullptr; return y; } }
-
 #include <poll.h>
 #include <unistd.h>
 
@@ -122,7 +118,6 @@ void RewardServer::Start() {
         receiver_->Drain(deliver);
         // what the read admitted: scored here when it is all there is and small, else handed over
         batcher_.Flush();
-        if (ExperimentYield()) sched_yield();
         const protocol::LcmReassembler::Counters& rc = receiver_->counters();
         rx_malformed_.store(rc.malformed, std::memory_order_relaxed);
         rx_too_large_.store(rc.too_large, std::memory_order_relaxed);
