@@ -351,13 +351,19 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
         LogError("internal", Count(&ServerCounters::internal_errors), reply.error);
     }
     // recorded before the reply goes out, so a client that has its reply and then asks for the
-    // status finds it in the latency figures as well as in the counts
-    const double us =
-        std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.arrived()).count();
-    histogram_.Record(us);
-    if (reply.status == Reply::STATUS_OK) {
-      latency_.Record(us);
-      RecordTenantLatency(item.tenant, us);
+    // status finds it in the latency figures as well as in the counts; a failure to record (a
+    // new client's window not allocated) must not keep the reply from going out
+    try {
+      const double us =
+          std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.arrived()).count();
+      histogram_.Record(us);
+      if (reply.status == Reply::STATUS_OK) {
+        latency_.Record(us);
+        RecordTenantLatency(item.tenant, us);
+      }
+    } catch (const std::exception& e) {
+      LogError("internal", Count(&ServerCounters::internal_errors),
+               std::string("recording the latency of a reply: ") + e.what());
     }
     PublishReply(reply, item.request.reply_port, item.request.reply_group);
   } catch (const std::exception& e) {
