@@ -328,6 +328,22 @@ void RewardServer::PublishReply(Reply& reply, int32_t reply_port, const std::str
                  " could not be opened: replied on the reply URL instead");
 }
 
+void RewardServer::RecordLatency(const Reply& reply, const Batcher::Item& item) {
+  // a failure to record (a new client's window not allocated) must not keep the reply from going out
+  try {
+    const double us =
+        std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.arrived()).count();
+    histogram_.Record(us);
+    if (reply.status == Reply::STATUS_OK) {
+      latency_.Record(us);
+      RecordTenantLatency(item.tenant, us);
+    }
+  } catch (const std::exception& e) {
+    LogError("internal", Count(&ServerCounters::internal_errors),
+             std::string("recording the latency of a reply: ") + e.what());
+  }
+}
+
 void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
   // runs on a batcher worker. The admission slot and the request id are released before the
   // reply goes out: a retry that arrives after the reply is scored again (the reply may be lost)
@@ -351,20 +367,8 @@ void RewardServer::OnReply(Reply& reply, const Batcher::Item& item) {
         LogError("internal", Count(&ServerCounters::internal_errors), reply.error);
     }
     // recorded before the reply goes out, so a client that has its reply and then asks for the
-    // status finds it in the latency figures as well as in the counts; a failure to record (a
-    // new client's window not allocated) must not keep the reply from going out
-    try {
-      const double us =
-          std::chrono::duration<double, std::micro>(Batcher::Clock::now() - item.arrived()).count();
-      histogram_.Record(us);
-      if (reply.status == Reply::STATUS_OK) {
-        latency_.Record(us);
-        RecordTenantLatency(item.tenant, us);
-      }
-    } catch (const std::exception& e) {
-      LogError("internal", Count(&ServerCounters::internal_errors),
-               std::string("recording the latency of a reply: ") + e.what());
-    }
+    // status finds it in the latency figures as well as in the counts
+    RecordLatency(reply, item);
     PublishReply(reply, item.request.reply_port, item.request.reply_group);
   } catch (const std::exception& e) {
     LogError("internal", Count(&ServerCounters::internal_errors), e.what());

@@ -112,6 +112,9 @@ class RewardServer {
   void OnRejected(const protocol::Rejection& rejection);
   void Admit(evblcm::reward_request request, std::shared_ptr<const RewardModel> model);
   void OnReply(evblcm::reward_reply& reply, const Batcher::Item& item);
+  /// The reply's latency into the histogram and, answered OK, the server's and its client's
+  /// windows; a failure is logged as internal, never thrown.
+  void RecordLatency(const evblcm::reward_reply& reply, const Batcher::Item& item);
   /// On the client's reply port (0: the reply URL).
   /// Publishes on the request's reply lane: its reply_port (0: the reply URL) on its reply_group
   /// ("": the reply URL's group).
