@@ -8,22 +8,20 @@
 #   bench/sched_probe.sh [OUT_DIR]   (keeps sched.data, th.txt, load.json and blame.txt there)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
+# shellcheck source=bench/lib/server_under_load.sh
+. "$root/bench/lib/server_under_load.sh"
 bin=${BUILD:-$root/build}/bin data=$root/data rate=${RATE:-10500}
 work=${1:-$(mktemp -d)}
 mkdir -p "$work"
-"$bin/reward_fit" --estimator evb --obs "$data/Hopper-v2.observations.npy" --act "$data/Hopper-v2.actions.npy" \
-  --traj-len 1000 --out "$work/model" --quiet > /dev/null
-url="udpm://239.255.76.67:$(( (RANDOM % 10000) * 2 + 40000 ))?ttl=0&recv_buf_size=8388608"
-nice -n -10 "$bin/reward_server" --model "hopper=$work/model" --lcm-url "$url" > "$work/server.log" 2>&1 &
-server=$!
-trap 'kill $server 2>/dev/null' EXIT
-"$bin/reward_status" --lcm-url "$url" --timeout-ms 10000 --json > /dev/null
-"$bin/reward_load" --model hopper --obs "$data/Hopper-v2.observations.npy" --act "$data/Hopper-v2.actions.npy" \
-  --json --lcm-url "$url" --self "$bin/reward_load" --batch-rows 64 --processes 8 --concurrency 4 --seconds 8 \
-  --rate "$rate" > "$work/load.json" &
-load=$!
+server=""
+trap stop_server EXIT
+fit_model
+# shellcheck disable=SC2119
+start_server
+"${load[@]}" --batch-rows 64 --processes 8 --concurrency 4 --seconds 8 --rate "$rate" > "$work/load.json" &
+load_pid=$!
 sleep 3
 perf sched record -o "$work/sched.data" -- sleep 3 2> /dev/null
-wait $load
+wait $load_pid
 perf sched timehist -i "$work/sched.data" > "$work/th.txt" 2> /dev/null
 /usr/bin/python3 "$root/bench/sched_blame.py" "$work/th.txt" | tee "$work/blame.txt"

@@ -13,6 +13,8 @@
 #   bench/server_history.sh OUT LABEL [--build DIR] [--server-args '...'] [--history ones|sweep] [--new-server]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
+# shellcheck source=bench/lib/server_under_load.sh
+. "$root/bench/lib/server_under_load.sh"
 out=${1:?usage: server_history.sh OUT LABEL [--build DIR] [--server-args ...]} label=${2:?label}
 shift 2
 build=$root/build server_args="" history=ones new_server=0
@@ -28,29 +30,17 @@ while [ $# -gt 0 ]; do
 done
 bin=$build/bin data=$root/data rate=${RATE:-9500}
 work=$(mktemp -d)
-"$bin/reward_fit" --estimator evb --obs "$data/Hopper-v2.observations.npy" --act "$data/Hopper-v2.actions.npy" \
-  --traj-len 1000 --out "$work/model" --quiet > /dev/null
-start_server() {
-  url="udpm://239.255.76.67:$(( (RANDOM % 10000) * 2 + 40000 ))?ttl=0&recv_buf_size=8388608"
-  # shellcheck disable=SC2086
-  "${prefix[@]}" "$bin/reward_server" --model "hopper=$work/model" --lcm-url "$url" $server_args > "$work/server.log" 2>&1 &
-  server=$!
-  "$bin/reward_status" --lcm-url "$url" --timeout-ms 10000 --json > /dev/null
-  load=("$bin/reward_load" --model hopper --obs "$data/Hopper-v2.observations.npy" --act "$data/Hopper-v2.actions.npy"
-        --json --lcm-url "$url" --self "$bin/reward_load")
-}
+server=""
+trap 'stop_server; rm -rf "$work"' EXIT
 steady() {
   for _ in 1 2; do
     "${load[@]}" --batch-rows 64 --processes 8 --concurrency 4 --seconds 10 --rate "$rate" | head -1 |
-      /usr/bin/python3 -c "import json, sys; r = json.loads(sys.stdin.readline()); r.update(label='$label', phase='$1', history='$history', server_args='$server_args'); print(json.dumps(r))" >> "$out"
-    tail -1 "$out" | /usr/bin/python3 -c "import json, sys; r = json.loads(sys.stdin.readline()); print(f\"$label $1: p99 {r['latency_p99_ms']:.2f} ms (queue {r['queue_p99_ms']:.2f}, compute {r['compute_p99_ms']:.2f}, transport {r['transport_p99_ms']:.2f})\")" >&2
+      record "$out" label="$label" phase="$1" history="$history" server_args="$server_args"
   done
 }
-prefix=()
-[ "$(id -u)" = 0 ] && prefix=(nice -n -10)
-server=""
-trap '[ -n "$server" ] && kill $server 2>/dev/null; rm -rf "$work"' EXIT
-start_server
+fit_model
+# shellcheck disable=SC2086
+start_server $server_args
 steady fresh
 if [ "$history" = ones ]; then
   for _ in 1 2 3; do "${load[@]}" --batch-rows 1 --processes 32 --concurrency 2 --seconds 3 > /dev/null; done
@@ -61,7 +51,8 @@ else
 fi
 steady after
 if [ "$new_server" = 1 ]; then
-  kill $server; wait $server 2> /dev/null || true
-  start_server
+  stop_server
+  # shellcheck disable=SC2086
+  start_server $server_args
   steady new
 fi
