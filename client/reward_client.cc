@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include "client/reply_port.h"
@@ -43,6 +44,14 @@ int64_t NowMicros() {
   return std::chrono::duration_cast<std::chrono::microseconds>(
              std::chrono::system_clock::now().time_since_epoch())
       .count();
+}
+
+// a request's deadline_us at this attempt: the time left to its deadline, at least 1 (0 says none)
+int32_t MicrosLeft(std::chrono::steady_clock::time_point deadline) {
+  const int64_t left =
+      std::chrono::duration_cast<std::chrono::microseconds>(deadline - std::chrono::steady_clock::now())
+          .count();
+  return static_cast<int32_t>(std::clamp<int64_t>(left, 1, std::numeric_limits<int32_t>::max()));
 }
 
 ScoreResult Failure(ScoreStatus status, std::string error) {
@@ -361,8 +370,6 @@ void RewardClient::SubmitOne(const std::string& model, RowsRef obs, RowsRef act,
   // the request, encoded once: a retry resends the same bytes under the same id, restamped
   evblcm::reward_request r;
   r.client_id = config_.client_id;
-  r.deadline_us =
-      static_cast<int32_t>(std::min<int64_t>(budget.count() * 1000, std::numeric_limits<int32_t>::max()));
   r.model = model;
   r.rows = static_cast<int32_t>(obs.rows());
   r.obs_dim = static_cast<int32_t>(obs.cols());
@@ -429,6 +436,7 @@ std::shared_ptr<const std::vector<uint8_t>> RewardClient::SendLocked(evblcm::rew
   const int64_t id = next_id_++;
   r->request_id = id;
   r->send_utime = NowMicros();
+  r->deadline_us = MicrosLeft(deadline);  // less than the budget if the request waited for a slot
   std::vector<uint8_t> bytes = encoded_pool_->Take();
   bytes.resize(static_cast<size_t>(r->getEncodedSize()));
   r->encode(bytes.data(), 0, static_cast<int>(bytes.size()));
@@ -472,10 +480,12 @@ void RewardClient::SendDeferred(Clock::time_point now) {
                                   std::to_string(config_.max_in_flight) + " requests pending)"));
 }
 
-void RewardClient::Resend(const std::vector<uint8_t>& encoded) {
-  // a copy with this attempt's send time, at the offset the request's layout gives
+void RewardClient::Resend(const std::vector<uint8_t>& encoded, Clock::time_point deadline) {
+  // a copy with this attempt's send time and time left, at the offsets the request's layout gives
   std::vector<uint8_t> bytes = encoded;
-  if (protocol::LcmPatchScalar<&evblcm::reward_request::send_utime>(&bytes, NowMicros())) Publish(bytes);
+  if (protocol::LcmPatchScalar<&evblcm::reward_request::send_utime>(&bytes, NowMicros()) &&
+      protocol::LcmPatchScalar<&evblcm::reward_request::deadline_us>(&bytes, MicrosLeft(deadline)))
+    Publish(bytes);
 }
 
 void RewardClient::Publish(const std::vector<uint8_t>& encoded) {
@@ -507,7 +517,7 @@ void RewardClient::Pump() {
 }
 
 void RewardClient::RunTimers(Clock::time_point now) {
-  std::vector<std::shared_ptr<const std::vector<uint8_t>>> resend;
+  std::vector<std::pair<std::shared_ptr<const std::vector<uint8_t>>, Clock::time_point>> resend;
   std::vector<std::pair<int64_t, ScoreResult>> expired;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -526,12 +536,12 @@ void RewardClient::RunTimers(Clock::time_point now) {
         ++stats_.resent;
         p.interval = NextInterval(p.interval);
         p.next_send = now + p.interval;
-        resend.push_back(p.encoded);
+        resend.emplace_back(p.encoded, p.deadline);
       }
     }
     stats_.deadline_exceeded += static_cast<int64_t>(expired.size());
   }
-  for (const auto& bytes : resend) Resend(*bytes);
+  for (const auto& [bytes, deadline] : resend) Resend(*bytes, deadline);
   for (auto& [id, r] : expired) Finish(id, std::move(r));
 }
 

@@ -226,7 +226,10 @@ class RewardClient {
   void Finish(int64_t id, ScoreResult result);
   void Publish(const std::vector<uint8_t>& encoded);
   /// Publishes a copy with send_utime restamped to now.
-  void Resend(const std::vector<uint8_t>& encoded);
+  /// Publishes a copy of an encoded request restamped for this attempt: its send time now and,
+  /// in deadline_us, the time left to `deadline` (so the server drops a resend the client will
+  /// have given up on by then, rather than score it).
+  void Resend(const std::vector<uint8_t>& encoded, Clock::time_point deadline);
   /// The next retry interval after `interval`: times backoff, capped, with +-20% jitter.
   std::chrono::milliseconds NextInterval(std::chrono::milliseconds interval);
   void Start();

@@ -3,8 +3,9 @@
 
     /usr/bin/python3 scripts/overload_test.py [--build build] [--seconds 30] [--doc docs/reliability.md]
 
-The server (defaults: --max-in-flight 64 admitted requests) is saturated when its admission bound
-is full: 64 requests outstanding. The test offers three times that, 192 outstanding 1024-row
+The server runs with an admission bound of 64 requests (--max-in-flight 64, below its default of
+256 so that 6 clients of 32 overload it while each stays under the per-client bound of 64); it is
+saturated when that bound is full: 64 requests outstanding. The test offers three times that, 192 outstanding 1024-row
 requests from 6 reward_load processes (32 each), for --seconds, and measures:
   - before: rows/s and latency at 4 outstanding requests (the machine's 2 cores are busy);
   - during: the server's resident memory (VmRSS, sampled every 0.25 s), replies answered OK and
@@ -25,6 +26,7 @@ import time
 from doc_blocks import update_doc_block
 
 PORT = 47200
+ADMITTED = 64  # the server's --max-in-flight for this test
 
 
 def main():
@@ -43,7 +45,8 @@ def main():
         subprocess.run([tool("tools", "reward_fit"), "--estimator", "evb", "--obs", obs, "--act", act, "--traj-len",
                         "1000", "--out", model, "--quiet"], check=True, capture_output=True)
         log = open(os.path.join(tmp, "server.log"), "w")
-        server = subprocess.Popen([tool("server", "reward_server"), "--model", "h=" + model, "--lcm-url", url],
+        server = subprocess.Popen([tool("server", "reward_server"), "--model", "h=" + model, "--lcm-url", url,
+                                   "--max-in-flight", str(ADMITTED)],
                                   stdout=log, stderr=log)
         time.sleep(0.7)
 
@@ -106,7 +109,7 @@ def main():
         "|---|---|---|---|---|---|---|",
         f"| before | 4 | {before['rows_per_s']:.3g} | {before['latency_p50_ms']:.1f} / {before['latency_p99_ms']:.1f} "
         f"| {before['overloaded']} | {before['failures']} | {rss_before / 1024:.1f} |",
-        f"| overload, {a.seconds:.0f} s | 192 (6 x 32; the admission bound is 64) | "
+        f"| overload, {a.seconds:.0f} s | 192 (6 x 32; the admission bound is {ADMITTED}) | "
         f"{sum(d['rows_per_s'] for d in during):.3g} | {p50:.1f} (median of 6) / {p99:.1f} (worst of 6) | "
         f"{overloaded} | {failures} | max {max(samples) / 1024:.1f} over {len(samples)} samples |",
         f"| after (at once) | 4 | {after['rows_per_s']:.3g} | {after['latency_p50_ms']:.1f} / "

@@ -18,12 +18,12 @@ its selection evaluations as dots).
 Earlier runs kept as RESULTS_DIR/<env>.<tag>/ are drawn thinner and get their own summary rows
 (run = tag; the current run is "main"). Needs Debian's python3-matplotlib.
 """
+import argparse
 import csv
 import glob
 import json
 import math
 import os
-import sys
 
 import matplotlib
 
@@ -124,7 +124,10 @@ def run_row(env, run, run_dir, demo, ax, main_run):
 
 
 def main():
-    results = sys.argv[1] if len(sys.argv) > 1 else os.path.join(ROOT, "results", "experts")
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("results", nargs="?", default=os.path.join(ROOT, "results", "experts"),
+                   help="the directory of train_expert's run directories (default results/experts)")
+    results = p.parse_args().results
     demos = demo_returns()
     summary = []
     fig, axes = plt.subplots(1, len(ENVS), figsize=(6 * len(ENVS), 7))

@@ -12,10 +12,12 @@ constexpr const char* kEstimatorOptionsHelp =
     "Estimator options (any other --key value is handed to the estimator; defaults in\n"
     "docs/estimators.md):\n"
     "  evb: --basis {linear,poly2,rff,relu,paper-linear} --features L --lambda X --lengthscale L --alpha A\n"
-    "  ij:  --trees B --min-leaf M --max-features F --max-depth D\n"
+    "  ij:  --trees B --min-leaf M --max-features F --max-depth D --signal S --variance V\n"
     "  ntk: --depth D --lambda X --inducing M --bias B\n"
     "  kde: --pca K --pca-variance F --whiten --bandwidth {H,scott,silverman,cv} --kde-method M --tol T\n"
-    "  red: --hidden H --target-width W --target-layers L --outputs O --ensemble K --epochs E --batch B --lr X\n";
+    "       --cv-block N\n"
+    "  red: --hidden H --target-width W --target-layers L --outputs O --ensemble K --epochs E --batch B\n"
+    "       --lr X --predictor-layers L --raw\n";
 
 void SetRule(FitConfig* config, TauRule rule) {
   EVB_THROW_UNLESS(config->tau_rule == TauRule::kDefault, "--tau and --calibrate exclude each other");

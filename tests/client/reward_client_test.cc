@@ -58,6 +58,7 @@ class FakeServer {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       attempt = ++arrivals_[r->request_id];
+      stamps_[r->request_id].push_back({r->send_utime, r->deadline_us});
     }
     Reply reply = Answer(*r);
     switch (script_(r->request_id, attempt)) {
@@ -116,6 +117,11 @@ class FakeServer {
     std::lock_guard<std::mutex> lock(mutex_);
     return arrivals_[id];
   }
+  // (send_utime, deadline_us) of each arrival of a request, in order
+  std::vector<std::pair<int64_t, int32_t>> stamps(int64_t id) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return stamps_[id];
+  }
 
  private:
   void Publish(const Reply& reply) { lcm_.publish("EVB_REWARD_REPLY_" + reply.client_id, &reply); }
@@ -123,6 +129,7 @@ class FakeServer {
   Script script_;
   std::mutex mutex_;
   std::map<int64_t, int> arrivals_;
+  std::map<int64_t, std::vector<std::pair<int64_t, int32_t>>> stamps_;
   std::vector<std::thread> delayed_;
 };
 
@@ -219,6 +226,28 @@ TEST_F(RewardClientTest, MismatchedRepliesAreNeverHandedOut) {
   const ScoreResult r = dut->Score("m", obs, act);
   ExpectScoresOf(r, 4, 6);
   EXPECT_EQ(dut->stats().malformed_replies, 1);
+}
+
+TEST_F(RewardClientTest, EachAttemptCarriesItsSendTimeAndTheTimeLeft) {
+  // a 1 s deadline; the first three arrivals are dropped, so the fourth attempt is answered
+  auto dut = MakeClient([](int64_t, int attempt) { return attempt <= 3 ? Act::kDrop : Act::kReply; });
+  const auto [obs, act] = Rows(4, 2);
+  const ScoreResult r = dut->Score("m", obs, act, std::chrono::milliseconds(1000));
+  ExpectScoresOf(r, 4, 2);
+  const auto stamps = fake_->stamps(1);
+  ASSERT_EQ(stamps.size(), 4u);
+  EXPECT_LE(stamps[0].second, 1000000);
+  EXPECT_GT(stamps[0].second, 900000);
+  for (size_t k = 1; k < stamps.size(); ++k) {
+    // a later send, and less time left by about the time between the sends (the two are read off
+    // different clocks a few instructions apart, so a preempted thread can put them a little
+    // apart; a resend that kept the first budget would have spent nothing)
+    const int64_t between = stamps[k].first - stamps[0].first;
+    const int64_t spent = int64_t{stamps[0].second} - stamps[k].second;
+    EXPECT_GT(between, 0) << "attempt " << k + 1;
+    EXPECT_GT(spent, 0) << "attempt " << k + 1;
+    EXPECT_NEAR(static_cast<double>(spent), static_cast<double>(between), 10000.0) << "attempt " << k + 1;
+  }
 }
 
 TEST_F(RewardClientTest, RetransmissionTimeoutLearnsASlowServer) {
