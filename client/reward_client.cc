@@ -97,10 +97,9 @@ RewardClient::RewardClient(ClientConfig config) : config_(std::move(config)) {
   if (config_.reply_lcm_url.empty()) config_.reply_lcm_url = protocol::ReplyUrlFor(config_.lcm_url);
   // requests are only sent: the host need not receive the request group's traffic (a shard's
   // group, in the per-host layout: protocol/publisher.h)
-  request_lcm_ = protocol::OpenPublisher(config_.lcm_url);
-  EVB_THROW_UNLESS(request_lcm_->good(), protocol::LcmOpenError(config_.lcm_url));
+  request_publisher_ = protocol::OpenPublisher(config_.lcm_url);
   if (config_.reply_lcm_url == config_.lcm_url && config_.lcm_url.rfind("memq://", 0) == 0) {
-    reply_lcm_ = request_lcm_;  // one in-process bus
+    reply_lcm_ = request_publisher_->lcm();  // one in-process bus
   } else {
     reply_lcm_ = std::make_shared<lcm::LCM>(config_.reply_lcm_url);
     EVB_THROW_UNLESS(reply_lcm_->good(), protocol::LcmOpenError(config_.reply_lcm_url) << " for replies");
@@ -143,8 +142,9 @@ RewardClient::RewardClient(ClientConfig config) : config_(std::move(config)) {
 
 RewardClient::RewardClient(std::shared_ptr<lcm::LCM> request_lcm, std::shared_ptr<lcm::LCM> reply_lcm,
                            ClientConfig config)
-    : config_(std::move(config)), request_lcm_(std::move(request_lcm)), reply_lcm_(std::move(reply_lcm)) {
-  EVB_THROW_UNLESS(request_lcm_ && reply_lcm_, "RewardClient needs two LCM instances (or one twice)");
+    : config_(std::move(config)), reply_lcm_(std::move(reply_lcm)) {
+  EVB_THROW_UNLESS(request_lcm && reply_lcm_, "RewardClient needs two LCM instances (or one twice)");
+  request_publisher_ = std::make_shared<protocol::Publisher>(std::move(request_lcm));
   // the given instances decide where replies arrive: no port of its own
   EVB_THROW_UNLESS(config_.reply_port <= 0,
                    "a reply port needs the client to open its URLs (the constructor from a ClientConfig)");
@@ -171,7 +171,7 @@ void RewardClient::Start() {
   // with a key, requests are sealed and only sealed, fresh, first-seen replies looked at; without
   // one, no sealed reply
   const protocol::ChannelOptions options = protocol::KeyedOptions(config_.auth_key, config_.auth_window);
-  requests_ = std::make_unique<protocol::Channel<evblcm::reward_request>>(*request_lcm_,
+  requests_ = std::make_unique<protocol::Channel<evblcm::reward_request>>(*request_publisher_,
                                                                           config_.request_channel, options);
   replies_ = std::make_unique<protocol::Channel<evblcm::reward_reply>>(
       *reply_lcm_, config_.reply_prefix + config_.client_id, options);

@@ -235,7 +235,8 @@ class RewardClient {
   void Start();
 
   ClientConfig config_;
-  std::shared_ptr<lcm::LCM> request_lcm_, reply_lcm_;
+  std::shared_ptr<protocol::Publisher> request_publisher_;  // requests go out here
+  std::shared_ptr<lcm::LCM> reply_lcm_;
   // the reply URL with reply_port_ (null when 0), read by the pump thread itself
   std::unique_ptr<protocol::UdpmReceiver> port_receiver_;
   int reply_port_ = 0;

@@ -10,8 +10,10 @@
 #include <utility>
 #include <vector>
 
+#include "core/base/check.h"
 #include "protocol/auth.h"
 #include "protocol/decoders.h"
+#include "protocol/publisher.h"
 
 namespace evb::protocol {
 
@@ -94,11 +96,14 @@ class Channel {
   /// A channel named `name` on lcm, which must outlive it (name may be empty when every
   /// publication names its channel and nothing subscribes).
   Channel(lcm::LCM& lcm, std::string name, ChannelOptions options = {})
-      : lcm_(lcm), name_(std::move(name)), options_(std::move(options)) {
-    if (options_.auth_key) {
-      sealer_ = std::make_unique<AuthSealer>(*options_.auth_key);
-      verifier_ = std::make_unique<AuthVerifier>(*options_.auth_key, options_.auth_window);
-    }
+      : lcm_(&lcm), name_(std::move(name)), options_(std::move(options)) {
+    Key();
+  }
+  /// A channel that only publishes, through publisher (which must outlive it); Subscribe on it
+  /// is a bug. Receive still works (a receiver that reads its socket itself feeds it).
+  Channel(Publisher& publisher, std::string name, ChannelOptions options = {})
+      : publisher_(&publisher), name_(std::move(name)), options_(std::move(options)) {
+    Key();
   }
   ~Channel() { Unsubscribe(); }
   Channel(const Channel&) = delete;
@@ -116,18 +121,18 @@ class Channel {
   /// Publishes an encoding of a Message (e.g. a cached one), sealed now when keyed.
   int PublishEncoded(const std::vector<uint8_t>& encoded) { return PublishEncoded(name_, encoded); }
   int PublishEncoded(const std::string& channel, const std::vector<uint8_t>& encoded) {
-    if (!sealer_) return lcm_.publish(channel, encoded.data(), static_cast<unsigned>(encoded.size()));
-    const std::vector<uint8_t> sealed = sealer_->Seal(encoded.data(), encoded.size(), AuthNowMicros());
-    return lcm_.publish(channel, sealed.data(), static_cast<unsigned>(sealed.size()));
+    if (!sealer_) return Send(channel, encoded);
+    return Send(channel, sealer_->Seal(encoded.data(), encoded.size(), AuthNowMicros()));
   }
 
   /// Starts receiving: every valid message goes to handler, every refused one to on_reject
   /// (optional). queue_capacity >= 0 sets LCM's queue for the subscription (0: unbounded, for
   /// endpoints that bound their work themselves rather than let LCM drop silently).
   void Subscribe(Handler handler, RejectHook on_reject = {}, int queue_capacity = -1) {
+    EVB_DEMAND(lcm_ != nullptr);  // a publishing channel has nothing to subscribe on
     Unsubscribe();
     SetHandler(std::move(handler), std::move(on_reject));
-    subscription_ = lcm_.subscribe(name_, &Channel::OnMessage, this);
+    subscription_ = lcm_->subscribe(name_, &Channel::OnMessage, this);
     if (queue_capacity >= 0) subscription_->setQueueCapacity(queue_capacity);
   }
   /// Sets the handler (and reject hook) for messages fed to Receive without a subscription (a
@@ -137,7 +142,7 @@ class Channel {
     on_reject_ = std::move(on_reject);
   }
   void Unsubscribe() {
-    if (subscription_) lcm_.unsubscribe(subscription_);
+    if (subscription_) lcm_->unsubscribe(subscription_);
     subscription_ = nullptr;
   }
 
@@ -164,6 +169,17 @@ class Channel {
   }
 
  private:
+  void Key() {
+    if (options_.auth_key) {
+      sealer_ = std::make_unique<AuthSealer>(*options_.auth_key);
+      verifier_ = std::make_unique<AuthVerifier>(*options_.auth_key, options_.auth_window);
+    }
+  }
+  int Send(const std::string& channel, const std::vector<uint8_t>& bytes) {
+    if (publisher_) return publisher_->Publish(channel, bytes.data(), bytes.size());
+    return lcm_->publish(channel, bytes.data(), static_cast<unsigned>(bytes.size()));
+  }
+
   void OnMessage(const lcm::ReceiveBuffer* buffer, const std::string& /*channel*/) {
     Receive(buffer->data, buffer->data_size);
   }
@@ -205,7 +221,8 @@ class Channel {
     }
   }
 
-  lcm::LCM& lcm_;
+  lcm::LCM* lcm_ = nullptr;         // publishes and subscribes, or
+  Publisher* publisher_ = nullptr;  // only publishes
   std::string name_;
   ChannelOptions options_;
   std::unique_ptr<AuthSealer> sealer_;      // with options_.auth_key

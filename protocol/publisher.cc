@@ -1,53 +1,32 @@
 #include "protocol/publisher.h"
 
 #include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 
 #include <cstdio>
 #include <fstream>
+#include <utility>
 
-#include "protocol/udp_buffers.h"
+#include "core/base/check.h"
+#include "protocol/endpoints.h"
 
 namespace evb::protocol {
 
-namespace {
+Publisher::Publisher(std::shared_ptr<lcm::LCM> lcm) : lcm_(std::move(lcm)) { EVB_DEMAND(lcm_ != nullptr); }
 
-// the group address of a udpm URL ("udpm://GROUP:PORT?..."); false for another provider
-bool UdpmGroup(const std::string& url, in_addr* group) {
-  const std::string scheme = "udpm://";
-  if (url.rfind(scheme, 0) != 0) return false;
-  const size_t end = url.find_first_of(":?", scheme.size());
-  const std::string address = url.substr(scheme.size(), end == std::string::npos ? std::string::npos : end - scheme.size());
-  return inet_pton(AF_INET, address.c_str(), group) == 1;
+Publisher::Publisher(std::unique_ptr<UdpmSender> sender) : sender_(std::move(sender)) {
+  EVB_DEMAND(sender_ != nullptr);
 }
 
-}  // namespace
+int Publisher::Publish(const std::string& channel, const void* data, size_t size) {
+  if (sender_) return sender_->Publish(channel, data, size);
+  return lcm_->publish(channel, data, static_cast<unsigned>(size));
+}
 
-std::shared_ptr<lcm::LCM> OpenPublisher(const std::string& url) {
+std::shared_ptr<Publisher> OpenPublisher(const std::string& url) {
+  if (url.rfind("udpm://", 0) == 0) return std::make_shared<Publisher>(std::make_unique<UdpmSender>(url));
   auto lcm = std::make_shared<lcm::LCM>(url);
-  in_addr group{};
-  if (!lcm->good() || !UdpmGroup(url, &group)) return lcm;
-  // every unbound UDP socket of the process, not only the new ones: a descriptor number closed
-  // and reused by another thread meanwhile would hide the new send socket from a before/after
-  // difference, and no unbound socket needs the membership (only LCM's send sockets have one)
-  for (const OwnSocket& socket : OwnSockets()) {
-    const int fd = socket.fd;
-    int type = 0;
-    socklen_t len = sizeof type;
-    sockaddr_in bound{};
-    socklen_t bound_len = sizeof bound;
-    if (getsockopt(fd, SOL_SOCKET, SO_TYPE, &type, &len) != 0 || type != SOCK_DGRAM) continue;
-    if (getsockname(fd, reinterpret_cast<sockaddr*>(&bound), &bound_len) != 0 || bound.sin_family != AF_INET ||
-        bound.sin_port != 0)
-      continue;  // a receive socket (bound to its port) keeps its membership
-    ip_mreq membership{};
-    membership.imr_multiaddr = group;
-    membership.imr_interface.s_addr = htonl(INADDR_ANY);
-    // fails harmlessly (EADDRNOTAVAIL) on a socket that is not a member of the group
-    setsockopt(fd, IPPROTO_IP, IP_DROP_MEMBERSHIP, &membership, sizeof membership);
-  }
-  return lcm;
+  EVB_THROW_UNLESS(lcm->good(), LcmOpenError(url));
+  return std::make_shared<Publisher>(std::move(lcm));
 }
 
 bool HostJoinedGroup(const std::string& group) {

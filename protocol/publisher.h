@@ -1,27 +1,44 @@
 #pragma once
 
+#include <cstddef>
+#include <lcm/lcm-cpp.hpp>
 #include <memory>
 #include <string>
 
-#include <lcm/lcm-cpp.hpp>
+#include "protocol/udpm_sender.h"
 
 namespace evb::protocol {
 
-/// An LCM instance that only publishes, without receiving its URL group's traffic.
+/// Where an endpoint that only publishes sends: on a udpm URL, a UdpmSender (LCM's datagrams
+/// from a socket that never joins the URL's group, so the host does not receive the group's
+/// traffic: a worker host sending requests to a shard's group, a server host sending replies to
+/// a worker host's group; docs/scaling.md); on any other provider (memq, in tests and the
+/// in-process bus), an lcm::LCM instance. A Publisher may also wrap an instance the caller has
+/// (RewardClient and RewardServer given theirs).
 ///
-/// LCM 1.3.1 joins a udpm URL's multicast group on the send socket of every instance
-/// (lcm_udpm_create), not only when something subscribes. Multicast membership is per host and
-/// group address, so a host whose process only sends on a group (a worker sending requests to a
-/// shard's group, a server sending replies to a worker host's group) would take all of that
-/// group's traffic at its NIC, which is what the per-host layout exists to avoid
-/// (docs/scaling.md). This opens the instance and drops that membership again: on the process's
-/// unbound UDP sockets (LCM's receive socket, made only on a subscription, is bound to the URL's
-/// port first and keeps its membership), IP_DROP_MEMBERSHIP of the URL's group. Sending needs no membership, and
-/// local delivery (IP_MULTICAST_LOOP) reaches every socket on the host that joined the group.
-/// A later subscription on it still receives (LCM's receive socket joins the group itself) and
-/// so brings the membership back. Any other provider (memq) is opened as is.
-/// The result may be !good(): the caller checks, as for lcm::LCM.
-std::shared_ptr<lcm::LCM> OpenPublisher(const std::string& url);
+/// Threading: Publish from any thread (both kinds are thread-safe).
+class Publisher {
+ public:
+  /// Publishes through lcm (shared: it lives as long as any holder).
+  explicit Publisher(std::shared_ptr<lcm::LCM> lcm);
+  /// Publishes through sender.
+  explicit Publisher(std::unique_ptr<UdpmSender> sender);
+
+  /// Sends size bytes on channel; 0 when sent, as lcm::LCM::publish.
+  int Publish(const std::string& channel, const void* data, size_t size);
+
+  /// The LCM instance it publishes through (null for a udpm sender): for an in-process bus
+  /// that also receives.
+  const std::shared_ptr<lcm::LCM>& lcm() const { return lcm_; }
+
+ private:
+  std::shared_ptr<lcm::LCM> lcm_;
+  std::unique_ptr<UdpmSender> sender_;
+};
+
+/// A publisher for url: a UdpmSender for udpm://, else a new lcm::LCM instance. Throws
+/// InputError naming the URL (and the multicast-route fix, for LCM) when it cannot be opened.
+std::shared_ptr<Publisher> OpenPublisher(const std::string& url);
 
 /// Whether this host (its network namespace) is a member of the IPv4 multicast group on any
 /// interface, from /proc/net/igmp (false when that cannot be read).

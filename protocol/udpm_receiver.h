@@ -16,7 +16,8 @@ namespace evb::protocol {
 /// receive socket does (SO_REUSEADDR, so LCM instances and other receivers share the port; the
 /// URL's recv_buf_size as SO_RCVBUF), asks the kernel to timestamp each datagram's receipt
 /// (SO_TIMESTAMPNS), and reads non-blocking with recvmmsg, many datagrams a
-/// system call. A receiver only receives: publish through an lcm::LCM (or OpenPublisher).
+/// system call. A receiver only receives: publish through an lcm::LCM (or protocol/publisher.h's
+/// OpenPublisher).
 ///
 /// Threading: one thread reads (Drain); fd() and the accessors from any thread.
 class UdpmReceiver {

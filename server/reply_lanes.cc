@@ -10,7 +10,8 @@
 
 namespace evb::server {
 
-ReplyLanes::ReplyLanes(lcm::LCM& shared, std::string reply_url, protocol::ChannelOptions options, int max_lanes)
+ReplyLanes::ReplyLanes(protocol::Publisher& shared, std::string reply_url, protocol::ChannelOptions options,
+                       int max_lanes)
     : shared_(shared, "", options),
       reply_url_(std::move(reply_url)),
       udpm_port_(protocol::UdpmPort(reply_url_)),
@@ -30,12 +31,11 @@ std::shared_ptr<ReplyLanes::Lane> ReplyLanes::LaneFor(const Key& key) {
   auto lane = std::make_shared<Lane>();
   try {
     // send only: the server's host does not join the worker host's group (protocol/publisher.h)
-    lane->lcm = protocol::OpenPublisher(protocol::UdpmUrlWith(reply_url_, key.first, key.second));
+    lane->publisher = protocol::OpenPublisher(protocol::UdpmUrlWith(reply_url_, key.first, key.second));
   } catch (const std::exception&) {
     return nullptr;
   }
-  if (!lane->lcm->good()) return nullptr;
-  lane->channel = std::make_unique<protocol::Channel<evblcm::reward_reply>>(*lane->lcm, "", options_);
+  lane->channel = std::make_unique<protocol::Channel<evblcm::reward_reply>>(*lane->publisher, "", options_);
   lane->last_use = ++uses_;
   if (static_cast<int>(lanes_.size()) >= max_lanes_) {
     // the least recently used lane goes (a publish still holding it finishes first)

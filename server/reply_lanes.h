@@ -23,18 +23,19 @@ namespace evb::server {
 /// A request may also name a reply_group, the multicast group its host listens on (a group per
 /// worker host: no other host receives its replies, docs/scaling.md); "" is the reply URL's.
 ///
-/// A lane is an LCM instance (a send socket) on the reply URL with the client's group and port, opened on
-/// first use and kept for the next replies; at most max_lanes are kept, the least recently used
-/// closed first. Lanes exist only for a udpm reply URL; for another provider (memq, tests) every
-/// reply goes on the shared instance. A lane that cannot be opened sends on the shared URL
-/// instead (the client listens there too) and says so through Publish's fell_back.
+/// A lane is a publisher (a send socket, protocol/publisher.h) on the reply URL with the client's group and
+/// port, opened on first use and kept for the next replies; at most max_lanes are kept, the least recently
+/// used closed first. Lanes exist only for a udpm reply URL; for another provider (memq, tests) every reply
+/// goes on the shared instance. A lane that cannot be opened sends on the shared URL instead (the client
+/// listens there too) and says so through Publish's fell_back.
 ///
-/// Threading: Publish and lanes() from any thread (LCM's publish is thread-safe; a lane closed
+/// Threading: Publish and lanes() from any thread (publishing is thread-safe; a lane closed
 /// by eviction stays open until its last publish returns).
 class ReplyLanes {
  public:
   /// shared must outlive this; reply_url is its URL (the lanes' template).
-  ReplyLanes(lcm::LCM& shared, std::string reply_url, protocol::ChannelOptions options, int max_lanes);
+  ReplyLanes(protocol::Publisher& shared, std::string reply_url, protocol::ChannelOptions options,
+             int max_lanes);
 
   /// Publishes reply on channel, through the lane of (group, port) (port 0: the shared instance;
   /// group "": the reply URL's); returns LCM's publish result. fell_back (may be null) is set
@@ -49,7 +50,7 @@ class ReplyLanes {
 
  private:
   struct Lane {
-    std::shared_ptr<lcm::LCM> lcm;  // a publisher: no membership of the lane's group
+    std::shared_ptr<protocol::Publisher> publisher;  // no membership of the lane's group
     std::unique_ptr<protocol::Channel<evblcm::reward_reply>> channel;
     uint64_t last_use = 0;
   };

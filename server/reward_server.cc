@@ -67,6 +67,13 @@ std::string DefaultServerId() {
 
 RewardServer::RewardServer(lcm::LCM& request_lcm, lcm::LCM& reply_lcm, const ModelStore& models,
                            ServerConfig config)
+    : RewardServer(
+          request_lcm,
+          std::make_shared<protocol::Publisher>(std::shared_ptr<lcm::LCM>(&reply_lcm, [](lcm::LCM*) {})),
+          models, std::move(config)) {}
+
+RewardServer::RewardServer(lcm::LCM& request_lcm, std::shared_ptr<protocol::Publisher> reply_publisher,
+                           const ModelStore& models, ServerConfig config)
     : lcm_(request_lcm),
       models_(models),
       config_(std::move(config)),
@@ -74,9 +81,11 @@ RewardServer::RewardServer(lcm::LCM& request_lcm, lcm::LCM& reply_lcm, const Mod
                [this](Reply& reply, const Batcher::Item& item, int) { OnReply(reply, item); }),
       requests_(request_lcm, config_.request_channel,
                 protocol::KeyedOptions(config_.auth_key, config_.auth_window, config_.limits.max_bytes)),
-      replies_(reply_lcm, config_.reply_url, protocol::KeyedOptions(config_.auth_key, config_.auth_window),
-               config_.max_reply_ports),
-      status_channel_(reply_lcm, config_.status_channel, protocol::KeyedOptions(config_.auth_key, config_.auth_window)) {
+      reply_publisher_(std::move(reply_publisher)),
+      replies_(*reply_publisher_, config_.reply_url,
+               protocol::KeyedOptions(config_.auth_key, config_.auth_window), config_.max_reply_ports),
+      status_channel_(*reply_publisher_, config_.status_channel,
+                      protocol::KeyedOptions(config_.auth_key, config_.auth_window)) {
   if (config_.server_id.empty()) config_.server_id = DefaultServerId();
   request_port_ = protocol::UdpmPort(config_.request_url);
 }

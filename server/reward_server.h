@@ -78,9 +78,13 @@ using ServerCounters = protocol::ServerCounters;
 /// Threading: Start/Stop from one owner thread; counters() and Status() from any thread.
 class RewardServer {
  public:
-  /// Requests are received on request_lcm, replies and status published on reply_lcm (two udpm
-  /// ports, so clients never receive each other's requests; the same instance for memq tests).
-  /// Both must outlive the server; models too.
+  /// Requests are received on request_lcm, replies and status published through reply_publisher (two udpm
+  /// ports, so clients never receive each other's requests). request_lcm and models must outlive
+  /// the server.
+  RewardServer(lcm::LCM& request_lcm, std::shared_ptr<protocol::Publisher> reply_publisher,
+               const ModelStore& models, ServerConfig config);
+  /// The same with replies and status published on reply_lcm (the same instance as request_lcm
+  /// for memq tests), which must outlive the server.
   RewardServer(lcm::LCM& request_lcm, lcm::LCM& reply_lcm, const ModelStore& models, ServerConfig config);
   ~RewardServer();
   RewardServer(const RewardServer&) = delete;
@@ -158,6 +162,7 @@ class RewardServer {
   ServerCounters counts_;
   protocol::Channel<evblcm::reward_request> requests_;
   int request_port_ = 0;  // the request URL's udpm port (0: unknown or another provider)
+  std::shared_ptr<protocol::Publisher> reply_publisher_;  // the reply URL's (the shared lane, status)
   ReplyLanes replies_;  // published to reply_prefix + client_id, on the client's reply port
   protocol::Channel<evblcm::server_status> status_channel_;  // sealed like every message when keyed
 };

@@ -259,9 +259,7 @@ int RunRewardServer(int argc, const char* const* argv, std::ostream& out, std::o
     lcm::LCM lcm(o.url);
     EVB_THROW_UNLESS(lcm.good(), protocol::LcmOpenError(o.url));
     // replies and status are only sent: the host need not receive the reply group's traffic
-    const std::shared_ptr<lcm::LCM> reply_lcm = protocol::OpenPublisher(o.reply_url);
-    EVB_THROW_UNLESS(reply_lcm->good(), protocol::LcmOpenError(o.reply_url) << " for replies");
-    RewardServer server(lcm, *reply_lcm, models, config);
+    RewardServer server(lcm, protocol::OpenPublisher(o.reply_url), models, config);
     server.Start();
     LogStart(o, config, err);
     CheckReceiveBuffer(o, models, server, err);

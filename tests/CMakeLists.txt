@@ -93,7 +93,7 @@ target_link_libraries(auth_test PRIVATE evb::protocol)
 evb_add_test(auth_server_test server/auth_server_test.cc)
 target_link_libraries(auth_server_test PRIVATE evb::server evb::client)
 evb_add_test(endpoints_test protocol/endpoints_test.cc protocol/udp_buffers_test.cc protocol/publisher_test.cc
-              protocol/lcm_datagrams_test.cc)
+              protocol/lcm_datagrams_test.cc protocol/udpm_sender_test.cc)
 target_link_libraries(endpoints_test PRIVATE evb::protocol)
 add_subdirectory(fuzz)
 

@@ -10,9 +10,9 @@
 #   - per-host layout: each worker host receives at most 1.5x the bytes of its own replies (issue
 #     20's bound) and sends at most 1.5x the bytes of its own requests (both sized by
 #     scripts/traffic_model.py as a veth counts them: IP datagrams and a 14-byte Ethernet header
-#     per frame). Without fast leave the last worker host to start took 1.6-1.8x in 3 of 10 runs:
-#     its publishers join their groups for a moment (LCM), and the bridge kept forwarding those
-#     groups to it until the leave's group query ran out (docs/scaling.md);
+#     per frame). While the publishers were LCM instances (which join their group for a moment)
+#     a worker host took up to 1.8x: the bridge forwarded the group to it until the leave
+#     (docs/scaling.md); protocol/udpm_sender.h never joins;
 #   - one-group layout: each worker host receives more than 1.5x its own replies (the other
 #     hosts' requests reach it), so the test can tell the layouts apart.
 # Prints a table of every host's received and sent bytes in both layouts.
@@ -39,18 +39,13 @@ trap netns_test_cleanup EXIT
 netns_star "$tag" 10.80.0 "${hosts[@]}" 2> "$work/err" || skip "$(cat "$work/err")"
 netns_snooping "$tag" 2> "$work/err" || skip "$(cat "$work/err")"
 
-# 128000 rows (the Hopper demonstrations 32 times over), 1000-row requests: 256 per worker host.
-# Enough that the requests reaching a worker host while its publishers join and leave their
-# groups at start stay small against its replies: the bridge holds such a momentary membership
-# 30-40 ms (bridge monitor mdb, 2026-12-25), and with half these rows a worker host took 1.33x
-# and 1.44x its own replies in 2 of 10 runs beside two imitation runs, 1.58x once in a whole
-# ctest run beside them (the leak is a fixed cost at start; the bound is about what scales)
+# 64000 rows (the Hopper demonstrations 16 times over), 1000-row requests: 128 per worker host.
 rows_per_request=1000
 /usr/bin/python3 -c "
 import numpy as np, sys
 for kind in ('observations', 'actions'):
     x = np.load('$DATA/Hopper-v2.%s.npy' % kind)
-    np.save('$work/%s.npy' % kind, np.concatenate([x] * 32))
+    np.save('$work/%s.npy' % kind, np.concatenate([x] * 16))
 " || exit 1
 obs=$work/observations.npy act=$work/actions.npy
 
@@ -135,8 +130,8 @@ run_layout per-host "udpm://239.255.80.1:$base?ttl=1&recv_buf_size=4194304" \
   "udpm://239.255.80.2:$((base + 4))?ttl=1&recv_buf_size=4194304" \
   "udpm://239.255.81.2:$((base + 5))?ttl=1&recv_buf_size=4194304" 239.255.82
 
-# what a worker host's own traffic needs: 128 requests of each model, their 256 replies
-/usr/bin/python3 - "$ROOT/scripts" "$work" $rows_per_request 256 << 'EOF' || status=1
+# what a worker host's own traffic needs: 64 requests of each model, their 128 replies
+/usr/bin/python3 - "$ROOT/scripts" "$work" $rows_per_request 128 << 'EOF' || status=1
 import sys
 sys.path.insert(0, sys.argv[1])
 import traffic_model as tm
