@@ -12,24 +12,25 @@
 
 #include "core/base/check.h"
 #include "core/fit.h"
+#include "core/io/npy.h"
+#include "core/model_file.h"
 #include "core/registry.h"
 #include "learning/imitation/commands.h"
 #include "learning/imitation/server_process.h"
-#include "tools/cli/child_process.h"
-#include "core/model_file.h"
-#include "core/io/npy.h"
-#include "protocol/endpoints.h"
+#include "learning/learner/learner_run.h"
+#include "learning/learner/off_policy_run.h"
+#include "learning/learner/rollout_pool.h"
 #include "learning/rl/behavior_cloning.h"
 #include "learning/rl/learner_factory.h"
 #include "learning/rl/rollout.h"
 #include "learning/sim/fidelity.h"
 #include "learning/sim/locomotion.h"
+#include "learning/workers/server_reward_source.h"
+#include "protocol/endpoints.h"
+#include "tools/cli/child_process.h"
 #include "tools/cli/flags.h"
 #include "tools/cli/json.h"
 #include "tools/fit_flags.h"
-#include "learning/learner/learner_run.h"
-#include "learning/learner/off_policy_run.h"
-#include "learning/learner/rollout_pool.h"
 
 namespace evb::imitation {
 
@@ -101,6 +102,9 @@ struct Settings {
 struct Options {
   Settings s;
   std::string dir, url_flag, server_bin, worker_bin, auth_key_file;
+  // --algo sac: where the learner's rewards come from (the same numbers either way, so not part of
+  // the run's identity): "model" in process, "server" through a reward_server of the run's own
+  std::string sac_reward = "model";
   int eval_episodes = 10;
   int checkpoint_every = 10;
   long long fit_threads = 0;
@@ -166,6 +170,11 @@ void AddOptions(CLI::App& app, Options* o) {
       ->capture_default_str();
   app.add_option("--fit-threads", o->fit_threads, "TBB threads for the fit (0: all cores)")->capture_default_str();
   app.add_option("--auth-key-file", o->auth_key_file, "seals the server's and the workers' traffic");
+  app.add_option(
+         "--sac-reward", o->sac_reward,
+         "with --algo sac: model (scored in process) or server (through a reward_server the run starts, "
+         "as for trpo; the same rewards bit for bit)")
+      ->capture_default_str();
   tools::AllowEstimatorOptions(app);
 }
 
@@ -195,6 +204,9 @@ void Complete(const CLI::App& app, Options* o) {
   EVB_THROW_UNLESS(s.smooth_reward_power > 0 && s.smooth_reward_power < 1,
                    "--smooth-reward-power must be in (0, 1), got " << s.smooth_reward_power);
   EVB_THROW_UNLESS(s.algo != "sac" || s.bc_epochs == 0, "--algo sac learns from scratch: no --bc-epochs");
+  EVB_THROW_UNLESS(o->sac_reward == "model" || o->sac_reward == "server",
+                   "--sac-reward must be model or server, got '" << o->sac_reward << "'");
+  EVB_THROW_UNLESS(o->sac_reward == "model" || s.algo == "sac", "--sac-reward needs --algo sac");
   EVB_THROW_UNLESS(s.env_steps >= 0, "--env-steps must be >= 0, got " << s.env_steps);
   EVB_THROW_UNLESS(
       s.env_steps > 0 || s.bc_epochs > 0,
@@ -385,6 +397,28 @@ void WriteSummary(const Options& o, const Demonstrations& d, const RewardModel& 
       << "%); wrote " << o.dir << "/final.json" << std::endl;
 }
 
+// the run's own reward_server, on a quiet port unless --lcm-url names one, serving the run's model
+struct OwnServer {
+  OwnServer(const Options& o, const Demonstrations& demos, std::ostream& out)
+      : url(o.url_flag.empty() ? PickQuietUrl(static_cast<uint64_t>(::getpid()) * 1000003u + o.s.seed)
+                               : protocol::ResolveLcmUrl(o.url_flag)),
+        model_name("imitate_" + o.s.method) {
+    out << "imitate: starting reward_server on " << url << " (log " << o.dir << "/server.log)" << std::endl;
+    process = std::make_unique<ServerProcess>(
+        o.server_bin, model_name, o.dir + "/model", url, demos.env->obs_dim(), demos.env->act_dim(),
+        o.dir + "/server.log", std::chrono::milliseconds(30000), o.auth_key_file);
+  }
+  // stops it (it drains), warning on err when it did not exit cleanly
+  void Stop(const Options& o, std::ostream& err) {
+    const int code = process->Stop();
+    if (code != 0)
+      err << "imitate: warning: reward_server exited with code " << code << " (see " << o.dir
+          << "/server.log)\n";
+  }
+  const std::string url, model_name;
+  std::unique_ptr<ServerProcess> process;
+};
+
 }  // namespace
 
 int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
@@ -398,8 +432,15 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
     const Demonstrations demos = LoadDemonstrations(o.s);
     if (o.s.env_steps == 0) return CloneBehaviorOnly(o, demos, out);
     const RewardModel model = FitModelOnce(o, demos, out);
-    // the off-policy learner scores with the model in process: no server, no workers
+    // the off-policy learner steps its environment itself (docs/learners.md) and scores with the
+    // model in process, or through a server of its own: no workers
     if (o.s.algo == "sac") {
+      std::unique_ptr<OwnServer> server;
+      std::unique_ptr<rl::RewardSource> server_rewards;
+      if (o.sac_reward == "server") {
+        server = std::make_unique<OwnServer>(o, demos, out);
+        server_rewards = workers::OpenServerRewardSource(server->url, server->model_name, o.auth_key_file);
+      }
       const RowMatrix none;
       learner::OffPolicyImitationOptions sac;
       sac.demo_share = o.s.demo_share;
@@ -409,34 +450,27 @@ int RunImitate(int argc, const char* const* argv, std::ostream& out, std::ostrea
       sac.smooth_reward_power = o.s.smooth_reward_power;
       const learner::LearnerRunResult r = learner::RunOffPolicyImitation(
           o.s.env, o.dir, o.s.seed, o.s.env_steps, o.eval_episodes, model, o.s.demo_replay ? demos.obs : none,
-          o.s.demo_replay ? demos.act : none, o.s.fit.traj_len, sac, out);
+          o.s.demo_replay ? demos.act : none, o.s.fit.traj_len, sac, out, server_rewards.get());
+      if (server) {
+        server_rewards.reset();
+        server->Stop(o, err);
+      }
       WriteSummary(o, demos, model, r,
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count(), out);
       return 0;
     }
 
-    // the server, on its own quiet port unless told
-    const std::string url = o.url_flag.empty()
-                                ? PickQuietUrl(static_cast<uint64_t>(::getpid()) * 1000003u + o.s.seed)
-                                : protocol::ResolveLcmUrl(o.url_flag);
-    const std::string model_name = "imitate_" + o.s.method;
-    out << "imitate: starting reward_server on " << url << " (log " << o.dir << "/server.log)" << std::endl;
-    ServerProcess server(o.server_bin, model_name, o.dir + "/model", url, demos.env->obs_dim(),
-                         demos.env->act_dim(), o.dir + "/server.log", std::chrono::milliseconds(30000),
-                         o.auth_key_file);
+    OwnServer server(o, demos, out);
 
     // the learner, as the server's client through the rollout workers
     learner::LearnerRunResult r;
     try {
-      r = learner::RunLearner(LearnerConfig(o, demos, url, model_name), out, err);
+      r = learner::RunLearner(LearnerConfig(o, demos, server.url, server.model_name), out, err);
     } catch (const learner::RolloutError& e) {
       err << "imitate: error: " << e.what() << " (checkpointed; run the same command again to resume)\n";
       return 3;
     }
-    const int server_code = server.Stop();
-    if (server_code != 0)
-      err << "imitate: warning: reward_server exited with code " << server_code << " (see " << o.dir
-          << "/server.log)\n";
+    server.Stop(o, err);
 
     const double session_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
     WriteSummary(o, demos, model, r, session_wall, out);

@@ -147,8 +147,9 @@ LearnerRunResult RunOffPolicy(const OffPolicyRunConfig& config, rl::RewardSource
 
 LearnerRunResult RunOffPolicyImitation(const std::string& env, const std::string& dir, uint64_t seed,
                                        int64_t env_steps, int eval_episodes, const RewardModel& model,
-                                       const RowMatrix& demo_obs, const RowMatrix& demo_act, int demo_traj_len,
-                                       const OffPolicyImitationOptions& options, std::ostream& out) {
+                                       const RowMatrix& demo_obs, const RowMatrix& demo_act,
+                                       int demo_traj_len, const OffPolicyImitationOptions& options,
+                                       std::ostream& out, rl::RewardSource* rewards) {
   OffPolicyRunConfig c;
   c.trainer.demo_share = options.demo_share;
   c.trainer.reward_cap = options.reward_cap;
@@ -164,8 +165,8 @@ LearnerRunResult RunOffPolicyImitation(const std::string& env, const std::string
   c.env_steps = env_steps;
   c.eval_episodes = eval_episodes;
   c.resume = true;
-  ModelRewardSource rewards(model.estimator().kind(), model);
-  return RunOffPolicy(c, &rewards, out);
+  ModelRewardSource in_process(model.estimator().kind(), model);
+  return RunOffPolicy(c, rewards != nullptr ? rewards : &in_process, out);
 }
 
 }  // namespace evb::learner

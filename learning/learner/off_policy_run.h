@@ -55,12 +55,13 @@ struct OffPolicyImitationOptions {
 };
 
 /// imitate's off-policy path (`imitate --algo sac`): RunOffPolicy with the default settings but
-/// for options, and resume on, rewards scored in process by model (the reward reward_server would
-/// serve for it); demonstration replay of demo_obs / demo_act (trajectories of demo_traj_len rows)
-/// unless they are empty (`imitate --demo-replay`).
+/// for options, and resume on, rewards from `rewards` or, when it is null, scored in process by
+/// model (the reward reward_server would serve for it); demonstration replay of demo_obs / demo_act
+/// (trajectories of demo_traj_len rows) unless they are empty (`imitate --demo-replay`).
 LearnerRunResult RunOffPolicyImitation(const std::string& env, const std::string& dir, uint64_t seed,
                                        int64_t env_steps, int eval_episodes, const RewardModel& model,
-                                       const RowMatrix& demo_obs, const RowMatrix& demo_act, int demo_traj_len,
-                                       const OffPolicyImitationOptions& options, std::ostream& out);
+                                       const RowMatrix& demo_obs, const RowMatrix& demo_act,
+                                       int demo_traj_len, const OffPolicyImitationOptions& options,
+                                       std::ostream& out, rl::RewardSource* rewards = nullptr);
 
 }  // namespace evb::learner

@@ -5,6 +5,7 @@ evb_library(workers
   rollout_endpoints.cc
   rollout_worker.cc
   rollout_worker_tool.cc
+  server_reward_source.cc
   wire.cc
   DEPS evb::rl evb::sim evb::client evb::cli evb::lcmtypes evb::protocol
 )

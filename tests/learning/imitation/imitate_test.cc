@@ -57,31 +57,21 @@ class ImitateTest : public ::testing::Test {
   void SetUp() override {
     dir_ = scratch_.path();
   }
+  // the paper-linear model (fitted in milliseconds) on Hopper's bundled demonstrations
+  static std::vector<std::string> HopperPaperLinear() {
+    return {"--env",       "Hopper",
+            "--estimator", "evb",
+            "--basis",     "paper-linear",
+            "--obs",       Data("Hopper-v2.observations.npy"),
+            "--act",       Data("Hopper-v2.actions.npy")};
+  }
   // a tiny run: the paper-linear model (fitted in milliseconds), 10 iterations of 200 steps
   std::vector<std::string> Args(const std::string& out) const {
-    return {Bin("bin/imitate"),
-            "--env",
-            "Hopper",
-            "--estimator",
-            "evb",
-            "--basis",
-            "paper-linear",
-            "--obs",
-            Data("Hopper-v2.observations.npy"),
-            "--act",
-            Data("Hopper-v2.actions.npy"),
-            "--env-steps",
-            "2000",
-            "--steps-per-iteration",
-            "200",
-            "--workers",
-            "1",
-            "--checkpoint-every",
-            "1",
-            "--eval-episodes",
-            "2",
-            "--out",
-            out};
+    std::vector<std::string> args = HopperPaperLinear();
+    args.insert(args.begin(), Bin("bin/imitate"));
+    args.insert(args.end(), {"--env-steps", "2000", "--steps-per-iteration", "200", "--workers", "1",
+                             "--checkpoint-every", "1", "--eval-episodes", "2", "--out", out});
+    return args;
   }
   std::string dir_;
 };
@@ -207,6 +197,45 @@ TEST_F(ImitateTest, SacWithDemoReplayStartsWithTheDemonstrationsInItsBuffer) {
       << out.str();
   EXPECT_TRUE(Exists(dir_ + "sac/final.json"));
   EXPECT_NE(Read(dir_ + "sac/run.txt").find("demo_replay 1"), std::string::npos);
+}
+
+// --sac-reward server: the off-policy learner's rewards come through a reward_server the run
+// starts, and they are the in-process model's bit for bit, so the two runs' logs agree in every
+// column but the timings (the learner is deterministic for a seed)
+TEST_F(ImitateTest, SacThroughItsOwnServerLearnsWhatItLearnsInProcess) {
+  {
+    lcm::LCM probe("udpm://239.255.76.67:30000?ttl=0");
+    if (!probe.good()) GTEST_SKIP() << "no UDP multicast here (lcm_create failed; needs a multicast route)";
+  }
+  std::string err, out;
+  std::vector<std::string> common = HopperPaperLinear();
+  common.insert(common.end(),
+                {"--algo", "sac", "--demo-replay", "--env-steps", "2000", "--eval-episodes", "1"});
+  std::vector<std::string> in_process = common, served = common;
+  in_process.insert(in_process.end(), {"--out", dir_ + "model"});
+  served.insert(served.end(), {"--sac-reward", "server", "--server-bin", Bin("bin/reward_server"), "--out",
+                               dir_ + "server"});
+  ASSERT_EQ(RunInProcess(in_process, &err), 0) << err;
+  ASSERT_EQ(RunInProcess(served, &err, &out), 0) << err;
+  EXPECT_NE(out.find("imitate: starting reward_server on"), std::string::npos) << out;
+  EXPECT_NE(out.find("reward_server imitate_evb"), std::string::npos) << out;  // the learner names its source
+  // every column but the last three (seconds, steps/s, updates/s)
+  auto without_timings = [](const std::string& csv) {
+    std::istringstream in(csv);
+    std::string line, kept;
+    while (std::getline(in, line)) {
+      for (int k = 0; k < 3; ++k) line = line.substr(0, line.rfind(','));
+      kept += line + "\n";
+    }
+    return kept;
+  };
+  const std::string a = without_timings(Read(dir_ + "model/progress.csv"));
+  ASSERT_NE(a.find("\n2,2000,"), std::string::npos) << a;  // both iterations logged
+  EXPECT_EQ(without_timings(Read(dir_ + "server/progress.csv")), a);
+  EXPECT_EQ(JsonNumber(Read(dir_ + "server/final.json"), "eval_return"),
+            JsonNumber(Read(dir_ + "model/final.json"), "eval_return"));
+  EXPECT_EQ(RunInProcess({"--env", "Hopper", "--sac-reward", "server", "--out", dir_ + "x"}, &err), 2);
+  EXPECT_NE(err.find("--sac-reward needs --algo sac"), std::string::npos) << err;
 }
 
 // --executed-actions: the reward is fitted on the demonstrated actions clipped to the action
