@@ -113,7 +113,7 @@ class Channel {
   /// Whether publications are sealed (and only sealed messages accepted).
   bool keyed() const { return sealer_ != nullptr; }
 
-  /// Publishes message on this channel (or on `channel`); returns LCM's publish result (0: sent).
+  /// Publishes message on this channel (or on `channel`); returns the publish result (0: sent, as LCM's).
   int Publish(const Message& message) { return PublishEncoded(name_, Encode(message)); }
   int Publish(const std::string& channel, const Message& message) {
     return PublishEncoded(channel, Encode(message));

@@ -38,7 +38,7 @@ class ReplyLanes {
              int max_lanes);
 
   /// Publishes reply on channel, through the lane of (group, port) (port 0: the shared instance;
-  /// group "": the reply URL's); returns LCM's publish result. fell_back (may be null) is set
+  /// group "": the reply URL's); returns the publish result (0: sent). fell_back (may be null) is set
   /// when a lane could not be opened.
   int Publish(const std::string& channel, const evblcm::reward_reply& reply, int32_t port, const std::string& group,
               bool* fell_back);
