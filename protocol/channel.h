@@ -97,13 +97,13 @@ class Channel {
   /// publication names its channel and nothing subscribes).
   Channel(lcm::LCM& lcm, std::string name, ChannelOptions options = {})
       : lcm_(&lcm), name_(std::move(name)), options_(std::move(options)) {
-    Key();
+    SetUpSealing();
   }
   /// A channel that only publishes, through publisher (which must outlive it); Subscribe on it
   /// is a bug. Receive still works (a receiver that reads its socket itself feeds it).
   Channel(Publisher& publisher, std::string name, ChannelOptions options = {})
       : publisher_(&publisher), name_(std::move(name)), options_(std::move(options)) {
-    Key();
+    SetUpSealing();
   }
   ~Channel() { Unsubscribe(); }
   Channel(const Channel&) = delete;
@@ -169,7 +169,7 @@ class Channel {
   }
 
  private:
-  void Key() {
+  void SetUpSealing() {
     if (options_.auth_key) {
       sealer_ = std::make_unique<AuthSealer>(*options_.auth_key);
       verifier_ = std::make_unique<AuthVerifier>(*options_.auth_key, options_.auth_window);

@@ -21,18 +21,35 @@ std::string ResolveLcmUrl(const std::string& flag) {
   return WithDefaultUrlOptions(env && *env ? env : kDefaultLcmUrl);
 }
 
-int64_t RequestedRecvBufBytes(const std::string& url) {
-  if (url.rfind("udpm://", 0) != 0) return 0;
+std::string UrlOption(const std::string& url, const std::string& name) {
   const auto q = url.find('?');
-  if (q == std::string::npos) return 0;
-  const std::string key = "recv_buf_size=";
+  if (q == std::string::npos) return "";
+  const std::string key = name + "=";
   for (size_t at = q + 1; at < url.size();) {
     size_t end = url.find('&', at);
     if (end == std::string::npos) end = url.size();
-    if (url.compare(at, key.size(), key) == 0) return std::strtoll(url.c_str() + at + key.size(), nullptr, 10);
+    if (url.compare(at, key.size(), key) == 0) return url.substr(at + key.size(), end - at - key.size());
     at = end + 1;
   }
-  return 0;
+  return "";
+}
+
+int64_t RequestedRecvBufBytes(const std::string& url) {
+  if (url.rfind("udpm://", 0) != 0) return 0;
+  return std::strtoll(UrlOption(url, "recv_buf_size").c_str(), nullptr, 10);
+}
+
+void SplitUdpmGroupPort(const std::string& url, const std::string& who, std::string* group, int* port) {
+  const std::string scheme = "udpm://";
+  EVB_THROW_UNLESS(url.rfind(scheme, 0) == 0, who << " needs a udpm URL, got " << url);
+  const size_t colon = url.find(':', scheme.size());
+  EVB_THROW_UNLESS(colon != std::string::npos, "udpm URL " << url << " has no port");
+  *group = url.substr(scheme.size(), colon - scheme.size());
+  char* end = nullptr;
+  const long p = std::strtol(url.c_str() + colon + 1, &end, 10);
+  EVB_THROW_UNLESS(p > 0 && p <= 65535 && (*end == '\0' || *end == '?'),
+                   "udpm URL " << url << " has a bad port");
+  *port = static_cast<int>(p);
 }
 
 std::string WithDefaultUrlOptions(const std::string& url) {

@@ -42,6 +42,14 @@ std::string ReplyUrlFor(const std::string& request_url);
 /// when the shifted port leaves 1-65535.
 std::string UrlWithPortOffset(const std::string& url, int offset);
 
+/// GROUP and PORT of udpm://GROUP:PORT?...; InputError naming the URL for another provider, a
+/// missing port or one outside [1, 65535] (`who` starts the first message: "a direct receiver").
+void SplitUdpmGroupPort(const std::string& url, const std::string& who, std::string* group, int* port);
+
+/// The value of option `name` in a URL's query (udpm://G:P?ttl=1&recv_buf_size=...), or "" when the
+/// URL has no such option.
+std::string UrlOption(const std::string& url, const std::string& name);
+
 /// A udpm URL with its group address replaced by `group` (unless empty) and its port by `port`
 /// (unless 0), its options kept; any other provider unchanged. Throws InputError for a udpm URL
 /// without a valid port.

@@ -17,19 +17,6 @@
 namespace evb::protocol {
 
 namespace {
-// GROUP and PORT of udpm://GROUP:PORT?...
-void SplitGroupPort(const std::string& url, std::string* group, int* port) {
-  const std::string scheme = "udpm://";
-  EVB_THROW_UNLESS(url.rfind(scheme, 0) == 0, "a direct receiver needs a udpm URL, got " << url);
-  const size_t colon = url.find(':', scheme.size());
-  EVB_THROW_UNLESS(colon != std::string::npos, "udpm URL " << url << " has no port");
-  *group = url.substr(scheme.size(), colon - scheme.size());
-  char* end = nullptr;
-  const long p = std::strtol(url.c_str() + colon + 1, &end, 10);
-  EVB_THROW_UNLESS(p > 0 && p <= 65535 && (*end == '\0' || *end == '?'), "udpm URL " << url << " has a bad port");
-  *port = static_cast<int>(p);
-}
-
 // the SCM_TIMESTAMPNS of a received datagram's control messages, in ns since the epoch; 0: none
 int64_t ReceiptTime(const msghdr& h) {
   for (const cmsghdr* c = CMSG_FIRSTHDR(&h); c != nullptr;
@@ -55,7 +42,7 @@ UdpmReceiver::UdpmReceiver(const std::string& url, size_t max_message_bytes)
       from_(kBatch),
       control_(kBatch * kControl) {
   std::string group;
-  SplitGroupPort(url, &group, &port_);
+  SplitUdpmGroupPort(url, "a direct receiver", &group, &port_);
   const std::string problem = MulticastGroupProblem(group);
   EVB_THROW_UNLESS(problem.empty(), "udpm URL " << url << ": " << problem);
   fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);

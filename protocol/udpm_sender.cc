@@ -12,7 +12,7 @@
 #include <cstring>
 
 #include "core/base/check.h"
-#include "protocol/udp_buffers.h"
+#include "protocol/endpoints.h"
 
 namespace evb::protocol {
 
@@ -34,20 +34,6 @@ void PutBe16(uint16_t v, uint8_t* p) {
   p[1] = static_cast<uint8_t>(v);
 }
 
-// the value of option `name` in a URL's query ("...?ttl=1&recv_buf_size=..."), or "" without it
-std::string UrlOption(const std::string& url, const std::string& name) {
-  const size_t query = url.find('?');
-  if (query == std::string::npos) return "";
-  size_t at = query + 1;
-  while (at < url.size()) {
-    const size_t end = std::min(url.find('&', at), url.size());
-    const std::string item = url.substr(at, end - at);
-    if (item.rfind(name + "=", 0) == 0) return item.substr(name.size() + 1);
-    at = end + 1;
-  }
-  return "";
-}
-
 // sends the iovecs as one datagram; false when the kernel did not take all of it
 bool SendDatagram(int fd, const sockaddr_in& to, iovec* parts, size_t count, size_t bytes) {
   msghdr m{};
@@ -65,16 +51,12 @@ bool SendDatagram(int fd, const sockaddr_in& to, iovec* parts, size_t count, siz
 }  // namespace
 
 UdpmSender::UdpmSender(const std::string& url) {
-  const std::string scheme = "udpm://";
-  EVB_THROW_UNLESS(url.rfind(scheme, 0) == 0, "not a udpm URL: '" << url << "'");
-  const size_t end = url.find_first_of(":?", scheme.size());
-  const std::string group =
-      url.substr(scheme.size(), end == std::string::npos ? std::string::npos : end - scheme.size());
+  std::string group;
+  int port = 0;
+  SplitUdpmGroupPort(url, "a udpm sender", &group, &port);
   in_addr address{};
   EVB_THROW_UNLESS(inet_pton(AF_INET, group.c_str(), &address) == 1 && IN_MULTICAST(ntohl(address.s_addr)),
                    "the udpm URL '" << url << "' names no IPv4 multicast group");
-  const int port = UdpmPort(url);
-  EVB_THROW_UNLESS(port > 0 && port <= 65535, "the udpm URL '" << url << "' names no port in [1, 65535]");
   int ttl = 0;  // LCM's default
   if (const std::string t = UrlOption(url, "ttl"); !t.empty()) {
     char* rest = nullptr;
