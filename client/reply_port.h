@@ -3,6 +3,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "protocol/udpm_receiver.h"
 
@@ -15,10 +16,13 @@ namespace evb::client {
 /// in use"); then another port is picked, up to `attempts` in all. pick_port gives a candidate
 /// (never `avoid`, the reply URL's own port, is used); url_of gives the URL to receive on for a
 /// port. Returns the receiver, its port in *port; throws InputError naming the last URL and the
-/// number of attempts when none could be bound.
+/// number of attempts when none could be bound. No port in `avoid` is used: the reply URL's own
+/// (without a reply group) and the server's request port, which the server refuses as a reply
+/// port (a worker host's kernel can offer it, the server's socket being on another host).
 std::unique_ptr<protocol::UdpmReceiver> OpenReceiverOnFreePort(const std::function<int()>& pick_port,
                                                                const std::function<std::string(int)>& url_of,
-                                                               int avoid, size_t max_message_bytes, int* port,
+                                                               const std::vector<int>& avoid,
+                                                               size_t max_message_bytes, int* port,
                                                                int attempts = 8);
 
 }  // namespace evb::client

@@ -131,8 +131,9 @@ RewardClient::RewardClient(ClientConfig config) : config_(std::move(config)) {
       // the free port found above, then others while one is taken before it is bound
       int first = reply_port_;
       const auto pick = [&first] { return first > 0 ? std::exchange(first, 0) : protocol::FreeUdpPort(); };
-      port_receiver_ = OpenReceiverOnFreePort(pick, url_of, config_.reply_group.empty() ? url_port : 0,
-                                              protocol::kMaxMessageBytes, &reply_port_);
+      const std::vector<int> avoid = {config_.reply_group.empty() ? url_port : 0,
+                                      protocol::UdpmPort(config_.lcm_url)};
+      port_receiver_ = OpenReceiverOnFreePort(pick, url_of, avoid, protocol::kMaxMessageBytes, &reply_port_);
     } else {
       port_receiver_ = std::make_unique<protocol::UdpmReceiver>(url_of(reply_port_), protocol::kMaxMessageBytes);
     }

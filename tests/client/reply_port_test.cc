@@ -51,7 +51,7 @@ TEST(ReplyPortTest, APortTakenBeforeItIsBoundIsSkippedForAnother) {
   int port = 0;
   std::unique_ptr<protocol::UdpmReceiver> r;
   try {
-    r = OpenReceiverOnFreePort(pick, UrlOf, 0, 1 << 16, &port);
+    r = OpenReceiverOnFreePort(pick, UrlOf, {}, 1 << 16, &port);
   } catch (const InputError& e) {
     GTEST_SKIP() << "no UDP multicast receive here: " << e.what();
   }
@@ -61,21 +61,26 @@ TEST(ReplyPortTest, APortTakenBeforeItIsBoundIsSkippedForAnother) {
   EXPECT_EQ(r->port(), port);
 }
 
-TEST(ReplyPortTest, TheReplyUrlsOwnPortIsNeverUsed) {
-  const int first = protocol::FreeUdpPort();
+// the reply URL's own port and the server's request port (both free on this host, as the
+// request port is on a worker host in another network) are passed over for a third
+TEST(ReplyPortTest, TheReplyUrlsPortAndTheServersRequestPortAreNeverUsed) {
+  const int url_port = protocol::FreeUdpPort(), request_port = url_port + 1;
   std::vector<int> offered;
   const auto pick = [&] {
-    offered.push_back(offered.empty() ? first : protocol::FreeUdpPort());
+    const size_t k = offered.size();
+    offered.push_back(k == 0 ? url_port : k == 1 ? request_port : protocol::FreeUdpPort());
     return offered.back();
   };
   int port = 0;
   try {
-    auto r = OpenReceiverOnFreePort(pick, UrlOf, first, 1 << 16, &port);
+    auto r = OpenReceiverOnFreePort(pick, UrlOf, {url_port, request_port}, 1 << 16, &port);
   } catch (const InputError& e) {
     GTEST_SKIP() << "no UDP multicast receive here: " << e.what();
   }
-  ASSERT_EQ(offered.size(), 2u);
-  EXPECT_NE(port, first);
+  ASSERT_EQ(offered.size(), 3u);
+  EXPECT_NE(port, url_port);
+  EXPECT_NE(port, request_port);
+  EXPECT_EQ(port, offered[2]);
 }
 
 TEST(ReplyPortTest, NoPortAfterEveryAttemptIsAnErrorNamingTheAttemptsAndTheUrl) {
@@ -87,7 +92,7 @@ TEST(ReplyPortTest, NoPortAfterEveryAttemptIsAnErrorNamingTheAttemptsAndTheUrl) 
     return taken.port;
   };
   try {
-    OpenReceiverOnFreePort(pick, UrlOf, 0, 1 << 16, &port, 3);
+    OpenReceiverOnFreePort(pick, UrlOf, {}, 1 << 16, &port, 3);
     FAIL() << "opened a receiver on a taken port";
   } catch (const InputError& e) {
     const std::string what = e.what();
